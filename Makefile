@@ -1,0 +1,36 @@
+# Two commands matter: `make demo` and `make test`. Both build .venv first.
+PY_SYS ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+LINK := $(VENV)/links/hair_preview
+
+.PHONY: demo test bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt
+	@command -v $(PY_SYS) >/dev/null || { echo "need $(PY_SYS)"; exit 2; }
+	./.ci/system-packages
+	$(PY_SYS) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	mkdir -p $(VENV)/links
+	ln -sfn ../.. $(LINK)
+	echo "$(abspath $(VENV)/links)" > $$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/hair_preview_dev.pth
+	touch $(STAMP)
+
+demo: $(STAMP)
+	mkdir -p out
+	$(PY) -m hair_preview demo-scene out/demo.blend --strands 20000 --points 16 --style wavy --seed 1
+	$(PY) -m hair_preview export out/demo.blend out/demo.hair
+	$(PY) -m hair_preview info out/demo.hair
+
+test: $(STAMP)
+	$(PY) -m pytest -q tests
+
+bench: $(STAMP)
+	$(PY) -m pytest -q -s tests/bench
+
+clean:
+	rm -rf $(VENV) out

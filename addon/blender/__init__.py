@@ -1,0 +1,1 @@
+"""Everything that imports bpy: scene reading, operators, panels, CLI verbs."""

@@ -1,0 +1,238 @@
+"""StrandSet: the one in-memory hair model.
+
+Every reader produces one and every writer and renderer consumes one, so the
+validation rules live here and nowhere else. Points are world-space float32;
+strand ``i`` is ``points[offsets[i]:offsets[i + 1]]``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import numpy as np
+
+PER_POINT_ARRAYS = ("thickness", "transparency", "color", "tangents")
+_WIDTHS = {"thickness": 1, "transparency": 1, "color": 3, "tangents": 3}
+
+
+class HairError(ValueError):
+    """Bad hair data or a bad hair file: says what is wrong and where.
+
+    ``path`` is the file the problem was found in, when there is one; the CLI
+    prints ``error: <path>: <message>``.
+    """
+
+    def __init__(self, message: str, path: Optional[str] = None):
+        super().__init__(message)
+        self.message = message
+        self.path = path
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}" if self.path else self.message
+
+
+def _finite_check(name: str, array: np.ndarray, offsets: np.ndarray) -> None:
+    bad = ~np.isfinite(array)
+    if bad.any():
+        flat = np.flatnonzero(bad.reshape(len(array), -1).any(axis=1))
+        point = int(flat[0])
+        strand = int(np.searchsorted(offsets, point, side="right") - 1)
+        raise HairError(f"{name} of point {point} (strand {strand}) is not finite "
+                        f"({len(flat)} bad point(s) in all)")
+
+
+@dataclass
+class StrandSet:
+    """Strand hair as flat numpy arrays (no bpy).
+
+    thickness is the strand diameter (Blender radius × 2); transparency is
+    1 − opacity; colour is linear RGB. Optional arrays are per point.
+    """
+
+    points: np.ndarray
+    offsets: np.ndarray
+    thickness: Optional[np.ndarray] = None
+    transparency: Optional[np.ndarray] = None
+    color: Optional[np.ndarray] = None
+    tangents: Optional[np.ndarray] = None
+    uv: Optional[np.ndarray] = None
+    name: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.points = np.ascontiguousarray(self.points, dtype=np.float32).reshape(-1, 3)
+        self.offsets = np.ascontiguousarray(self.offsets, dtype=np.int64).ravel()
+        for key in PER_POINT_ARRAYS:
+            value = getattr(self, key)
+            if value is not None:
+                shape = (-1,) if _WIDTHS[key] == 1 else (-1, _WIDTHS[key])
+                setattr(self, key, np.ascontiguousarray(value, dtype=np.float32).reshape(shape))
+        if self.uv is not None:
+            self.uv = np.ascontiguousarray(self.uv, dtype=np.float32).reshape(-1, 2)
+
+    @classmethod
+    def from_counts(cls, points, points_per_strand, **arrays) -> "StrandSet":
+        """Build from per-strand point counts (a scalar for uniform strands)."""
+        points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        counts = np.asarray(points_per_strand, dtype=np.int64)
+        if counts.ndim == 0:
+            if counts <= 0 or len(points) % int(counts):
+                raise HairError(f"{len(points)} points do not split into strands of {int(counts)}")
+            counts = np.full(len(points) // int(counts), int(counts), dtype=np.int64)
+        offsets = np.zeros(len(counts) + 1, dtype=np.int64)
+        np.cumsum(counts, out=offsets[1:])
+        return cls(points=points, offsets=offsets, **arrays)
+
+    @property
+    def strand_count(self) -> int:
+        return len(self.offsets) - 1
+
+    @property
+    def point_count(self) -> int:
+        return len(self.points)
+
+    @property
+    def points_per_strand(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+    @property
+    def segments_per_strand(self) -> np.ndarray:
+        return self.points_per_strand - 1
+
+    @property
+    def segment_count(self) -> int:
+        return self.point_count - self.strand_count
+
+    def strand_of_point(self) -> np.ndarray:
+        """Index of the strand each point belongs to."""
+        return np.repeat(np.arange(self.strand_count), self.points_per_strand)
+
+    def bbox(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.point_count == 0:
+            zero = np.zeros(3, np.float32)
+            return zero, zero.copy()
+        return self.points.min(axis=0), self.points.max(axis=0)
+
+    def segment_indices(self) -> np.ndarray:
+        """(segments, 2) uint32 point index pairs; no segment crosses strands."""
+        last = np.zeros(self.point_count, dtype=bool)
+        last[self.offsets[1:] - 1] = True
+        starts = np.flatnonzero(~last).astype(np.uint32)
+        return np.stack([starts, starts + 1], axis=1)
+
+    def strand_rest_length(self) -> np.ndarray:
+        """Sum of segment lengths of each strand."""
+        seg = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        seg[self.offsets[1:-1] - 1] = 0.0
+        cum = np.concatenate([[0.0], np.cumsum(seg, dtype=np.float64)])
+        ends = self.offsets[1:] - 1
+        return (cum[ends] - cum[self.offsets[:-1]]).astype(np.float32)
+
+    def computed_tangents(self) -> np.ndarray:
+        """Unit tangents by central differences within each strand.
+
+        Roots and tips use their one neighbour; a zero-length difference
+        falls back to the strand's root-to-tip direction, then to +Z, so the
+        result is always unit length and finite.
+        """
+        p = self.points.astype(np.float64)
+        n = len(p)
+        if n == 0:
+            return np.zeros((0, 3), np.float32)
+        prev_idx = np.arange(n) - 1
+        next_idx = np.arange(n) + 1
+        roots = self.offsets[:-1]
+        tips = self.offsets[1:] - 1
+        prev_idx[roots] = roots
+        next_idx[tips] = tips
+        d = p[next_idx] - p[prev_idx]
+        chord = p[tips] - p[roots]
+        fallback = np.repeat(chord, self.points_per_strand, axis=0)
+        d = np.where(np.linalg.norm(d, axis=1, keepdims=True) > 1e-12, d, fallback)
+        length = np.linalg.norm(d, axis=1, keepdims=True)
+        d = np.where(length > 1e-12, d / np.maximum(length, 1e-30), [0.0, 0.0, 1.0])
+        return d.astype(np.float32)
+
+    def tangents_or_computed(self) -> np.ndarray:
+        return self.tangents if self.tangents is not None else self.computed_tangents()
+
+    def validate(self) -> "StrandSet":
+        """Raise HairError on data no reader, writer or renderer can use.
+
+        Checks: offsets start at 0, rise, and end at the point count; every
+        strand has at least 2 points; per-point arrays have one row per point;
+        nothing is NaN or Inf; no strand has zero total length (no direction
+        to shade with). Single zero-length segments are legal: tangents and
+        the renderer step over them.
+        """
+        off = self.offsets
+        if len(off) < 1 or off[0] != 0:
+            raise HairError("strand offsets must start at 0")
+        if off[-1] != self.point_count:
+            raise HairError(f"strand offsets add up to {int(off[-1])} points, "
+                            f"but there are {self.point_count}")
+        counts = np.diff(off)
+        short = np.flatnonzero(counts < 2)
+        if len(short):
+            raise HairError(f"strand {int(short[0])} has {int(counts[short[0]])} point(s); "
+                            f"a strand needs at least 2 ({len(short)} such strand(s))")
+        for key in PER_POINT_ARRAYS + ("uv",):
+            value = getattr(self, key)
+            if value is not None and len(value) != self.point_count:
+                raise HairError(f"{key} has {len(value)} entries for {self.point_count} points")
+        _finite_check("position", self.points, off)
+        for key in PER_POINT_ARRAYS + ("uv",):
+            value = getattr(self, key)
+            if value is not None:
+                _finite_check(key, value, off)
+        if self.strand_count:
+            flat = np.flatnonzero(self.strand_rest_length() <= 0.0)
+            if len(flat):
+                raise HairError(f"strand {int(flat[0])} has zero length "
+                                f"(all its points coincide; {len(flat)} such strand(s))")
+        return self
+
+    def transformed(self, matrix: np.ndarray) -> "StrandSet":
+        """Apply a 4×4 affine matrix; tangents follow the linear part."""
+        m = np.asarray(matrix, dtype=np.float64)
+        pts = self.points.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+        tangents = None
+        if self.tangents is not None:
+            t = self.tangents.astype(np.float64) @ m[:3, :3].T
+            norm = np.linalg.norm(t, axis=1, keepdims=True)
+            tangents = np.where(norm > 1e-12, t / np.maximum(norm, 1e-30), [0.0, 0.0, 1.0])
+        return replace(self, points=pts, tangents=tangents)
+
+    def select(self, strand_indices: np.ndarray) -> "StrandSet":
+        """A new StrandSet holding only the given strands, in the given order."""
+        idx = np.asarray(strand_indices, dtype=np.int64)
+        counts = self.points_per_strand[idx]
+        starts = self.offsets[idx]
+        point_idx = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) \
+            + np.arange(int(counts.sum()))
+        arrays = {k: getattr(self, k)[point_idx] for k in PER_POINT_ARRAYS + ("uv",)
+                  if getattr(self, k) is not None}
+        return StrandSet.from_counts(self.points[point_idx], counts, name=self.name,
+                                     meta=dict(self.meta), **arrays)
+
+
+def concatenate(sets: list[StrandSet], name: str = "") -> StrandSet:
+    """Join several StrandSets; an optional array absent from some is filled
+    with that set's neutral value (thickness/colour need a default, so sets
+    missing them get the first present set's mean)."""
+    if not sets:
+        return StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64), name=name)
+    counts = np.concatenate([s.points_per_strand for s in sets])
+    arrays = {}
+    for key in PER_POINT_ARRAYS + ("uv",):
+        present = [getattr(s, key) for s in sets if getattr(s, key) is not None]
+        if not present:
+            continue
+        if key == "tangents":
+            fill = [s.tangents_or_computed() for s in sets]
+        else:
+            neutral = np.mean(np.concatenate(present), axis=0)
+            fill = [getattr(s, key) if getattr(s, key) is not None
+                    else np.broadcast_to(neutral, (s.point_count,) + neutral.shape) for s in sets]
+        arrays[key] = np.concatenate(fill)
+    return StrandSet.from_counts(np.concatenate([s.points for s in sets]), counts, name=name, **arrays)

@@ -1,0 +1,1 @@
+"""File formats (no bpy): Cem Yuksel .hair read/write, TressFX .tfx read."""

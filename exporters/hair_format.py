@@ -1,0 +1,217 @@
+"""Cem Yuksel ``.hair`` files, classic and with the vkhr extension.
+
+Layout (little-endian, 128-byte header): "HAIR", u32 strands, u32 points,
+u32 bits, u32 default segments, f32 default thickness, f32 default
+transparency, f32[3] default colour, char[88] info. Arrays follow in bit
+order. vkhr extension: bit5 tangents, bit6 segment indices (u32 pairs),
+bit7 bounding box (info shrinks to 64 bytes + f32[3] min + f32[3] max).
+Bit 5 also means per-point UVs (f32×2) in LuxCore's copy of the format; the
+reader tells them apart by the bytes left after the colour array.
+"""
+from __future__ import annotations
+
+import os
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..addon.strands import HairError, StrandSet
+from .atomic_write import atomic_open
+
+MAGIC = b"HAIR"
+HEADER_SIZE = 128
+HEADER = struct.Struct("<4sIIIIff3f")  # 40 bytes, then the info field
+INFO_SIZE = 88
+EXTENDED_INFO_SIZE = 64
+MAX_SEGMENTS = 0xFFFF
+
+BIT_SEGMENTS, BIT_POINTS, BIT_THICKNESS, BIT_TRANSPARENCY, BIT_COLOR = 1, 2, 4, 8, 16
+BIT_TANGENTS, BIT_INDICES, BIT_BBOX = 32, 64, 128
+CLASSIC_BITS = 0x1F
+
+ARRAY_NAMES = {BIT_SEGMENTS: "segments", BIT_POINTS: "points", BIT_THICKNESS: "thickness",
+               BIT_TRANSPARENCY: "transparency", BIT_COLOR: "color", BIT_TANGENTS: "tangents",
+               BIT_INDICES: "indices", BIT_BBOX: "bbox"}
+
+
+@dataclass
+class HairFile:
+    """What a .hair file held: the strands plus what the header said."""
+
+    strands: StrandSet
+    bits: int
+    arrays: list[str]
+    info: str = ""
+    bbox: tuple | None = None
+    indices: np.ndarray | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def format(self) -> str:
+        return "hair-extended" if self.bits & ~CLASSIC_BITS else "hair"
+
+
+def _uniform(values: np.ndarray | None) -> bool:
+    return values is None or len(values) == 0 or bool((values == values[0]).all())
+
+
+def encode(strands: StrandSet, extended: bool = True, tangents: bool = False,
+           indices: bool = False, info: str = "Hair Preview") -> bytes:
+    """The bytes of a .hair file. Arrays with one value for every point are
+    left out and carried by the header default instead."""
+    strands.validate()
+    segs = strands.segments_per_strand
+    if len(segs) and segs.max() > MAX_SEGMENTS:
+        bad = int(np.argmax(segs))
+        raise HairError(f"strand {bad} has {int(segs[bad])} segments; .hair allows at most {MAX_SEGMENTS}")
+    if not extended and (tangents or indices):
+        raise HairError("tangents and indices need the extended format")
+    bits = BIT_POINTS
+    default_segments = int(segs[0]) if len(segs) else 0
+    if not _uniform(segs):
+        bits |= BIT_SEGMENTS
+    default_thickness, default_transparency, default_color = 1.0, 0.0, (1.0, 1.0, 1.0)
+    body = []
+    if bits & BIT_SEGMENTS:
+        body.append(segs.astype("<u2").tobytes())
+    body.append(strands.points.astype("<f4").tobytes())
+    if strands.thickness is not None:
+        if _uniform(strands.thickness):
+            default_thickness = float(strands.thickness[0]) if strands.point_count else 1.0
+        else:
+            bits |= BIT_THICKNESS
+            body.append(strands.thickness.astype("<f4").tobytes())
+    if strands.transparency is not None:
+        if _uniform(strands.transparency):
+            default_transparency = float(strands.transparency[0]) if strands.point_count else 0.0
+        else:
+            bits |= BIT_TRANSPARENCY
+            body.append(strands.transparency.astype("<f4").tobytes())
+    if strands.color is not None:
+        if strands.point_count and bool((strands.color == strands.color[0]).all()):
+            default_color = tuple(float(c) for c in strands.color[0])
+        else:
+            bits |= BIT_COLOR
+            body.append(strands.color.astype("<f4").tobytes())
+    info_bytes = info.encode("utf-8")[: (EXTENDED_INFO_SIZE if extended else INFO_SIZE) - 1]
+    if extended:
+        if tangents:
+            bits |= BIT_TANGENTS
+            body.append(strands.tangents_or_computed().astype("<f4").tobytes())
+        if indices:
+            bits |= BIT_INDICES
+            body.append(strands.segment_indices().astype("<u4").tobytes())
+        bits |= BIT_BBOX
+        lo, hi = strands.bbox()
+        info_field = info_bytes.ljust(EXTENDED_INFO_SIZE, b"\0") + np.concatenate([lo, hi]).astype("<f4").tobytes()
+    else:
+        info_field = info_bytes.ljust(INFO_SIZE, b"\0")
+    header = HEADER.pack(MAGIC, strands.strand_count, strands.point_count, bits, default_segments,
+                         default_thickness, default_transparency, *default_color) + info_field
+    assert len(header) == HEADER_SIZE
+    return b"".join([header] + body)
+
+
+def write(path: str, strands: StrandSet, **options) -> int:
+    """Write ``strands`` to ``path`` atomically; returns the bytes written."""
+    data = encode(strands, **options)
+    with atomic_open(path) as handle:
+        handle.write(data)
+    return len(data)
+
+
+class _Cursor:
+    def __init__(self, data: memoryview, path: str):
+        self.data, self.pos, self.path = data, HEADER_SIZE, path
+
+    def take(self, what: str, dtype: str, count: int, width: int = 1) -> np.ndarray:
+        nbytes = np.dtype(dtype).itemsize * count * width
+        if self.pos + nbytes > len(self.data):
+            raise HairError(f"file is truncated: {what} array needs {nbytes} bytes at offset "
+                            f"{self.pos}, only {len(self.data) - self.pos} left", self.path)
+        out = np.frombuffer(self.data, dtype=dtype, count=count * width, offset=self.pos)
+        self.pos += nbytes
+        return out.reshape(count, width) if width > 1 else out
+
+    @property
+    def left(self) -> int:
+        return len(self.data) - self.pos
+
+
+def decode(data: bytes, path: str = "<bytes>") -> HairFile:
+    """Parse .hair bytes. Errors say what is wrong and at which offset."""
+    if len(data) < HEADER_SIZE:
+        if data[:4] != MAGIC[: len(data[:4])]:
+            raise HairError("not a .hair file (wrong magic)", path)
+        raise HairError(f"file is truncated: {len(data)} bytes, the header alone is {HEADER_SIZE}", path)
+    magic, n_strands, n_points, bits, default_segs, d_thick, d_transp, *d_color = HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise HairError(f"not a .hair file (magic {magic!r}, expected {MAGIC!r})", path)
+    if not bits & BIT_POINTS:
+        raise HairError("file has no points array (bit 1 clear)", path)
+    cur = _Cursor(memoryview(data), path)
+    notes = []
+    if bits & BIT_SEGMENTS:
+        segs = cur.take("segments", "<u2", n_strands).astype(np.int64)
+    else:
+        segs = np.full(n_strands, default_segs, dtype=np.int64)
+    expected = int((segs + 1).sum())
+    if expected != n_points:
+        raise HairError(f"counts do not add up: segments give {expected} points, header says {n_points}", path)
+    points = cur.take("points", "<f4", n_points, 3)
+    arrays = {}
+    arrays["thickness"] = (cur.take("thickness", "<f4", n_points) if bits & BIT_THICKNESS
+                           else np.full(n_points, d_thick, np.float32))
+    arrays["transparency"] = (cur.take("transparency", "<f4", n_points) if bits & BIT_TRANSPARENCY
+                              else np.full(n_points, d_transp, np.float32))
+    arrays["color"] = (cur.take("color", "<f4", n_points, 3) if bits & BIT_COLOR
+                       else np.tile(np.asarray(d_color, np.float32), (n_points, 1)))
+    names = [ARRAY_NAMES[b] for b in ARRAY_NAMES if bits & b and b != BIT_BBOX]
+    n_segments = n_points - n_strands
+    if bits & BIT_TANGENTS:
+        index_bytes = 8 * n_segments if bits & BIT_INDICES else 0
+        per_point = (cur.left - index_bytes) / n_points if n_points else 12
+        if per_point == 12:
+            arrays["tangents"] = cur.take("tangents", "<f4", n_points, 3)
+            notes.append("bit 5 read as vkhr tangents (12 bytes per point)")
+        elif per_point == 8:
+            arrays["uv"] = cur.take("uv", "<f4", n_points, 2)
+            names[names.index("tangents")] = "uv"
+            notes.append("bit 5 read as LuxCore per-point UVs (8 bytes per point)")
+        else:
+            raise HairError(f"bit 5 is set but the {cur.left} bytes after the colour array fit neither "
+                            f"tangents (12 per point) nor UVs (8 per point)", path)
+    indices = None
+    if bits & BIT_INDICES:
+        indices = cur.take("indices", "<u4", n_segments, 2)
+        if len(indices) and indices.max() >= n_points:
+            raise HairError(f"segment index {int(indices.max())} is past the last point ({n_points - 1})", path)
+    bbox = None
+    if bits & BIT_BBOX:
+        box = np.frombuffer(data, "<f4", count=6, offset=40 + EXTENDED_INFO_SIZE)
+        bbox = (box[:3].copy(), box[3:].copy())
+        names.append("bbox")
+        info_raw = data[40:40 + EXTENDED_INFO_SIZE]
+    else:
+        info_raw = data[40:40 + INFO_SIZE]
+    if cur.left:
+        notes.append(f"{cur.left} trailing bytes ignored")
+    strands = StrandSet.from_counts(points, segs + 1, name=os.path.splitext(os.path.basename(path))[0],
+                                    **{k: v for k, v in arrays.items()})
+    try:
+        strands.validate()
+    except HairError as exc:
+        raise HairError(exc.message, path) from None
+    return HairFile(strands=strands, bits=bits, arrays=names,
+                    info=info_raw.split(b"\0", 1)[0].decode("utf-8", "replace"),
+                    bbox=bbox, indices=None if indices is None else indices.copy(), notes=notes)
+
+
+def read(path: str) -> HairFile:
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read()
+    except OSError as exc:
+        raise HairError(f"cannot read ({exc.strerror})", path) from exc
+    return decode(data, path)
