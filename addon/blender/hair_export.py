@@ -1,0 +1,96 @@
+"""Scene hair → .hair file and .hair/.tfx file → Curves objects: the work
+behind the File menu operators and the CLI verbs, shared by both."""
+from __future__ import annotations
+
+import os
+
+import bpy
+import numpy as np
+
+from ...exporters import hair_format, tressfx
+from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
+from ..strands import HairError, concatenate
+from .hair_io import add_curves_object, hair_objects, object_to_strands
+
+UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
+
+
+def collect_strands(objects, evaluated: bool = True, progress=None):
+    """One world-space StrandSet from several hair objects."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    sets = []
+    for i, obj in enumerate(objects):
+        sets.append(object_to_strands(obj, depsgraph, evaluated))
+        if progress:
+            progress(i + 1)
+    if not sets:
+        raise HairError("no hair objects to export")
+    return sets[0] if len(sets) == 1 else concatenate(sets, name="hair")
+
+
+def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", extended: bool = True,
+                tangents: bool = False, window_manager=None) -> dict:
+    """Write the objects' hair to ``path``; returns counts for the report."""
+    if up not in UP_AXES:
+        raise HairError(f"up axis must be Z or Y, not {up!r}")
+    objects = list(objects)
+    wm = window_manager
+    if wm:
+        wm.progress_begin(0, len(objects) + 1)
+    try:
+        strands = collect_strands(objects, evaluated, wm.progress_update if wm else None)
+        if UP_AXES[up] is not None:
+            strands = strands.transformed(UP_AXES[up])
+        size = hair_format.write(path, strands, extended=extended, tangents=tangents,
+                                 info=f"Hair Preview, {up} up")
+    finally:
+        if wm:
+            wm.progress_end()
+    return {"strands": strands.strand_count, "points": strands.point_count, "bytes": size}
+
+
+def export_scene_file(blend: str, out: str, object_name: str = "", extended: bool = True, up: str = "Z") -> dict:
+    open_blend(blend)
+    scene = bpy.context.scene
+    if object_name:
+        obj = scene.objects.get(object_name)
+        if obj is None:
+            raise HairError(f"no object named {object_name!r} in the scene", blend)
+        objects = [obj]
+    else:
+        objects = hair_objects(scene)
+        if not objects:
+            raise HairError("the scene holds no hair objects", blend)
+    return export_hair(out, objects, up=up, extended=extended)
+
+
+def open_blend(path: str) -> None:
+    if not os.path.isfile(path):
+        raise HairError("no such file", path)
+    if bpy.data.filepath and os.path.samefile(bpy.data.filepath, path):
+        return
+    try:
+        bpy.ops.wm.open_mainfile(filepath=path)
+    except RuntimeError as exc:
+        raise HairError(f"cannot open as a .blend file ({str(exc).strip().splitlines()[-1]})", path) from None
+
+
+def import_hair_file(path: str, scale: float = 1.0, up: str = "Z", collection=None) -> list:
+    """A .hair, .tfx or .tfxproj file as new Curves objects (one per group).
+
+    TressFX assets are Y-up; .hair files follow ``up``.
+    """
+    lower = path.lower()
+    if lower.endswith((".tfx", ".tfxproj")):
+        sets, matrix = tressfx.read_any(path), Y_UP_TO_Z_UP
+    else:
+        sets = [hair_format.read(path).strands]
+        matrix = Y_UP_TO_Z_UP if up == "Y" else np.eye(4)
+    matrix = scaled(matrix, scale)
+    objects = []
+    for strands in sets:
+        world = strands.transformed(matrix)
+        if world.thickness is not None:
+            world.thickness = world.thickness * np.float32(scale)
+        objects.append(add_curves_object(world, strands.name or "Hair", collection))
+    return objects

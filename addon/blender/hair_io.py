@@ -1,0 +1,180 @@
+"""Blender hair ⇄ StrandSet, moved with foreach_get/foreach_set and numpy.
+
+Curves objects are read through the evaluated depsgraph (geometry nodes and
+animation applied) and transformed to world space. ``radius`` becomes
+thickness = 2 × radius (the .hair convention is a diameter); an ``opacity``
+attribute becomes transparency = 1 − opacity. Legacy particle hair is turned
+into a temporary Curves object by Blender's own converter (children
+included), read the same way, and removed.
+"""
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from ..strands import HairError, StrandSet
+
+COLOR_TYPES = ("FLOAT_COLOR", "BYTE_COLOR")
+DEFAULT_RADIUS = 0.01  # what Blender assumes for hair curves without a radius attribute
+
+
+def _attribute_values(curves, attr, width: int) -> np.ndarray:
+    """An attribute's values on the point domain as (P, width) float32."""
+    count = len(attr.data)
+    field = {"FLOAT_COLOR": "color", "BYTE_COLOR": "color", "FLOAT_VECTOR": "vector",
+             "FLOAT": "value"}.get(attr.data_type)
+    if field is None:
+        raise HairError(f"attribute {attr.name!r} is {attr.data_type}; expected a float or colour attribute")
+    per = {"color": 4, "vector": 3, "value": 1}[field]
+    values = np.empty(count * per, dtype=np.float32)
+    attr.data.foreach_get(field, values)
+    values = values.reshape(count, per)[:, :width]
+    if attr.domain == "CURVE":
+        sizes = np.diff(_offsets(curves))
+        values = np.repeat(values, sizes, axis=0)
+    elif attr.domain != "POINT":
+        raise HairError(f"attribute {attr.name!r} is on the {attr.domain} domain; use POINT or CURVE")
+    return values
+
+
+def _offsets(curves) -> np.ndarray:
+    offsets = np.empty(len(curves.curves) + 1, dtype=np.int32)
+    curves.curve_offset_data.foreach_get("value", offsets)
+    return offsets
+
+
+def color_attribute(curves, name: str = ""):
+    """The named colour attribute, else the first colour attribute, else None."""
+    attrs = curves.attributes
+    if name:
+        if name not in attrs:
+            raise HairError(f"colour attribute {name!r} not found on {curves.name!r}")
+        return attrs[name]
+    for attr in attrs:
+        if attr.data_type in COLOR_TYPES and not attr.name.startswith("."):
+            return attr
+    return None
+
+
+def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "") -> StrandSet:
+    """A Curves datablock (already evaluated) to a StrandSet in world space."""
+    n_points = len(curves.points)
+    positions = np.empty(n_points * 3, dtype=np.float32)
+    curves.attributes["position"].data.foreach_get("vector", positions)
+    arrays = {}
+    radius = curves.attributes.get("radius")
+    arrays["thickness"] = (2.0 * _attribute_values(curves, radius, 1)[:, 0] if radius is not None
+                           else np.full(n_points, 2.0 * DEFAULT_RADIUS, np.float32))
+    colour = color_attribute(curves, color_name)
+    if colour is not None:
+        arrays["color"] = _attribute_values(curves, colour, 3)
+    opacity = curves.attributes.get("opacity")
+    if opacity is not None:
+        arrays["transparency"] = 1.0 - _attribute_values(curves, opacity, 1)[:, 0]
+    strands = StrandSet(points=positions.reshape(-1, 3), offsets=_offsets(curves),
+                        name=name or curves.name, **arrays)
+    if matrix is not None:
+        m = np.array(matrix, dtype=np.float64)
+        scale = float(np.cbrt(abs(np.linalg.det(m[:3, :3])))) if m.any() else 1.0
+        strands = strands.transformed(m)
+        strands.thickness = strands.thickness * np.float32(scale)
+    return strands
+
+
+def object_color_name(obj) -> str:
+    settings = getattr(obj, "hair_preview", None)
+    return getattr(settings, "color_attribute", "") if settings is not None else ""
+
+
+def object_to_strands(obj, depsgraph=None, evaluated: bool = True) -> StrandSet:
+    """A Curves object, or a mesh with hair particle systems, to a world-space StrandSet."""
+    depsgraph = depsgraph or bpy.context.evaluated_depsgraph_get()
+    if obj.type == "CURVES":
+        source = obj.evaluated_get(depsgraph) if evaluated else obj
+        try:
+            return curves_to_strands(source.data, source.matrix_world, object_color_name(obj), obj.name).validate()
+        except HairError as exc:
+            raise HairError(f"object {obj.name!r}: {exc.message}") from None
+    if hair_particle_systems(obj):
+        return particle_hair_to_strands(obj, depsgraph)
+    raise HairError(f"object {obj.name!r} ({obj.type}) holds no hair curves or hair particles")
+
+
+def hair_particle_systems(obj) -> list:
+    return [m for m in getattr(obj, "modifiers", ())
+            if m.type == "PARTICLE_SYSTEM" and m.particle_system.settings.type == "HAIR"]
+
+
+def particle_hair_to_strands(obj, depsgraph) -> StrandSet:
+    """Every hair particle system of ``obj`` (evaluated, children included)."""
+    from ..strands import concatenate
+    sets = []
+    view_layer = bpy.context.view_layer
+    for index, modifier in enumerate(hair_particle_systems(obj)):
+        obj.particle_systems.active_index = list(obj.particle_systems).index(modifier.particle_system)
+        before = set(bpy.data.objects)
+        with bpy.context.temp_override(object=obj, active_object=obj, selected_objects=[obj],
+                                       selected_editable_objects=[obj], view_layer=view_layer):
+            bpy.ops.curves.convert_from_particle_system()
+        created = [o for o in bpy.data.objects if o not in before]
+        try:
+            for tmp in created:
+                settings = modifier.particle_system.settings
+                strands = curves_to_strands(tmp.data, tmp.matrix_world, name=f"{obj.name}/{modifier.name}")
+                strands.thickness = _particle_thickness(strands, settings)
+                sets.append(strands)
+        finally:
+            for tmp in created:
+                data = tmp.data
+                bpy.data.objects.remove(tmp)
+                if data is not None and data.users == 0:
+                    bpy.data.hair_curves.remove(data)
+    if not sets:
+        raise HairError(f"object {obj.name!r}: its hair particle systems produced no strands")
+    return concatenate(sets, name=obj.name).validate()
+
+
+def _particle_thickness(strands: StrandSet, settings) -> np.ndarray:
+    """Particle hair has no radius attribute: interpolate root→tip radius."""
+    counts = strands.points_per_strand
+    local = np.arange(strands.point_count) - np.repeat(strands.offsets[:-1], counts)
+    t = local / np.maximum(np.repeat(counts - 1, counts), 1)
+    scale = settings.radius_scale
+    radius = scale * (settings.root_radius + (settings.tip_radius - settings.root_radius) * t)
+    return (2.0 * radius).astype(np.float32)
+
+
+def strands_to_curves(strands: StrandSet, name: str, color_name: str = "Color"):
+    """A new Curves datablock holding ``strands`` (positions as given)."""
+    strands.validate()
+    curves = bpy.data.hair_curves.new(name)
+    if not hasattr(curves, "add_curves"):
+        raise HairError("this Blender has no Curves.add_curves (needs Blender 4.1+)")
+    curves.add_curves(strands.points_per_strand.astype(np.int32).tolist())
+    curves.attributes["position"].data.foreach_set("vector", strands.points.ravel())
+    if strands.thickness is not None:
+        radius = curves.attributes.get("radius") or curves.attributes.new("radius", "FLOAT", "POINT")
+        radius.data.foreach_set("value", (0.5 * strands.thickness).astype(np.float32))
+    if strands.color is not None:
+        colour = curves.attributes.new(color_name, "FLOAT_COLOR", "POINT")
+        rgba = np.concatenate([strands.color, np.ones((strands.point_count, 1), np.float32)], axis=1)
+        colour.data.foreach_set("color", rgba.ravel())
+    if strands.transparency is not None and bool(np.any(strands.transparency != 0.0)):
+        opacity = curves.attributes.new("opacity", "FLOAT", "POINT")
+        opacity.data.foreach_set("value", (1.0 - strands.transparency).astype(np.float32))
+    return curves
+
+
+def add_curves_object(strands: StrandSet, name: str, collection=None):
+    obj = bpy.data.objects.new(name, strands_to_curves(strands, name))
+    (collection or bpy.context.scene.collection).objects.link(obj)
+    return obj
+
+
+def hair_objects(scene, selected_only: bool = False, view_layer=None) -> list:
+    """Objects that carry hair: Curves objects and meshes with hair particles."""
+    objs = [o for o in scene.objects if o.type == "CURVES" or hair_particle_systems(o)]
+    if selected_only:
+        layer = view_layer or bpy.context.view_layer
+        objs = [o for o in objs if o.select_get(view_layer=layer)]
+    return [o for o in objs if not o.hide_render]

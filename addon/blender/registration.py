@@ -1,0 +1,29 @@
+"""register()/unregister() for the whole add-on, in dependency order."""
+import bpy
+
+from . import operators, properties
+
+_modules = (properties, operators)
+_cli_handle = None
+
+
+def _cli(argv):
+    from ..cli import main
+    return main(list(argv))
+
+
+def register():
+    global _cli_handle
+    for module in _modules:
+        module.register()
+    if hasattr(bpy.utils, "register_cli_command"):
+        _cli_handle = bpy.utils.register_cli_command("hair_preview", _cli)
+
+
+def unregister():
+    global _cli_handle
+    if _cli_handle is not None:
+        bpy.utils.unregister_cli_command(_cli_handle)
+        _cli_handle = None
+    for module in reversed(_modules):
+        module.unregister()

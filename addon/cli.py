@@ -1,0 +1,134 @@
+"""Command-line verbs, the same from ``python -m hair_preview`` and from
+``blender -b file.blend -c hair_preview``.
+
+Bad input exits with status 2 and one line on stderr:
+``error: <path>: <what is wrong>``. No output file is written on error.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from ..exporters import hair_format, tressfx
+from .strands import HairError, concatenate
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise HairError(f"{self.prog}: {message}")
+
+
+def _exists(path: str) -> str:
+    if not os.path.exists(path):
+        raise HairError("no such file", path)
+    return path
+
+
+def detect_format(path: str) -> str:
+    _exists(path)
+    if path.lower().endswith(".tfxproj"):
+        return "tfxproj"
+    with open(path, "rb") as handle:
+        head = handle.read(4)
+    if head == hair_format.MAGIC:
+        return "hair"
+    if len(head) == 4 and np.frombuffer(head, "<f4")[0] in (3.0, 4.0):
+        return "tfx"
+    if head.startswith(b"BLEN") or head[:2] in (b"\x1f\x8b", b"\x28\xb5"):
+        return "blend"
+    raise HairError("unknown file type (not .hair, .tfx, .tfxproj or .blend)", path)
+
+
+def load_strands(path: str, follow: int | None = None, seed: int = 0):
+    """Any hair file as one StrandSet, plus its info dict for ``info``."""
+    kind = detect_format(path)
+    if kind == "hair":
+        hf = hair_format.read(path)
+        return hf.strands, {"format": hf.format, "arrays": hf.arrays, "notes": hf.notes}
+    if kind == "tfx":
+        asset = tressfx.read_tfx(path)
+        return asset.strands, {"format": f"tfx{asset.version}", "arrays": asset.arrays}
+    if kind == "tfxproj":
+        sets = tressfx.read_tfxproj(path, follow, seed)
+        return concatenate(sets, name=os.path.basename(path)), {
+            "format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}
+    raise HairError("a .blend file is not a hair file here; use export or render", path)
+
+
+def cmd_info(args) -> int:
+    strands, info = load_strands(args.file)
+    lo, hi = strands.bbox()
+    out = {"format": info["format"], "strands": strands.strand_count, "points": strands.point_count,
+           "segments": strands.segment_count, "arrays": info["arrays"],
+           "bbox_min": [float(x) for x in lo], "bbox_max": [float(x) for x in hi]}
+    for key in ("groups", "notes"):
+        if info.get(key):
+            out[key] = info[key]
+    print(json.dumps(out))
+    return 0
+
+
+def cmd_convert(args) -> int:
+    kind = detect_format(args.input)
+    if kind == "blend":
+        raise HairError("convert reads .tfx, .tfxproj or .hair; for a .blend use export", args.input)
+    strands, _ = load_strands(args.input, args.follow, args.seed)
+    hair_format.write(args.output, strands, extended=not args.plain)
+    return 0
+
+
+def cmd_demo_scene(args) -> int:
+    from .blender import cli_verbs
+    return cli_verbs.demo_scene(args)
+
+
+def cmd_export(args) -> int:
+    from .blender import cli_verbs
+    return cli_verbs.export(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hair_preview", description="Hair Preview command-line verbs")
+    sub = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
+    p = sub.add_parser("info", help="print a hair file's header as JSON")
+    p.add_argument("file")
+    p.set_defaults(run=cmd_info)
+    p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair")
+    p.add_argument("input")
+    p.add_argument("output")
+    p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--plain", action="store_true", help="classic Cem Yuksel (bits 0-4 only)")
+    p.set_defaults(run=cmd_convert)
+    p = sub.add_parser("demo-scene", help="build the procedural demo groom into a .blend")
+    p.add_argument("output")
+    p.add_argument("--strands", type=int, default=20000)
+    p.add_argument("--points", type=int, default=16)
+    p.add_argument("--style", choices=("straight", "wavy", "curly"), default="wavy")
+    p.add_argument("--seed", type=int, default=1)
+    p.set_defaults(run=cmd_demo_scene)
+    p = sub.add_parser("export", help="export a .blend's hair to .hair")
+    p.add_argument("scene")
+    p.add_argument("output")
+    p.add_argument("--object", default="")
+    p.add_argument("--plain", action="store_true")
+    p.add_argument("--up", choices=("Z", "Y"), default="Z")
+    p.set_defaults(run=cmd_export)
+    return parser
+
+
+def main(argv: list[str]) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        if getattr(args, "follow", None) is not None and args.follow < 0:
+            raise HairError("--follow must be 0 or more")
+        return args.run(args)
+    except HairError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)

@@ -1,0 +1,28 @@
+"""Test helpers shared by several test files: small hair, the CLI runner."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from hair_preview.addon.strands import StrandSet
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DATA = os.path.join(os.path.dirname(REPO), "shared", "data", "tressfx")
+
+
+def random_strands(n_strands=50, seed=0, min_points=2, max_points=12, attributes=True) -> StrandSet:
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(min_points, max_points + 1, n_strands)
+    n = int(counts.sum())
+    arrays = {}
+    if attributes:
+        arrays = dict(thickness=rng.uniform(1e-4, 1e-3, n), transparency=rng.uniform(0, 0.5, n),
+                      color=rng.uniform(0, 1, (n, 3)))
+    return StrandSet.from_counts(rng.normal(size=(n, 3)), counts, **arrays)
+
+
+def run_cli(*args, timeout=300):
+    """Run ``python -m hair_preview`` in a fresh process."""
+    return subprocess.run([sys.executable, "-m", "hair_preview", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=REPO)
