@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 LINK := $(VENV)/links/hair_preview
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test bench venv clean wheels
 
 venv: $(STAMP)
 
@@ -34,3 +34,11 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) out
+
+# The wheels blender_manifest.toml bundles (Blender's Python is 3.11).
+WHEEL_PLATFORMS := manylinux2014_x86_64 win_amd64 macosx_11_0_arm64
+wheels: $(STAMP)
+	mkdir -p wheels
+	for plat in $(WHEEL_PLATFORMS); do \
+	  $(PY) -m pip download --quiet --only-binary :all: --no-deps --platform $$plat \
+	    --python-version 3.11 -d wheels moderngl==5.13.0 glcontext==3.1.0; done

@@ -1,6 +1,7 @@
 """Atomic file writes: a temporary file in the target's folder, renamed over
 the target only once fully written, so a failure never leaves a partial file
-and never touches an existing one."""
+and never touches an existing one. (No fsync: the guarantee is against
+failed writes and killed processes, as with Blender's own file saving.)"""
 from __future__ import annotations
 
 import contextlib
@@ -23,8 +24,6 @@ def atomic_open(path: str):
     try:
         with os.fdopen(fd, "wb") as handle:
             yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..addon.strands import HairError, StrandSet
+from ..addon.strands import HairError, StrandSet, column_max, column_min
 from .atomic_write import atomic_open
 
 MAGIC = b"HAIR"
@@ -53,13 +53,26 @@ class HairFile:
 
 
 def _uniform(values: np.ndarray | None) -> bool:
-    return values is None or len(values) == 0 or bool((values == values[0]).all())
+    """One value for every point (min == max per column: no temporaries)."""
+    if values is None or len(values) == 0:
+        return True
+    if values.ndim == 1:
+        return bool(values.min() == values.max())
+    return bool((column_min(values) == column_max(values)).all())
 
 
-def encode(strands: StrandSet, extended: bool = True, tangents: bool = False,
-           indices: bool = False, info: str = "Hair Preview") -> bytes:
-    """The bytes of a .hair file. Arrays with one value for every point are
-    left out and carried by the header default instead."""
+def _f32(values: np.ndarray) -> memoryview:
+    return memoryview(np.ascontiguousarray(values, dtype="<f4")).cast("B")
+
+
+def layout(strands: StrandSet, extended: bool = True, tangents: bool = False,
+           indices: bool = False, info: str = "Hair Preview") -> list:
+    """The header and the arrays of a .hair file, as buffers in file order.
+
+    Arrays with one value for every point are left out and carried by the
+    header default instead; so is the segments array when every strand has
+    the same segment count.
+    """
     strands.validate()
     segs = strands.segments_per_strand
     if len(segs) and segs.max() > MAX_SEGMENTS:
@@ -69,56 +82,55 @@ def encode(strands: StrandSet, extended: bool = True, tangents: bool = False,
         raise HairError("tangents and indices need the extended format")
     bits = BIT_POINTS
     default_segments = int(segs[0]) if len(segs) else 0
+    body = []
     if not _uniform(segs):
         bits |= BIT_SEGMENTS
-    default_thickness, default_transparency, default_color = 1.0, 0.0, (1.0, 1.0, 1.0)
-    body = []
-    if bits & BIT_SEGMENTS:
-        body.append(segs.astype("<u2").tobytes())
-    body.append(strands.points.astype("<f4").tobytes())
-    if strands.thickness is not None:
-        if _uniform(strands.thickness):
-            default_thickness = float(strands.thickness[0]) if strands.point_count else 1.0
+        body.append(memoryview(segs.astype("<u2")).cast("B"))
+    body.append(_f32(strands.points))
+    defaults = {"thickness": 1.0, "transparency": 0.0, "color": (1.0, 1.0, 1.0)}
+    for bit, key in ((BIT_THICKNESS, "thickness"), (BIT_TRANSPARENCY, "transparency"), (BIT_COLOR, "color")):
+        values = getattr(strands, key)
+        if values is None:
+            continue
+        if _uniform(values):
+            if strands.point_count:
+                defaults[key] = values[0].tolist()
         else:
-            bits |= BIT_THICKNESS
-            body.append(strands.thickness.astype("<f4").tobytes())
-    if strands.transparency is not None:
-        if _uniform(strands.transparency):
-            default_transparency = float(strands.transparency[0]) if strands.point_count else 0.0
-        else:
-            bits |= BIT_TRANSPARENCY
-            body.append(strands.transparency.astype("<f4").tobytes())
-    if strands.color is not None:
-        if strands.point_count and bool((strands.color == strands.color[0]).all()):
-            default_color = tuple(float(c) for c in strands.color[0])
-        else:
-            bits |= BIT_COLOR
-            body.append(strands.color.astype("<f4").tobytes())
+            bits |= bit
+            body.append(_f32(values))
     info_bytes = info.encode("utf-8")[: (EXTENDED_INFO_SIZE if extended else INFO_SIZE) - 1]
     if extended:
         if tangents:
             bits |= BIT_TANGENTS
-            body.append(strands.tangents_or_computed().astype("<f4").tobytes())
+            body.append(_f32(strands.tangents_or_computed()))
         if indices:
             bits |= BIT_INDICES
-            body.append(strands.segment_indices().astype("<u4").tobytes())
+            body.append(memoryview(strands.segment_indices().astype("<u4")).cast("B"))
         bits |= BIT_BBOX
         lo, hi = strands.bbox()
         info_field = info_bytes.ljust(EXTENDED_INFO_SIZE, b"\0") + np.concatenate([lo, hi]).astype("<f4").tobytes()
     else:
         info_field = info_bytes.ljust(INFO_SIZE, b"\0")
     header = HEADER.pack(MAGIC, strands.strand_count, strands.point_count, bits, default_segments,
-                         default_thickness, default_transparency, *default_color) + info_field
-    assert len(header) == HEADER_SIZE
-    return b"".join([header] + body)
+                         defaults["thickness"], defaults["transparency"], *defaults["color"]) + info_field
+    return [header] + body
+
+
+def encode(strands: StrandSet, **options) -> bytes:
+    """The bytes of a .hair file (see ``layout`` for the options)."""
+    return b"".join(bytes(part) for part in layout(strands, **options))
 
 
 def write(path: str, strands: StrandSet, **options) -> int:
-    """Write ``strands`` to ``path`` atomically; returns the bytes written."""
-    data = encode(strands, **options)
+    """Write ``strands`` to ``path`` atomically; returns the bytes written.
+
+    Buffers go straight from the arrays to the file: no joined copy.
+    """
+    parts = layout(strands, **options)
     with atomic_open(path) as handle:
-        handle.write(data)
-    return len(data)
+        for part in parts:
+            handle.write(part)
+    return sum(len(part) for part in parts)
 
 
 class _Cursor:

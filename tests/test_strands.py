@@ -68,3 +68,10 @@ def test_transform_moves_points_and_turns_tangents():
     out = s.transformed(m)
     assert np.allclose(out.points, s.points @ m[:3, :3].T + [1, 2, 3], atol=1e-6)
     assert np.allclose(out.tangents, s.tangents @ m[:3, :3].T, atol=1e-6)
+
+
+@pytest.mark.parametrize("n", [1, 511, 512, 513, 5000])
+def test_column_reductions_match_numpy(n):
+    from hair_preview.addon.strands import column_max, column_min
+    a = np.random.default_rng(n).normal(size=(n, 3)).astype(np.float32)
+    assert np.array_equal(column_min(a), a.min(axis=0)) and np.array_equal(column_max(a), a.max(axis=0))
