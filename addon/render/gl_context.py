@@ -1,0 +1,162 @@
+"""GL contexts for the renderer and the capability tier, decided once per context.
+
+Tiers:
+  "4.3"  GL 4.3+: SSBO vertex pulling, image atomics, per-pixel linked lists, compute.
+  "3.3"  GL 3.3-4.2: vertex pulling from data textures; no linked lists, no compute
+         (transparency and coverage AA fall back to the opaque strand pass).
+A lower tier can be forced per frame (Settings.force_tier) so the fallback is testable on
+any machine; a higher tier than the context has is never used.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Optional
+
+import moderngl
+
+from . import shader_source
+
+
+@dataclass(frozen=True)
+class Tier:
+    name: str              # "4.3" or "3.3"
+    glsl_version: int      # 430 / 330
+    linked_lists: bool
+    compute: bool
+    storage_buffers: bool
+
+    @property
+    def code(self) -> int:  # 43 / 33, the HP_TIER define
+        return self.glsl_version // 10
+
+    def missing(self) -> list[str]:
+        """What this tier turns off (for the UI)."""
+        if self.linked_lists:
+            return []
+        return ["per-pixel linked lists (transparency, coverage AA)", "compute passes",
+                "SSBO vertex pulling (data textures instead)"]
+
+
+TIER_43 = Tier("4.3", 430, True, True, True)
+TIER_33 = Tier("3.3", 330, False, False, False)
+TIERS = {"4.3": TIER_43, "3.3": TIER_33}
+
+
+def tier_for_version(version_code: int) -> Tier:
+    if version_code >= 430:
+        return TIER_43
+    if version_code >= 330:
+        return TIER_33
+    raise RuntimeError(f"OpenGL {version_code // 100}.{version_code // 10 % 10} is below 3.3; "
+                       "the hair renderer needs at least 3.3 core")
+
+
+def parse_tier(value) -> Optional[Tier]:
+    """'4.3' / '3.3' / 4.3 / 33 / 430 / Tier / None -> Tier or None."""
+    if value is None or isinstance(value, Tier):
+        return value
+    text = str(value).strip()
+    aliases = {"4.3": "4.3", "43": "4.3", "430": "4.3", "3.3": "3.3", "33": "3.3", "330": "3.3"}
+    if text not in aliases:
+        raise ValueError(f"unknown tier {value!r}; use '4.3' or '3.3'")
+    return TIERS[aliases[text]]
+
+
+class GpuContext:
+    """One moderngl context, its tier, and the programs compiled for it.
+
+    Build with :func:`create_headless_context` or :func:`attach_current_context`.
+    Resources the frame graph caches (strand buffers, targets, pass objects) live in
+    ``self.cache`` so they die with the context.
+    """
+
+    def __init__(self, ctx: moderngl.Context, owned: bool):
+        self.ctx = ctx
+        self.owned = owned
+        self.tier = tier_for_version(ctx.version_code)
+        self.renderer = ctx.info.get("GL_RENDERER", "?")
+        self.max_storage_block_bytes = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", 1 << 27) or (1 << 27)) \
+            if self.tier.storage_buffers else 0
+        self.max_texture_size = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 8192) or 8192)
+        self._programs: dict = {}
+        self.cache: dict = {}
+
+    def effective_tier(self, forced=None) -> Tier:
+        """The tier a frame runs at: the context's, or a forced lower one."""
+        want = parse_tier(forced)
+        if want is None or want.glsl_version >= self.tier.glsl_version:
+            return self.tier
+        return want
+
+    def program(self, vertex: str, fragment: str, tier: Tier,
+                defines: Optional[Mapping[str, object]] = None) -> moderngl.Program:
+        """Compile (once) a program from gpu_shaders/ files for a tier."""
+        all_defines = {"HP_TIER": tier.code, "HP_DATA_TEXTURE_WIDTH": DATA_TEXTURE_WIDTH}
+        all_defines.update(defines or {})
+        key = (vertex, fragment, tier.name, tuple(sorted(all_defines.items())))
+        prog = self._programs.get(key)
+        if prog is None:
+            vs = shader_source.build(vertex, tier.glsl_version, all_defines)
+            fs = shader_source.build(fragment, tier.glsl_version, all_defines)
+            try:
+                prog = self.ctx.program(vertex_shader=vs, fragment_shader=fs)
+            except Exception as exc:  # moderngl raises plain Error with the driver log
+                files = {**shader_source.describe_source_numbers(vertex),
+                         **{f"fs {k}": v for k, v in shader_source.describe_source_numbers(fragment).items()}}
+                raise shader_source.ShaderSourceError(
+                    f"compiling {vertex} + {fragment} (tier {tier.name}) failed: {exc}\n"
+                    f"#line file numbers: {files}") from exc
+            self._programs[key] = prog
+        return prog
+
+    def release(self):
+        for prog in self._programs.values():
+            prog.release()
+        self._programs.clear()
+        for value in self.cache.values():
+            if hasattr(value, "release"):
+                value.release()
+        self.cache.clear()
+        if self.owned:
+            self.ctx.release()
+
+
+DATA_TEXTURE_WIDTH = 2048  # texels per row of the GL 3.3 strand data textures
+
+
+def create_headless_context(require: int = 430) -> GpuContext:
+    """Standalone EGL context (no window). Falls back to 3.3 core when 4.3 is not there."""
+    last = None
+    for version in sorted({require, 330}, reverse=True):
+        try:
+            return GpuContext(moderngl.create_standalone_context(backend="egl", require=version), True)
+        except Exception as exc:  # noqa: BLE001 - try the next version, report the last failure
+            last = exc
+    raise RuntimeError(f"no headless OpenGL 3.3+ context through EGL: {last}")
+
+
+def attach_current_context() -> GpuContext:
+    """Attach to the context current on this thread (e.g. Blender's, in a draw handler)."""
+    return GpuContext(moderngl.create_context(), False)
+
+
+def as_gpu_context(ctx) -> GpuContext:
+    """GpuContext from a GpuContext, a moderngl.Context (wrapped once), or None (shared headless)."""
+    global _DEFAULT
+    if isinstance(ctx, GpuContext):
+        return ctx
+    if ctx is None:
+        if _DEFAULT is None:
+            _DEFAULT = create_headless_context()
+        return _DEFAULT
+    if isinstance(ctx, moderngl.Context):
+        wrapped = _WRAPPED.get(id(ctx))
+        if wrapped is None or wrapped.ctx is not ctx:
+            wrapped = GpuContext(ctx, False)
+            _WRAPPED[id(ctx)] = wrapped
+        return wrapped
+    raise TypeError(f"expected a GpuContext or moderngl.Context, got {type(ctx).__name__}")
+
+
+_DEFAULT: Optional[GpuContext] = None
+_WRAPPED: dict = {}

@@ -1,0 +1,8 @@
+"""Render passes: each owns its programs and buffers and has one run(frame)."""
+from .base import FrameState, RenderPass
+from .fragment_lists import FragmentListBuildPass, FragmentListResolvePass
+from .light_depth import LightDepthPass, ShadowAtlas
+from .opaque_strands import OpaqueStrandPass
+
+__all__ = ["FrameState", "RenderPass", "LightDepthPass", "ShadowAtlas", "OpaqueStrandPass",
+           "FragmentListBuildPass", "FragmentListResolvePass"]

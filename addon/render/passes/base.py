@@ -1,0 +1,55 @@
+"""What every pass shares: the per-frame state it reads and small uniform helpers."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from ..gl_context import GpuContext, Tier
+
+
+def mat4_bytes(m) -> bytes:
+    """numpy row-major (column-vector convention) -> GLSL column-major mat4 bytes."""
+    return np.ascontiguousarray(np.asarray(m, dtype=np.float64).reshape(4, 4).T, dtype=np.float32).tobytes()
+
+
+def set_uniforms(program, values: dict):
+    """Set uniforms the program actually has (the compiler drops unused ones)."""
+    for name, value in values.items():
+        if name not in program:
+            continue
+        member = program[name]
+        if isinstance(value, (bytes, bytearray)):
+            member.write(value)
+        else:
+            member.value = value
+
+
+@dataclass
+class FrameState:
+    """Everything a pass may read or leave for the next ones during one frame."""
+
+    gpu: GpuContext
+    tier: Tier
+    plan: "object"            # frame_graph.FramePlan
+    buffers: Optional[object]  # StrandBuffers
+    targets: "object"          # targets.FrameTargets
+    shadow: Optional[object] = None  # light_depth.ShadowAtlas once the depth maps ran
+    stats: dict = field(default_factory=dict)
+
+
+class RenderPass:
+    """A pass owns its programs and buffers and has one run(frame)."""
+
+    name = "pass"
+
+    def __init__(self, gpu: GpuContext, tier: Tier):
+        self.gpu = gpu
+        self.tier = tier
+
+    def run(self, frame: FrameState) -> None:
+        raise NotImplementedError
+
+    def release(self) -> None:
+        pass

@@ -1,0 +1,126 @@
+"""Per-pixel linked lists (GL 4.3 tier): build (append shaded strand fragments) and resolve
+(K nearest sorted, the rest blended in list order; premultiplied RGBA out)."""
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from ..settings import MAX_LIGHTS, NODE_BYTES
+from .base import FrameState, RenderPass, set_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program
+
+LIST_END = 0xFFFFFFFF
+NODE_BINDING, COUNTER_BINDING, HEAD_IMAGE_UNIT = 4, 5, 0
+
+
+class FragmentListStorage:
+    """Head-pointer image (r32ui), node pool SSBO and atomic counter, shared by build and
+    resolve. The pool holds min(budget // 16, GL max block size // 16) nodes."""
+
+    def __init__(self, gpu):
+        self.gpu = gpu
+        self.heads = self.nodes = None
+        self.counter = gpu.ctx.buffer(reserve=4)
+        self.capacity = 0
+        self._head_size = None
+        self._clear_bytes = b""
+
+    def prepare(self, width: int, height: int, budget_bytes: int) -> int:
+        ctx = self.gpu.ctx
+        capacity = int(budget_bytes) // NODE_BYTES
+        limit = max(self.gpu.max_storage_block_bytes // NODE_BYTES, 1)
+        capacity = min(capacity, limit, 2 ** 31)
+        if self.nodes is None or capacity != self.capacity:
+            if self.nodes is not None:
+                self.nodes.release()
+            self.nodes = ctx.buffer(reserve=max(capacity, 1) * NODE_BYTES)
+            self.capacity = capacity
+        if self._head_size != (width, height):
+            if self.heads is not None:
+                self.heads.release()
+            self.heads = ctx.texture((width, height), 1, dtype="u4")
+            self.heads.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._head_size = (width, height)
+            self._clear_bytes = np.full(width * height, LIST_END, np.uint32).tobytes()
+        self.heads.write(self._clear_bytes)
+        self.counter.write(np.zeros(1, np.uint32).tobytes())
+        return capacity
+
+    def bind(self, program):
+        self.heads.bind_to_image(HEAD_IMAGE_UNIT, read=True, write=True)
+        self.nodes.bind_to_storage_buffer(NODE_BINDING)
+        self.counter.bind_to_storage_buffer(COUNTER_BINDING)
+        set_uniforms(program, {"hp_node_capacity": self.capacity})
+
+    def fragments_offered(self) -> int:
+        return int(np.frombuffer(self.counter.read(), np.uint32)[0])
+
+    def release(self):
+        for res in (self.heads, self.nodes, self.counter):
+            if res is not None:
+                res.release()
+
+
+def _storage(gpu) -> FragmentListStorage:
+    store = gpu.cache.get("fragment_list_storage")
+    if store is None:
+        store = gpu.cache["fragment_list_storage"] = FragmentListStorage(gpu)
+    return store
+
+
+class FragmentListBuildPass(RenderPass):
+    name = "strand_fragment_lists"
+
+    def __init__(self, gpu, tier):
+        super().__init__(gpu, tier)
+        self.program = gpu.program(EXPANSION_VERTEX, "transparency/fragment_list_build.frag", tier,
+                                   {"HP_MAX_LIGHTS": MAX_LIGHTS})
+        self.vao = gpu.ctx.vertex_array(self.program, [])
+        self.storage = _storage(gpu)
+
+    def run(self, frame: FrameState) -> None:
+        ctx = self.gpu.ctx
+        plan = frame.plan
+        targets = frame.targets
+        capacity = self.storage.prepare(*targets.size, plan.settings.node_budget_bytes)
+        targets.fbo_no_depth.use()
+        targets.fbo_no_depth.viewport = (0, 0, *targets.size)
+        targets.fbo_no_depth.color_mask = ((False,) * 4, (False,) * 4)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        bind_strand_program(frame, self.program, aa=plan.settings.coverage_aa)
+        self.storage.bind(self.program)
+        self.vao.render(moderngl.TRIANGLES, vertices=6 * frame.buffers.segment_count)
+        ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+        targets.fbo_no_depth.color_mask = ((True,) * 4, (True,) * 4)
+        offered = self.storage.fragments_offered()
+        frame.stats["fragment_lists"] = {
+            "node_capacity": capacity, "budget_bytes": int(plan.settings.node_budget_bytes),
+            "fragments": offered, "stored": min(offered, capacity),
+            "dropped": max(offered - capacity, 0)}
+
+    def release(self):
+        self.vao.release()
+
+
+class FragmentListResolvePass(RenderPass):
+    name = "fragment_list_resolve"
+
+    def __init__(self, gpu, tier, sorted_fragments: int):
+        super().__init__(gpu, tier)
+        self.program = gpu.program("common/fullscreen.vert", "transparency/fragment_list_resolve.frag",
+                                   tier, {"HP_SORTED_FRAGMENTS": int(sorted_fragments)})
+        self.vao = gpu.ctx.vertex_array(self.program, [])
+        self.storage = _storage(gpu)
+
+    def run(self, frame: FrameState) -> None:
+        ctx = self.gpu.ctx
+        targets = frame.targets
+        targets.fbo_no_depth.use()
+        targets.fbo_no_depth.viewport = (0, 0, *targets.size)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        self.storage.bind(self.program)
+        set_uniforms(self.program, {"hp_background_depth": frame.plan.settings.background_depth})
+        self.vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def release(self):
+        self.vao.release()

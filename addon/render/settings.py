@@ -1,0 +1,85 @@
+"""Every knob of the close-up raster renderer (no bpy; the Blender panel maps onto these)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import numpy as np
+
+from .gl_context import parse_tier
+
+MAX_LIGHTS = 4           # lights shaded per frame (the rest are ignored and reported)
+MAX_SORTED_FRAGMENTS = 32
+NODE_BYTES = 16          # one fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
+
+
+@dataclass
+class Settings:
+    # --- shading: Kajiya-Kay with TressFX dual shifted highlights -------------------------
+    diffuse: float = 0.75                  # diffuse weight of sin(T, L)
+    primary_shift: float = 0.08            # primary highlight tangent shift toward the tip
+    primary_exponent: float = 120.0
+    primary_strength: float = 0.30         # primary highlight in the light's colour
+    secondary_shift: float = 0.10          # secondary highlight tangent shift toward the root
+    secondary_exponent: float = 24.0
+    secondary_strength: float = 0.40       # secondary highlight in the hair colour
+    ambient: tuple = (0.06, 0.06, 0.07)    # ambient light (times the hair colour)
+    default_color: tuple = (0.28, 0.17, 0.09)  # hair colour where the StrandSet has none
+    default_thickness: float = 2e-4        # strand diameter (m) where the StrandSet has none
+
+    # --- approximated deep shadow maps ---------------------------------------------------
+    shadows: bool = True
+    shadow_map_size: int = 1024            # texels per side, one tile per light
+    strand_spacing: float = 2e-3           # assumed distance between strands along a light ray (m)
+    shadow_opacity: float = 0.2            # opacity of one strand for the light
+    shadow_epsilon: float = 5e-4           # depth past the first strand that counts as behind it (m)
+    pcf_radius: int = 2                    # Gaussian PCF kernel (2r+1)^2
+    pcf_stride: float = 1.0                # texels between PCF taps
+
+    # --- transparency (per-pixel linked lists) and coverage AA ----------------------------
+    opaque: Optional[bool] = None          # None: opaque when every point's transparency ~ 0
+    opaque_threshold: float = 1e-3         # transparency below this counts as opaque
+    coverage_aa: bool = True
+    node_budget_bytes: int = 128 << 20     # fragment-list node pool (16 B per node)
+    sorted_fragments: int = 8              # K nearest fragments kept sorted per pixel
+    min_width_px: float = 1.0              # strands are drawn at least this wide
+    aa_pad_px: float = 1.0                 # quad extends this far past the edge for coverage AA
+
+    # --- frame graph ----------------------------------------------------------------------
+    force_tier: Optional[str] = None       # "3.3" runs the 3.3 path on a 4.3 context
+    ambient_occlusion: bool = False        # asked for AO (no AO pass exists yet)
+    background_depth: float = 1e10         # depth where no hair is (finite, like Blender's Z)
+    timing: bool = True                    # GPU timer queries per pass
+
+    def __post_init__(self):
+        for name in ("diffuse", "primary_shift", "primary_exponent", "primary_strength",
+                     "secondary_shift", "secondary_exponent", "secondary_strength",
+                     "default_thickness", "strand_spacing", "shadow_opacity", "shadow_epsilon",
+                     "pcf_stride", "min_width_px", "aa_pad_px", "background_depth", "opaque_threshold"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value):
+                raise ValueError(f"Settings.{name} must be finite, got {value}")
+            setattr(self, name, value)
+        for name in ("primary_exponent", "secondary_exponent", "default_thickness", "shadow_epsilon",
+                     "pcf_stride", "min_width_px", "aa_pad_px"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"Settings.{name} must be >= 0, got {getattr(self, name)}")
+        if self.strand_spacing <= 0.0:
+            raise ValueError("Settings.strand_spacing must be > 0")
+        self.shadow_opacity = min(max(self.shadow_opacity, 0.0), 1.0)
+        self.ambient = tuple(float(c) for c in np.asarray(self.ambient, dtype=np.float64).reshape(3))
+        self.default_color = tuple(float(c) for c in np.asarray(self.default_color, dtype=np.float64).reshape(3))
+        self.shadow_map_size = int(min(max(int(self.shadow_map_size), 16), 4096))
+        self.pcf_radius = int(min(max(int(self.pcf_radius), 0), 4))
+        self.sorted_fragments = int(self.sorted_fragments)
+        if not 1 <= self.sorted_fragments <= MAX_SORTED_FRAGMENTS:
+            raise ValueError(f"Settings.sorted_fragments must be 1..{MAX_SORTED_FRAGMENTS}")
+        self.node_budget_bytes = max(int(self.node_budget_bytes), 0)
+        parse_tier(self.force_tier)  # raises on a bad tier name
+
+    def replace(self, **changes) -> "Settings":
+        return replace(self, **changes)
+
+    @property
+    def node_capacity(self) -> int:
+        return self.node_budget_bytes // NODE_BYTES

@@ -1,0 +1,31 @@
+// Strand buffers read by vertex pulling (TressFX geometry expansion: no vertex/index buffers).
+// Per point: position.xyz + diameter, colour.rgb (linear) + transparency, tangent.xyz.
+// Per segment: index of its first point (its second point follows it).
+// GL 4.3 tier: SSBOs. GL 3.3 tier: the same arrays in 2-D float/int textures.
+#ifndef HP_COMMON_STRAND_LAYOUT_GLSL
+#define HP_COMMON_STRAND_LAYOUT_GLSL
+
+#if HP_TIER >= 43
+layout(std430, binding = 0) readonly buffer StrandPositions { vec4 strand_positions[]; };
+layout(std430, binding = 1) readonly buffer StrandColors { vec4 strand_colors[]; };
+layout(std430, binding = 2) readonly buffer StrandTangents { vec4 strand_tangents[]; };
+layout(std430, binding = 3) readonly buffer StrandSegments { uint strand_segment_starts[]; };
+
+vec4 point_position(int i) { return strand_positions[i]; }
+vec4 point_color(int i) { return strand_colors[i]; }
+vec3 point_tangent(int i) { return strand_tangents[i].xyz; }
+int segment_first_point(int s) { return int(strand_segment_starts[s]); }
+#else
+uniform sampler2D strand_position_tex;
+uniform sampler2D strand_color_tex;
+uniform sampler2D strand_tangent_tex;
+uniform isampler2D strand_segment_tex;
+
+ivec2 strand_texel(int i) { return ivec2(i % HP_DATA_TEXTURE_WIDTH, i / HP_DATA_TEXTURE_WIDTH); }
+vec4 point_position(int i) { return texelFetch(strand_position_tex, strand_texel(i), 0); }
+vec4 point_color(int i) { return texelFetch(strand_color_tex, strand_texel(i), 0); }
+vec3 point_tangent(int i) { return texelFetch(strand_tangent_tex, strand_texel(i), 0).xyz; }
+int segment_first_point(int s) { return texelFetch(strand_segment_tex, strand_texel(s), 0).r; }
+#endif
+
+#endif

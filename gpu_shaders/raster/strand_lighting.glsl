@@ -1,0 +1,65 @@
+// Shading of one strand fragment: TressFX Kajiya-Kay per light, ADSM shadows, ambient.
+#ifndef HP_RASTER_STRAND_LIGHTING_GLSL
+#define HP_RASTER_STRAND_LIGHTING_GLSL
+
+#include "common/math.glsl"
+#include "common/camera.glsl"
+#include "raster/kajiya_kay.glsl"
+#include "raster/coverage.glsl"
+#include "shadow/light_visibility.glsl"
+
+uniform int hp_light_count;
+uniform vec4 hp_light_position[HP_MAX_LIGHTS];   // xyz position (point/spot), w kind: 0 sun, 1 point, 2 spot
+uniform vec4 hp_light_direction[HP_MAX_LIGHTS];  // xyz from the light toward the scene, w cos(outer half angle)
+uniform vec4 hp_light_radiance[HP_MAX_LIGHTS];   // rgb colour * intensity, w cos(inner half angle)
+uniform vec3 hp_ambient;
+uniform float hp_kk_diffuse;
+uniform vec3 hp_kk_primary;    // shift, exponent, strength
+uniform vec3 hp_kk_secondary;  // shift, exponent, strength
+
+struct StrandShading {
+    vec3 color;      // linear, not premultiplied
+    float shadow;    // radiance-weighted shadow visibility over the lights (1 without lights)
+};
+
+StrandShading shade_strand(vec3 world, vec3 tangent, vec3 base_color, float cross_coord) {
+    KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse,
+        hp_kk_primary.x, max(hp_kk_primary.y, 0.0), hp_kk_primary.z,
+        hp_kk_secondary.x, max(hp_kk_secondary.y, 0.0), hp_kk_secondary.z);
+    vec3 T = safe_normalize(tangent, vec3(0.0, 0.0, 1.0));
+    vec3 E = view_vector(world);
+    // Cylinder normal at this point of the cross-section: toward the eye at the centre line.
+    vec3 n_eye = safe_normalize(E - dot(E, T) * T, any_perpendicular(T));
+    vec3 b = safe_normalize(cross(T, n_eye), any_perpendicular(T));
+    float u = clamp(cross_coord, -1.0, 1.0);
+    vec3 N = safe_normalize(n_eye * safe_sqrt(1.0 - u * u) + b * u, n_eye);
+
+    vec3 color = hp_ambient * base_color;
+    float shadow_sum = 0.0;
+    float weight_sum = 0.0;
+    for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
+        if (i >= hp_light_count) break;
+        int kind = int(hp_light_position[i].w + 0.5);
+        vec3 L = kind == 0 ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
+        L = safe_normalize(L, -hp_light_direction[i].xyz);
+        float cone = 1.0;
+        if (kind == 2) {
+            float c = dot(-L, safe_normalize(hp_light_direction[i].xyz, vec3(0.0, 0.0, -1.0)));
+            float outer = hp_light_direction[i].w;
+            float inner = max(hp_light_radiance[i].w, outer + 1e-4);
+            cone = smoothstep(outer, inner, c);
+        }
+        float vis = light_visibility(i, world);
+        vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone;
+        color += radiance * vis * tressfx_kajiya_kay(T, N, L, E, base_color, k);
+        float w = max(dot(radiance, vec3(0.2126, 0.7152, 0.0722)), 1e-6);
+        shadow_sum += w * vis;
+        weight_sum += w;
+    }
+    StrandShading s;
+    s.color = finite_color(color);
+    s.shadow = weight_sum > 0.0 ? saturate(finite_or(shadow_sum / weight_sum, 1.0)) : 1.0;
+    return s;
+}
+
+#endif

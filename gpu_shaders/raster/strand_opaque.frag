@@ -1,0 +1,23 @@
+// Opaque strands: depth-tested, shaded, no blending (hair fully opaque, coverage AA off).
+#include "raster/strand_lighting.glsl"
+#include "raster/coverage.glsl"
+
+uniform float hp_min_half_width_px;
+
+in vec3 v_world;
+in vec3 v_tangent;
+in vec4 v_color;
+in float v_depth;
+noperspective in float v_side;
+noperspective in float v_quad_half_px;
+noperspective in float v_true_half_px;
+
+layout(location = 0) out vec4 o_color;  // rgb, alpha (premultiplied; opaque: 1)
+layout(location = 1) out vec4 o_aux;    // camera depth, 1 - shadow, fragment count, hit
+
+void main() {
+    float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
+    StrandShading s = shade_strand(v_world, v_tangent, v_color.rgb, u);
+    o_color = vec4(s.color, 1.0);
+    o_aux = vec4(max(v_depth, 0.0), 1.0 - s.shadow, 1.0, 1.0);
+}

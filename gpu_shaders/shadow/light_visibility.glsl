@@ -1,0 +1,33 @@
+// Shadow visibility of a world point for each light, from its tile of the ADSM atlas.
+#ifndef HP_SHADOW_LIGHT_VISIBILITY_GLSL
+#define HP_SHADOW_LIGHT_VISIBILITY_GLSL
+
+#include "common/math.glsl"
+#include "shadow/adsm.glsl"
+
+uniform sampler2D hp_shadow_atlas;
+uniform mat4 hp_light_shadow_matrix[HP_MAX_LIGHTS];  // world -> light clip
+uniform mat4 hp_light_shadow_view[HP_MAX_LIGHTS];    // world -> light camera (linear depth)
+uniform vec4 hp_light_shadow_tile[HP_MAX_LIGHTS];    // atlas uv offset.xy, size.zw
+uniform int hp_light_shadowed[HP_MAX_LIGHTS];
+uniform float hp_shadow_tile_texels;
+uniform int hp_pcf_radius;
+uniform float hp_pcf_stride;
+uniform float hp_inv_strand_spacing;
+uniform float hp_shadow_opacity;
+uniform float hp_shadow_epsilon;
+
+float light_visibility(int i, vec3 world) {
+    if (hp_light_shadowed[i] == 0) return 1.0;
+    vec4 c = hp_light_shadow_matrix[i] * vec4(world, 1.0);
+    if (!(c.w > 1e-8)) return 1.0;
+    vec2 uv = c.xy / c.w * 0.5 + 0.5;
+    if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) return 1.0;
+    float depth = -(hp_light_shadow_view[i] * vec4(world, 1.0)).z;
+    float v = adsm_pcf(hp_shadow_atlas, hp_light_shadow_tile[i], hp_shadow_tile_texels, uv, depth,
+                       hp_pcf_radius, hp_pcf_stride, hp_inv_strand_spacing, hp_shadow_opacity,
+                       hp_shadow_epsilon);
+    return saturate(finite_or(v, 1.0));
+}
+
+#endif

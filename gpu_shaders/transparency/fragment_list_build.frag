@@ -1,0 +1,30 @@
+// Fragment-list build: shade every strand fragment with its coverage alpha and append it to
+// its pixel's list. Overflow drops the fragment: no write at or past the node capacity.
+#include "raster/strand_lighting.glsl"
+#include "raster/coverage.glsl"
+#include "transparency/fragment_list.glsl"
+
+uniform float hp_min_half_width_px;
+uniform int hp_coverage_aa;
+
+in vec3 v_world;
+in vec3 v_tangent;
+in vec4 v_color;
+in float v_depth;
+noperspective in float v_side;
+noperspective in float v_quad_half_px;
+noperspective in float v_true_half_px;
+
+void main() {
+    float coverage = hp_coverage_aa == 1
+        ? strand_coverage(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px) : 1.0;
+    float alpha = coverage * saturate(1.0 - v_color.a);
+    if (!(alpha >= 0.5 / 255.0)) discard;
+    float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
+    StrandShading s = shade_strand(v_world, v_tangent, v_color.rgb, u);
+    uint index = atomicAdd(hp_fragment_counter, 1u);
+    if (index < hp_node_capacity) {
+        uint next = imageAtomicExchange(hp_fragment_heads, ivec2(gl_FragCoord.xy), index);
+        hp_fragment_nodes[index] = pack_fragment(s.color, alpha, s.shadow, v_depth, next);
+    }
+}
