@@ -17,6 +17,9 @@ from ..exporters import hair_format, tressfx
 from .strands import HairError, concatenate
 
 
+DEFAULT_SIZE = (1280, 720)  # render size for hair files (a .blend brings its own)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise HairError(f"{self.prog}: {message}")
@@ -81,6 +84,30 @@ def cmd_convert(args) -> int:
     return 0
 
 
+def cmd_render(args) -> int:
+    for name in ("width", "height"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            raise HairError(f"--{name} must be positive (got {getattr(args, name)})")
+    kind = detect_format(args.input)
+    if kind == "blend":
+        from .blender import cli_verbs
+        return cli_verbs.render_blend(args)
+    if args.camera:
+        raise HairError("--camera needs a .blend input", args.input)
+    from . import render_job
+    from .render.settings import Settings
+    strands, _ = load_strands(args.input)
+    view = render_job.auto_view(strands, args.width or DEFAULT_SIZE[0], args.height or DEFAULT_SIZE[1],
+                                y_up=kind in ("tfx", "tfxproj"))
+    png_writer = None
+    if args.png:
+        from .blender.png_output import write_png
+        png_writer = write_png
+    render_job.render_to_files(strands, view, render_job.default_lights(view), Settings(), args.out,
+                               args.report, png_writer, args.png, args.lod)
+    return 0
+
+
 def cmd_demo_scene(args) -> int:
     from .blender import cli_verbs
     return cli_verbs.demo_scene(args)
@@ -104,6 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--plain", action="store_true", help="classic Cem Yuksel (bits 0-4 only)")
     p.set_defaults(run=cmd_convert)
+    p = sub.add_parser("render", help="render a .blend or a hair file to EXR (+ PNG, report)")
+    p.add_argument("input")
+    p.add_argument("--out", required=True, help="FRAME.exr")
+    p.add_argument("--png", default=None)
+    p.add_argument("--width", type=int, default=None)
+    p.add_argument("--height", type=int, default=None)
+    p.add_argument("--lod", choices=("raster",), default="raster")
+    p.add_argument("--report", default=None, help="REPORT.json")
+    p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    p.set_defaults(run=cmd_render)
     p = sub.add_parser("demo-scene", help="build the procedural demo groom into a .blend")
     p.add_argument("output")
     p.add_argument("--strands", type=int, default=20000)

@@ -43,3 +43,37 @@ def demo_scene(args) -> int:
 def export(args) -> int:
     hair_export.export_scene_file(args.scene, args.output, args.object, extended=not args.plain, up=args.up)
     return 0
+
+
+def render_blend(args) -> int:
+    """Render a .blend's hair from its camera with its lights."""
+    from .. import render_job
+    from ..render.settings import Settings
+    from ..strands import concatenate
+    from .hair_io import hair_objects, object_to_strands
+    from .png_output import write_png
+    from .scene_view import camera_view, scene_lights
+
+    hair_export.open_blend(args.input)
+    scene = bpy.context.scene
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    objects = hair_objects(scene)
+    if not objects:
+        raise HairError("the scene holds no hair objects", args.input)
+    sets = [object_to_strands(o, depsgraph) for o in objects]
+    strands = sets[0] if len(sets) == 1 else concatenate(sets, name="hair")
+    camera = scene.objects.get(args.camera) if args.camera else scene.camera
+    if args.camera and camera is None:
+        raise HairError(f"no object named {args.camera!r}", args.input)
+    scale = scene.render.resolution_percentage / 100.0
+    width = args.width or max(int(scene.render.resolution_x * scale), 1)
+    height = args.height or max(int(scene.render.resolution_y * scale), 1)
+    try:
+        view = camera_view(scene, camera, width, height, depsgraph)
+    except HairError as exc:
+        raise HairError(exc.message, args.input) from None
+    lo, hi = strands.bbox()
+    lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
+    render_job.render_to_files(strands, view, lights, Settings(), args.out, args.report,
+                               lambda path, rgba: write_png(path, rgba, scene), args.png, args.lod)
+    return 0
