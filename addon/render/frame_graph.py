@@ -286,8 +286,7 @@ class FrameGraph:
             records.append({"name": spec.name, "ran": bool(ran), "reason": reason,
                             "gpu_ms": float(round(gpu_ms, 4))})
         images = targets.read(settings.background_depth)
-        if previous_fbo is not None:
-            previous_fbo.use()
+        _restore_framebuffer(previous_fbo)
         report = {
             "width": view.width, "height": view.height,
             "strands": int(strands.strand_count), "segments": int(strands.segment_count),
@@ -311,6 +310,17 @@ class FrameGraph:
             if res is not None:
                 res.release()
         self._buffers = self._targets = None
+
+
+def _restore_framebuffer(fbo):
+    """Bind again the framebuffer that was bound before the frame (the viewport's, in Blender),
+    unless it is gone (a released one of ours)."""
+    if fbo is None or type(getattr(fbo, "mglo", None)).__name__ == "InvalidObject":
+        return
+    try:
+        fbo.use()
+    except Exception:  # noqa: BLE001 - a framebuffer released elsewhere: nothing to restore
+        pass
 
 
 def frame_graph_for(ctx=None) -> FrameGraph:

@@ -14,6 +14,7 @@ uniform float hp_aa_pad_px;          // quad grows this far past the strand edge
 struct StrandVertex {
     vec4 clip;
     vec3 world;           // the widened vertex
+    vec3 center;          // the strand's centre line at this end (shadow lookups)
     vec3 tangent;         // shading tangent (interpolated per-point tangent)
     vec4 color;           // rgb, transparency
     float side;           // -1 / +1 across the quad
@@ -60,6 +61,7 @@ bool expand_strand_segment(int segment, int corner, out StrandVertex v) {
 
     v.clip = view_projection * vec4(world, 1.0);
     v.world = world;
+    v.center = p;
     v.tangent = shading_tangent;
     v.color = mix(point_color(i0), point_color(i1), t);
     v.side = side;

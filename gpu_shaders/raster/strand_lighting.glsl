@@ -22,7 +22,9 @@ struct StrandShading {
     float shadow;    // radiance-weighted shadow visibility over the lights (1 without lights)
 };
 
-StrandShading shade_strand(vec3 world, vec3 tangent, vec3 base_color, float cross_coord) {
+// world: the fragment on the camera-facing quad; center: the strand's centre line there (the
+// quad is widened to >= 1 pixel, so its edge can sit past the ADSM epsilon in light depth).
+StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_color, float cross_coord) {
     KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse,
         hp_kk_primary.x, max(hp_kk_primary.y, 0.0), hp_kk_primary.z,
         hp_kk_secondary.x, max(hp_kk_secondary.y, 0.0), hp_kk_secondary.z);
@@ -49,7 +51,7 @@ StrandShading shade_strand(vec3 world, vec3 tangent, vec3 base_color, float cros
             float inner = max(hp_light_radiance[i].w, outer + 1e-4);
             cone = smoothstep(outer, inner, c);
         }
-        float vis = light_visibility(i, world);
+        float vis = light_visibility(i, center);
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone;
         color += radiance * vis * tressfx_kajiya_kay(T, N, L, E, base_color, k);
         float w = max(dot(radiance, vec3(0.2126, 0.7152, 0.0722)), 1e-6);

@@ -5,6 +5,7 @@
 uniform float hp_min_half_width_px;
 
 in vec3 v_world;
+in vec3 v_center;
 in vec3 v_tangent;
 in vec4 v_color;
 in float v_depth;
@@ -17,7 +18,7 @@ layout(location = 1) out vec4 o_aux;    // camera depth, 1 - shadow, fragment co
 
 void main() {
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
-    StrandShading s = shade_strand(v_world, v_tangent, v_color.rgb, u);
+    StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     o_color = vec4(s.color, 1.0);
     o_aux = vec4(max(v_depth, 0.0), 1.0 - s.shadow, 1.0, 1.0);
 }

@@ -8,6 +8,7 @@ uniform float hp_min_half_width_px;
 uniform int hp_coverage_aa;
 
 in vec3 v_world;
+in vec3 v_center;
 in vec3 v_tangent;
 in vec4 v_color;
 in float v_depth;
@@ -21,7 +22,7 @@ void main() {
     float alpha = coverage * saturate(1.0 - v_color.a);
     if (!(alpha >= 0.5 / 255.0)) discard;
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
-    StrandShading s = shade_strand(v_world, v_tangent, v_color.rgb, u);
+    StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     uint index = atomicAdd(hp_fragment_counter, 1u);
     if (index < hp_node_capacity) {
         uint next = imageAtomicExchange(hp_fragment_heads, ivec2(gl_FragCoord.xy), index);

@@ -81,7 +81,9 @@ def bind_strand_program(frame: FrameState, program, aa: bool, shadow_unit: int =
     if frame.shadow is not None:
         frame.shadow.texture.use(shadow_unit)
     else:
-        frame.gpu.cache.setdefault("dummy_shadow", _dummy_texture(frame.gpu)).use(shadow_unit)
+        if "dummy_shadow_map" not in frame.gpu.cache:
+            frame.gpu.cache["dummy_shadow_map"] = _dummy_texture(frame.gpu)
+        frame.gpu.cache["dummy_shadow_map"].use(shadow_unit)
     values["hp_shadow_atlas"] = shadow_unit
     set_uniforms(program, values)
 

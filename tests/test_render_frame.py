@@ -1,0 +1,477 @@
+"""GPU tests of the raster hair renderer (headless EGL, llvmpipe is fine).
+
+Golden images live in tests/golden/; rewrite them with HAIR_PREVIEW_REGEN_GOLDEN=1.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hair_preview.addon.strands import StrandSet
+from hair_preview.addon.render import (Frame, FrameGraph, Light, PassSpec, Settings, View,
+                                       create_headless_context, render_frame)
+from hair_preview.addon.render import shader_source
+from hair_preview.addon.render.strand_buffers import StrandBuffers
+
+GOLDEN = Path(__file__).parent / "golden"
+REGEN = os.environ.get("HAIR_PREVIEW_REGEN_GOLDEN") == "1"
+FAST = dict(shadow_map_size=256)
+
+
+# ---- fixtures and scenes ---------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def gpu():
+    try:
+        g = create_headless_context()
+    except Exception as exc:  # pragma: no cover - machines without EGL
+        pytest.skip(f"no headless GL: {exc}")
+    yield g
+    g.release()
+
+
+def sphere_hair(strands=1200, points=8, radius=0.1, length=0.07, seed=1, thickness=3e-4,
+                transparency=None) -> StrandSet:
+    """Strands rooted on a sphere, pushed out and drooping under gravity (Z up)."""
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(strands, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    t = np.linspace(0.0, 1.0, points)
+    grav = np.array([0.0, 0.0, -1.0])
+    p = radius * d[:, None] + length * (0.6 * t[None, :, None] * d[:, None]
+                                        + 0.5 * (t ** 2)[None, :, None] * grav)
+    p = p.reshape(-1, 3)
+    n = len(p)
+    shade = rng.uniform(0.8, 1.2, size=(strands, 1))
+    color = np.repeat(np.array([[0.45, 0.28, 0.14]]) * shade, points, axis=0)
+    kw = {} if transparency is None else {"transparency": np.full(n, transparency, np.float32)}
+    return StrandSet.from_counts(p, points, thickness=np.full(n, thickness, np.float32),
+                                 color=color, **kw)
+
+
+def straight_strands(starts, direction, length, points=2, thickness=3e-4) -> StrandSet:
+    starts = np.asarray(starts, np.float64)
+    direction = np.asarray(direction, np.float64) / np.linalg.norm(direction)
+    t = np.linspace(0.0, length, points)
+    p = starts[:, None] + t[None, :, None] * direction
+    return StrandSet.from_counts(p.reshape(-1, 3), points,
+                                 thickness=np.full(len(starts) * points, thickness, np.float32))
+
+
+def sun():
+    return Light.sun((0.3, 0.6, -1.0), (1.0, 0.97, 0.92), 2.0)
+
+
+def framed(hair, size=128, **kw):
+    lo, hi = hair.bbox()
+    return View.frame_bbox(lo, hi, size, size, **kw)
+
+
+def assert_finite(frame: Frame):
+    h, w = frame.report["height"], frame.report["width"]
+    assert frame.color.shape == (h, w, 4) and frame.color.dtype == np.float32
+    assert frame.depth.shape == (h, w) and frame.coverage.shape == (h, w)
+    for name, arr in [("color", frame.color), ("depth", frame.depth), ("coverage", frame.coverage),
+                      *frame.aovs.items()]:
+        assert np.isfinite(arr).all(), f"{name} has NaN/Inf"
+    assert frame.coverage.min() >= 0.0 and frame.coverage.max() <= 1.0 + 1e-6
+    assert frame.color[..., :3].min() >= 0.0
+    # premultiplied: colour where there is no coverage is zero
+    assert np.all(frame.color[frame.coverage == 0.0] == 0.0)
+    s = frame.aovs["shadow"]
+    assert s.min() >= 0.0 and s.max() <= 1.0
+    assert np.all(s[frame.coverage == 0.0] == 1.0)
+    assert frame.depth.min() >= 0.0
+    assert np.all(frame.depth[frame.aovs["fragments"] == 0] == 1e10)
+    assert np.isfinite(frame.report["total_gpu_ms"])
+
+
+def passes(frame: Frame) -> dict:
+    return {p["name"]: p for p in frame.report["passes"]}
+
+
+def image_error(a: np.ndarray, b: np.ndarray, threshold=0.1):
+    diff = np.abs(a.astype(np.float64) - b.astype(np.float64))
+    return float(diff.mean()), float((diff > threshold).mean())
+
+
+# ---- golden images ---------------------------------------------------------------------------
+
+GOLDEN_SCENES = {
+    "sphere_lists_sun": lambda: (sphere_hair(), [sun()], Settings(**FAST), {}),
+    "sphere_opaque_spot_point": lambda: (
+        sphere_hair(seed=2),
+        [Light.spot((0.35, -0.35, 0.35), (-1.0, 1.0, -1.0), math.radians(40), (1.0, 0.8, 0.6), 3.0),
+         Light.point((-0.3, -0.3, 0.1), (0.5, 0.6, 1.0), 1.5)],
+        Settings(coverage_aa=False, **FAST), {}),
+    "transparent_from_top": lambda: (
+        sphere_hair(seed=3, transparency=0.5), [sun()], Settings(**FAST),
+        {"direction": (0.0, 0.3, -1.0), "up": (0.0, 1.0, 0.0)}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(GOLDEN_SCENES))
+def test_golden_image(gpu, name):
+    hair, lights, settings, view_kw = GOLDEN_SCENES[name]()
+    frame = render_frame(hair, framed(hair, 128, **view_kw), lights, settings, ctx=gpu)
+    assert_finite(frame)
+    path = GOLDEN / f"{name}.npz"
+    shadow = frame.aovs["shadow"]
+    if REGEN or not path.exists():
+        GOLDEN.mkdir(exist_ok=True)
+        np.savez_compressed(path, color=frame.color.astype(np.float16), shadow=shadow.astype(np.float16))
+        if not REGEN:
+            pytest.fail(f"golden image {path.name} was missing: written, check it in")
+        return
+    ref = np.load(path)
+    mae, over = image_error(frame.color, ref["color"])
+    assert mae < 0.01 and over < 0.01, f"{name}: color mean abs error {mae:.4f}, {over:.2%} pixels off"
+    mae, over = image_error(shadow, ref["shadow"])
+    assert mae < 0.02 and over < 0.02, f"{name}: shadow mean abs error {mae:.4f}, {over:.2%} pixels off"
+
+
+# ---- linked lists ----------------------------------------------------------------------------
+
+def test_order_independence(gpu):
+    hair = sphere_hair(seed=4, transparency=0.3)
+    view = framed(hair)
+    settings = Settings(**FAST)
+    a = render_frame(hair, view, [sun()], settings, ctx=gpu)
+    perm = np.random.default_rng(0).permutation(hair.strand_count)
+    b = render_frame(hair.select(perm), view, [sun()], settings, ctx=gpu)
+    assert_finite(a)
+    assert_finite(b)
+    assert passes(a)["strand_fragment_lists"]["ran"]
+    mae, over = image_error(a.color, b.color, threshold=0.05)
+    assert mae < 0.003 and over < 0.01, (mae, over)
+    np.testing.assert_allclose(a.depth, b.depth, rtol=1e-5)
+
+
+def test_tiny_node_budget_degrades_gracefully(gpu):
+    hair = sphere_hair(seed=5)
+    view = framed(hair)
+    full = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
+    for budget in (0, 16 * 300):
+        tiny = render_frame(hair, view, [sun()], Settings(node_budget_bytes=budget, **FAST), ctx=gpu)
+        assert_finite(tiny)
+        stats = tiny.report["fragment_lists"]
+        assert stats["node_capacity"] == budget // 16
+        assert stats["stored"] <= stats["node_capacity"]
+        assert stats["dropped"] == stats["fragments"] - stats["stored"] > 0
+        assert np.all(tiny.coverage <= full.coverage + 1e-5)
+        assert tiny.coverage.sum() < full.coverage.sum()
+        assert int((tiny.aovs["fragments"]).sum()) == stats["stored"]
+    assert full.report["fragment_lists"]["dropped"] == 0
+    # the graph still works with a normal budget afterwards
+    again = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
+    assert image_error(again.color, full.color)[0] < 0.003
+
+
+def test_sorted_fragment_count_setting(gpu):
+    hair = sphere_hair(seed=6, transparency=0.4)
+    view = framed(hair)
+    k1 = render_frame(hair, view, [sun()], Settings(sorted_fragments=1, **FAST), ctx=gpu)
+    k16 = render_frame(hair, view, [sun()], Settings(sorted_fragments=16, **FAST), ctx=gpu)
+    assert_finite(k1)
+    assert_finite(k16)
+    np.testing.assert_allclose(k1.coverage, k16.coverage, atol=2e-3)  # 1 - prod(1 - a): order-free
+
+
+# ---- shadows ---------------------------------------------------------------------------------
+
+def test_adsm_deeper_fragments_darker(gpu):
+    # Layers of dense strands along X stacked in Z; the sun shines straight down; the camera
+    # looks from the side, so image rows go down through the layers.
+    layers, per_layer = 6, 64
+    starts = [(-0.05, -0.02 + 0.04 * j / per_layer, -0.006 * k)
+              for k in range(layers) for j in range(per_layer)]
+    hair = straight_strands(starts, (1, 0, 0), 0.1, points=4, thickness=8e-4)
+    view = View.look_at((0.0, -0.4, -0.015), (0.0, 0.0, -0.015), (0, 0, 1), 20.0, 96, 96, 0.1, 1.0)
+    settings = Settings(coverage_aa=False, strand_spacing=2e-3, shadow_opacity=0.3,
+                        shadow_epsilon=5e-4, pcf_radius=1, shadow_map_size=128)
+    frame = render_frame(hair, view, [Light.sun((0.0, 0.0, -1.0))], settings, ctx=gpu)
+    assert_finite(frame)
+    shadow = frame.aovs["shadow"]
+    hit = frame.coverage > 0.5
+    rows = [r for r in range(96) if hit[r].sum() > 10]
+    groups = [[rows[0]]]  # consecutive image rows = one layer
+    for r in rows[1:]:
+        (groups[-1].append(r) if r == groups[-1][-1] + 1 else groups.append([r]))
+    assert len(groups) == layers
+    darkest = [min(float(shadow[r][hit[r]].mean()) for r in g) for g in groups]
+    assert darkest[0] > 0.95, darkest          # top layer: fully lit
+    assert all(b < a for a, b in zip(darkest, darkest[1:])), darkest
+    assert darkest[-1] < 0.05, darkest         # 0.7^(3*5+1)
+    # and the shadow darkens the colour
+    top = frame.color[..., 0][hit & (shadow > 0.9)].mean()
+    low = frame.color[..., 0][hit & (shadow < 0.3)].mean()
+    assert low < 0.5 * top
+
+
+def test_every_light_kind_shadows_and_stays_finite(gpu):
+    hair = sphere_hair(seed=7)
+    view = framed(hair)
+    lights = [Light.sun((0, 0, -1.0)),
+              Light.spot((0, -0.4, 0.3), (0, 1, -0.75), math.radians(50)),
+              Light.point((0.3, -0.3, 0.3)),
+              Light.point((0.0, 0.0, 0.0))]  # inside the hair
+    frame = render_frame(hair, view, lights, Settings(**FAST), ctx=gpu)
+    assert_finite(frame)
+    stats = frame.report["shadow_map"]
+    assert stats["lights"] == [0, 1, 2, 3]
+    assert "inside" in stats["projections"][3]
+    assert frame.aovs["shadow"][frame.coverage > 0.5].min() < 0.9
+
+
+# ---- shading robustness ----------------------------------------------------------------------
+
+KK_TEST_FRAG = """
+#include "raster/kajiya_kay.glsl"
+uniform vec3 u_T[8];
+uniform vec3 u_L[8];
+uniform vec3 u_E[8];
+uniform float u_p[8];
+out vec4 o;
+void main() {
+    int i = int(gl_FragCoord.x);
+    vec3 N = any_perpendicular(safe_normalize(u_T[i], vec3(0, 0, 1)));
+    KajiyaKayParams k = KajiyaKayParams(1.0, 0.1, u_p[i], 1.0, 0.1, u_p[i], 1.0);
+    o = vec4(kajiya_kay_diffuse(u_T[i], u_L[i]), kajiya_kay_specular(u_T[i], u_L[i], u_E[i], u_p[i]),
+             tressfx_kajiya_kay(u_T[i], N, u_L[i], u_E[i], vec3(0.5), k).r, 0.0);
+}
+"""
+
+
+def test_kajiya_kay_degenerate_inputs_finite(gpu, tmp_path):
+    (tmp_path / "raster").mkdir()
+    (tmp_path / "common").mkdir()
+    for rel in ("raster/kajiya_kay.glsl", "common/math.glsl"):
+        (tmp_path / rel).write_text((shader_source.SHADER_ROOT / rel).read_text())
+    (tmp_path / "kk_test.frag").write_text(KK_TEST_FRAG)
+    fs = shader_source.build("kk_test.frag", 430, root=tmp_path)
+    vs = shader_source.build("common/fullscreen.vert", 430)
+    ctx = gpu.ctx
+    prog = ctx.program(vertex_shader=vs, fragment_shader=fs)
+    z, x = (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)
+    cases = [  # T, L, E, exponent
+        (z, z, x, 0.0),        # T parallel to L, exponent 0 (0^0)
+        (z, x, z, 1e4),        # T parallel to E, huge exponent
+        (z, z, z, 1.0),        # all parallel
+        (z, (0, 0, -1.0), z, 0.0),
+        (z, x, x, 1e4),        # perpendicular: the highlight peak, 1^1e4
+        ((0, 0, 1.0000001), x, (-1.0, 0, 0), 80.0),  # |cos| slightly over 1
+        ((0.0, 0.0, 0.0), x, x, 1.0),  # zero tangent
+        (x, (0.6, 0.8, 0), (-0.6, -0.8, 0), 1e4),  # on the mirror cone
+    ]
+    arr = lambda k, n: np.asarray([c[k] for c in cases], np.float32).reshape(8, n).tobytes()
+    prog["u_T"].write(arr(0, 3))
+    prog["u_L"].write(arr(1, 3))
+    prog["u_E"].write(arr(2, 3))
+    prog["u_p"].write(np.asarray([c[3] for c in cases], np.float32).tobytes())
+    tex = ctx.texture((8, 1), 4, dtype="f4")
+    fbo = ctx.framebuffer([tex])
+    fbo.use()
+    ctx.vertex_array(prog, []).render(vertices=3)
+    out = np.frombuffer(tex.read(), np.float32).reshape(8, 4)
+    assert np.isfinite(out).all(), out
+    assert (out[:, :3] >= 0).all()
+    assert out[0, 0] == pytest.approx(0.0, abs=1e-3)  # diffuse sin(T, L) = 0 for T || L
+    assert out[0, 1] == pytest.approx(1.0)  # exponent 0: pow(x, 0) = 1
+    assert out[4, 1] == pytest.approx(1.0, abs=1e-3)  # mirror direction, exponent 1e4
+    assert out[7, 1] == pytest.approx(1.0, abs=1e-2)
+    tex.release()
+    fbo.release()
+
+
+@pytest.mark.parametrize("exponent", [0.0, 1.0, 1e4])
+def test_real_shading_tangent_along_light_and_eye(gpu, exponent):
+    # strands pointing straight at the camera (T || E) and lit along their length (T || L)
+    grid = np.stack(np.meshgrid(np.linspace(-0.02, 0.02, 5), np.linspace(-0.02, 0.02, 5)), -1).reshape(-1, 2)
+    starts = np.column_stack([grid[:, 0], np.full(len(grid), 0.05), grid[:, 1]])
+    hair = straight_strands(starts, (0, -1, 0), 0.05, points=4, thickness=1e-3)
+    view = View.look_at((0, -0.3, 0), (0, 0, 0), (0, 0, 1), 30.0, 64, 64, 0.05, 2.0)
+    lights = [Light.sun((0, 1.0, 0)), Light.sun((0, -1.0, 0))]
+    s = Settings(primary_exponent=exponent, secondary_exponent=exponent, **FAST)
+    for aa in (True, False):
+        frame = render_frame(hair, view, lights, s.replace(coverage_aa=aa), ctx=gpu)
+        assert_finite(frame)
+        assert frame.coverage.max() > 0.0
+        assert frame.color[..., :3].max() > 0.0
+
+
+# ---- strand widths, camera placement, image orientation -------------------------------------
+
+def _px_per_metre(view: View, distance: float) -> float:
+    return view.projection[1, 1] * 0.5 * view.height / distance
+
+
+@pytest.mark.parametrize("width_px", [0.05, 200.0])
+def test_extreme_strand_widths(gpu, width_px):
+    view = View.look_at((0, -1.0, 0), (0, 0, 0), (0, 0, 1), 40.0, 256, 256, 0.1, 10.0)
+    thickness = width_px / _px_per_metre(view, 1.0)
+    xs = np.linspace(-0.2, 0.2, 3) if width_px < 1 else np.array([0.0])
+    starts = np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, -0.25)])
+    hair = straight_strands(starts, (0, 0, 1), 0.5, points=5, thickness=thickness)
+    frame = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
+    assert_finite(frame)
+    mid_row = frame.coverage[128]
+    if width_px < 1:
+        # drawn one pixel wide but faded to its true width: summed coverage across ~ 0.05 px
+        total = mid_row.sum() / len(xs)
+        assert 0.02 < total < 0.12, total
+        assert frame.coverage.max() <= 0.1
+    else:
+        covered = (mid_row > 0.5).sum()
+        assert 190 <= covered <= 210, covered
+        assert mid_row[128] > 0.99
+    opaque = render_frame(hair, view, [sun()], Settings(coverage_aa=False, **FAST), ctx=gpu)
+    assert_finite(opaque)
+    assert (opaque.coverage[128] > 0.5).sum() >= (1 if width_px < 1 else 190)
+
+
+def test_camera_inside_hair(gpu):
+    hair = sphere_hair(strands=1500, seed=8, radius=0.1, length=0.12)
+    eye = (0.0, 0.0, 0.0)  # the centre of the head sphere: strands all around, some behind
+    view = View.look_at(eye, (0.0, 1.0, 0.0), (0, 0, 1), 90.0, 128, 128, 1e-3, 5.0)
+    for settings in (Settings(**FAST), Settings(coverage_aa=False, **FAST)):
+        frame = render_frame(hair, view, [sun()], settings, ctx=gpu)
+        assert_finite(frame)
+        assert frame.coverage.mean() > 0.05
+    # and from right among the strands
+    view = View.look_at((0.0, -0.13, 0.0), (0.0, 1.0, 0.0), (0, 0, 1), 70.0, 128, 128, 1e-3, 5.0)
+    frame = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
+    assert_finite(frame)
+
+
+def test_row_zero_is_top(gpu):
+    hair = straight_strands([(-0.05, 0, 0.05)], (1, 0, 0), 0.1, points=3, thickness=1e-2)
+    view = View.look_at((0, -0.5, 0), (0, 0, 0), (0, 0, 1), 40.0, 64, 64, 0.05, 5.0)
+    frame = render_frame(hair, view, [], Settings(**FAST), ctx=gpu)
+    rows = np.flatnonzero(frame.coverage.max(axis=1) > 0.5)
+    assert len(rows) and rows.max() < 32
+    assert frame.depth[rows[0]].min() == pytest.approx(0.5, rel=0.02)
+
+
+# ---- frame graph -----------------------------------------------------------------------------
+
+REPORT_KEYS = {"width", "height", "strands", "segments", "lod", "passes", "total_gpu_ms"}
+
+
+def test_frame_graph_decisions(gpu):
+    hair = sphere_hair(strands=300, seed=9)
+    view = framed(hair, 64)
+    # no lights: no shadow map
+    f = render_frame(hair, view, [], Settings(**FAST), ctx=gpu)
+    assert_finite(f)
+    assert REPORT_KEYS <= set(f.report)
+    assert f.report["lod"] == "raster" and f.report["strands"] == 300 and f.report["segments"] == 300 * 7
+    p = passes(f)
+    assert not p["light_depth_maps"]["ran"] and "no lights" in p["light_depth_maps"]["reason"]
+    assert not p["ambient_occlusion"]["ran"] and "not asked" in p["ambient_occlusion"]["reason"]
+    for entry in f.report["passes"]:
+        assert set(entry) >= {"name", "ran", "reason", "gpu_ms"} and entry["reason"]
+        assert entry["gpu_ms"] >= 0.0 and (entry["ran"] or entry["gpu_ms"] == 0.0)
+    assert np.all(f.aovs["shadow"] == 1.0)
+    # opaque hair, AA off: no linked lists
+    f = render_frame(hair, view, [sun()], Settings(coverage_aa=False, **FAST), ctx=gpu)
+    p = passes(f)
+    assert p["opaque_strands"]["ran"] and p["light_depth_maps"]["ran"]
+    assert not p["strand_fragment_lists"]["ran"] and not p["fragment_list_resolve"]["ran"]
+    assert "opaque" in p["strand_fragment_lists"]["reason"]
+    # opaque hair with AA on, or transparent hair: linked lists
+    f = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
+    assert passes(f)["strand_fragment_lists"]["ran"] and not passes(f)["opaque_strands"]["ran"]
+    f = render_frame(hair, view, [sun()], Settings(coverage_aa=False, opaque=False, **FAST), ctx=gpu)
+    assert passes(f)["fragment_list_resolve"]["ran"]
+    # forced tier 3.3: no linked lists, and the reason says so
+    f = render_frame(hair, view, [sun()], Settings(force_tier="3.3", **FAST), ctx=gpu)
+    assert_finite(f)
+    p = passes(f)
+    assert f.report["tier"] == "3.3"
+    assert not p["strand_fragment_lists"]["ran"] and "tier 3.3" in p["strand_fragment_lists"]["reason"]
+    assert p["opaque_strands"]["ran"] and "tier 3.3" in p["opaque_strands"]["reason"]
+    # AO asked: still left out, reason says it is not available
+    f = render_frame(hair, view, [sun()], Settings(ambient_occlusion=True, **FAST), ctx=gpu)
+    assert "not available" in passes(f)["ambient_occlusion"]["reason"]
+    # shadows off / light that casts none
+    f = render_frame(hair, view, [sun()], Settings(shadows=False, **FAST), ctx=gpu)
+    assert "off" in passes(f)["light_depth_maps"]["reason"]
+
+
+def test_tier_33_matches_tier_43_opaque(gpu):
+    hair = sphere_hair(strands=600, seed=10)
+    view = framed(hair, 96)
+    s = Settings(coverage_aa=False, **FAST)
+    a = render_frame(hair, view, [sun()], s, ctx=gpu)
+    b = render_frame(hair, view, [sun()], s.replace(force_tier="3.3"), ctx=gpu)
+    assert_finite(b)
+    assert a.report["tier"] == "4.3" and b.report["tier"] == "3.3"
+    mae, over = image_error(a.color, b.color, 0.02)
+    assert mae < 1e-3 and over < 1e-3
+
+
+def test_empty_strands_and_several_sets(gpu):
+    empty = StrandSet(points=np.zeros((0, 3)), offsets=np.zeros(1, np.int64))
+    view = View.look_at((0, -1, 0), (0, 0, 0), (0, 0, 1), 40.0, 32, 32, 0.1, 10.0)
+    f = render_frame(empty, view, [sun()], Settings(**FAST), ctx=gpu)
+    assert_finite(f)
+    assert f.coverage.max() == 0.0 and all(not p["ran"] for p in f.report["passes"])
+    a, b = sphere_hair(strands=100, seed=11), sphere_hair(strands=50, seed=12)
+    f = render_frame([a, b], framed(a, 32), [sun()], Settings(**FAST), ctx=gpu)
+    assert f.report["strands"] == 150
+
+
+def test_positions_update_in_place(gpu):
+    graph = FrameGraph(gpu)
+    hair = sphere_hair(strands=400, seed=13)
+    view = framed(hair, 64)
+    s = Settings(coverage_aa=False, **FAST)
+    first = graph.render(hair, view, [sun()], s)
+    buffers = graph._buffers
+    handles = {k: v.glo for k, v in buffers.resources.items()}
+    moved = StrandSet(points=hair.points + np.float32([0.02, 0.0, 0.0]), offsets=hair.offsets,
+                      thickness=hair.thickness, color=hair.color)
+    second = graph.render(moved, view, [sun()], s)
+    assert graph._buffers is buffers
+    assert {k: v.glo for k, v in buffers.resources.items()} == handles
+    assert image_error(first.color, second.color)[0] > 1e-3
+    # fast path used by a simulation: same result as a full render of the moved hair
+    buffers.update_positions(hair.points)
+    third = graph.render(moved, view, [sun()], s)  # detects points differ again and rewrites
+    assert image_error(third.color, second.color)[0] < 1e-6
+    # new topology: new buffers
+    graph.render(hair.select(np.arange(100)), view, [sun()], s)
+    assert graph._buffers is not buffers
+    graph.release()
+
+
+def test_pass_list_is_extensible(gpu):
+    calls = []
+
+    class CountingPass:
+        name = "volume_stub"
+
+        def __init__(self, g, t):
+            pass
+
+        def run(self, frame):
+            calls.append(frame.plan.lod)
+
+        def release(self):
+            pass
+
+    graph = FrameGraph(gpu)
+    graph.insert_pass(PassSpec("volume_stub", lambda plan: (True, "test pass"),
+                               lambda g, t, p: CountingPass(g, t)), after="light_depth_maps")
+    graph.insert_pass(PassSpec("lod_blend_stub", lambda plan: (False, "lod is raster")), before="opaque_strands")
+    hair = sphere_hair(strands=50, seed=14)
+    f = graph.render(hair, framed(hair, 32), [], Settings(**FAST))
+    names = [p["name"] for p in f.report["passes"]]
+    assert names.index("volume_stub") == names.index("light_depth_maps") + 1
+    assert names.index("lod_blend_stub") == names.index("opaque_strands") - 1
+    assert calls == ["raster"]
+    graph.release()
