@@ -102,14 +102,14 @@ def image_error(a: np.ndarray, b: np.ndarray, threshold=0.1):
 # ---- golden images ---------------------------------------------------------------------------
 
 GOLDEN_SCENES = {
-    "sphere_lists_sun": lambda: (sphere_hair(), [sun()], Settings(**FAST), {}),
+    "sphere_lists_sun": lambda: (sphere_hair(2500), [sun()], Settings(**FAST), {}),
     "sphere_opaque_spot_point": lambda: (
-        sphere_hair(seed=2),
+        sphere_hair(2500, seed=2),
         [Light.spot((0.35, -0.35, 0.35), (-1.0, 1.0, -1.0), math.radians(40), (1.0, 0.8, 0.6), 3.0),
          Light.point((-0.3, -0.3, 0.1), (0.5, 0.6, 1.0), 1.5)],
         Settings(coverage_aa=False, **FAST), {}),
     "transparent_from_top": lambda: (
-        sphere_hair(seed=3, transparency=0.5), [sun()], Settings(**FAST),
+        sphere_hair(2500, seed=3, transparency=0.5), [sun()], Settings(**FAST),
         {"direction": (0.0, 0.3, -1.0), "up": (0.0, 1.0, 0.0)}),
 }
 
@@ -117,7 +117,7 @@ GOLDEN_SCENES = {
 @pytest.mark.parametrize("name", sorted(GOLDEN_SCENES))
 def test_golden_image(gpu, name):
     hair, lights, settings, view_kw = GOLDEN_SCENES[name]()
-    frame = render_frame(hair, framed(hair, 128, **view_kw), lights, settings, ctx=gpu)
+    frame = render_frame(hair, framed(hair, 128, margin=0.8, **view_kw), lights, settings, ctx=gpu)
     assert_finite(frame)
     path = GOLDEN / f"{name}.npz"
     shadow = frame.aovs["shadow"]
@@ -475,3 +475,22 @@ def test_pass_list_is_extensible(gpu):
     assert names.index("lod_blend_stub") == names.index("opaque_strands") - 1
     assert calls == ["raster"]
     graph.release()
+
+
+def test_moderngl_context_entry(gpu):
+    # the viewport path: a moderngl.Context from moderngl.create_context() in a draw handler,
+    # passed straight to render_frame (wrapped once, tier decided once)
+    from hair_preview.addon.render import as_gpu_context, attach_current_context
+    wrapped = as_gpu_context(gpu.ctx)
+    assert wrapped is as_gpu_context(gpu.ctx) and not wrapped.owned
+    assert wrapped.tier.name == gpu.tier.name
+    hair = sphere_hair(strands=100, seed=15)
+    f = render_frame(hair, framed(hair, 32), [sun()], Settings(**FAST), ctx=gpu.ctx)
+    assert_finite(f)
+    ref = render_frame(hair, framed(hair, 32), [sun()], Settings(**FAST), ctx=gpu)
+    assert image_error(f.color, ref.color)[0] < 1e-3
+    try:  # needs a GLX/WGL/CGL context current on this thread (Blender's); EGL cannot "detect"
+        attached = attach_current_context()
+    except Exception as exc:  # noqa: BLE001
+        pytest.skip(f"no detectable current context here: {exc}")
+    assert not attached.owned

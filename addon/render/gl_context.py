@@ -135,9 +135,11 @@ def create_headless_context(require: int = 430) -> GpuContext:
     raise RuntimeError(f"no headless OpenGL 3.3+ context through EGL: {last}")
 
 
-def attach_current_context() -> GpuContext:
-    """Attach to the context current on this thread (e.g. Blender's, in a draw handler)."""
-    return GpuContext(moderngl.create_context(), False)
+def attach_current_context(backend: Optional[str] = None) -> GpuContext:
+    """Attach to the context current on this thread (e.g. Blender's, in a draw handler).
+    backend: None lets moderngl detect it (GLX / WGL / CGL); 'egl' for an EGL context."""
+    kwargs = {} if backend is None else {"backend": backend}
+    return GpuContext(moderngl.create_context(**kwargs), False)
 
 
 def as_gpu_context(ctx) -> GpuContext:

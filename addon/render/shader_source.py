@@ -45,6 +45,8 @@ def expand(rel: str, root: Path = SHADER_ROOT, _seen: Optional[set] = None,
             out.append(line)
             continue
         inc = m.group(1)
+        if inc in _stack + (rel,):
+            raise ShaderSourceError("shader include cycle: " + " -> ".join(_stack + (rel, inc)))
         if inc not in seen:
             out.append(expand(inc, root, seen, _stack + (rel,), numbers))
         out.append(f"#line {lineno + 1} {number}")
