@@ -443,6 +443,11 @@ def test_positions_update_in_place(gpu):
     buffers.update_positions(hair.points)
     third = graph.render(moved, view, [sun()], s)  # detects points differ again and rewrites
     assert image_error(third.color, second.color)[0] < 1e-6
+    # same points, new colour: rewritten in place too
+    recolored = StrandSet(points=moved.points, offsets=moved.offsets, thickness=moved.thickness,
+                          color=np.full_like(moved.color, 0.9))
+    fourth = graph.render(recolored, view, [sun()], s)
+    assert graph._buffers is buffers and fourth.color[..., 0].max() > second.color[..., 0].max()
     # new topology: new buffers
     graph.render(hair.select(np.arange(100)), view, [sun()], s)
     assert graph._buffers is not buffers

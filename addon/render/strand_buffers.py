@@ -55,6 +55,7 @@ class StrandBuffers:
         self.segment_count = strands.segment_count
         self.source_id = id(strands)
         self._points = strands.points.copy()
+        self._attributes = self._attribute_copies(strands)
         arrays = strand_arrays(strands, default_thickness, default_color)
         self.resources = {}
         for key, data in arrays.items():
@@ -105,16 +106,26 @@ class StrandBuffers:
         Raises HairError when the topology differs (make new buffers then)."""
         if strands.point_count != self.point_count or not np.array_equal(strands.offsets, self.offsets):
             raise HairError("strand topology changed: build new StrandBuffers")
-        changed_points = not np.array_equal(strands.points, self._points)
-        if not changed_points and id(strands) == self.source_id:
+        same_points = np.array_equal(strands.points, self._points)
+        attributes = self._attribute_copies(strands)
+        same_attributes = all(
+            (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
+            for a, b in zip(attributes, self._attributes))
+        if same_points and same_attributes:
             return False
         arrays = strand_arrays(strands, default_thickness, default_color)
         self._write("positions", arrays["positions"])
         self._write("tangents", arrays["tangents"])
-        self._write("colors", arrays["colors"])
+        if not same_attributes:
+            self._write("colors", arrays["colors"])
         self._points = strands.points.copy()
+        self._attributes = attributes
         self.source_id = id(strands)
         return True
+
+    def _attribute_copies(self, strands: StrandSet) -> tuple:
+        return tuple(None if a is None else a.copy()
+                     for a in (strands.thickness, strands.transparency, strands.color, strands.tangents))
 
     def update_positions(self, points: np.ndarray, tangents: Optional[np.ndarray] = None,
                          thickness: Optional[np.ndarray] = None):

@@ -7,7 +7,7 @@ from typing import Mapping, Optional
 import moderngl
 
 from .. import shader_source
-from ..gl_context import GpuContext, as_gpu_context
+from ..gl_context import GpuContext, as_gpu_context  # noqa: F401 (re-exported)
 
 GLSL_VERSION = 430
 _CACHE_KEY = "volume_programs"
