@@ -499,3 +499,22 @@ def test_moderngl_context_entry(gpu):
     except Exception as exc:  # noqa: BLE001
         pytest.skip(f"no detectable current context here: {exc}")
     assert not attached.owned
+
+
+def test_degenerate_strand_data_stays_finite(gpu):
+    # zero-length segments, zero thickness, fully transparent points, a strand along the view axis
+    pts = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0.05], [0, 0, 0.1],          # repeated root point
+                    [0.02, 0, 0], [0.02, 0, 0.05], [0.02, 0, 0.05], [0.02, 0, 0.1],  # repeated middle
+                    [-0.02, 0, 0.05], [-0.02, 0.05, 0.05], [-0.02, 0.1, 0.05], [-0.02, 0.15, 0.05]],
+                   np.float32)
+    thickness = np.array([0, 0, 0, 0, 1e-3, 1e-3, 1e-3, 1e-3, 5e-4, 5e-4, 5e-4, 5e-4], np.float32)
+    transparency = np.array([0, 0, 0, 0, 1, 1, 0.5, 0, 0, 0, 0, 0], np.float32)
+    hair = StrandSet.from_counts(pts, 4, thickness=thickness, transparency=transparency)
+    hair.validate()
+    view = View.look_at((0, -0.3, 0.05), (0, 0, 0.05), (0, 0, 1), 40.0, 64, 64, 0.05, 2.0)
+    lights = [sun(), Light.point((0, 0, 0.05)), Light.spot((0, -0.2, 0.05), (0, 1, 0), 0.01)]
+    for settings in (Settings(**FAST), Settings(coverage_aa=False, opaque=True, **FAST),
+                     Settings(force_tier="3.3", **FAST), Settings(pcf_radius=0, **FAST)):
+        frame = render_frame(hair, view, lights, settings, ctx=gpu)
+        assert_finite(frame)
+        assert frame.coverage.max() > 0.0
