@@ -1,0 +1,241 @@
+"""Strand voxelization on the GPU (compute, GL 4.3): density, tangents, filter, min/max mips.
+
+One :class:`Voxelizer` per context and hair object. It keeps its textures between frames while
+the resolution stays the same, so an animated groom costs per frame: a position upload (or
+none, when the raster path's StrandBuffers are passed in), a clear pass, the voxelize pass,
+the tangent resolve, the 3^3 filter and the mip chain -- each timed with a GPU timer query.
+
+Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (five
+r32i images of fixed point, scale 1024; zz follows from the count because the trace is 1).
+The outer product is the same for t and -t, so strands running either way through a voxel
+reinforce instead of cancelling and the result does not depend on the atomic order; a resolve
+pass takes the principal eigenvector (power iteration). Memory at N^3: 4 B density + 20 B
+tensor + 8 B tangent + 2 B filtered per voxel (~570 MiB at 256^3; pass tangents=False to
+skip the 28 B of tangent state when only density is needed).
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import moderngl
+import numpy as np
+
+from ...strands import StrandSet
+from . import shaders
+from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, check_method,
+                   check_resolution, fit_grid, grid_from_bounds, resolve_filter)
+from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
+
+FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
+DENSITY_BINDING, TANGENT_BINDING = 0, 6
+TENSOR_BINDINGS = (1, 2, 3, 4, 5)
+POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = 0, 2, 3   # common/strand_layout.glsl
+MAX_GROUPS_X = 65535
+
+
+def _groups_3d(n: int) -> tuple:
+    g = max(1, -(-n // 4))
+    return g, g, g
+
+
+def _groups_1d(count: int, local: int = 64) -> tuple:
+    groups = max(1, -(-count // local))
+    gx = min(groups, MAX_GROUPS_X)
+    return gx, -(-groups // gx), 1
+
+
+def strand_upload_arrays(strands: StrandSet) -> dict:
+    """The arrays the voxelizer reads, in common/strand_layout.glsl's layout."""
+    n = strands.point_count
+    positions = np.zeros((n, 4), np.float32)
+    positions[:, :3] = strands.points
+    tangents = np.zeros((n, 4), np.float32)
+    if n:
+        tangents[:, :3] = strands.tangents_or_computed()
+    segments = strands.segment_indices()[:, 0].astype(np.uint32) if n else np.zeros(0, np.uint32)
+    return {"positions": positions, "tangents": tangents, "segments": segments}
+
+
+class Voxelizer:
+    """GPU voxelization pass. ``run`` returns a :class:`VoxelGrid` whose textures belong to
+    this object: they stay valid (and are rewritten) until the next ``run`` or ``release``."""
+
+    name = "volume_voxelize"
+
+    def __init__(self, gpu=None, tangents: bool = True, timing: bool = True,
+                 wall_clock: Optional[bool] = None):
+        self.gpu = shaders.as_gpu_context(gpu)
+        if not self.gpu.tier.compute:
+            raise VolumeError("GPU voxelization needs GL 4.3 compute; use voxelize_cpu() and "
+                              "VoxelGrid upload on this context")
+        self.tangents = bool(tangents)
+        self.timing = bool(timing)
+        # Wall-clock per pass (ctx.finish around each): default on for software GL only.
+        self.wall_clock = shaders.is_software_renderer(self.gpu.ctx) if wall_clock is None else bool(wall_clock)
+        self.resolution = 0
+        self.density_texture = None
+        self.tensor_textures: tuple = ()
+        self.tangent_texture = None
+        self.filtered_texture = None
+        self.mip = MinMaxMip(self.gpu)
+        self._buffers: dict = {}
+
+    # -- resources -----------------------------------------------------------------------
+    def _ensure_textures(self, n: int):
+        if self.resolution == n and self.density_texture is not None:
+            return
+        self._release_textures()
+        ctx = self.gpu.ctx
+        shape = (n, n, n)
+        self.density_texture = ctx.texture3d(shape, 1, dtype="u4")
+        if self.tangents:
+            self.tensor_textures = tuple(ctx.texture3d(shape, 1, dtype="i4") for _ in TENSOR_BINDINGS)
+            self.tangent_texture = ctx.texture3d(shape, 4, dtype="f2")
+            self.tangent_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.filtered_texture = ctx.texture3d(shape, 1, dtype="f2")
+        self.filtered_texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        for tex in (self.density_texture, *self.tensor_textures, self.tangent_texture,
+                    self.filtered_texture):
+            if tex is not None:
+                tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+        for tex in (self.density_texture, *self.tensor_textures):
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.resolution = n
+
+    def _upload(self, key: str, data: np.ndarray):
+        raw = data.tobytes() if data.size else b"\0" * 16
+        buf = self._buffers.get(key)
+        if buf is None or buf.size < len(raw):
+            if buf is not None:
+                buf.release()
+            buf = self.gpu.ctx.buffer(reserve=max(len(raw), 16))
+            self._buffers[key] = buf
+        buf.write(raw)
+        return buf
+
+    def _bind_accumulators(self):
+        self.density_texture.bind_to_image(DENSITY_BINDING, read=True, write=True)
+        for binding, tex in zip(TENSOR_BINDINGS, self.tensor_textures):
+            tex.bind_to_image(binding, read=True, write=True)
+
+    # -- the pass ------------------------------------------------------------------------
+    def run(self, strands: Optional[StrandSet] = None, resolution: int = DEFAULT_RESOLUTION,
+            method: str = "segment", filter: Optional[str] = None, bounds=None,
+            padding: float = DEFAULT_PADDING, buffers=None, mip: bool = True) -> VoxelGrid:
+        """Voxelize ``strands`` (or the raster path's StrandBuffers in ``buffers``, SSBO tier).
+
+        resolution: N in 32..512; method 'vertex' | 'segment'; filter 'none' | 'mean' | 'max'
+        (None: 'max' for vertex, 'none' for segment); bounds (lo, hi) fixes the grid box
+        (points outside are clipped), else the hair's bbox plus ``padding`` x its largest side.
+        """
+        n = check_resolution(resolution)
+        method = check_method(method)
+        filter_mode = resolve_filter(filter, method)
+        if bounds is not None:
+            origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
+        elif strands is not None:
+            origin, voxel = fit_grid(*strands.bbox(), n, padding)
+        else:
+            raise VolumeError("voxelize needs strands or explicit bounds")
+        ctx = self.gpu.ctx
+        timer = shaders.GpuTimer(ctx, self.timing, self.wall_clock)
+        self._ensure_textures(n)
+
+        if buffers is not None:
+            if not buffers.tier.storage_buffers:
+                raise VolumeError("StrandBuffers of the 3.3 tier have no SSBOs to voxelize from")
+            buffers.bind()
+            point_count, segment_count = buffers.point_count, buffers.segment_count
+        else:
+            if strands is None:
+                raise VolumeError("voxelize needs strands when no buffers are given")
+            arrays = strand_upload_arrays(strands)
+            with timer.measure("upload"):
+                self._upload("positions", arrays["positions"]).bind_to_storage_buffer(POSITION_SSBO)
+                self._upload("tangents", arrays["tangents"]).bind_to_storage_buffer(TANGENT_SSBO)
+                self._upload("segments", arrays["segments"]).bind_to_storage_buffer(SEGMENT_SSBO)
+            point_count, segment_count = strands.point_count, strands.segment_count
+
+        grid_uniforms = {"hp_grid_origin": tuple(map(float, origin)),
+                         "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
+                         "hp_grid_n": n}
+        defines = {"HP_VOLUME_TANGENTS": 1} if self.tangents else {}
+        self._bind_accumulators()
+
+        clear = shaders.compute(self.gpu, "volume/clear.comp", defines)
+        shaders.set_uniforms(clear, grid_uniforms)
+        with timer.measure("clear"):
+            clear.run(*_groups_3d(n))
+        ctx.memory_barrier()
+
+        if method == "vertex":
+            prog = shaders.compute(self.gpu, "volume/voxelize_vertex.comp", defines)
+            shaders.set_uniforms(prog, {**grid_uniforms, "hp_point_count": point_count})
+            count = point_count
+        else:
+            prog = shaders.compute(self.gpu, "volume/voxelize_segment.comp", defines)
+            shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count})
+            count = segment_count
+        if count:
+            with timer.measure(f"voxelize_{method}"):
+                prog.run(*_groups_1d(count))
+        ctx.memory_barrier()
+
+        if self.tangents:
+            resolve = shaders.compute(self.gpu, "volume/tangent_resolve.comp")
+            shaders.set_uniforms(resolve, grid_uniforms)
+            self.tangent_texture.bind_to_image(TANGENT_BINDING, read=False, write=True)
+            with timer.measure("tangent_resolve"):
+                resolve.run(*_groups_3d(n))
+            ctx.memory_barrier()
+
+        flt = shaders.compute(self.gpu, "volume/filter.comp")
+        shaders.set_uniforms(flt, {**grid_uniforms, "hp_filter_mode": FILTER_MODES[filter_mode]})
+        self.filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=False, write=True)
+        with timer.measure(f"filter_{filter_mode}"):
+            flt.run(*_groups_3d(n))
+        ctx.memory_barrier()
+
+        if mip:
+            self.mip.run(self.filtered_texture, n, timer)
+        timings = timer.results()
+        timings["total"] = sum(timings.values())
+        wall = timer.wall_results()
+        if wall:
+            wall["total"] = sum(wall.values())
+        return VoxelGrid(resolution=n, origin=origin, voxel_size=voxel, method=method,
+                         filter=filter_mode, density_texture=self.density_texture,
+                         tensor_textures=self.tensor_textures, tangent_texture=self.tangent_texture,
+                         filtered_texture=self.filtered_texture,
+                         mip_buffer=self.mip.buffer if mip else None,
+                         mip_levels=list(self.mip.levels) if mip else [],
+                         timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count)
+
+    def _release_textures(self):
+        for tex in (self.density_texture, *self.tensor_textures, self.tangent_texture,
+                    self.filtered_texture):
+            if tex is not None:
+                tex.release()
+        self.density_texture = self.tangent_texture = self.filtered_texture = None
+        self.tensor_textures = ()
+        self.resolution = 0
+
+    def release(self):
+        self._release_textures()
+        self.mip.release()
+        for buf in self._buffers.values():
+            buf.release()
+        self._buffers.clear()
+
+
+def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: str = "segment",
+             filter: Optional[str] = None, ctx=None, bounds=None, padding: float = DEFAULT_PADDING,
+             tangents: bool = True, mip: bool = True) -> VoxelGrid:
+    """One-shot GPU voxelization (a Voxelizer cached on the context, reused across calls)."""
+    gpu = shaders.as_gpu_context(ctx)
+    key = ("volume_voxelizer", bool(tangents))
+    vox = gpu.cache.get(key)
+    if vox is None:
+        vox = Voxelizer(gpu, tangents=tangents)
+        gpu.cache[key] = vox
+    return vox.run(strands, resolution, method, filter, bounds, padding, mip=mip)

@@ -1,0 +1,31 @@
+// 3^3 mean or max filter of the raw strand density (vkhr: closes the gaps vertex-based
+// voxelization leaves). Mode 0 copies, 1 mean (outside voxels count as 0), 2 max.
+#define HP_VOLUME_ACCUMULATE 1
+#include "volume/volume_common.glsl"
+
+layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
+uniform int hp_filter_mode;
+
+void main() {
+    ivec3 v = ivec3(gl_GlobalInvocationID);
+    if (any(greaterThanEqual(v, ivec3(hp_grid_n)))) return;
+    float result;
+    if (hp_filter_mode == 0) {
+        result = float(imageLoad(hp_density_image, v).x);
+    } else {
+        float sum = 0.0;
+        uint best = 0u;
+        for (int z = -1; z <= 1; ++z)
+        for (int y = -1; y <= 1; ++y)
+        for (int x = -1; x <= 1; ++x) {
+            ivec3 w = v + ivec3(x, y, z);
+            if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, ivec3(hp_grid_n)))) continue;
+            uint c = imageLoad(hp_density_image, w).x;
+            sum += float(c);
+            best = max(best, c);
+        }
+        result = hp_filter_mode == 1 ? sum / 27.0 : float(best);
+    }
+    imageStore(hp_filtered_image, v, vec4(min(result, 65000.0)));
+}

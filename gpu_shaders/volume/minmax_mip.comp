@@ -1,0 +1,43 @@
+// Min/max mip chain of the filtered density for empty-space skipping (vkhr's "hierarchical
+// spatial enumeration"). Level 1 cell b covers voxels [2b, 2b+2) and reduces over [2b-1, 2b+2]:
+// the one-voxel apron holds every voxel a trilinear sample inside the block reads, so
+// max < threshold means no sample in the block can reach it. Level k > 1 reduces 2^3 cells of
+// level k - 1. Storage: one vec2(min, max) per cell, levels packed one after another.
+#include "volume/volume_common.glsl"
+
+layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+layout(std430, binding = 8) buffer VolumeMip { vec2 hp_mip[]; };
+layout(r16f, binding = 7) uniform readonly image3D hp_filtered_image;
+uniform int hp_mip_level;       // level being written (>= 1)
+uniform int hp_mip_dst_offset;
+uniform int hp_mip_dst_size;
+uniform int hp_mip_src_offset;  // level - 1 (unused for level 1)
+uniform int hp_mip_src_size;
+
+void main() {
+    ivec3 c = ivec3(gl_GlobalInvocationID);
+    if (any(greaterThanEqual(c, ivec3(hp_mip_dst_size)))) return;
+    float lo = 3.0e38, hi = 0.0;
+    if (hp_mip_level == 1) {
+        ivec3 a = max(2 * c - 1, ivec3(0));
+        ivec3 b = min(2 * c + 2, ivec3(hp_grid_n - 1));
+        for (int z = a.z; z <= b.z; ++z)
+        for (int y = a.y; y <= b.y; ++y)
+        for (int x = a.x; x <= b.x; ++x) {
+            float d = imageLoad(hp_filtered_image, ivec3(x, y, z)).x;
+            lo = min(lo, d);
+            hi = max(hi, d);
+        }
+    } else {
+        ivec3 a = 2 * c;
+        ivec3 b = min(2 * c + 1, ivec3(hp_mip_src_size - 1));
+        for (int z = a.z; z <= b.z; ++z)
+        for (int y = a.y; y <= b.y; ++y)
+        for (int x = a.x; x <= b.x; ++x) {
+            vec2 m = hp_mip[hp_mip_src_offset + (z * hp_mip_src_size + y) * hp_mip_src_size + x];
+            lo = min(lo, m.x);
+            hi = max(hi, m.y);
+        }
+    }
+    hp_mip[hp_mip_dst_offset + (c.z * hp_mip_dst_size + c.y) * hp_mip_dst_size + c.x] = vec2(lo, hi);
+}
