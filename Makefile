@@ -25,12 +25,14 @@ demo: $(STAMP)
 	$(PY) -m hair_preview demo-scene out/demo.blend --strands 20000 --points 16 --style wavy --seed 1
 	$(PY) -m hair_preview export out/demo.blend out/demo.hair
 	$(PY) -m hair_preview info out/demo.hair
+	$(PY) -m hair_preview render out/demo.blend --out out/demo.exr --png out/demo.png --report out/demo.json
 
 test: $(STAMP)
 	$(PY) -m pytest -q tests
 
 bench: $(STAMP)
-	$(PY) -m pytest -q -s tests/bench
+	$(PY) tests/bench/bench_io.py
+	$(PY) tests/bench/bench_raster.py
 
 clean:
 	rm -rf $(VENV) out

@@ -30,12 +30,12 @@ def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy"
     cam_data.lens = 50.0
     camera = bpy.data.objects.new("Camera", cam_data)
     scene.collection.objects.link(camera)
-    camera.location = (0.0, -0.95, 0.12)
-    camera.rotation_euler = (math.radians(88.0), 0.0, 0.0)
+    camera.location = (0.0, -1.25, -0.08)
+    camera.rotation_euler = (math.radians(90.0), 0.0, 0.0)
     scene.camera = camera
 
     sun_data = bpy.data.lights.new("Sun", "SUN")
-    sun_data.energy = 3.0
+    sun_data.energy = 2.5
     sun = bpy.data.objects.new("Sun", sun_data)
     scene.collection.objects.link(sun)
     sun.rotation_euler = (math.radians(40.0), math.radians(20.0), math.radians(30.0))
