@@ -11,8 +11,14 @@ uniform int hp_grid_n;            // voxels per axis
 // Fixed point of the tangent structure tensor: each unit tangent adds round(t t^T * SCALE).
 #define HP_TENSOR_SCALE 1024.0
 
+#if HP_TIER >= 43
+#define HP_PRECISE precise
+#else
+#define HP_PRECISE
+#endif
+
 vec3 world_to_grid(vec3 p) {
-    precise vec3 g = (p - hp_grid_origin) * hp_grid_inv_voxel;
+    HP_PRECISE vec3 g = (p - hp_grid_origin) * hp_grid_inv_voxel;
     return g;
 }
 
@@ -25,13 +31,13 @@ ivec3 grid_voxel(vec3 g) {
     return clamp(ivec3(floor(g)), ivec3(0), ivec3(hp_grid_n - 1));
 }
 
+#ifdef HP_VOLUME_ACCUMULATE
 // Linear invocation index of a 1-D dispatch split over x and y (x is capped at 65535 groups).
 uint linear_invocation(uint local_size) {
     return (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * local_size
            + gl_LocalInvocationIndex;
 }
 
-#ifdef HP_VOLUME_ACCUMULATE
 layout(r32ui, binding = 0) uniform coherent uimage3D hp_density_image;
 #ifdef HP_VOLUME_TANGENTS
 layout(r32i, binding = 1) uniform coherent iimage3D hp_tensor_xx;

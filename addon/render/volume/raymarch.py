@@ -1,0 +1,295 @@
+"""Volume raymarch pass (the far LoD): bounding-box proxy, constant-step march to the density
+isosurface with optional min/max-mip empty-space skipping, Kajiya-Kay with voxel tangents,
+density self-shadowing toward each light and local ambient occlusion.
+
+Target layout for :meth:`RaymarchPass.run`: a framebuffer whose colour attachment 0 takes
+premultiplied RGBA (rgba32f/rgba16f) and attachment 1 (optional) the camera depth (r32f,
+distance along the view axis, like Blender's Z); gl_FragDepth is written too, so a depth
+attachment composes the volume with other geometry. Pixels without hair are left untouched
+(the caller clears: colour 0, camera depth 1e10).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Optional, Sequence
+
+import moderngl
+import numpy as np
+
+from ...strands import StrandSet
+from ..lights import LIGHT_KINDS, Light
+from . import shaders
+from .grid import VolumeError, VoxelGrid
+
+MAX_LIGHTS = 4
+MAX_MIP_LEVELS = 12
+DENSITY_UNIT, TANGENT_UNIT = 0, 1
+MIP_BINDING = 8
+
+
+@dataclass
+class VolumeSettings:
+    """Knobs of the volume raymarch. Densities are in strand counts per voxel (after the
+    filter); optical depth is the sum of density x step length in voxels."""
+
+    step_voxels: float = 0.5               # view ray step
+    density_threshold: float = 0.5         # isosurface level
+    empty_space_skipping: bool = True      # min/max mip hierarchy (needs grid.mip_buffer)
+    diffuse: float = 0.75                  # Kajiya-Kay diffuse weight
+    specular: float = 0.30                 # Kajiya-Kay specular weight (light colour)
+    specular_exponent: float = 60.0
+    ambient: tuple = (0.06, 0.06, 0.07)
+    shadows: bool = True
+    shadow_extinction: float = 0.08        # visibility = exp(-k * optical depth)
+    shadow_step_voxels: float = 1.0
+    ambient_occlusion: bool = True
+    ao_radius_voxels: float = 1.5
+    ao_strength: float = 0.3
+    background_depth: float = 1e10
+    timing: bool = True
+
+    def __post_init__(self):
+        for name in ("step_voxels", "density_threshold", "diffuse", "specular", "specular_exponent",
+                     "shadow_extinction", "shadow_step_voxels", "ao_radius_voxels", "ao_strength",
+                     "background_depth"):
+            value = float(getattr(self, name))
+            if not math.isfinite(value):
+                raise VolumeError(f"VolumeSettings.{name} must be finite, got {value}")
+            setattr(self, name, value)
+        if self.step_voxels <= 0.0 or self.shadow_step_voxels <= 0.0:
+            raise VolumeError("VolumeSettings step sizes must be > 0")
+        self.step_voxels = max(self.step_voxels, 0.05)
+        self.shadow_step_voxels = max(self.shadow_step_voxels, 0.1)
+        self.ambient = tuple(float(c) for c in np.asarray(self.ambient, np.float64).reshape(3))
+
+    def replace(self, **changes) -> "VolumeSettings":
+        return replace(self, **changes)
+
+
+def as_light(light) -> Light:
+    if isinstance(light, Light):
+        return light
+    if isinstance(light, dict):
+        return Light(**light)
+    raise VolumeError(f"expected a Light or a dict of Light fields, got {type(light).__name__}")
+
+
+def _vec4_array(rows: Sequence, count: int = MAX_LIGHTS) -> bytes:
+    out = np.zeros((count, 4), np.float32)
+    for i, row in enumerate(rows[:count]):
+        out[i] = row
+    return out.tobytes()
+
+
+def _mat4(m) -> bytes:
+    return np.ascontiguousarray(np.asarray(m, np.float64).reshape(4, 4).T, dtype=np.float32).tobytes()
+
+
+def light_uniforms(lights: Sequence) -> dict:
+    lights = [as_light(l) for l in lights][:MAX_LIGHTS]
+    positions, directions, radiance = [], [], []
+    for light in lights:
+        half = light.spot_angle / 2.0
+        outer = math.cos(half)
+        inner = math.cos(half * (1.0 - min(max(light.spot_blend, 0.0), 1.0)))
+        positions.append((*light.position, float(LIGHT_KINDS[light.kind])))
+        directions.append((*light.direction, outer))
+        radiance.append((*light.radiance, inner))
+    return {"hp_light_count": len(lights), "hp_light_position": _vec4_array(positions),
+            "hp_light_direction": _vec4_array(directions), "hp_light_radiance": _vec4_array(radiance)}
+
+
+def camera_inside_box(view_matrix, projection, lo, hi) -> bool:
+    """True when the eye, or any corner of the near plane, is inside the box: then the proxy's
+    front faces may be clipped by the near plane, and back faces are drawn instead."""
+    inv = np.linalg.inv(np.asarray(projection, np.float64) @ np.asarray(view_matrix, np.float64))
+    corners = []
+    for x in (-1.0, 1.0):
+        for y in (-1.0, 1.0):
+            c = inv @ np.array([x, y, -1.0, 1.0])
+            corners.append(c[:3] / c[3])
+    eye = np.linalg.inv(np.asarray(view_matrix, np.float64))[:3, 3]
+    pts = np.array(corners + [eye])
+    # the near quad cuts the box if any corner is in it or the quad's bounds straddle it
+    margin = np.ptp(pts, axis=0)
+    return bool(np.all((pts >= lo - margin) & (pts <= hi + margin), axis=1).any())
+
+
+class RaymarchPass:
+    """Owns the raymarch program and proxy; ``run`` draws one grid into a framebuffer."""
+
+    name = "volume_raymarch"
+
+    def __init__(self, gpu=None, version: Optional[int] = None):
+        self.gpu = shaders.as_gpu_context(gpu)
+        self.version = int(version or (430 if self.gpu.tier.storage_buffers else 330))
+        self.program = shaders.render(self.gpu, "volume/raymarch.vert", "volume/raymarch.frag",
+                                      version=self.version)
+        self.vao = self.gpu.ctx.vertex_array(self.program, [])
+
+    def run(self, grid: VoxelGrid, view_matrix, projection, width: int, height: int, lights=(),
+            hair_color=(0.30, 0.16, 0.07), framebuffer=None,
+            settings: Optional[VolumeSettings] = None) -> dict:
+        """Draw ``grid`` seen by the camera into ``framebuffer`` (default: the bound one).
+        Returns a report: GPU ms, whether mips and back faces were used, lights ignored."""
+        s = settings or VolumeSettings()
+        if grid.filtered_texture is None:
+            raise VolumeError("the grid has no GPU textures: upload a CPU grid first (upload_grid)")
+        ctx = self.gpu.ctx
+        width, height = int(width), int(height)
+        view = np.asarray(view_matrix, np.float64).reshape(4, 4)
+        proj = np.asarray(projection, np.float64).reshape(4, 4)
+        if not (np.isfinite(view).all() and np.isfinite(proj).all()):
+            raise VolumeError("view and projection matrices must be finite")
+        cam = np.linalg.inv(view)
+        ortho = abs(proj[3, 2]) < 1e-12 and abs(proj[3, 3] - 1.0) < 1e-12
+        lo, hi = grid.bounds
+        inside = camera_inside_box(view, proj, lo, hi)
+        use_mip = bool(s.empty_space_skipping and grid.mip_buffer is not None
+                       and self.version >= 430 and grid.mip_levels)
+        levels = grid.mip_levels if use_mip else []
+        if len(levels) > MAX_MIP_LEVELS:
+            raise VolumeError(f"{len(levels)} mip levels exceed {MAX_MIP_LEVELS}")
+        n = grid.resolution
+        offsets = np.zeros(MAX_MIP_LEVELS, np.int32)
+        sizes = np.ones(MAX_MIP_LEVELS, np.int32)
+        for i, level in enumerate(levels):
+            offsets[i], sizes[i] = level.offset, level.size
+        brute = int(math.ceil(math.sqrt(3.0) * n / min(s.step_voxels, s.shadow_step_voxels))) + 8
+        forward = -cam[:3, 2] / max(np.linalg.norm(cam[:3, 2]), 1e-30)
+        lights = list(lights or [])
+        values = {
+            "hp_view": _mat4(view), "hp_projection": _mat4(proj),
+            "hp_box_lo": tuple(map(float, lo)), "hp_box_hi": tuple(map(float, hi)),
+            "hp_eye": tuple(map(float, cam[:3, 3])), "hp_eye_forward": tuple(map(float, forward)),
+            "hp_orthographic": 1 if ortho else 0, "hp_viewport": (float(width), float(height)),
+            "hp_grid_origin": tuple(map(float, grid.origin)),
+            "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in grid.voxel_size),
+            "hp_grid_n": n,
+            "hp_density": DENSITY_UNIT, "hp_tangent": TANGENT_UNIT,
+            "hp_use_mip": 1 if use_mip else 0, "hp_mip_levels": len(levels),
+            "hp_mip_offset": offsets.tobytes(), "hp_mip_size": sizes.tobytes(),
+            "hp_max_steps": brute * (len(levels) + 2),
+            "hp_step_voxels": s.step_voxels, "hp_threshold": s.density_threshold,
+            "hp_hair_color": tuple(float(c) for c in np.asarray(hair_color, np.float64).reshape(3)),
+            "hp_ambient": s.ambient, "hp_kk_diffuse": s.diffuse, "hp_kk_specular": s.specular,
+            "hp_kk_exponent": max(s.specular_exponent, 0.0),
+            "hp_shadows": 1 if s.shadows else 0, "hp_shadow_extinction": s.shadow_extinction,
+            "hp_shadow_step_voxels": s.shadow_step_voxels,
+            "hp_ao": 1 if s.ambient_occlusion else 0, "hp_ao_radius": s.ao_radius_voxels,
+            "hp_ao_strength": s.ao_strength,
+            **light_uniforms(lights),
+        }
+        shaders.set_uniforms(self.program, values)
+        grid.filtered_texture.use(DENSITY_UNIT)
+        if grid.tangent_texture is not None:
+            grid.tangent_texture.use(TANGENT_UNIT)
+        else:
+            _zero_tangent(self.gpu).use(TANGENT_UNIT)
+        if use_mip:
+            grid.mip_buffer.bind_to_storage_buffer(MIP_BINDING)
+
+        if framebuffer is not None:
+            framebuffer.use()
+        ctx.viewport = (0, 0, width, height)
+        ctx.enable(moderngl.CULL_FACE | moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.BLEND)
+        ctx.depth_func = "<="
+        ctx.cull_face = "front" if inside else "back"
+        timer = shaders.GpuTimer(ctx, s.timing, shaders.is_software_renderer(ctx) and s.timing)
+        with timer.measure("raymarch"):
+            self.vao.render(moderngl.TRIANGLES, vertices=36)
+        ctx.cull_face = "back"
+        ctx.disable(moderngl.CULL_FACE)
+        gpu_ms = timer.results()
+        return {"gpu_ms": gpu_ms, "wall_ms": timer.wall_results(), "empty_space_skipping": use_mip,
+                "mip_levels": len(levels), "camera_inside": inside,
+                "faces": "back" if inside else "front",
+                "lights_ignored": max(len(lights) - MAX_LIGHTS, 0)}
+
+    def release(self):
+        self.vao.release()
+
+
+def _zero_tangent(gpu):
+    tex = gpu.cache.get("volume_zero_tangent")
+    if tex is None:
+        tex = gpu.ctx.texture3d((1, 1, 1), 4, np.zeros(4, np.float16).tobytes(), dtype="f2")
+        tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        gpu.cache["volume_zero_tangent"] = tex
+    return tex
+
+
+class VolumeTarget:
+    """Offscreen target for the volume: rgba32f colour, r32f camera depth, depth buffer."""
+
+    def __init__(self, gpu, width: int, height: int):
+        ctx = gpu.ctx
+        self.size = (int(width), int(height))
+        self.color = ctx.texture(self.size, 4, dtype="f4")
+        self.depth = ctx.texture(self.size, 1, dtype="f4")
+        self.depth_buffer = ctx.depth_renderbuffer(self.size)
+        self.fbo = ctx.framebuffer(color_attachments=[self.color, self.depth],
+                                   depth_attachment=self.depth_buffer)
+        self._depth_only = ctx.framebuffer(color_attachments=[self.depth])
+
+    def clear(self, background_depth: float = 1e10):
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self._depth_only.clear(float(background_depth), 0.0, 0.0, 0.0)
+
+    def read(self, background_depth: float = 1e10) -> tuple:
+        w, h = self.size
+        color = np.frombuffer(self.color.read(), np.float32).reshape(h, w, 4)[::-1]
+        depth = np.frombuffer(self.depth.read(), np.float32).reshape(h, w)[::-1]
+        color = np.nan_to_num(np.ascontiguousarray(color), nan=0.0, posinf=0.0, neginf=0.0)
+        depth = np.nan_to_num(np.ascontiguousarray(depth), nan=background_depth,
+                              posinf=background_depth, neginf=background_depth)
+        return color, depth
+
+    def release(self):
+        for res in (self.fbo, self._depth_only, self.color, self.depth, self.depth_buffer):
+            res.release()
+
+
+def raymarch_pass(gpu) -> RaymarchPass:
+    gpu = shaders.as_gpu_context(gpu)
+    rp = gpu.cache.get("volume_raymarch_pass")
+    if rp is None:
+        rp = RaymarchPass(gpu)
+        gpu.cache["volume_raymarch_pass"] = rp
+    return rp
+
+
+def render_volume(ctx, strands: Optional[StrandSet], view_matrix, projection, width: int, height: int,
+                  lights=(), hair_color=None, resolution: int = 128, method: str = "segment",
+                  filter: Optional[str] = None, settings: Optional[VolumeSettings] = None,
+                  grid: Optional[VoxelGrid] = None) -> dict:
+    """Voxelize (unless ``grid`` is given) and raymarch into an offscreen target.
+
+    Returns dict(color (H, W, 4) float32 premultiplied, row 0 = top; depth (H, W) float32 camera
+    depth, background 1e10; report: voxelize and raymarch timings, flags; grid)."""
+    from .voxelize import voxelize
+
+    gpu = shaders.as_gpu_context(ctx)
+    s = settings or VolumeSettings()
+    report: dict = {}
+    if grid is None:
+        if strands is None:
+            raise VolumeError("render_volume needs strands or a grid")
+        grid = voxelize(strands, resolution, method, filter, ctx=gpu, mip=s.empty_space_skipping)
+        report["voxelize_gpu_ms"] = dict(grid.timings_ms)
+        report["voxelize_wall_ms"] = dict(grid.wall_ms)
+    if hair_color is None:
+        hair_color = (0.30, 0.16, 0.07)
+        if strands is not None and strands.color is not None and strands.point_count:
+            hair_color = tuple(float(c) for c in strands.color.mean(axis=0))
+    target = VolumeTarget(gpu, width, height)
+    try:
+        target.clear(s.background_depth)
+        report.update(raymarch_pass(gpu).run(grid, view_matrix, projection, width, height, lights,
+                                             hair_color, target.fbo, s))
+        color, depth = target.read(s.background_depth)
+    finally:
+        target.release()
+    return {"color": color, "depth": depth, "report": report, "grid": grid}

@@ -1,0 +1,124 @@
+// Raymarching the strand density with constant steps (vkhr's minified path) and hierarchical
+// empty-space skipping over the min/max mip chain (vkhr's "hierarchical spatial enumeration").
+// Samples lie on the lattice t_i = t_enter + i * step. A skip jumps to the first lattice point
+// past the coarsest empty block, so the skipping march evaluates a subset of the brute-force
+// samples and every skipped one is known to be below the threshold: same first hit.
+#ifndef HP_VOLUME_EMPTY_SPACE_SKIPPING_GLSL
+#define HP_VOLUME_EMPTY_SPACE_SKIPPING_GLSL
+
+#include "volume/volume_common.glsl"
+
+uniform sampler3D hp_density;  // filtered density, trilinear, normalized coordinates
+uniform int hp_use_mip;        // 0: brute force
+uniform int hp_mip_levels;
+uniform int hp_mip_offset[12];
+uniform int hp_mip_size[12];
+uniform int hp_max_steps;
+
+#if HP_TIER >= 43
+layout(std430, binding = 8) readonly buffer VolumeMip { vec2 hp_mip[]; };
+#endif
+
+float density_at(vec3 g) { return texture(hp_density, g / float(hp_grid_n)).r; }
+
+// Max of the level-k (k >= 1) cell holding grid point g.
+float mip_max(int k, vec3 g) {
+#if HP_TIER >= 43
+    int s = hp_mip_size[k - 1];
+    ivec3 v = clamp(ivec3(floor(g)), ivec3(0), ivec3(hp_grid_n - 1));
+    ivec3 c = min(v >> k, ivec3(s - 1));
+    return hp_mip[hp_mip_offset[k - 1] + (c.z * s + c.y) * s + c.x].y;
+#else
+    return 3.0e38;
+#endif
+}
+
+// Ray parameter where the ray leaves the level-k cell holding g (ro, rd, inv_rd in grid space).
+float block_exit(int k, vec3 g, vec3 ro, vec3 inv_rd) {
+    ivec3 v = clamp(ivec3(floor(g)), ivec3(0), ivec3(hp_grid_n - 1));
+    vec3 lo = vec3((v >> k) << k);
+    vec3 hi = lo + float(1 << k);
+    vec3 ta = (lo - ro) * inv_rd;
+    vec3 tb = (hi - ro) * inv_rd;
+    vec3 t_far = max(ta, tb);
+    return min(t_far.x, min(t_far.y, t_far.z));
+}
+
+// Next lattice index after skipping (never less than i + 1).
+float skip_to(float i, float t_exit, float t_enter, float step) {
+    return max(i + 1.0, ceil((t_exit - t_enter) / step));
+}
+
+vec3 safe_inverse(vec3 d) {
+    return vec3(abs(d.x) > 1e-20 ? 1.0 / d.x : 1e30, abs(d.y) > 1e-20 ? 1.0 / d.y : 1e30,
+                abs(d.z) > 1e-20 ? 1.0 / d.z : 1e30);
+}
+
+// Ray/box [0, N]^3 in grid space: (t_enter, t_exit); empty when t_enter > t_exit.
+vec2 grid_box_interval(vec3 ro, vec3 inv_rd) {
+    vec3 ta = (vec3(0.0) - ro) * inv_rd;
+    vec3 tb = (vec3(float(hp_grid_n)) - ro) * inv_rd;
+    vec3 tn = min(ta, tb), tf = max(ta, tb);
+    return vec2(max(tn.x, max(tn.y, tn.z)), min(tf.x, min(tf.y, tf.z)));
+}
+
+// First t in [t_enter, t_exit] where the density reaches threshold (bisection-refined), or -1.
+float march_to_threshold(vec3 ro, vec3 rd, float t_enter, float t_exit, float step,
+                         float threshold, out int samples) {
+    vec3 inv_rd = safe_inverse(rd);
+    float i = 0.0;
+    int level = hp_use_mip != 0 ? hp_mip_levels : 0;
+    samples = 0;
+    for (int it = 0; it < hp_max_steps; ++it) {
+        float t = t_enter + i * step;
+        if (t > t_exit) return -1.0;
+        vec3 g = ro + rd * t;
+        if (level >= 1) {
+            if (mip_max(level, g) < threshold) {
+                i = skip_to(i, block_exit(level, g, ro, inv_rd), t_enter, step);
+                level = min(level + 1, hp_mip_levels);
+                continue;
+            }
+            if (level > 1) { level -= 1; continue; }
+        }
+        samples += 1;
+        if (density_at(g) >= threshold) {
+            if (i < 0.5) return t;
+            float a = t - step, b = t;
+            for (int r = 0; r < 6; ++r) {
+                float m = 0.5 * (a + b);
+                if (density_at(ro + rd * m) >= threshold) b = m; else a = m;
+            }
+            return b;
+        }
+        i += 1.0;
+    }
+    return -1.0;
+}
+
+// Sum of density x step (in voxels) from t_enter to t_exit; blocks whose max is 0 are skipped
+// (they add exactly 0, so the sum equals the brute-force one).
+float march_optical_depth(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float step_voxels) {
+    vec3 inv_rd = safe_inverse(rd);
+    float i = 0.0;
+    int level = hp_use_mip != 0 ? hp_mip_levels : 0;
+    float sum = 0.0;
+    for (int it = 0; it < hp_max_steps; ++it) {
+        float t = t_enter + i * step;
+        if (t > t_exit) break;
+        vec3 g = ro + rd * t;
+        if (level >= 1) {
+            if (!(mip_max(level, g) > 0.0)) {
+                i = skip_to(i, block_exit(level, g, ro, inv_rd), t_enter, step);
+                level = min(level + 1, hp_mip_levels);
+                continue;
+            }
+            if (level > 1) { level -= 1; continue; }
+        }
+        sum += density_at(g) * step_voxels;
+        i += 1.0;
+    }
+    return sum;
+}
+
+#endif
