@@ -101,19 +101,34 @@ def light_uniforms(lights: Sequence) -> dict:
 
 
 def camera_inside_box(view_matrix, projection, lo, hi) -> bool:
-    """True when the eye, or any corner of the near plane, is inside the box: then the proxy's
-    front faces may be clipped by the near plane, and back faces are drawn instead."""
+    """True when the eye is in the box or the near-plane rectangle cuts it: then the proxy's
+    front faces may be clipped away, and back faces are drawn instead (the fragment shader
+    starts every ray at the eye either way). Separating-axis test of the quad and the box."""
     inv = np.linalg.inv(np.asarray(projection, np.float64) @ np.asarray(view_matrix, np.float64))
-    corners = []
-    for x in (-1.0, 1.0):
-        for y in (-1.0, 1.0):
-            c = inv @ np.array([x, y, -1.0, 1.0])
-            corners.append(c[:3] / c[3])
+    quad = []
+    for x, y in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):
+        c = inv @ np.array([x, y, -1.0, 1.0])
+        quad.append(c[:3] / c[3])
+    quad = np.array(quad)
+    lo = np.asarray(lo, np.float64)
+    hi = np.asarray(hi, np.float64)
     eye = np.linalg.inv(np.asarray(view_matrix, np.float64))[:3, 3]
-    pts = np.array(corners + [eye])
-    # the near quad cuts the box if any corner is in it or the quad's bounds straddle it
-    margin = np.ptp(pts, axis=0)
-    return bool(np.all((pts >= lo - margin) & (pts <= hi + margin), axis=1).any())
+    if np.all((eye >= lo) & (eye <= hi)):
+        return True
+    center, half = (lo + hi) / 2.0, (hi - lo) / 2.0
+    edges = [quad[(i + 1) % 4] - quad[i] for i in range(4)]
+    axes = list(np.eye(3)) + [np.cross(edges[0], edges[1])]
+    axes += [np.cross(e, a) for e in edges[:2] for a in np.eye(3)]
+    for axis in axes:
+        length = np.linalg.norm(axis)
+        if length < 1e-12:
+            continue
+        axis = axis / length
+        proj = (quad - center) @ axis
+        radius = float(np.abs(axis) @ half)
+        if proj.min() > radius * 1.001 + 1e-9 or proj.max() < -radius * 1.001 - 1e-9:
+            return False
+    return True
 
 
 class RaymarchPass:

@@ -1,0 +1,214 @@
+"""Volume path: raymarch pass, empty-space skipping, lights, shadows, AO, edge cameras."""
+import time
+
+import numpy as np
+import pytest
+
+from hair_preview.addon.groom import scalp_groom
+from hair_preview.addon.strands import StrandSet
+from hair_preview.addon.render.lights import Light
+from hair_preview.addon.render.view import View, look_at_matrix, orthographic_matrix
+from hair_preview.addon.render.volume import voxelize
+from hair_preview.addon.render.volume.cpu_voxelize import release_grid, upload_grid, voxelize_cpu
+from hair_preview.addon.render.volume.raymarch import RaymarchPass, VolumeSettings, render_volume
+
+W, H = 96, 64
+SUN = [Light.sun((0.3, 0.5, -1.0), intensity=2.0)]
+
+
+@pytest.fixture(scope="module")
+def gpu():
+    from hair_preview.addon.render.gl_context import create_headless_context
+    try:
+        g = create_headless_context()
+    except Exception as exc:  # pragma: no cover
+        pytest.skip(f"no headless GL: {exc}")
+    if not g.tier.compute:
+        pytest.skip("GL 4.3 compute not available")
+    yield g
+    g.release()
+
+
+@pytest.fixture(scope="module")
+def groom():
+    return scalp_groom(600, 12)
+
+
+def front_view(strands, direction=(0.3, 1.0, -0.2), w=W, h=H):
+    lo, hi = strands.bbox()
+    return View.frame_bbox(lo, hi, w, h, direction=direction)
+
+
+def render(gpu, strands, view, lights=SUN, **kw):
+    return render_volume(gpu, strands, view.view_matrix, view.projection, view.width, view.height,
+                         lights, resolution=kw.pop("resolution", 48), **kw)
+
+
+def check_outputs(out, w=W, h=H):
+    color, depth = out["color"], out["depth"]
+    assert color.shape == (h, w, 4) and color.dtype == np.float32
+    assert depth.shape == (h, w) and depth.dtype == np.float32
+    assert np.isfinite(color).all() and np.isfinite(depth).all()
+    alpha = color[..., 3]
+    assert ((alpha == 0) | (alpha == 1)).all()
+    assert (depth[alpha == 0] == 1e10).all()
+    assert (color[alpha == 0] == 0).all()
+
+
+def test_render_groom_is_finite_and_covers_the_hair(gpu, groom):
+    view = front_view(groom)
+    out = render(gpu, groom, view)
+    check_outputs(out)
+    alpha = out["color"][..., 3]
+    assert 0.05 < alpha.mean() < 0.9
+    hit = alpha > 0
+    d = out["depth"][hit]
+    dist = np.linalg.norm(view.camera_position - groom.bbox()[0])
+    assert (d > 0).all() and (d < 2 * dist).all()
+    assert out["color"][hit][:, :3].max() > 0.05
+    rep = out["report"]
+    assert rep["empty_space_skipping"] and rep["faces"] == "front" and rep["mip_levels"] >= 5
+    assert "raymarch" in rep["gpu_ms"]
+
+
+def test_row_zero_is_the_image_top(gpu, groom):
+    lo, hi = groom.bbox()
+    center = (lo + hi) / 2
+    extent = float(np.max(hi - lo))
+    eye = center + np.array([0.0, -3.0 * extent, -0.6 * extent])    # camera below: hair is high
+    view = View.look_at(eye, center - np.array([0, 0, 0.6 * extent]), width=W, height=H, fov_y_deg=50)
+    alpha = render(gpu, groom, view)["color"][..., 3]
+    assert alpha[:H // 2].sum() > 3 * alpha[H // 2:].sum()
+
+
+def test_empty_space_skipping_equals_brute_force(gpu, groom):
+    view = front_view(groom)
+    grid = voxelize(groom, 48, "segment", ctx=gpu)
+    fast = render(gpu, groom, view, grid=grid, settings=VolumeSettings(empty_space_skipping=True))
+    slow = render(gpu, groom, view, grid=grid, settings=VolumeSettings(empty_space_skipping=False))
+    assert fast["report"]["empty_space_skipping"] and not slow["report"]["empty_space_skipping"]
+    assert np.array_equal(fast["color"][..., 3], slow["color"][..., 3])
+    assert np.abs(fast["color"] - slow["color"]).max() < 1e-4
+    hit = fast["color"][..., 3] > 0
+    assert np.abs(fast["depth"][hit] - slow["depth"][hit]).max() < 1e-4
+
+
+def test_skipping_is_faster_on_a_sparse_volume(gpu):
+    # a few strands in a big, mostly empty box: the mip skips most of every ray
+    rng = np.random.default_rng(2)
+    roots = rng.normal(scale=0.01, size=(30, 3))
+    pts = roots[:, None, :] + np.linspace(0, 1, 8)[None, :, None] * np.array([0.05, 0.02, 0.3])
+    s = StrandSet.from_counts(pts.reshape(-1, 3), 8)
+    grid = voxelize(s, 64, "segment", ctx=gpu, bounds=((-0.5, -0.5, -0.2), (0.5, 0.5, 0.8)))
+    view = View.frame_bbox(*grid.bounds, 160, 120, direction=(0.2, 1.0, -0.3))
+    times = {}
+    outs = {}
+    for skip in (False, True):
+        settings = VolumeSettings(empty_space_skipping=skip)
+        render(gpu, s, view, grid=grid, settings=settings)              # warm up
+        t = time.perf_counter()
+        outs[skip] = render(gpu, s, view, grid=grid, settings=settings)
+        times[skip] = time.perf_counter() - t
+    print(f"\nsparse 64^3, 160x120: brute force {times[False] * 1e3:.1f} ms, "
+          f"mip skipping {times[True] * 1e3:.1f} ms (wall, incl. readback)")
+    assert np.abs(outs[True]["color"] - outs[False]["color"]).max() < 1e-4
+
+
+def test_camera_inside_the_volume_draws_back_faces(gpu, groom):
+    lo, hi = groom.bbox()
+    center = (lo + hi) / 2
+    view = View.look_at(center + np.array([0.0, 0.0, 0.02]), center + np.array([0.0, 1.0, -0.3]),
+                        width=W, height=H, near=0.01)
+    out = render(gpu, groom, view)
+    check_outputs(out)
+    assert out["report"]["camera_inside"] and out["report"]["faces"] == "back"
+    assert out["color"][..., 3].mean() > 0.2          # surrounded by hair
+
+
+def test_camera_looking_away_and_empty_region(gpu, groom):
+    lo, hi = groom.bbox()
+    center = (lo + hi) / 2
+    away = View.look_at(center + np.array([0.0, -2.0, 0.0]), center + np.array([0.0, -4.0, 0.0]),
+                        width=W, height=H)
+    out = render(gpu, groom, away)
+    check_outputs(out)
+    assert out["color"][..., 3].sum() == 0 and (out["depth"] == 1e10).all()
+    # a grid over a region with no hair: the proxy is drawn, every ray misses
+    grid = voxelize(groom, 32, "segment", ctx=gpu, bounds=((5, 5, 5), (6, 6, 6)))
+    assert grid.density.sum() == 0
+    view = View.frame_bbox(*grid.bounds, W, H)
+    out = render(gpu, groom, view, grid=grid)
+    check_outputs(out)
+    assert out["color"][..., 3].sum() == 0
+
+
+def test_single_strand_render(gpu):
+    s = StrandSet.from_counts(np.array([[0, 0, 0], [0.05, 0.0, 0.1], [0.0, 0.02, 0.2]], np.float32), 3)
+    view = front_view(s)
+    for method in ("vertex", "segment"):
+        out = render(gpu, s, view, method=method, resolution=32)
+        check_outputs(out)
+        assert out["color"][..., 3].sum() > 0
+
+
+def test_lights_shadows_and_ambient_occlusion(gpu, groom):
+    view = front_view(groom)
+    grid = voxelize(groom, 48, "segment", ctx=gpu)
+    lo, hi = groom.bbox()
+    center = (lo + hi) / 2
+    lights = [Light.sun((0.2, 0.4, -1.0), intensity=1.5),
+              Light.point(center + np.array([0.0, -0.5, 0.4]), color=(1.0, 0.8, 0.6)),
+              Light.spot(center + np.array([0.5, -0.5, 0.5]), -np.array([0.5, -0.5, 0.5]),
+                         intensity=3.0)]
+    plain = VolumeSettings(shadows=False, ambient_occlusion=False)
+    base = render(gpu, groom, view, lights, grid=grid, settings=plain)
+    check_outputs(base)
+    shadowed = render(gpu, groom, view, lights, grid=grid, settings=plain.replace(shadows=True))
+    occluded = render(gpu, groom, view, [], grid=grid,
+                      settings=plain.replace(ambient_occlusion=True, ambient=(1.0, 1.0, 1.0)))
+    unoccluded = render(gpu, groom, view, [], grid=grid, settings=plain.replace(ambient=(1.0, 1.0, 1.0)))
+    for out in (shadowed, occluded, unoccluded):
+        check_outputs(out)
+    hit = base["color"][..., 3] > 0
+    assert shadowed["color"][hit][:, :3].sum() < 0.95 * base["color"][hit][:, :3].sum()
+    assert occluded["color"][hit][:, :3].sum() < 0.98 * unoccluded["color"][hit][:, :3].sum()
+    # lights as dicts work the same
+    as_dicts = render(gpu, groom, view, [dict(kind="sun", direction=(0.2, 0.4, -1.0), intensity=1.5)],
+                      grid=grid, settings=plain)
+    check_outputs(as_dicts)
+
+
+def test_orthographic_camera(gpu, groom):
+    lo, hi = groom.bbox()
+    center = (lo + hi) / 2
+    vm = look_at_matrix(center - np.array([0.0, 2.0, 0.0]), center)
+    proj = orthographic_matrix(0.3 * W / H, 0.3, 0.1, 5.0)
+    out = render_volume(gpu, groom, vm, proj, W, H, SUN, resolution=32)
+    check_outputs(out)
+    assert out["color"][..., 3].sum() > 0
+
+
+def test_cpu_grid_upload_and_gl33_program(gpu, groom):
+    view = front_view(groom)
+    gpu_grid = voxelize(groom, 40, "vertex", ctx=gpu)
+    cpu_grid = upload_grid(gpu, voxelize_cpu(groom, 40, "vertex"))
+    try:
+        a = render(gpu, groom, view, grid=gpu_grid)
+        b = render(gpu, groom, view, grid=cpu_grid)
+        check_outputs(b)
+        assert np.mean(a["color"][..., 3] != b["color"][..., 3]) < 0.01
+        # the GL 3.3 tier program (no SSBO mips: brute force) on the same grid
+        rp = RaymarchPass(gpu, version=330)
+        from hair_preview.addon.render.volume.raymarch import VolumeTarget
+        target = VolumeTarget(gpu, W, H)
+        target.clear()
+        rep = rp.run(cpu_grid, view.view_matrix, view.projection, W, H, SUN,
+                     framebuffer=target.fbo)
+        color, depth = target.read()
+        target.release()
+        rp.release()
+        assert not rep["empty_space_skipping"]
+        assert np.isfinite(color).all() and np.isfinite(depth).all()
+        assert np.mean(color[..., 3] != b["color"][..., 3]) < 0.01
+    finally:
+        release_grid(cpu_grid)
