@@ -103,8 +103,26 @@ def cmd_render(args) -> int:
     if args.png:
         from .blender.png_output import write_png
         png_writer = write_png
-    render_job.render_to_files(strands, view, render_job.default_lights(view), Settings(), args.out,
+    render_job.render_to_files(strands, view, render_job.default_lights(view), Settings(lod=args.lod), args.out,
                                args.report, png_writer, args.png, args.lod)
+    return 0
+
+
+def cmd_voxelize(args) -> int:
+    from .render.volume import VolumeError, voxelize
+    strands, _ = load_strands(args.input)
+    try:
+        grid = voxelize(strands, args.res, args.method)
+    except VolumeError as exc:
+        raise HairError(str(exc), args.input) from None
+    from .frame_files import replaced_on_success
+    out = args.out if args.out.endswith(".npz") else args.out + ".npz"
+    with replaced_on_success(out, ".npz") as tmp:
+        with open(tmp, "wb") as handle:
+            np.savez_compressed(handle, density=grid.density.astype(np.uint32),
+                                tangent=grid.tangent.astype(np.float32),
+                                origin=np.asarray(grid.origin, np.float32),
+                                voxel_size=np.asarray(grid.voxel_size, np.float32))
     return 0
 
 
@@ -137,10 +155,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", default=None)
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
-    p.add_argument("--lod", choices=("raster",), default="raster")
+    p.add_argument("--lod", choices=("raster", "volume", "auto"), default="raster",
+                   help="level of detail: strands, volume raymarch, or per object by screen size")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     p.set_defaults(run=cmd_render)
+    p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")
+    p.add_argument("input")
+    p.add_argument("--res", type=int, default=256, help="voxels per side, 32..512")
+    p.add_argument("--method", choices=("vertex", "segment"), default="segment")
+    p.add_argument("--out", required=True, help="GRID.npz")
+    p.set_defaults(run=cmd_voxelize)
     p = sub.add_parser("demo-scene", help="build the procedural demo groom into a .blend")
     p.add_argument("output")
     p.add_argument("--strands", type=int, default=20000)

@@ -233,7 +233,7 @@ class StrandSet:
         """
         m = np.asarray(matrix, dtype=np.float64)
         if np.array_equal(m, np.eye(4)):
-            return replace(self)
+            return replace(self, meta=dict(self.meta))
         linear = m[:3, :3].T.astype(np.float32)
         pts = self.points @ linear
         pts += m[:3, 3].astype(np.float32)
@@ -242,7 +242,7 @@ class StrandSet:
             t = self.tangents @ linear
             norm = np.linalg.norm(t, axis=1, keepdims=True)
             tangents = np.where(norm > 1e-12, t / np.maximum(norm, 1e-30), [0.0, 0.0, 1.0])
-        return replace(self, points=pts, tangents=tangents)
+        return replace(self, points=pts, tangents=tangents, meta=dict(self.meta))
 
     def select(self, strand_indices: np.ndarray) -> "StrandSet":
         """A new StrandSet holding only the given strands, in the given order."""

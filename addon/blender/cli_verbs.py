@@ -74,6 +74,6 @@ def render_blend(args) -> int:
         raise HairError(exc.message, args.input) from None
     lo, hi = strands.bbox()
     lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
-    render_job.render_to_files(strands, view, lights, Settings(), args.out, args.report,
+    render_job.render_to_files(strands, view, lights, Settings(lod=args.lod), args.out, args.report,
                                lambda path, rgba: write_png(path, rgba, scene), args.png, args.lod)
     return 0

@@ -22,7 +22,9 @@ from .passes import (FragmentListBuildPass, FragmentListResolvePass, FrameState,
 from .settings import MAX_LIGHTS, Settings
 from .strand_buffers import StrandBuffers
 from .targets import FrameTargets
+from .lod import choose_lod, composite_layers, dither_mask, projected_size_px
 from .view import View
+from .volume.layer import render_volume_layer
 
 TIMER_SATURATED = 0xFFFFFFFF  # moderngl reads GL_TIME_ELAPSED as 32 bits: > 4.29 s saturates
 
@@ -156,6 +158,12 @@ def _insert(passes: list, spec: PassSpec, before, after):
 
 # ---- the graph -----------------------------------------------------------------------------
 
+def _as_objects(strands) -> list:
+    """The frame's hair objects: one StrandSet each (empty ones dropped)."""
+    sets = [strands] if isinstance(strands, StrandSet) else list(strands)
+    return [s for s in sets if s.strand_count] or sets[:1]
+
+
 def _as_strands(strands) -> StrandSet:
     if isinstance(strands, StrandSet):
         return strands
@@ -183,6 +191,7 @@ class FrameGraph:
         self._buffers: Optional[StrandBuffers] = None
         self._targets: Optional[FrameTargets] = None
         self._queries: dict = {}
+        self._lod_state: dict = {}  # object name → level it drew last frame (hysteresis)
 
     def insert_pass(self, spec: PassSpec, before: Optional[str] = None, after: Optional[str] = None):
         _insert(self.passes, spec, before, after)
@@ -265,8 +274,82 @@ class FrameGraph:
 
     def render(self, strands, view: View, lights: Sequence[Light] = (),
                settings: Optional[Settings] = None) -> Frame:
+        """Choose each hair object's level of detail, draw the raster objects together,
+        each volume object by raymarching, both for objects in the transition band, and
+        composite by depth. Every pass of either path is in the report, run or left out."""
         settings = settings or Settings()
-        strands = _as_strands(strands)
+        objects = _as_objects(strands)
+        choices = self._choose_lods(objects, view, settings)
+        if all(c.lod == "raster" for c in choices):
+            frame = self._render_raster(_as_strands(objects), view, lights, settings)
+            why = (f"every object drew raster ({choices[0].reason})" if len(choices) == 1
+                   else "every object drew raster") if choices else "no hair objects"
+            frame.report["passes"] += [
+                {"name": name, "ran": False, "reason": why, "gpu_ms": 0.0}
+                for name in ("voxelize", "volume_raymarch", "lod_composite")]
+            frame.report["objects"] = [c.as_report() for c in choices]
+            return frame
+        return self._render_mixed(objects, choices, view, lights, settings)
+
+    def _choose_lods(self, objects: list, view: View, settings: Settings) -> list:
+        choices = []
+        for i, obj in enumerate(objects):
+            name = obj.name or f"hair {i}"
+            size = projected_size_px(obj, view) if obj.strand_count else 0.0
+            choice = choose_lod(name, size, settings, self._lod_state.get(name), obj.meta.get("lod"))
+            self._lod_state[name] = choice.lod if choice.lod != "blend" else self._lod_state.get(name)
+            choices.append(choice)
+        return choices
+
+    def _render_mixed(self, objects, choices, view, lights, settings) -> Frame:
+        t0 = time.perf_counter()
+        tier = self.gpu.effective_tier(settings.force_tier)
+        raster = [o for o, c in zip(objects, choices) if c.lod == "raster"]
+        layers, records, shadow = [], [], np.ones((view.height, view.width), np.float32)
+        notes, base = [], None
+        if raster:
+            base = self._render_raster(_as_strands(raster), view, lights, settings)
+            layers.append((base.color, base.depth))
+            shadow = base.aovs["shadow"]
+            records += [dict(r, object="raster objects") for r in base.report["passes"]]
+            notes += base.report["notes"]
+        for obj, choice in zip(objects, choices):
+            if choice.lod == "raster":
+                continue
+            color, depth, recs = render_volume_layer(self.gpu, obj, view, lights, settings, tier)
+            records += [dict(r, object=choice.name) for r in recs]
+            if choice.lod == "blend":
+                near = self._render_raster(obj, view, lights, settings)
+                records += [dict(r, object=f"{choice.name} (band)") for r in near.report["passes"]]
+                mask = dither_mask(view.width, view.height, choice.raster_weight)
+                color = np.where(mask[..., None], near.color, color)
+                depth = np.where(mask, near.depth, depth)
+            layers.append((color, depth))
+        t1 = time.perf_counter()
+        color, depth = composite_layers(layers)
+        records.append({"name": "lod_composite", "ran": True,
+                        "reason": f"depth-sorted over of {len(layers)} layer(s)",
+                        "gpu_ms": round((time.perf_counter() - t1) * 1e3, 4)})
+        report = {
+            "width": view.width, "height": view.height,
+            "strands": int(sum(o.strand_count for o in objects)),
+            "segments": int(sum(o.segment_count for o in objects)),
+            "lod": "auto" if settings.lod == "auto" else settings.lod,
+            "tier": tier.name, "context_tier": self.gpu.tier.name, "lights": len(list(lights or [])),
+            "passes": records,
+            "total_gpu_ms": float(round(sum(r["gpu_ms"] for r in records), 4)),
+            "renderer": self.gpu.renderer, "notes": notes,
+            "objects": [c.as_report() for c in choices],
+            "mixed_wall_ms": round((time.perf_counter() - t0) * 1e3, 3),
+        }
+        aovs = {"shadow": shadow}
+        if base is not None:
+            aovs.update({k: v for k, v in base.aovs.items() if k != "shadow"})
+        return Frame(color=color, depth=depth.astype(np.float32), coverage=np.ascontiguousarray(color[..., 3]),
+                     aovs=aovs, report=report)
+
+    def _render_raster(self, strands: StrandSet, view: View, lights: Sequence[Light],
+                       settings: Settings) -> Frame:
         plan = self.plan(strands, view, lights, settings)
         buffers = self._strand_buffers(strands, plan) if plan.mode != "none" else None
         targets = self._frame_targets(view.width, view.height)

@@ -47,9 +47,20 @@ class Settings:
 
     # --- frame graph ----------------------------------------------------------------------
     force_tier: Optional[str] = None       # "3.3" runs the 3.3 path on a 4.3 context
-    ambient_occlusion: bool = False        # asked for AO (no AO pass exists yet)
+    ambient_occlusion: bool = False        # local AO from a strand density grid (passes/ambient_occlusion.py)
+    ao_resolution: int = 64                # AO density grid voxels per side (32..512)
+    ao_strength: float = 0.5               # AO = exp(-strength * strand layers per voxel around the point)
+    ao_radius_voxels: float = 1.5          # AO tap distance from the point, in voxels
     background_depth: float = 1e10         # depth where no hair is (finite, like Blender's Z)
     timing: bool = True                    # GPU timer queries per pass
+
+    # --- level of detail (see lod.py) -----------------------------------------------------
+    lod: str = "raster"                    # "raster" | "volume" | "auto" (per object by screen size)
+    lod_raster_px: float = 600.0           # projected diameter at or above which strands are drawn
+    lod_volume_px: float = 250.0           # at or below which the volume is raymarched
+    lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
+    volume_resolution: int = 256           # voxel grid per side (32..512)
+    volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
 
     def __post_init__(self):
         for name in ("diffuse", "primary_shift", "primary_exponent", "primary_strength",
@@ -76,6 +87,21 @@ class Settings:
             raise ValueError(f"Settings.sorted_fragments must be 1..{MAX_SORTED_FRAGMENTS}")
         self.node_budget_bytes = max(int(self.node_budget_bytes), 0)
         parse_tier(self.force_tier)  # raises on a bad tier name
+        self.ao_resolution = int(self.ao_resolution)
+        if not 32 <= self.ao_resolution <= 512:
+            raise ValueError(f"Settings.ao_resolution must be 32..512, got {self.ao_resolution}")
+        for name in ("ao_strength", "ao_radius_voxels"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"Settings.{name} must be finite and >= 0, got {value}")
+            setattr(self, name, value)
+        if self.lod not in ("raster", "volume", "auto"):
+            raise ValueError(f"Settings.lod must be raster, volume or auto, not {self.lod!r}")
+        if not 0.0 <= float(self.lod_volume_px) < float(self.lod_raster_px):
+            raise ValueError("Settings.lod_volume_px must be >= 0 and below lod_raster_px")
+        self.lod_hysteresis = min(max(float(self.lod_hysteresis), 0.0), 0.5)
+        if self.volume_method not in ("segment", "vertex"):
+            raise ValueError(f"Settings.volume_method must be segment or vertex, not {self.volume_method!r}")
 
     def replace(self, **changes) -> "Settings":
         return replace(self, **changes)

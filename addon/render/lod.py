@@ -1,0 +1,98 @@
+"""Level of detail per hair object: raster, volume, or a band where both are
+drawn and blended by a stable dither.
+
+The choice comes from the object's projected size on screen: the diameter of
+its bounding sphere in pixels. Above ``raster_px`` the strands are drawn;
+below ``volume_px`` the volume is raymarched; in between both are drawn and
+mixed with weight ``(size − volume_px) / (raster_px − volume_px)`` toward
+raster. Hysteresis: an object leaves its previous level only once the size
+passes the threshold by ``hysteresis`` (a fraction), so a camera resting on
+a threshold does not flicker. A per-object override (``StrandSet.meta['lod']``)
+or a frame-wide ``Settings.lod`` other than "auto" wins over the size.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..strands import StrandSet
+from .view import View
+
+LODS = ("raster", "volume", "auto")
+
+
+@dataclass
+class LodChoice:
+    name: str
+    lod: str            # "raster" | "volume" | "blend"
+    projected_px: float
+    raster_weight: float  # 1 raster only, 0 volume only, between: dithered mix
+    reason: str
+
+    def as_report(self) -> dict:
+        return {"name": self.name, "lod": self.lod, "projected_px": round(self.projected_px, 2),
+                "raster_weight": round(self.raster_weight, 4), "reason": self.reason}
+
+
+def projected_size_px(strands: StrandSet, view: View) -> float:
+    """Diameter in pixels of the bounding sphere of the hair, seen from the view."""
+    lo, hi = strands.bbox()
+    center = (lo.astype(np.float64) + hi) / 2.0
+    radius = float(np.linalg.norm(hi.astype(np.float64) - lo)) / 2.0
+    cam = view.view_matrix @ np.append(center, 1.0)
+    scale = abs(view.projection[1, 1]) * view.height / 2.0  # NDC→pixel for one unit at depth 1
+    if view.is_orthographic:
+        return 2.0 * radius * scale
+    depth = -cam[2]
+    if depth <= radius:  # the camera is inside or at the sphere: as big as it gets
+        return math.inf
+    return 2.0 * radius * scale / math.sqrt(max(depth * depth - radius * radius, 1e-30))
+
+
+def choose_lod(name: str, size_px: float, settings, previous: str | None, override: str | None) -> LodChoice:
+    forced = override if override in ("raster", "volume") else None
+    if forced is None and settings.lod in ("raster", "volume"):
+        forced = settings.lod
+    if forced:
+        why = "object override" if override in ("raster", "volume") else f"--lod {forced}"
+        return LodChoice(name, forced, size_px, 1.0 if forced == "raster" else 0.0, why)
+    lo, hi, h = settings.lod_volume_px, settings.lod_raster_px, settings.lod_hysteresis
+    if previous == "raster":
+        hi *= 1.0 - h
+    elif previous == "volume":
+        lo *= 1.0 + h
+    if size_px >= hi:
+        return LodChoice(name, "raster", size_px, 1.0, f"{size_px:.0f} px on screen ≥ {hi:.0f} px")
+    if size_px <= lo:
+        return LodChoice(name, "volume", size_px, 0.0, f"{size_px:.0f} px on screen ≤ {lo:.0f} px")
+    weight = (size_px - lo) / max(hi - lo, 1e-9)
+    return LodChoice(name, "blend", size_px, float(weight),
+                     f"{size_px:.0f} px in the transition band {lo:.0f}–{hi:.0f} px")
+
+
+def dither_mask(width: int, height: int, raster_weight: float) -> np.ndarray:
+    """Pixels that take the raster image in a band blend: a 4×4 Bayer pattern
+    tiled over the screen (stable from frame to frame, no noise crawl)."""
+    bayer = np.array([[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]], np.float32)
+    threshold = (bayer + 0.5) / 16.0
+    tiled = np.tile(threshold, (height // 4 + 1, width // 4 + 1))[:height, :width]
+    return tiled < raster_weight
+
+
+def composite_layers(layers: list) -> tuple:
+    """Depth-sorted 'over' of premultiplied layers [(color (H,W,4), depth (H,W))]:
+    nearest first per pixel. Returns (color, depth of the nearest layer with alpha)."""
+    colors = np.stack([c for c, _ in layers])
+    depths = np.stack([d for _, d in layers])
+    order = np.argsort(depths, axis=0, kind="stable")
+    colors = np.take_along_axis(colors, order[..., None], axis=0)
+    depths = np.take_along_axis(depths, order, axis=0)
+    out = np.zeros(colors.shape[1:], np.float32)
+    for layer in colors:
+        out += layer * (1.0 - out[..., 3:4])
+    has = colors[..., 3] > 0
+    first = np.argmax(has, axis=0)
+    near = np.take_along_axis(depths, first[None], axis=0)[0]
+    return out, np.where(has.any(axis=0), near, depths[-1])

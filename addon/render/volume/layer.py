@@ -1,0 +1,78 @@
+"""One hair object drawn by the far level of detail: voxelize, then raymarch
+into an offscreen target. The frame graph calls this per volume object and
+composites the result with the raster layer."""
+from __future__ import annotations
+
+import numpy as np
+
+from ...strands import StrandSet
+from .cpu_voxelize import release_grid, upload_grid, voxelize_cpu
+from .raymarch import RaymarchPass, VolumeSettings, VolumeTarget
+from .voxelize import voxelize
+
+
+def volume_settings(settings) -> VolumeSettings:
+    """The raster Settings' shared knobs carried over to the raymarch. The
+    isosurface has one tangent per voxel, so its highlight is kept weaker
+    and wider than a strand's to avoid speckle."""
+    return VolumeSettings(diffuse=settings.diffuse, ambient=settings.ambient,
+                          specular=0.4 * settings.primary_strength,
+                          specular_exponent=0.5 * settings.secondary_exponent,
+                          shadows=settings.shadows, background_depth=settings.background_depth,
+                          timing=settings.timing)
+
+
+def hair_colour(strands: StrandSet, settings) -> tuple:
+    if strands.color is None or not strands.point_count:
+        return tuple(settings.default_color)
+    return tuple(float(c) for c in strands.color.mean(axis=0))
+
+
+def _raymarch_pass(gpu, tier) -> RaymarchPass:
+    key = f"volume_raymarch_{tier.name}"
+    rp = gpu.cache.get(key)
+    if rp is None:
+        rp = gpu.cache[key] = RaymarchPass(gpu, version=430 if tier.linked_lists else 330)
+    return rp
+
+
+def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier) -> tuple:
+    """(color (H,W,4) premultiplied, depth (H,W), pass records) for one object.
+
+    GL 4.3 voxelizes on the GPU; GL 3.3 builds the grid with numpy (vertex
+    method) and uploads it, as DESIGN.md's capability tiers say.
+    """
+    res, method = settings.volume_resolution, settings.volume_method
+    vs = volume_settings(settings)
+    on_gpu = tier.linked_lists
+    if on_gpu:
+        grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping)
+        voxel_reason = f"{method}-based voxelization into {res}³ on the GPU"
+    else:
+        grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
+        voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
+    voxel_ms = float(sum(grid.timings_ms.values()) or sum(grid.wall_ms.values()))
+    target = VolumeTarget(gpu, view.width, view.height)
+    try:
+        target.clear(vs.background_depth)
+        report = _raymarch_pass(gpu, tier).run(grid, view.view_matrix, view.projection, view.width,
+                                               view.height, lights, hair_colour(strands, settings),
+                                               target.fbo, vs)
+        color, depth = target.read(vs.background_depth)
+    finally:
+        target.release()
+        if not on_gpu:
+            release_grid(grid)
+    march_ms = report["gpu_ms"]
+    march_ms = float(sum(march_ms.values()) if isinstance(march_ms, dict) else march_ms)
+    if not march_ms and report.get("wall_ms"):
+        wall = report["wall_ms"]
+        march_ms = float(sum(wall.values()) if isinstance(wall, dict) else wall)
+    skipping = "with min/max mip empty-space skipping" if report["empty_space_skipping"] else "brute force"
+    records = [
+        {"name": "voxelize", "ran": True, "reason": voxel_reason, "gpu_ms": round(voxel_ms, 4)},
+        {"name": "volume_raymarch", "ran": True,
+         "reason": f"isosurface march {skipping}, {report['faces']} faces of the grid box",
+         "gpu_ms": round(march_ms, 4)},
+    ]
+    return np.ascontiguousarray(color), np.ascontiguousarray(depth), records

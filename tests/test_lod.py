@@ -1,0 +1,141 @@
+"""Automatic level of detail: choice, hysteresis, dither, override, mixed frames."""
+import json
+
+import numpy as np
+import pytest
+
+from hair_preview.addon.groom import scalp_groom
+from hair_preview.addon.render import Settings, View, render_frame
+from hair_preview.addon.render.frame_graph import FrameGraph
+from hair_preview.addon.render.gl_context import as_gpu_context
+from hair_preview.addon.render.lod import choose_lod, composite_layers, dither_mask, projected_size_px
+from hair_preview.addon import render_job
+from hair_preview.exporters import hair_format
+from helpers import run_cli
+
+W, H = 160, 90
+
+
+def _view(distance):
+    return View.look_at((0.0, -distance, -0.05), (0.0, 0.0, -0.05), fov_y_deg=30, width=W, height=H)
+
+
+@pytest.fixture(scope="module")
+def groom():
+    return scalp_groom(3000, 12, "wavy", seed=5)
+
+
+def test_projected_size_shrinks_with_distance(groom):
+    sizes = [projected_size_px(groom, _view(d)) for d in (0.6, 1.2, 2.4, 4.8)]
+    assert all(a > b for a, b in zip(sizes, sizes[1:]))
+    assert sizes[2] / sizes[3] == pytest.approx(2.0, rel=0.05)
+    assert projected_size_px(groom, _view(0.01)) == float("inf"), "camera inside the hair's sphere"
+
+
+def test_thresholds_band_and_hysteresis():
+    s = Settings(lod="auto", lod_raster_px=400, lod_volume_px=200, lod_hysteresis=0.1)
+    assert choose_lod("h", 500, s, None, None).lod == "raster"
+    assert choose_lod("h", 100, s, None, None).lod == "volume"
+    band = choose_lod("h", 300, s, None, None)
+    assert band.lod == "blend" and band.raster_weight == pytest.approx(0.5)
+    assert choose_lod("h", 380, s, "raster", None).lod == "raster", "hysteresis keeps raster"
+    assert choose_lod("h", 215, s, "volume", None).lod == "volume", "hysteresis keeps volume"
+    assert choose_lod("h", 500, s, None, "volume").lod == "volume"
+    assert choose_lod("h", 10, Settings(lod="raster"), None, None).lod == "raster"
+
+
+def test_no_flicker_when_the_size_wobbles_around_a_threshold():
+    s = Settings(lod="auto", lod_raster_px=400, lod_volume_px=200, lod_hysteresis=0.1)
+    previous, levels = "raster", []
+    for size in 400 * (1 + 0.03 * np.sin(np.arange(40))):
+        choice = choose_lod("h", size, s, previous, None)
+        previous = choice.lod if choice.lod != "blend" else previous
+        levels.append(choice.lod)
+    assert set(levels) == {"raster"}
+
+
+def test_dither_is_stable_and_matches_the_weight():
+    a, b = dither_mask(64, 32, 0.3), dither_mask(64, 32, 0.3)
+    assert np.array_equal(a, b)
+    assert a.mean() == pytest.approx(0.3, abs=0.04)
+    assert not dither_mask(8, 8, 0.0).any() and dither_mask(8, 8, 1.0).all()
+
+
+def test_composite_puts_the_nearer_layer_in_front():
+    red = np.zeros((1, 2, 4), np.float32)
+    red[..., 0] = red[..., 3] = 1.0
+    half_blue = np.zeros((1, 2, 4), np.float32)
+    half_blue[..., 2] = half_blue[..., 3] = 0.5
+    depth_a, depth_b = np.array([[1.0, 3.0]]), np.array([[2.0, 2.0]])
+    color, depth = composite_layers([(red, depth_a), (half_blue, depth_b)])
+    assert np.allclose(color[0, 0], [1, 0, 0, 1]) and np.allclose(color[0, 1], [0.5, 0, 0.5, 1])
+    assert np.allclose(depth, [[1.0, 2.0]])
+
+
+def test_volume_matches_raster_far_away_within_the_stated_bound(groom):
+    """At ~30 px on screen the far LoD may differ from the strands by at most 0.01 mean
+    absolute error per RGBA channel (measured ~0.002)."""
+    view = _view(8.0)
+    lights = render_job.default_lights(view)
+    raster = render_frame(groom, view, lights, Settings(lod="raster"))
+    volume = render_frame(groom, view, lights, Settings(lod="volume", volume_resolution=64))
+    assert projected_size_px(groom, view) < 40
+    error = np.abs(raster.color - volume.color).mean()
+    assert error < 0.01, error
+    assert raster.color[..., 3].sum() > 0 and volume.color[..., 3].sum() > 0
+
+
+def test_mixed_frame_reports_each_object(groom):
+    gpu = as_gpu_context(None)
+    graph = FrameGraph(gpu)
+    near = groom.select(np.arange(0, 3000, 2))
+    near.name = "near"
+    far = groom.transformed(np.array([[1, 0, 0, 0], [0, 1, 0, 30.0], [0, 0, 1, 0], [0, 0, 0, 1]]))
+    far.name = "far"
+    view = _view(0.7)
+    settings = Settings(lod="auto", lod_raster_px=120, lod_volume_px=60, volume_resolution=32)
+    frame = graph.render([near, far], view, render_job.default_lights(view), settings)
+    objects = {o["name"]: o for o in frame.report["objects"]}
+    assert objects["near"]["lod"] == "raster" and objects["far"]["lod"] == "volume"
+    passes = frame.report["passes"]
+    assert any(p["name"] == "voxelize" and p.get("object") == "far" and p["ran"] for p in passes)
+    assert any(p["name"] == "lod_composite" and p["ran"] for p in passes)
+    for image in (frame.color, frame.depth, frame.coverage, *frame.aovs.values()):
+        assert np.isfinite(image).all()
+    far.meta["lod"] = "raster"
+    frame = graph.render([near, far], view, (), settings)
+    assert {o["name"]: o["lod"] for o in frame.report["objects"]}["far"] == "raster"
+    assert [p for p in frame.report["passes"] if p["name"] == "voxelize"][0]["ran"] is False
+    graph.release()
+
+
+def test_band_blend_mixes_both_paths(groom):
+    view = _view(1.0)
+    size = projected_size_px(groom, view)
+    settings = Settings(lod="auto", lod_raster_px=size * 1.5, lod_volume_px=size * 0.5, volume_resolution=32)
+    frame = FrameGraph(as_gpu_context(None)).render(groom, view, (), settings)
+    obj = frame.report["objects"][0]
+    assert obj["lod"] == "blend" and obj["raster_weight"] == pytest.approx(0.5, abs=0.01)
+    names = [p["name"] for p in frame.report["passes"] if p["ran"]]
+    assert "volume_raymarch" in names and "fragment_list_resolve" in names
+    assert np.isfinite(frame.color).all()
+
+
+def test_cli_lod_volume_and_voxelize(tmp_path, groom):
+    hair = tmp_path / "g.hair"
+    hair_format.write(str(hair), groom)
+    exr, rep = tmp_path / "f.exr", tmp_path / "r.json"
+    res = run_cli("render", hair, "--out", exr, "--report", rep, "--width", 64, "--height", 36, "--lod", "volume")
+    assert res.returncode == 0, res.stderr
+    report = json.loads(rep.read_text())
+    assert report["objects"][0]["lod"] == "volume"
+    grid = tmp_path / "grid.npz"
+    res = run_cli("voxelize", hair, "--res", 32, "--method", "vertex", "--out", grid)
+    assert res.returncode == 0, res.stderr
+    data = np.load(grid)
+    assert data["density"].shape == (32, 32, 32) and data["density"].dtype == np.uint32
+    assert data["tangent"].shape == (32, 32, 32, 3) and data["tangent"].dtype == np.float32
+    assert int(data["density"].sum()) == groom.point_count, "vertex binning conserves points"
+    assert data["origin"].shape == (3,) and data["voxel_size"].shape == (3,)
+    res = run_cli("voxelize", hair, "--res", 9999, "--out", grid)
+    assert res.returncode == 2 and "outside 32..512" in res.stderr
