@@ -85,10 +85,13 @@ def bench_scene(label, ctx, repeat):
     t_ours = timed(ours, repeat)
     t_eevee = blender_engine_time(scene, "BLENDER_EEVEE", repeat)
     t_workbench = blender_engine_time(scene, "BLENDER_WORKBENCH", repeat)
-    gpu = frame["f"].report.get("total_gpu_ms", float("nan"))
+    report = frame["f"].report
+    gpu = report.get("total_gpu_ms", float("nan"))
+    lists = report.get("fragment_lists", {})
     print(f"{label}: {strands.strand_count} strands / {strands.segment_count} segments at {WIDTH}x{HEIGHT}")
     print(f"  ours {t_ours * 1e3:.0f} ms wall (GPU timer sum {gpu:.0f} ms), EEVEE {t_eevee * 1e3:.0f} ms, "
           f"Workbench {t_workbench * 1e3:.0f} ms")
+    print(f"  hair coverage {frame['f'].coverage.mean():.3f} of the frame; fragment lists: {lists}")
     print(f"  ratio ours/EEVEE {t_ours / t_eevee:.2f}x, ours/Workbench {t_ours / t_workbench:.2f}x")
 
 

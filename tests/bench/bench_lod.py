@@ -1,0 +1,109 @@
+"""Far LoD benchmark (issue 4), ratios measured in one run at 1280×720:
+
+- raster vs volume frame time at a close and a far distance, for the ponytail
+  (28 follow hairs per guide, ~137k strands) and the bear (4 follow hairs per
+  guide, ~240k strands; 19 → ~961k, the thesis scale, with --full);
+- voxelization time per resolution (64–512) and method (vertex, segment);
+- the distance where the volume path becomes the faster one, and the image
+  error (mean absolute RGBA difference) of volume vs raster there.
+
+Volume frames include voxelizing (animated hair rebuilds its grid each frame).
+Run: ``.venv/bin/python tests/bench/bench_lod.py [--full]`` (slow on llvmpipe).
+"""
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from hair_preview.addon import render_job
+from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
+from hair_preview.addon.render import Settings, View, render_frame
+from hair_preview.addon.render.lod import projected_size_px
+from hair_preview.addon.render.volume import voxelize
+from hair_preview.addon.strands import concatenate
+from hair_preview.exporters import tressfx
+
+DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
+WIDTH, HEIGHT = 1280, 720
+
+
+def load(project, follow):
+    groups = tressfx.read_tfxproj(os.path.join(DATA, project), follow=follow)
+    strands = concatenate(groups).transformed(scaled(Y_UP_TO_Z_UP, 0.01))
+    strands.thickness = np.full(strands.point_count, 1.5e-4, np.float32)
+    return strands
+
+
+def view_at(strands, distance_radii):
+    lo, hi = strands.bbox()
+    center = (lo.astype(np.float64) + hi) / 2.0
+    radius = float(np.linalg.norm(hi - lo)) / 2.0
+    eye = center + np.array([0.0, -distance_radii * radius, 0.0])
+    return View.look_at(eye, center, fov_y_deg=40, width=WIDTH, height=HEIGHT,
+                        near=radius * 0.05, far=radius * (distance_radii + 4))
+
+
+def frame_ms(strands, view, lod, resolution, repeat=2):
+    settings = Settings(lod=lod, volume_resolution=resolution)
+    lights = render_job.default_lights(view)
+    render_frame(strands, view, lights, settings)  # warm-up
+    best, frame = math.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        frame = render_frame(strands, view, lights, settings)
+        best = min(best, (time.perf_counter() - t) * 1e3)
+    return best, frame
+
+
+def compare(label, strands, resolution, distances):
+    print(f"\n{label}: {strands.strand_count} strands / {strands.segment_count} segments, "
+          f"volume {resolution}³, {WIDTH}x{HEIGHT}")
+    crossing = None
+    for d in distances:
+        view = view_at(strands, d)
+        r_ms, r = frame_ms(strands, view, "raster", resolution)
+        v_ms, v = frame_ms(strands, view, "volume", resolution)
+        err = float(np.abs(r.color - v.color).mean())
+        px = projected_size_px(strands, view)
+        print(f"  distance {d:5.1f} radii ({px:6.0f} px): raster {r_ms:8.0f} ms, volume {v_ms:8.0f} ms, "
+              f"volume/raster {v_ms / r_ms:5.2f}x, image MAE {err:.4f}")
+        if crossing is None and v_ms < r_ms:
+            crossing = (d, px, err)
+    if crossing:
+        print(f"  volume becomes faster at {crossing[0]:.1f} radii ({crossing[1]:.0f} px on screen), "
+              f"image error there {crossing[2]:.4f}")
+    else:
+        print("  volume never became faster over these distances")
+
+
+def voxel_times(strands, resolutions):
+    print(f"\nvoxelization of {strands.strand_count} strands (GPU timer sum, else wall, ms):")
+    for method in ("vertex", "segment"):
+        row = []
+        for res in resolutions:
+            voxelize(strands, res, method)
+            grid = voxelize(strands, res, method)
+            total = sum(grid.timings_ms.values()) or sum(grid.wall_ms.values())
+            row.append(f"{res}³ {total:8.0f}")
+        print(f"  {method:8s} " + " | ".join(row))
+
+
+def main(argv):
+    full = "--full" in argv
+    if not os.path.isdir(DATA):
+        print("shared TressFX data not found: nothing to benchmark")
+        return 0
+    ponytail = load("ponytail/ponytail.tfxproj", 28)
+    compare("ponytail", ponytail, 128 if not full else 256, (2.5, 6.0, 12.0, 24.0))
+    voxel_times(ponytail, (64, 128, 256) + ((512,) if full else ()))
+    bear = load("bear/bear.tfxproj", 4)
+    compare("bear (4 follow)", bear, 128 if not full else 256, (2.5, 12.0, 24.0))
+    if full:
+        compare("bear (19 follow)", load("bear/bear.tfxproj", 19), 256, (2.5, 12.0, 24.0))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
