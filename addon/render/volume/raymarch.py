@@ -18,6 +18,7 @@ import moderngl
 import numpy as np
 
 from ...strands import StrandSet
+from ..passes.base import mat4_bytes
 from ..lights import LIGHT_KINDS, Light
 from . import shaders
 from .grid import VolumeError, VoxelGrid
@@ -80,10 +81,6 @@ def _vec4_array(rows: Sequence, count: int = MAX_LIGHTS) -> bytes:
     for i, row in enumerate(rows[:count]):
         out[i] = row
     return out.tobytes()
-
-
-def _mat4(m) -> bytes:
-    return np.ascontiguousarray(np.asarray(m, np.float64).reshape(4, 4).T, dtype=np.float32).tobytes()
 
 
 def light_uniforms(lights: Sequence) -> dict:
@@ -175,7 +172,7 @@ class RaymarchPass:
         forward = -cam[:3, 2] / max(np.linalg.norm(cam[:3, 2]), 1e-30)
         lights = list(lights or [])
         values = {
-            "hp_view": _mat4(view), "hp_projection": _mat4(proj),
+            "hp_view": mat4_bytes(view), "hp_projection": mat4_bytes(proj),
             "hp_box_lo": tuple(map(float, lo)), "hp_box_hi": tuple(map(float, hi)),
             "hp_eye": tuple(map(float, cam[:3, 3])), "hp_eye_forward": tuple(map(float, forward)),
             "hp_orthographic": 1 if ortho else 0, "hp_viewport": (float(width), float(height)),

@@ -9,6 +9,7 @@ import moderngl
 
 from .. import shader_source
 from ..gl_context import GpuContext, as_gpu_context  # noqa: F401 (re-exported)
+from ..passes.base import set_uniforms  # noqa: F401 (re-exported for the volume passes)
 
 GLSL_VERSION = 430
 _CACHE_KEY = "volume_programs"
@@ -69,18 +70,6 @@ def render(gpu, vertex: str, fragment: str, defines: Optional[Mapping[str, objec
                 f"{shader_source.describe_source_numbers(fragment)}") from exc
         cache[key] = prog
     return prog
-
-
-def set_uniforms(program, values: dict):
-    """Set the uniforms a program has (compilers drop unused ones)."""
-    for name, value in values.items():
-        if name not in program:
-            continue
-        member = program[name]
-        if isinstance(value, (bytes, bytearray)):
-            member.write(value)
-        else:
-            member.value = value
 
 
 class GpuTimer:
