@@ -45,14 +45,17 @@ def default_lights(view: View) -> list:
     return [Light.sun(direction / np.linalg.norm(direction), (1.0, 0.97, 0.92), 3.0)]
 
 
-def render_to_files(strands: StrandSet, view: View, lights: list, settings, exr_path: str,
+def render_to_files(strands, view: View, lights: list, settings, exr_path: str,
                     report_path: str | None = None, png_writer=None, png_path: str | None = None,
                     lod: str = "raster", ctx=None) -> dict:
-    """Render once and write what was asked; returns the frame report."""
-    say = progress_printer(strands.strand_count)
-    say(f"{strands.strand_count} strands, {strands.segment_count} segments, {view.width}x{view.height}")
+    """Render once and write what was asked; returns the frame report.
+    ``strands``: one StrandSet or one per hair object (each gets its own LoD)."""
+    objects = [strands] if isinstance(strands, StrandSet) else list(strands)
+    n_strands = sum(o.strand_count for o in objects)
+    say = progress_printer(n_strands)
+    say(f"{len(objects)} hair object(s), {n_strands} strands, {view.width}x{view.height}")
     start = time.perf_counter()
-    frame = render_frame(strands, view, lights, settings, ctx=ctx)
+    frame = render_frame(objects, view, lights, settings, ctx=ctx)
     say("frame rendered")
     report = dict(frame.report)
     report.setdefault("lod", lod)

@@ -147,3 +147,10 @@ def test_export_errors_are_reported_not_raised(empty_scene, tmp_path):
         bad = tmp_path / "bad.hair"
         bad.write_bytes(b"NOPE" * 64)
         bpy.ops.import_scene.cem_yuksel_hair(filepath=str(bad))
+
+
+def test_object_lod_override_reaches_the_strands(empty_scene):
+    obj = _curves_object(random_strands(5, seed=9))
+    assert "lod" not in hair_io.object_to_strands(obj).meta
+    obj.hair_preview.lod = "VOLUME"
+    assert hair_io.object_to_strands(obj).meta["lod"] == "volume"

@@ -6,6 +6,7 @@ import os
 import tempfile
 
 import bpy
+import numpy as np
 
 from ..strands import HairError
 from . import hair_export
@@ -49,7 +50,6 @@ def render_blend(args) -> int:
     """Render a .blend's hair from its camera with its lights."""
     from .. import render_job
     from ..render.settings import Settings
-    from ..strands import concatenate
     from .hair_io import hair_objects, object_to_strands
     from .png_output import write_png
     from .scene_view import camera_view, scene_lights
@@ -61,7 +61,6 @@ def render_blend(args) -> int:
     if not objects:
         raise HairError("the scene holds no hair objects", args.input)
     sets = [object_to_strands(o, depsgraph) for o in objects]
-    strands = sets[0] if len(sets) == 1 else concatenate(sets, name="hair")
     camera = scene.objects.get(args.camera) if args.camera else scene.camera
     if args.camera and camera is None:
         raise HairError(f"no object named {args.camera!r}", args.input)
@@ -72,8 +71,8 @@ def render_blend(args) -> int:
         view = camera_view(scene, camera, width, height, depsgraph)
     except HairError as exc:
         raise HairError(exc.message, args.input) from None
-    lo, hi = strands.bbox()
-    lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
-    render_job.render_to_files(strands, view, lights, Settings(lod=args.lod), args.out, args.report,
+    boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
+    lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
+    render_job.render_to_files(sets, view, lights, Settings(lod=args.lod), args.out, args.report,
                                lambda path, rgba: write_png(path, rgba, scene), args.png, args.lod)
     return 0

@@ -87,8 +87,16 @@ def object_color_name(obj) -> str:
 
 
 def object_to_strands(obj, depsgraph=None, evaluated: bool = True) -> StrandSet:
-    """A Curves object, or a mesh with hair particle systems, to a world-space StrandSet."""
-    depsgraph = depsgraph or bpy.context.evaluated_depsgraph_get()
+    """A Curves object, or a mesh with hair particle systems, to a world-space StrandSet
+    (its level-of-detail override, if any, in ``meta['lod']``)."""
+    strands = _object_strands(obj, depsgraph or bpy.context.evaluated_depsgraph_get(), evaluated)
+    lod = getattr(getattr(obj, "hair_preview", None), "lod", "AUTO")
+    if lod != "AUTO":
+        strands.meta["lod"] = lod.lower()
+    return strands
+
+
+def _object_strands(obj, depsgraph, evaluated: bool) -> StrandSet:
     if obj.type == "CURVES":
         source = obj.evaluated_get(depsgraph) if evaluated else obj
         try:

@@ -7,6 +7,13 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
         name="Colour Attribute",
         description="Attribute read as strand colour (point or curve domain); empty takes the first colour attribute",
         default="")
+    lod: bpy.props.EnumProperty(
+        name="Level of Detail",
+        description="Which renderer path draws this hair object",
+        items=(("AUTO", "Automatic", "By projected size on screen, with a blended band and hysteresis"),
+               ("RASTER", "Strands", "Always the rasterized strands"),
+               ("VOLUME", "Volume", "Always the raymarched strand volume")),
+        default="AUTO")
 
 
 classes = (HairPreviewObjectSettings,)
