@@ -394,9 +394,9 @@ def test_frame_graph_decisions(gpu):
     assert f.report["tier"] == "3.3"
     assert not p["strand_fragment_lists"]["ran"] and "tier 3.3" in p["strand_fragment_lists"]["reason"]
     assert p["opaque_strands"]["ran"] and "tier 3.3" in p["opaque_strands"]["reason"]
-    # AO asked: still left out, reason says it is not available
-    f = render_frame(hair, view, [sun()], Settings(ambient_occlusion=True, **FAST), ctx=gpu)
-    assert "not available" in passes(f)["ambient_occlusion"]["reason"]
+    # AO asked: the AO pass runs (tests/test_render_ao.py has the rest)
+    f = render_frame(hair, view, [sun()], Settings(ambient_occlusion=True, ao_resolution=32, **FAST), ctx=gpu)
+    assert passes(f)["ambient_occlusion"]["ran"] and "density grid" in passes(f)["ambient_occlusion"]["reason"]
     # shadows off / light that casts none
     f = render_frame(hair, view, [sun()], Settings(shadows=False, **FAST), ctx=gpu)
     assert "off" in passes(f)["light_depth_maps"]["reason"]

@@ -34,7 +34,9 @@ class Frame:
     """color (H,W,4) float32 linear premultiplied; depth (H,W) camera-space depth of the nearest
     hair fragment (background = Settings.background_depth); coverage (H,W) alpha; aovs: 'shadow'
     (shadow visibility of the nearest fragment, 1 without hair), 'fragments' (fragments per
-    pixel); report (see FrameGraph.render). Row 0 is the top of the image."""
+    pixel), 'ao' (local ambient occlusion of the nearest fragment, 1 without hair; only in
+    frames where the ambient_occlusion pass ran); report (see FrameGraph.render). Row 0 is the
+    top of the image."""
 
     color: np.ndarray
     depth: np.ndarray
@@ -97,7 +99,17 @@ def _decide_light_depth(plan: FramePlan) -> Decision:
 def _decide_ambient_occlusion(plan: FramePlan) -> Decision:
     if not plan.settings.ambient_occlusion:
         return False, "ambient occlusion not asked"
-    return False, "ambient occlusion not available (no AO pass yet)"
+    if plan.mode == "none":
+        return False, "no strands to occlude"
+    reason = f"local AO from a {plan.settings.ao_resolution}\u00b3 strand density grid"
+    if not plan.tier.compute:
+        reason += f", voxelized on the CPU (tier {plan.tier.name} has no compute)"
+    return True, reason
+
+
+def _create_ambient_occlusion(gpu: GpuContext, tier: Tier, plan: FramePlan) -> RenderPass:
+    from .passes.ambient_occlusion import AmbientOcclusionPass
+    return AmbientOcclusionPass(gpu, tier)
 
 
 def _decide_opaque(plan: FramePlan) -> Decision:
@@ -126,8 +138,9 @@ def _decide_list_resolve(plan: FramePlan) -> Decision:
 DEFAULT_PASSES: list = [
     PassSpec("light_depth_maps", _decide_light_depth, lambda g, t, p: LightDepthPass(g, t),
              description="light-space depth of the hair per light (approximated deep shadow maps)"),
-    PassSpec("ambient_occlusion", _decide_ambient_occlusion, None,
-             description="local ambient occlusion from strand density (not implemented yet)"),
+    PassSpec("ambient_occlusion", _decide_ambient_occlusion, _create_ambient_occlusion,
+             description="strand density grid (vertex voxelization, 3^3 mean) for local AO on "
+                         "the ambient and diffuse terms; AOV 'ao'"),
     PassSpec("opaque_strands", _decide_opaque, lambda g, t, p: OpaqueStrandPass(g, t),
              description="expanded strand quads, Kajiya-Kay + ADSM, depth-tested"),
     PassSpec("strand_fragment_lists", _decide_list_build, lambda g, t, p: FragmentListBuildPass(g, t),
@@ -383,7 +396,8 @@ class FrameGraph:
         }
         report.update(frame.stats)
         return Frame(color=images["color"], depth=images["depth"], coverage=images["coverage"],
-                     aovs={"shadow": images["shadow"], "fragments": images["fragments"]}, report=report)
+                     aovs={k: images[k] for k in ("shadow", "fragments", "ao") if k in images},
+                     report=report)
 
     def release(self):
         for obj in self._pass_objects.values():

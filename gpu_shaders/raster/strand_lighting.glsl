@@ -1,4 +1,5 @@
-// Shading of one strand fragment: TressFX Kajiya-Kay per light, ADSM shadows, ambient.
+// Shading of one strand fragment: TressFX Kajiya-Kay per light, ADSM shadows, ambient, and
+// (programs built with HP_AO) local ambient occlusion on the ambient and diffuse terms.
 #ifndef HP_RASTER_STRAND_LIGHTING_GLSL
 #define HP_RASTER_STRAND_LIGHTING_GLSL
 
@@ -7,6 +8,7 @@
 #include "raster/kajiya_kay.glsl"
 #include "raster/coverage.glsl"
 #include "shadow/light_visibility.glsl"
+#include "raster/strand_ao.glsl"
 
 uniform int hp_light_count;
 uniform vec4 hp_light_position[HP_MAX_LIGHTS];   // xyz position (point/spot), w kind: 0 sun, 1 point, 2 spot
@@ -20,6 +22,7 @@ uniform vec3 hp_kk_secondary;  // shift, exponent, strength
 struct StrandShading {
     vec3 color;      // linear, not premultiplied
     float shadow;    // radiance-weighted shadow visibility over the lights (1 without lights)
+    float ao;        // local ambient occlusion at the strand centre (1 without HP_AO)
 };
 
 // world: the fragment on the camera-facing quad; center: the strand's centre line there (the
@@ -36,7 +39,8 @@ StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_colo
     float u = clamp(cross_coord, -1.0, 1.0);
     vec3 N = safe_normalize(n_eye * safe_sqrt(1.0 - u * u) + b * u, n_eye);
 
-    vec3 color = hp_ambient * base_color;
+    float ao = strand_ambient_occlusion(center);
+    vec3 color = hp_ambient * base_color * ao;
     float shadow_sum = 0.0;
     float weight_sum = 0.0;
     for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
@@ -53,7 +57,12 @@ StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_colo
         }
         float vis = light_visibility(i, center);
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone;
-        color += radiance * vis * tressfx_kajiya_kay(T, N, L, E, base_color, k);
+        vec3 lit = tressfx_kajiya_kay(T, N, L, E, base_color, k);
+#ifdef HP_AO
+        // AO on the diffuse term only (the highlights are left alone)
+        lit -= (1.0 - ao) * k.diffuse * kajiya_kay_diffuse(T, L) * base_color;
+#endif
+        color += radiance * vis * lit;
         float w = max(dot(radiance, vec3(0.2126, 0.7152, 0.0722)), 1e-6);
         shadow_sum += w * vis;
         weight_sum += w;
@@ -61,6 +70,7 @@ StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_colo
     StrandShading s;
     s.color = finite_color(color);
     s.shadow = weight_sum > 0.0 ? saturate(finite_or(shadow_sum / weight_sum, 1.0)) : 1.0;
+    s.ao = saturate(finite_or(ao, 1.0));
     return s;
 }
 

@@ -15,10 +15,16 @@ noperspective in float v_true_half_px;
 
 layout(location = 0) out vec4 o_color;  // rgb, alpha (premultiplied; opaque: 1)
 layout(location = 1) out vec4 o_aux;    // camera depth, 1 - shadow, fragment count, hit
+#ifdef HP_AO
+layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion (FrameTargets.ao, clears to 0)
+#endif
 
 void main() {
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
     StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     o_color = vec4(s.color, 1.0);
     o_aux = vec4(max(v_depth, 0.0), 1.0 - s.shadow, 1.0, 1.0);
+#ifdef HP_AO
+    o_ao = vec4(1.0 - s.ao, 0.0, 0.0, 1.0);
+#endif
 }

@@ -11,6 +11,30 @@ uniform float hp_background_depth;
 layout(location = 0) out vec4 o_color;  // premultiplied rgba; alpha = coverage
 layout(location = 1) out vec4 o_aux;    // nearest camera depth, 1 - its shadow, fragment count, hit
 
+#ifdef HP_AO
+// The nodes have no room for the AO (16 bytes, all used), so the AO AOV of the nearest fragment
+// is sampled again here at the point its camera depth reconstructs on this pixel's ray.
+#include "common/camera.glsl"
+#include "raster/strand_ao.glsl"
+uniform mat4 hp_inv_view_projection;
+layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion of the nearest fragment
+
+vec3 unproject(vec2 ndc, float z) {
+    vec4 p = hp_inv_view_projection * vec4(ndc, z, 1.0);
+    return p.xyz / p.w;
+}
+
+float nearest_ambient_occlusion(float depth) {
+    vec2 ndc = gl_FragCoord.xy / max(hp_viewport, vec2(1.0)) * 2.0 - 1.0;
+    vec3 p0 = unproject(ndc, -1.0);
+    vec3 p1 = unproject(ndc, 1.0);
+    float d0 = camera_depth(p0);
+    float d1 = camera_depth(p1);
+    float t = abs(d1 - d0) > 1e-20 ? (depth - d0) / (d1 - d0) : 0.0;
+    return saturate(finite_or(strand_ambient_occlusion(mix(p0, p1, t)), 1.0));
+}
+#endif
+
 void main() {
     vec4 near_rgba[HP_SORTED_FRAGMENTS];
     float near_depth[HP_SORTED_FRAGMENTS];
@@ -64,4 +88,7 @@ void main() {
     result = clamp(result, vec4(0.0), vec4(65000.0, 65000.0, 65000.0, 1.0));
     o_color = result;
     o_aux = count > 0 ? vec4(nearest, 1.0 - nearest_shadow, float(count), 1.0) : vec4(0.0);
+#ifdef HP_AO
+    o_ao = count > 0 ? vec4(1.0 - nearest_ambient_occlusion(nearest), 0.0, 0.0, 1.0) : vec4(0.0);
+#endif
 }

@@ -36,6 +36,7 @@ class FrameState:
     buffers: Optional[object]  # StrandBuffers
     targets: "object"          # targets.FrameTargets
     shadow: Optional[object] = None  # light_depth.ShadowAtlas once the depth maps ran
+    ambient_occlusion: Optional[object] = None  # ambient_occlusion.AmbientOcclusionGrid once AO ran
     stats: dict = field(default_factory=dict)
 
 

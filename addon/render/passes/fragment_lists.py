@@ -1,12 +1,17 @@
 """Per-pixel linked lists (GL 4.3 tier): build (append shaded strand fragments) and resolve
-(K nearest sorted, the rest blended in list order; premultiplied RGBA out)."""
+(K nearest sorted, the rest blended in list order; premultiplied RGBA out).
+
+With the ambient occlusion pass, HP_AO variants shade with AO (build) and write the AO AOV of
+the nearest fragment (resolve: sampled again at the point its depth reconstructs, since a
+16-byte node has no room left for it)."""
 from __future__ import annotations
 
 import moderngl
 import numpy as np
 
 from ..settings import MAX_LIGHTS, NODE_BYTES
-from .base import FrameState, RenderPass, set_uniforms
+from .ambient_occlusion import bind_ambient_occlusion
+from .base import FrameState, RenderPass, mat4_bytes, set_uniforms
 from .strand_shading import EXPANSION_VERTEX, bind_strand_program
 
 LIST_END = 0xFFFFFFFF
@@ -76,7 +81,17 @@ class FragmentListBuildPass(RenderPass):
         self.program = gpu.program(EXPANSION_VERTEX, "transparency/fragment_list_build.frag", tier,
                                    {"HP_MAX_LIGHTS": MAX_LIGHTS})
         self.vao = gpu.ctx.vertex_array(self.program, [])
+        self._ao_program = self._ao_vao = None
         self.storage = _storage(gpu)
+
+    def _variant(self, ao: bool):
+        if not ao:
+            return self.program, self.vao
+        if self._ao_program is None:
+            self._ao_program = self.gpu.program(EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
+                                                self.tier, {"HP_MAX_LIGHTS": MAX_LIGHTS, "HP_AO": 1})
+            self._ao_vao = self.gpu.ctx.vertex_array(self._ao_program, [])
+        return self._ao_program, self._ao_vao
 
     def run(self, frame: FrameState) -> None:
         ctx = self.gpu.ctx
@@ -87,9 +102,12 @@ class FragmentListBuildPass(RenderPass):
         targets.fbo_no_depth.viewport = (0, 0, *targets.size)
         targets.fbo_no_depth.color_mask = ((False,) * 4, (False,) * 4)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        bind_strand_program(frame, self.program, aa=plan.settings.coverage_aa)
-        self.storage.bind(self.program)
-        self.vao.render(moderngl.TRIANGLES, vertices=6 * frame.buffers.segment_count)
+        program, vao = self._variant(frame.ambient_occlusion is not None)
+        bind_strand_program(frame, program, aa=plan.settings.coverage_aa)
+        if frame.ambient_occlusion is not None:
+            bind_ambient_occlusion(frame, program)
+        self.storage.bind(program)
+        vao.render(moderngl.TRIANGLES, vertices=6 * frame.buffers.segment_count)
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         targets.fbo_no_depth.color_mask = ((True,) * 4, (True,) * 4)
         offered = self.storage.fragments_offered()
@@ -100,6 +118,8 @@ class FragmentListBuildPass(RenderPass):
 
     def release(self):
         self.vao.release()
+        if self._ao_vao is not None:
+            self._ao_vao.release()
 
 
 class FragmentListResolvePass(RenderPass):
@@ -107,20 +127,44 @@ class FragmentListResolvePass(RenderPass):
 
     def __init__(self, gpu, tier, sorted_fragments: int):
         super().__init__(gpu, tier)
+        self.sorted_fragments = int(sorted_fragments)
         self.program = gpu.program("common/fullscreen.vert", "transparency/fragment_list_resolve.frag",
-                                   tier, {"HP_SORTED_FRAGMENTS": int(sorted_fragments)})
+                                   tier, {"HP_SORTED_FRAGMENTS": self.sorted_fragments})
         self.vao = gpu.ctx.vertex_array(self.program, [])
+        self._ao_program = self._ao_vao = None
         self.storage = _storage(gpu)
+
+    def _ao_variant(self):
+        if self._ao_program is None:
+            self._ao_program = self.gpu.program(
+                "common/fullscreen.vert", "transparency/fragment_list_resolve.frag", self.tier,
+                {"HP_SORTED_FRAGMENTS": self.sorted_fragments, "HP_AO": 1})
+            self._ao_vao = self.gpu.ctx.vertex_array(self._ao_program, [])
+        return self._ao_program, self._ao_vao
 
     def run(self, frame: FrameState) -> None:
         ctx = self.gpu.ctx
         targets = frame.targets
-        targets.fbo_no_depth.use()
-        targets.fbo_no_depth.viewport = (0, 0, *targets.size)
+        if frame.ambient_occlusion is not None:
+            program, vao = self._ao_variant()
+            fbo = targets.ao_framebuffer(depth=False)
+        else:
+            program, vao, fbo = self.program, self.vao, targets.fbo_no_depth
+        fbo.use()
+        fbo.viewport = (0, 0, *targets.size)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        self.storage.bind(self.program)
-        set_uniforms(self.program, {"hp_background_depth": frame.plan.settings.background_depth})
-        self.vao.render(moderngl.TRIANGLES, vertices=3)
+        self.storage.bind(program)
+        set_uniforms(program, {"hp_background_depth": frame.plan.settings.background_depth})
+        if frame.ambient_occlusion is not None:
+            view = frame.plan.view
+            inv = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
+            set_uniforms(program, {"hp_inv_view_projection": mat4_bytes(inv),
+                                   "hp_view": mat4_bytes(view.view_matrix),
+                                   "hp_viewport": (float(view.width), float(view.height))})
+            bind_ambient_occlusion(frame, program)
+        vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self):
         self.vao.release()
+        if self._ao_vao is not None:
+            self._ao_vao.release()
