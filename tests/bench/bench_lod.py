@@ -20,6 +20,7 @@ import numpy as np
 from hair_preview.addon import render_job
 from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
 from hair_preview.addon.render import Settings, View, render_frame
+from hair_preview.addon.render.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import projected_size_px
 from hair_preview.addon.render.volume import voxelize
 from hair_preview.addon.strands import concatenate
@@ -79,19 +80,26 @@ def compare(label, strands, resolution, distances):
 
 
 def voxel_times(strands, resolutions):
-    print(f"\nvoxelization of {strands.strand_count} strands (GPU timer sum, else wall, ms):")
+    print(f"\nvoxelization of {strands.strand_count} strands, rebuilt per frame "
+          f"(wall ms with glFinish; clear, voxelize, tangents, filter, mip):")
+    ctx = as_gpu_context(None).ctx
     for method in ("vertex", "segment"):
         row = []
         for res in resolutions:
             voxelize(strands, res, method)
-            grid = voxelize(strands, res, method)
-            total = sum(grid.timings_ms.values()) or sum(grid.wall_ms.values())
-            row.append(f"{res}³ {total:8.0f}")
+            ctx.finish()
+            t = time.perf_counter()
+            voxelize(strands, res, method)
+            ctx.finish()
+            row.append(f"{res}³ {(time.perf_counter() - t) * 1e3:8.0f}")
         print(f"  {method:8s} " + " | ".join(row))
 
 
 def main(argv):
     full = "--full" in argv
+    if "--voxels-only" in argv:
+        voxel_times(load("ponytail/ponytail.tfxproj", 28), (64, 128, 256, 512))
+        return 0
     if not os.path.isdir(DATA):
         print("shared TressFX data not found: nothing to benchmark")
         return 0

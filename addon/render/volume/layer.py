@@ -3,6 +3,8 @@ into an offscreen target. The frame graph calls this per volume object and
 composites the result with the raster layer."""
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ...strands import StrandSet
@@ -45,6 +47,7 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier) -
     res, method = settings.volume_resolution, settings.volume_method
     vs = volume_settings(settings)
     on_gpu = tier.linked_lists
+    start = time.perf_counter()
     if on_gpu:
         grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping)
         voxel_reason = f"{method}-based voxelization into {res}³ on the GPU"
@@ -52,6 +55,9 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier) -
         grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
         voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
     voxel_ms = float(sum(grid.timings_ms.values()) or sum(grid.wall_ms.values()))
+    if not voxel_ms:  # software GL reports ~0 from timer queries: wall time instead
+        gpu.ctx.finish()
+        voxel_ms = (time.perf_counter() - start) * 1e3
     target = VolumeTarget(gpu, view.width, view.height)
     try:
         target.clear(vs.background_depth)
