@@ -12,14 +12,6 @@ FAST = dict(shadow_map_size=128, ao_resolution=32)
 DISTANCE = 0.1      # camera to bundle axis
 
 
-@pytest.fixture(scope="module")
-def gpu():
-    try:
-        g = create_headless_context()
-    except Exception as exc:  # pragma: no cover - machines without EGL
-        pytest.skip(f"no headless GL: {exc}")
-    yield g
-    g.release()
 
 
 @pytest.fixture(scope="module")

@@ -24,14 +24,6 @@ FAST = dict(shadow_map_size=256)
 
 # ---- fixtures and scenes ---------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def gpu():
-    try:
-        g = create_headless_context()
-    except Exception as exc:  # pragma: no cover - machines without EGL
-        pytest.skip(f"no headless GL: {exc}")
-    yield g
-    g.release()
 
 
 def sphere_hair(strands=1200, points=8, radius=0.1, length=0.07, seed=1, thickness=3e-4,

@@ -10,16 +10,10 @@ from hair_preview.addon.render.volume.cpu_voxelize import filter_cpu, voxelize_c
 
 
 @pytest.fixture(scope="module")
-def gpu():
-    from hair_preview.addon.render.gl_context import create_headless_context
-    try:
-        g = create_headless_context()
-    except Exception as exc:  # pragma: no cover
-        pytest.skip(f"no headless GL: {exc}")
-    if not g.tier.compute:
+def gpu(gpu):
+    if not gpu.tier.compute:
         pytest.skip("GL 4.3 compute not available")
-    yield g
-    g.release()
+    return gpu
 
 
 def test_cpu_vertex_equals_gpu(gpu):

@@ -17,16 +17,10 @@ SUN = [Light.sun((0.3, 0.5, -1.0), intensity=2.0)]
 
 
 @pytest.fixture(scope="module")
-def gpu():
-    from hair_preview.addon.render.gl_context import create_headless_context
-    try:
-        g = create_headless_context()
-    except Exception as exc:  # pragma: no cover
-        pytest.skip(f"no headless GL: {exc}")
-    if not g.tier.compute:
+def gpu(gpu):
+    if not gpu.tier.compute:
         pytest.skip("GL 4.3 compute not available")
-    yield g
-    g.release()
+    return gpu
 
 
 @pytest.fixture(scope="module")

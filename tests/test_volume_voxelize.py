@@ -14,16 +14,10 @@ UNIT = ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
 
 
 @pytest.fixture(scope="module")
-def gpu():
-    from hair_preview.addon.render.gl_context import create_headless_context
-    try:
-        g = create_headless_context()
-    except Exception as exc:  # pragma: no cover - no EGL here
-        pytest.skip(f"no headless GL: {exc}")
-    if not g.tier.compute:
+def gpu(gpu):
+    if not gpu.tier.compute:
         pytest.skip("GL 4.3 compute not available")
-    yield g
-    g.release()
+    return gpu
 
 
 def segments(*pairs) -> StrandSet:

@@ -122,3 +122,27 @@ def light_camera(light: Light, lo, hi) -> LightCamera:
 
 def _up_for(direction) -> tuple:
     return (0.0, 1.0, 0.0) if abs(float(np.asarray(direction)[2])) > 0.9 else (0.0, 0.0, 1.0)
+
+
+def vec4_array(rows, count: int) -> bytes:
+    """Rows of 4 floats padded with zeros to ``count`` rows: a GLSL vec4[count] uniform."""
+    out = np.zeros((count, 4), np.float32)
+    for i, row in enumerate(list(rows)[:count]):
+        out[i] = row
+    return out.tobytes()
+
+
+def light_uniforms(lights, count: int) -> dict:
+    """The light arrays every shading program reads (hp_light_*): position + kind code,
+    direction + cos(outer cone), radiance + cos(inner cone), for the first ``count``."""
+    lights = list(lights)[:count]
+    positions, directions, radiance = [], [], []
+    for light in lights:
+        half = light.spot_angle / 2.0
+        outer = math.cos(half)
+        inner = math.cos(half * (1.0 - min(max(light.spot_blend, 0.0), 1.0)))
+        positions.append((*light.position, float(LIGHT_KINDS[light.kind])))
+        directions.append((*light.direction, outer))
+        radiance.append((*light.radiance, inner))
+    return {"hp_light_count": len(lights), "hp_light_position": vec4_array(positions, count),
+            "hp_light_direction": vec4_array(directions, count), "hp_light_radiance": vec4_array(radiance, count)}

@@ -1,22 +1,15 @@
 """Uniforms of the strand expansion + Kajiya-Kay + ADSM programs (opaque and list build)."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from ..lights import LIGHT_KINDS
+from ..lights import light_uniforms, vec4_array
 from ..settings import MAX_LIGHTS
 from .base import FrameState, mat4_bytes, set_uniforms
 
 EXPANSION_VERTEX = "raster/strand_quad.vert"
 
-
-def _vec4_array(rows) -> bytes:
-    arr = np.zeros((MAX_LIGHTS, 4), np.float32)
-    for i, row in enumerate(rows[:MAX_LIGHTS]):
-        arr[i] = row
-    return arr.tobytes()
 
 
 def strand_uniforms(frame: FrameState, aa: bool) -> dict:
@@ -42,19 +35,7 @@ def strand_uniforms(frame: FrameState, aa: bool) -> dict:
         "hp_pcf_radius": s.pcf_radius,
         "hp_pcf_stride": s.pcf_stride,
     }
-    lights = plan.shaded_lights
-    values["hp_light_count"] = len(lights)
-    positions, directions, radiance = [], [], []
-    for light in lights:
-        half = light.spot_angle / 2.0
-        outer = math.cos(half)
-        inner = math.cos(half * (1.0 - min(max(light.spot_blend, 0.0), 1.0)))
-        positions.append((*light.position, float(LIGHT_KINDS[light.kind])))
-        directions.append((*light.direction, outer))
-        radiance.append((*light.radiance, inner))
-    values["hp_light_position"] = _vec4_array(positions)
-    values["hp_light_direction"] = _vec4_array(directions)
-    values["hp_light_radiance"] = _vec4_array(radiance)
+    values.update(light_uniforms(plan.shaded_lights, MAX_LIGHTS))
     shadowed = [0] * MAX_LIGHTS
     matrices = [np.eye(4)] * MAX_LIGHTS
     light_views = [np.eye(4)] * MAX_LIGHTS
@@ -70,7 +51,7 @@ def strand_uniforms(frame: FrameState, aa: bool) -> dict:
     values["hp_light_shadowed"] = np.asarray(shadowed, np.int32).tobytes()
     values["hp_light_shadow_matrix"] = b"".join(mat4_bytes(m) for m in matrices)
     values["hp_light_shadow_view"] = b"".join(mat4_bytes(m) for m in light_views)
-    values["hp_light_shadow_tile"] = _vec4_array(tiles)
+    values["hp_light_shadow_tile"] = vec4_array(tiles, MAX_LIGHTS)
     return values
 
 

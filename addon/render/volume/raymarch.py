@@ -19,7 +19,8 @@ import numpy as np
 
 from ...strands import StrandSet
 from ..passes.base import mat4_bytes
-from ..lights import LIGHT_KINDS, Light
+from ..lights import Light
+from ..lights import light_uniforms as shared_light_uniforms
 from . import shaders
 from .grid import VolumeError, VoxelGrid
 
@@ -76,25 +77,8 @@ def as_light(light) -> Light:
     raise VolumeError(f"expected a Light or a dict of Light fields, got {type(light).__name__}")
 
 
-def _vec4_array(rows: Sequence, count: int = MAX_LIGHTS) -> bytes:
-    out = np.zeros((count, 4), np.float32)
-    for i, row in enumerate(rows[:count]):
-        out[i] = row
-    return out.tobytes()
-
-
 def light_uniforms(lights: Sequence) -> dict:
-    lights = [as_light(l) for l in lights][:MAX_LIGHTS]
-    positions, directions, radiance = [], [], []
-    for light in lights:
-        half = light.spot_angle / 2.0
-        outer = math.cos(half)
-        inner = math.cos(half * (1.0 - min(max(light.spot_blend, 0.0), 1.0)))
-        positions.append((*light.position, float(LIGHT_KINDS[light.kind])))
-        directions.append((*light.direction, outer))
-        radiance.append((*light.radiance, inner))
-    return {"hp_light_count": len(lights), "hp_light_position": _vec4_array(positions),
-            "hp_light_direction": _vec4_array(directions), "hp_light_radiance": _vec4_array(radiance)}
+    return shared_light_uniforms([as_light(l) for l in lights], MAX_LIGHTS)
 
 
 def camera_inside_box(view_matrix, projection, lo, hi) -> bool:
