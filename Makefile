@@ -33,6 +33,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) tests/bench/bench_io.py
 	$(PY) tests/bench/bench_raster.py
+	$(PY) tests/bench/bench_volume.py
 	$(PY) tests/bench/bench_lod.py
 
 clean:

@@ -1,11 +1,9 @@
 """Blender hair in and out, inside the real bpy module."""
-import math
 import os
 
 import bpy
 import numpy as np
 import pytest
-from mathutils import Matrix
 
 import hair_preview
 from hair_preview.addon.blender import hair_io

@@ -5,7 +5,6 @@ import os
 import tomllib
 
 import bpy
-import pytest
 
 import hair_preview
 from helpers import REPO

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.strands import StrandSet
-from hair_preview.addon.render import Light, Settings, View, create_headless_context, render_frame
+from hair_preview.addon.render import Light, Settings, View, render_frame
 
 FAST = dict(shadow_map_size=128, ao_resolution=32)
 DISTANCE = 0.1      # camera to bundle axis

@@ -12,10 +12,8 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.strands import StrandSet
-from hair_preview.addon.render import (Frame, FrameGraph, Light, PassSpec, Settings, View,
-                                       create_headless_context, render_frame)
+from hair_preview.addon.render import Frame, FrameGraph, Light, PassSpec, Settings, View, render_frame
 from hair_preview.addon.render import shader_source
-from hair_preview.addon.render.strand_buffers import StrandBuffers
 
 GOLDEN = Path(__file__).parent / "golden"
 REGEN = os.environ.get("HAIR_PREVIEW_REGEN_GOLDEN") == "1"

@@ -6,7 +6,7 @@ falloff). Directions point from the light toward the scene.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

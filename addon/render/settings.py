@@ -1,7 +1,7 @@
 """Every knob of the close-up raster renderer (no bpy; the Blender panel maps onto these)."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np

@@ -17,7 +17,6 @@ voxel in the tap shell): the same look whatever the resolution or point spacing.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 

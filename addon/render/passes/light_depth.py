@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import moderngl
-import numpy as np
 
 from ..lights import light_camera
 from .base import FrameState, RenderPass, mat4_bytes, set_uniforms

@@ -17,7 +17,7 @@ import moderngl
 import numpy as np
 
 from ...strands import StrandSet
-from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, check_method,
+from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VoxelGrid, check_method,
                    check_resolution, fit_grid, grid_from_bounds, resolve_filter, to_grid,
                    xyz_to_texture)
 from .mip import mip_cpu, mip_layout

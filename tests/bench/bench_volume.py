@@ -1,4 +1,4 @@
-"""Timings of the volume passes on this machine: ``python -m hair_preview.addon.render.volume.bench``.
+"""Timings of the volume passes on this machine: ``.venv/bin/python tests/bench/bench_volume.py``.
 
 Voxelization per pass (GPU timer queries, and ctx.finish()-bracketed wall clock where the GL is
 software) at several resolutions for both methods, then the raymarch brute force vs mip skipping.
@@ -12,12 +12,12 @@ import numpy as np
 
 
 def main(argv=None) -> int:
-    from ...groom import scalp_groom
-    from ..gl_context import create_headless_context
-    from ..lights import Light
-    from ..view import View
-    from .raymarch import VolumeSettings, render_volume
-    from .voxelize import Voxelizer
+    from hair_preview.addon.groom import scalp_groom
+    from hair_preview.addon.render.gl_context import create_headless_context
+    from hair_preview.addon.render.lights import Light
+    from hair_preview.addon.render.view import View
+    from hair_preview.addon.render.volume.raymarch import VolumeSettings, render_volume
+    from hair_preview.addon.render.volume.voxelize import Voxelizer
 
     args = list(sys.argv[1:] if argv is None else argv)
     strands = int(args[0]) if args else 20000
@@ -26,7 +26,6 @@ def main(argv=None) -> int:
     hair = scalp_groom(strands, 16)
     print(f"groom: {hair.strand_count} strands, {hair.point_count} points, {hair.segment_count} segments")
     vox = Voxelizer(gpu, wall_clock=True)
-    grids = {}
     for n in (64, 128, 256):
         for method in ("vertex", "segment"):
             vox.run(hair, n, method)                      # warm up (compile, allocate)
