@@ -40,6 +40,32 @@ class FrameState:
     stats: dict = field(default_factory=dict)
 
 
+class ProgramVariants:
+    """One pass's program built per set of extra compile-time defines (e.g. HP_AO), each
+    on first use, with its attribute-less VAO (vertex pulling)."""
+
+    def __init__(self, gpu: GpuContext, tier: Tier, vertex: str, fragment: str, defines: dict):
+        self.gpu, self.tier = gpu, tier
+        self.vertex, self.fragment, self.defines = vertex, fragment, dict(defines)
+        self._built: dict = {}
+
+    def get(self, **extra) -> tuple:
+        key = tuple(sorted(extra.items()))
+        if key not in self._built:
+            program = self.gpu.program(self.vertex, self.fragment, self.tier, {**self.defines, **extra})
+            self._built[key] = (program, self.gpu.ctx.vertex_array(program, []))
+        return self._built[key]
+
+    def for_frame(self, frame: "FrameState") -> tuple:
+        """The AO variant when the ambient occlusion pass ran this frame, else the plain one."""
+        return self.get(HP_AO=1) if frame.ambient_occlusion is not None else self.get()
+
+    def release(self) -> None:
+        for _, vao in self._built.values():
+            vao.release()
+        self._built.clear()
+
+
 class RenderPass:
     """A pass owns its programs and buffers and has one run(frame)."""
 

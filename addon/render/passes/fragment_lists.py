@@ -11,7 +11,7 @@ import numpy as np
 
 from ..settings import MAX_LIGHTS, NODE_BYTES
 from .ambient_occlusion import bind_ambient_occlusion
-from .base import FrameState, RenderPass, mat4_bytes, set_uniforms
+from .base import FrameState, ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .strand_shading import EXPANSION_VERTEX, bind_strand_program
 
 LIST_END = 0xFFFFFFFF
@@ -78,20 +78,10 @@ class FragmentListBuildPass(RenderPass):
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
-        self.program = gpu.program(EXPANSION_VERTEX, "transparency/fragment_list_build.frag", tier,
-                                   {"HP_MAX_LIGHTS": MAX_LIGHTS})
-        self.vao = gpu.ctx.vertex_array(self.program, [])
-        self._ao_program = self._ao_vao = None
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
+                                        {"HP_MAX_LIGHTS": MAX_LIGHTS})
+        self.programs.get()
         self.storage = _storage(gpu)
-
-    def _variant(self, ao: bool):
-        if not ao:
-            return self.program, self.vao
-        if self._ao_program is None:
-            self._ao_program = self.gpu.program(EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
-                                                self.tier, {"HP_MAX_LIGHTS": MAX_LIGHTS, "HP_AO": 1})
-            self._ao_vao = self.gpu.ctx.vertex_array(self._ao_program, [])
-        return self._ao_program, self._ao_vao
 
     def run(self, frame: FrameState) -> None:
         ctx = self.gpu.ctx
@@ -102,7 +92,7 @@ class FragmentListBuildPass(RenderPass):
         targets.fbo_no_depth.viewport = (0, 0, *targets.size)
         targets.fbo_no_depth.color_mask = ((False,) * 4, (False,) * 4)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        program, vao = self._variant(frame.ambient_occlusion is not None)
+        program, vao = self.programs.for_frame(frame)
         bind_strand_program(frame, program, aa=plan.settings.coverage_aa)
         if frame.ambient_occlusion is not None:
             bind_ambient_occlusion(frame, program)
@@ -117,9 +107,7 @@ class FragmentListBuildPass(RenderPass):
             "dropped": max(offered - capacity, 0)}
 
     def release(self):
-        self.vao.release()
-        if self._ao_vao is not None:
-            self._ao_vao.release()
+        self.programs.release()
 
 
 class FragmentListResolvePass(RenderPass):
@@ -128,28 +116,17 @@ class FragmentListResolvePass(RenderPass):
     def __init__(self, gpu, tier, sorted_fragments: int):
         super().__init__(gpu, tier)
         self.sorted_fragments = int(sorted_fragments)
-        self.program = gpu.program("common/fullscreen.vert", "transparency/fragment_list_resolve.frag",
-                                   tier, {"HP_SORTED_FRAGMENTS": self.sorted_fragments})
-        self.vao = gpu.ctx.vertex_array(self.program, [])
-        self._ao_program = self._ao_vao = None
+        self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert",
+                                        "transparency/fragment_list_resolve.frag",
+                                        {"HP_SORTED_FRAGMENTS": self.sorted_fragments})
+        self.programs.get()
         self.storage = _storage(gpu)
-
-    def _ao_variant(self):
-        if self._ao_program is None:
-            self._ao_program = self.gpu.program(
-                "common/fullscreen.vert", "transparency/fragment_list_resolve.frag", self.tier,
-                {"HP_SORTED_FRAGMENTS": self.sorted_fragments, "HP_AO": 1})
-            self._ao_vao = self.gpu.ctx.vertex_array(self._ao_program, [])
-        return self._ao_program, self._ao_vao
 
     def run(self, frame: FrameState) -> None:
         ctx = self.gpu.ctx
         targets = frame.targets
-        if frame.ambient_occlusion is not None:
-            program, vao = self._ao_variant()
-            fbo = targets.ao_framebuffer(depth=False)
-        else:
-            program, vao, fbo = self.program, self.vao, targets.fbo_no_depth
+        program, vao = self.programs.for_frame(frame)
+        fbo = targets.ao_framebuffer(depth=False) if frame.ambient_occlusion is not None else targets.fbo_no_depth
         fbo.use()
         fbo.viewport = (0, 0, *targets.size)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
@@ -165,6 +142,4 @@ class FragmentListResolvePass(RenderPass):
         vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self):
-        self.vao.release()
-        if self._ao_vao is not None:
-            self._ao_vao.release()
+        self.programs.release()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import moderngl
 
 from .ambient_occlusion import bind_ambient_occlusion
-from .base import FrameState, RenderPass
+from .base import FrameState, ProgramVariants, RenderPass
 from .strand_shading import EXPANSION_VERTEX, bind_strand_program
 from ..settings import MAX_LIGHTS
 
@@ -16,26 +16,15 @@ class OpaqueStrandPass(RenderPass):
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
-        self.program = gpu.program(EXPANSION_VERTEX, "raster/strand_opaque.frag", tier,
-                                   {"HP_MAX_LIGHTS": MAX_LIGHTS})
-        self.vao = gpu.ctx.vertex_array(self.program, [])
-        self._ao_program = self._ao_vao = None
-
-    def _ao_variant(self):
-        if self._ao_program is None:
-            self._ao_program = self.gpu.program(EXPANSION_VERTEX, "raster/strand_opaque.frag", self.tier,
-                                                {"HP_MAX_LIGHTS": MAX_LIGHTS, "HP_AO": 1})
-            self._ao_vao = self.gpu.ctx.vertex_array(self._ao_program, [])
-        return self._ao_program, self._ao_vao
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "raster/strand_opaque.frag",
+                                        {"HP_MAX_LIGHTS": MAX_LIGHTS})
+        self.programs.get()
 
     def run(self, frame: FrameState) -> None:
         ctx = self.gpu.ctx
         targets = frame.targets
-        if frame.ambient_occlusion is not None:
-            program, vao = self._ao_variant()
-            fbo = targets.ao_framebuffer(depth=True)
-        else:
-            program, vao, fbo = self.program, self.vao, targets.fbo
+        program, vao = self.programs.for_frame(frame)
+        fbo = targets.ao_framebuffer(depth=True) if frame.ambient_occlusion is not None else targets.fbo
         fbo.use()
         fbo.viewport = (0, 0, *targets.size)
         ctx.enable(moderngl.DEPTH_TEST)
@@ -48,6 +37,4 @@ class OpaqueStrandPass(RenderPass):
         ctx.disable(moderngl.DEPTH_TEST)
 
     def release(self):
-        self.vao.release()
-        if self._ao_vao is not None:
-            self._ao_vao.release()
+        self.programs.release()
