@@ -17,7 +17,7 @@ import numpy as np
 from ..strands import StrandSet, concatenate
 from .gl_context import GpuContext, Tier, as_gpu_context
 from .lights import Light
-from .passes import (FragmentListBuildPass, FragmentListResolvePass, FrameState, LightDepthPass,
+from .passes import (AmbientOcclusionPass, FragmentListBuildPass, FragmentListResolvePass, FrameState, LightDepthPass,
                      OpaqueStrandPass, RenderPass)
 from .settings import MAX_LIGHTS, Settings
 from .strand_buffers import StrandBuffers
@@ -108,7 +108,6 @@ def _decide_ambient_occlusion(plan: FramePlan) -> Decision:
 
 
 def _create_ambient_occlusion(gpu: GpuContext, tier: Tier, plan: FramePlan) -> RenderPass:
-    from .passes.ambient_occlusion import AmbientOcclusionPass
     return AmbientOcclusionPass(gpu, tier)
 
 
@@ -434,4 +433,6 @@ def render_frame(strands: Union[StrandSet, Sequence[StrandSet]], view: View,
     """Render one frame of strand hair. ``ctx``: a GpuContext, a moderngl.Context (e.g. from
     ``moderngl.create_context()`` in a viewport draw handler), or None for a shared headless
     EGL context."""
-    return frame_graph_for(ctx).render(strands, view, lights, settings)
+    graph = frame_graph_for(ctx)
+    graph.gpu.make_current()
+    return graph.render(strands, view, lights, settings)

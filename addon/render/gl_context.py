@@ -81,6 +81,15 @@ class GpuContext:
         self._programs: dict = {}
         self.cache: dict = {}
 
+    def make_current(self) -> None:
+        """Make our own (headless) context current. Another GL user in the process
+        (Blender's EEVEE or Workbench in background renders) leaves its context current, and
+        our draws would go there. It stays current afterwards: glcontext's EGL exit does not
+        restore the previous context, and Blender makes its own current before each use. An
+        attached (viewport) context is current already and is left alone."""
+        if self.owned:
+            self.ctx.__enter__()
+
     def effective_tier(self, forced=None) -> Tier:
         """The tier a frame runs at: the context's, or a forced lower one."""
         want = parse_tier(forced)

@@ -147,6 +147,7 @@ class VoxelGrid:
     wall_ms: dict = field(default_factory=dict)      # ctx.finish()-bracketed CPU clock (software GL)
     point_count: int = 0
     segment_count: int = 0
+    gpu: object = field(default=None, repr=False)  # the GpuContext owning the textures
     _density: Optional[np.ndarray] = field(default=None, repr=False)
     _tangent: Optional[np.ndarray] = field(default=None, repr=False)
     _filtered: Optional[np.ndarray] = field(default=None, repr=False)
@@ -164,7 +165,7 @@ class VoxelGrid:
     def density(self) -> np.ndarray:
         """(N, N, N) uint32 raw counts, [x, y, z]."""
         if self._density is None:
-            self._density = texture_to_xyz(self.density_texture.read(), self.resolution, np.uint32)
+            self._density = texture_to_xyz(self._read(self.density_texture), self.resolution, np.uint32)
         return self._density
 
     @property
@@ -172,7 +173,7 @@ class VoxelGrid:
         """(N, N, N, 3) float32, unit where density > 0, else zero. Sign is arbitrary
         (an axis, not a direction: Kajiya-Kay does not depend on it)."""
         if self._tangent is None:
-            raw = texture_to_xyz(self.tangent_texture.read(), self.resolution, np.float16, 4)
+            raw = texture_to_xyz(self._read(self.tangent_texture), self.resolution, np.float16, 4)
             t = raw[..., :3].astype(np.float32)
             length = np.linalg.norm(t, axis=-1, keepdims=True)
             self._tangent = np.where(length > 0.5, t / np.maximum(length, 1e-12), 0.0).astype(np.float32)
@@ -182,9 +183,15 @@ class VoxelGrid:
     def filtered(self) -> np.ndarray:
         """(N, N, N) float32 density after the 3^3 filter (what the raymarch samples)."""
         if self._filtered is None:
-            self._filtered = texture_to_xyz(self.filtered_texture.read(), self.resolution,
+            self._filtered = texture_to_xyz(self._read(self.filtered_texture), self.resolution,
                                             np.float16).astype(np.float32)
         return self._filtered
+
+    def _read(self, texture) -> bytes:
+        """Read back with the owning context current (another GL user may have taken over)."""
+        if self.gpu is not None:
+            self.gpu.make_current()
+        return texture.read()
 
     def invalidate(self):
         """Forget cached readbacks (the textures were rewritten)."""

@@ -209,7 +209,8 @@ class Voxelizer:
                          filtered_texture=self.filtered_texture,
                          mip_buffer=self.mip.buffer if mip else None,
                          mip_levels=list(self.mip.levels) if mip else [],
-                         timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count)
+                         timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count,
+                         gpu=self.gpu)
 
     def _release_textures(self):
         for tex in (self.density_texture, *self.tensor_textures, self.tangent_texture,
@@ -238,4 +239,5 @@ def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: s
     if vox is None:
         vox = Voxelizer(gpu, tangents=tangents)
         gpu.cache[key] = vox
+    gpu.make_current()
     return vox.run(strands, resolution, method, filter, bounds, padding, mip=mip)
