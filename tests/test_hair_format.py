@@ -115,5 +115,5 @@ def test_interrupted_write_leaves_no_partial_file(tmp_path):
             raise RuntimeError("disk full")
     assert path.read_bytes() == b"old contents" and os.listdir(tmp_path) == ["keep.hair"]
     with pytest.raises(HairError, match="output folder does not exist"):
-        with atomic_open(str(tmp_path / "missing" / "x.hair")):
-            pass
+        with atomic_open(str(tmp_path / "missing" / "x.hair")) as handle:
+            handle.write(b"never written")

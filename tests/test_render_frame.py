@@ -451,13 +451,13 @@ def test_pass_list_is_extensible(gpu):
         name = "volume_stub"
 
         def __init__(self, g, t):
-            pass
+            self.tier = t
 
         def run(self, frame):
             calls.append(frame.plan.lod)
 
         def release(self):
-            pass
+            calls.append("released")
 
     graph = FrameGraph(gpu)
     graph.insert_pass(PassSpec("volume_stub", lambda plan: (True, "test pass"),

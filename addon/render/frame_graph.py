@@ -8,6 +8,7 @@ or ``register_pass``; passes talk through ``FrameState`` (targets, shadow atlas,
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Sequence, Union
@@ -413,10 +414,8 @@ def _restore_framebuffer(fbo):
     unless it is gone (a released one of ours)."""
     if fbo is None or type(getattr(fbo, "mglo", None)).__name__ == "InvalidObject":
         return
-    try:
+    with contextlib.suppress(Exception):  # a framebuffer released elsewhere: nothing to restore
         fbo.use()
-    except Exception:  # noqa: BLE001 - a framebuffer released elsewhere: nothing to restore
-        pass
 
 
 def frame_graph_for(ctx=None) -> FrameGraph:

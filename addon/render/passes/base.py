@@ -1,6 +1,8 @@
 """What every pass shares: the per-frame state it reads and small uniform helpers."""
 from __future__ import annotations
 
+import abc
+
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -66,7 +68,7 @@ class ProgramVariants:
         self._built.clear()
 
 
-class RenderPass:
+class RenderPass(abc.ABC):
     """A pass owns its programs and buffers and has one run(frame)."""
 
     name = "pass"
@@ -75,8 +77,9 @@ class RenderPass:
         self.gpu = gpu
         self.tier = tier
 
+    @abc.abstractmethod
     def run(self, frame: FrameState) -> None:
-        raise NotImplementedError
+        """Draw or compute this pass's part of the frame."""
 
     def release(self) -> None:
-        pass
+        """Free GL resources; a pass that owns none has nothing to do."""
