@@ -139,3 +139,12 @@ def test_cli_lod_volume_and_voxelize(tmp_path, groom):
     assert data["origin"].shape == (3,) and data["voxel_size"].shape == (3,)
     res = run_cli("voxelize", hair, "--res", 9999, "--out", grid)
     assert res.returncode == 2 and "outside 32..512" in res.stderr
+
+
+def test_volume_grid_follows_screen_size_unless_fixed():
+    from hair_preview.addon.render.volume.layer import grid_resolution
+    auto = Settings()
+    assert [grid_resolution(auto, px) for px in (5, 40, 100, 200, 900, float("inf"))] == [32, 64, 128, 256, 256, 256]
+    assert grid_resolution(Settings(volume_resolution=96), 5) == 96
+    with pytest.raises(ValueError, match="volume_resolution"):
+        Settings(volume_resolution=16)

@@ -329,7 +329,8 @@ class FrameGraph:
         for obj, choice in zip(objects, choices):
             if choice.lod == "raster":
                 continue
-            color, depth, recs = render_volume_layer(self.gpu, obj, view, lights, settings, tier)
+            color, depth, recs = render_volume_layer(self.gpu, obj, view, lights, settings, tier,
+                                                      choice.projected_px)
             records += [dict(r, object=choice.name) for r in recs]
             if choice.lod == "blend":
                 near = self._render_raster(obj, view, lights, settings)

@@ -59,7 +59,7 @@ class Settings:
     lod_raster_px: float = 600.0           # projected diameter at or above which strands are drawn
     lod_volume_px: float = 250.0           # at or below which the volume is raymarched
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
-    volume_resolution: int = 256           # voxel grid per side (32..512)
+    volume_resolution: int = 0             # voxel grid per side (32..512); 0: from screen size
     volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
 
     def __post_init__(self):
@@ -100,6 +100,9 @@ class Settings:
         if not 0.0 <= float(self.lod_volume_px) < float(self.lod_raster_px):
             raise ValueError("Settings.lod_volume_px must be >= 0 and below lod_raster_px")
         self.lod_hysteresis = min(max(float(self.lod_hysteresis), 0.0), 0.5)
+        self.volume_resolution = int(self.volume_resolution)
+        if self.volume_resolution and not 32 <= self.volume_resolution <= 512:
+            raise ValueError(f"Settings.volume_resolution must be 0 (auto) or 32..512, not {self.volume_resolution}")
         if self.volume_method not in ("segment", "vertex"):
             raise ValueError(f"Settings.volume_method must be segment or vertex, not {self.volume_method!r}")
 

@@ -59,8 +59,9 @@ def frame_ms(strands, view, lod, resolution, repeat=2):
 
 
 def compare(label, strands, resolution, distances):
+    grid = f"{resolution}³" if resolution else "grid from screen size (next power of two ≥ px, 32..256)"
     print(f"\n{label}: {strands.strand_count} strands / {strands.segment_count} segments, "
-          f"volume {resolution}³, {WIDTH}x{HEIGHT}")
+          f"volume {grid}, {WIDTH}x{HEIGHT}")
     crossing = None
     for d in distances:
         view = view_at(strands, d)
@@ -68,8 +69,9 @@ def compare(label, strands, resolution, distances):
         v_ms, v = frame_ms(strands, view, "volume", resolution)
         err = float(np.abs(r.color - v.color).mean())
         px = projected_size_px(strands, view)
-        print(f"  distance {d:5.1f} radii ({px:6.0f} px): raster {r_ms:8.0f} ms, volume {v_ms:8.0f} ms, "
-              f"volume/raster {v_ms / r_ms:5.2f}x, image MAE {err:.4f}")
+        voxel = next(p for p in v.report["passes"] if p["name"] == "voxelize")
+        print(f"  distance {d:5.1f} radii ({px:6.0f} px): raster {r_ms:8.0f} ms, volume {v_ms:8.0f} ms "
+              f"(voxelize {voxel['gpu_ms']:.0f} ms), volume/raster {v_ms / r_ms:5.2f}x, image MAE {err:.4f}")
         if crossing is None and v_ms < r_ms:
             crossing = (d, px, err)
     if crossing:
@@ -104,12 +106,12 @@ def main(argv):
         print("shared TressFX data not found: nothing to benchmark")
         return 0
     ponytail = load("ponytail/ponytail.tfxproj", 28)
-    compare("ponytail", ponytail, 128 if not full else 256, (2.5, 6.0, 12.0, 24.0))
+    compare("ponytail", ponytail, 0, (1.2, 2.5, 6.0, 12.0, 24.0))
     voxel_times(ponytail, (64, 128, 256) + ((512,) if full else ()))
     bear = load("bear/bear.tfxproj", 4)
-    compare("bear (4 follow)", bear, 128 if not full else 256, (2.5, 12.0, 24.0))
+    compare("bear (4 follow)", bear, 0, (1.2, 2.5, 12.0, 24.0))
     if full:
-        compare("bear (19 follow)", load("bear/bear.tfxproj", 19), 256, (2.5, 12.0, 24.0))
+        compare("bear (19 follow)", load("bear/bear.tfxproj", 19), 0, (1.2, 2.5, 12.0, 24.0))
     return 0
 
 

@@ -3,6 +3,7 @@ into an offscreen target. The frame graph calls this per volume object and
 composites the result with the raster layer."""
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -38,13 +39,24 @@ def _raymarch_pass(gpu, tier) -> RaymarchPass:
     return rp
 
 
-def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier) -> tuple:
+def grid_resolution(settings, projected_px: float) -> int:
+    """The fixed Settings.volume_resolution, or (0) about one voxel per pixel of the
+    object's projected size: the next power of two, 32..256. A far object then rebuilds a
+    small grid each frame instead of a 256³ one it cannot show."""
+    if settings.volume_resolution:
+        return settings.volume_resolution
+    if not math.isfinite(projected_px):
+        return 256
+    return int(min(max(2 ** math.ceil(math.log2(max(projected_px, 1.0))), 32), 256))
+
+
+def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, projected_px: float) -> tuple:
     """(color (H,W,4) premultiplied, depth (H,W), pass records) for one object.
 
     GL 4.3 voxelizes on the GPU; GL 3.3 builds the grid with numpy (vertex
     method) and uploads it, as DESIGN.md's capability tiers say.
     """
-    res, method = settings.volume_resolution, settings.volume_method
+    res, method = grid_resolution(settings, projected_px), settings.volume_method
     vs = volume_settings(settings)
     on_gpu = tier.linked_lists
     start = time.perf_counter()
