@@ -107,19 +107,20 @@ class StrandBuffers:
         if strands.point_count != self.point_count or not np.array_equal(strands.offsets, self.offsets):
             raise HairError("strand topology changed: build new StrandBuffers")
         same_points = np.array_equal(strands.points, self._points)
-        attributes = self._attribute_copies(strands)
+        current = (strands.thickness, strands.transparency, strands.color, strands.tangents)
         same_attributes = all(
             (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
-            for a, b in zip(attributes, self._attributes))
+            for a, b in zip(current, self._attributes))
         if same_points and same_attributes:
-            return False
+            return False  # an unchanged frame copies and uploads nothing
         arrays = strand_arrays(strands, default_thickness, default_color)
         self._write("positions", arrays["positions"])
         self._write("tangents", arrays["tangents"])
         if not same_attributes:
             self._write("colors", arrays["colors"])
         self._points = strands.points.copy()
-        self._attributes = attributes
+        if not same_attributes:
+            self._attributes = self._attribute_copies(strands)
         self.source_id = id(strands)
         return True
 
