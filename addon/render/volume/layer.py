@@ -4,7 +4,6 @@ composites the result with the raster layer."""
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -50,6 +49,13 @@ def grid_resolution(settings, projected_px: float) -> int:
     return int(min(max(2 ** math.ceil(math.log2(max(projected_px, 1.0))), 32), 256))
 
 
+def _pass_ms(gpu_ms: dict, wall_ms: dict | None) -> float:
+    """A pass's time: the glFinish-bracketed wall clock where the volume code kept one
+    (software GL, whose timer queries read ~0), else the GPU timer queries."""
+    times = wall_ms or gpu_ms or {}
+    return float(times["total"] if "total" in times else sum(times.values()))
+
+
 def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, projected_px: float) -> tuple:
     """(color (H,W,4) premultiplied, depth (H,W), pass records) for one object.
 
@@ -59,17 +65,13 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     res, method = grid_resolution(settings, projected_px), settings.volume_method
     vs = volume_settings(settings)
     on_gpu = tier.linked_lists
-    start = time.perf_counter()
     if on_gpu:
         grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping)
         voxel_reason = f"{method}-based voxelization into {res}³ on the GPU"
     else:
         grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
         voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
-    voxel_ms = float(sum(grid.timings_ms.values()) or sum(grid.wall_ms.values()))
-    if not voxel_ms:  # software GL reports ~0 from timer queries: wall time instead
-        gpu.ctx.finish()
-        voxel_ms = (time.perf_counter() - start) * 1e3
+    voxel_ms = _pass_ms(grid.timings_ms, grid.wall_ms)
     target = VolumeTarget(gpu, view.width, view.height)
     try:
         target.clear(vs.background_depth)
@@ -81,11 +83,7 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
         target.release()
         if not on_gpu:
             release_grid(grid)
-    march_ms = report["gpu_ms"]
-    march_ms = float(sum(march_ms.values()) if isinstance(march_ms, dict) else march_ms)
-    if not march_ms and report.get("wall_ms"):
-        wall = report["wall_ms"]
-        march_ms = float(sum(wall.values()) if isinstance(wall, dict) else wall)
+    march_ms = _pass_ms(report["gpu_ms"], report.get("wall_ms"))
     skipping = "with min/max mip empty-space skipping" if report["empty_space_skipping"] else "brute force"
     records = [
         {"name": "voxelize", "ran": True, "reason": voxel_reason, "gpu_ms": round(voxel_ms, 4)},
