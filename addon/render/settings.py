@@ -52,7 +52,7 @@ class Settings:
     ao_strength: float = 0.5               # AO = exp(-strength * strand layers per voxel around the point)
     ao_radius_voxels: float = 1.5          # AO tap distance from the point, in voxels
     background_depth: float = 1e10         # depth where no hair is (finite, like Blender's Z)
-    timing: bool = True                    # GPU timer queries per pass
+    timing: bool = True                    # GPU timer queries, one per pass run
 
     # --- level of detail (see lod.py) -----------------------------------------------------
     lod: str = "raster"                    # "raster" | "volume" | "auto" (per object by screen size)

@@ -143,7 +143,7 @@ class VoxelGrid:
     filtered_texture: object = None
     mip_buffer: object = None
     mip_levels: list = field(default_factory=list)
-    timings_ms: dict = field(default_factory=dict)   # GPU timer queries per pass
+    timings_ms: dict = field(default_factory=dict)   # GPU timer queries, one per pass run
     wall_ms: dict = field(default_factory=dict)      # ctx.finish()-bracketed CPU clock (software GL)
     point_count: int = 0
     segment_count: int = 0
