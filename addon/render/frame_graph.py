@@ -273,7 +273,7 @@ class FrameGraph:
             fn()
             return 0.0
         query = self._queries.get(name)
-        if query is None:  # moderngl queries cannot be released: keep one for each pass
+        if query is None:  # moderngl queries cannot be released: one is kept per pass name
             query = self._queries[name] = ctx.query(time=True)
         t0 = time.perf_counter()
         with query:
