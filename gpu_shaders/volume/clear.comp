@@ -1,18 +1,26 @@
-// Clears the density and tangent-tensor accumulators before a rebuild (no CPU upload).
+// Zeroes what the last rebuild wrote -- the accumulators, the tangent field and the unfiltered
+// copy -- at the voxels on its occupied-voxel list (every voxel on the first frame or after an
+// overflow), so the next voxelize starts from an empty grid without touching all N^3 voxels.
 #define HP_VOLUME_ACCUMULATE 1
 #include "volume/volume_common.glsl"
 
-layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+layout(local_size_x = 64) in;
+#ifdef HP_VOLUME_TANGENTS
+layout(rgba16f, binding = 6) uniform writeonly image3D hp_tangent_image;
+#endif
+layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
 
 void main() {
-    ivec3 v = ivec3(gl_GlobalInvocationID);
-    if (any(greaterThanEqual(v, ivec3(hp_grid_n)))) return;
+    ivec3 v;
+    if (!walk_voxel(linear_invocation(64u), v)) return;
     imageStore(hp_density_image, v, uvec4(0u));
+    imageStore(hp_filtered_image, v, vec4(0.0));
 #ifdef HP_VOLUME_TANGENTS
     imageStore(hp_tensor_xx, v, ivec4(0));
     imageStore(hp_tensor_yy, v, ivec4(0));
     imageStore(hp_tensor_xy, v, ivec4(0));
     imageStore(hp_tensor_xz, v, ivec4(0));
     imageStore(hp_tensor_yz, v, ivec4(0));
+    imageStore(hp_tangent_image, v, vec4(0.0));
 #endif
 }

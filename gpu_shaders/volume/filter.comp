@@ -1,15 +1,16 @@
 // 3^3 mean or max filter of the raw strand density (vkhr: closes the gaps vertex-based
-// voxelization leaves). Mode 0 copies, 1 mean (outside voxels count as 0), 2 max.
+// voxelization leaves). Mode 0 copies (walking the occupied-voxel list: everything else is
+// already zero), 1 mean (outside voxels count as 0), 2 max (1 and 2 walk every voxel).
 #define HP_VOLUME_ACCUMULATE 1
 #include "volume/volume_common.glsl"
 
-layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+layout(local_size_x = 64) in;
 layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
 uniform int hp_filter_mode;
 
 void main() {
-    ivec3 v = ivec3(gl_GlobalInvocationID);
-    if (any(greaterThanEqual(v, ivec3(hp_grid_n)))) return;
+    ivec3 v;
+    if (!walk_voxel(linear_invocation(64u), v)) return;
     float result;
     if (hp_filter_mode == 0) {
         result = float(imageLoad(hp_density_image, v).x);

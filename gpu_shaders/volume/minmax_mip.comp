@@ -18,23 +18,25 @@ void main() {
     ivec3 c = ivec3(gl_GlobalInvocationID);
     if (any(greaterThanEqual(c, ivec3(hp_mip_dst_size)))) return;
     float lo = 3.0e38, hi = 0.0;
+    // Fixed trip counts (clamped at the grid's edge: a repeated voxel changes neither min nor
+    // max), so the loops unroll instead of running data-dependent bounds.
     if (hp_mip_level == 1) {
-        ivec3 a = max(2 * c - 1, ivec3(0));
-        ivec3 b = min(2 * c + 2, ivec3(hp_grid_n - 1));
-        for (int z = a.z; z <= b.z; ++z)
-        for (int y = a.y; y <= b.y; ++y)
-        for (int x = a.x; x <= b.x; ++x) {
-            float d = imageLoad(hp_filtered_image, ivec3(x, y, z)).x;
+        ivec3 base = 2 * c - 1;
+        for (int z = 0; z < 4; ++z)
+        for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 4; ++x) {
+            ivec3 w = clamp(base + ivec3(x, y, z), ivec3(0), ivec3(hp_grid_n - 1));
+            float d = imageLoad(hp_filtered_image, w).x;
             lo = min(lo, d);
             hi = max(hi, d);
         }
     } else {
-        ivec3 a = 2 * c;
-        ivec3 b = min(2 * c + 1, ivec3(hp_mip_src_size - 1));
-        for (int z = a.z; z <= b.z; ++z)
-        for (int y = a.y; y <= b.y; ++y)
-        for (int x = a.x; x <= b.x; ++x) {
-            vec2 m = hp_mip[hp_mip_src_offset + (z * hp_mip_src_size + y) * hp_mip_src_size + x];
+        ivec3 base = 2 * c;
+        for (int z = 0; z < 2; ++z)
+        for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 2; ++x) {
+            ivec3 w = min(base + ivec3(x, y, z), ivec3(hp_mip_src_size - 1));
+            vec2 m = hp_mip[hp_mip_src_offset + (w.z * hp_mip_src_size + w.y) * hp_mip_src_size + w.x];
             lo = min(lo, m.x);
             hi = max(hi, m.y);
         }

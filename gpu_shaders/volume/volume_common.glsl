@@ -32,6 +32,8 @@ ivec3 grid_voxel(vec3 g) {
 }
 
 #ifdef HP_VOLUME_ACCUMULATE
+#include "volume/voxel_list.glsl"
+
 // Linear invocation index of a 1-D dispatch split over x and y (x is capped at 65535 groups).
 uint linear_invocation(uint local_size) {
     return (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * local_size
@@ -51,8 +53,9 @@ layout(r32i, binding = 5) uniform coherent iimage3D hp_tensor_yz;
 // its outer product t t^T, which is the same for t and -t: strands running opposite ways
 // through a voxel add up instead of cancelling, and the sum is order independent.
 // zz is not stored: trace(t t^T) = 1, so zz = count * SCALE - xx - yy.
+// The voxel's first sample puts it on the occupied-voxel list.
 void accumulate_voxel(ivec3 v, vec3 t) {
-    imageAtomicAdd(hp_density_image, v, 1u);
+    if (imageAtomicAdd(hp_density_image, v, 1u) == 0u) list_append(v);
 #ifdef HP_VOLUME_TANGENTS
     imageAtomicAdd(hp_tensor_xx, v, int(round(t.x * t.x * HP_TENSOR_SCALE)));
     imageAtomicAdd(hp_tensor_yy, v, int(round(t.y * t.y * HP_TENSOR_SCALE)));

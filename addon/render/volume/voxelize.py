@@ -5,6 +5,13 @@ the resolution stays the same, so an animated groom costs per frame: a position 
 none, when the raster path's StrandBuffers are passed in), a clear pass, the voxelize pass,
 the tangent resolve, the 3^3 filter and the mip chain -- each timed with a GPU timer query.
 
+Rebuild cost follows the hair, not the grid: the voxelize pass appends every voxel it touches
+first to an occupied-voxel list (volume/voxel_list.glsl), and the clear (of the previous
+frame's voxels), the tangent resolve and the unfiltered copy walk that list by indirect
+dispatch -- no host readback. The hair fills a few percent of its box, so those passes skip
+the rest; a full list (more occupied voxels than ``list_capacity``) makes them walk every
+voxel, with the same result. The mean/max filters and the mip chain still touch every voxel.
+
 Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (five
 r32i images of fixed point, scale 1024; zz follows from the count because the trace is 1).
 The outer product is the same for t and -t, so strands running either way through a voxel
@@ -16,6 +23,8 @@ skip the 28 B of tangent state when only density is needed).
 from __future__ import annotations
 
 from typing import Optional
+
+import struct
 
 import moderngl
 import numpy as np
@@ -30,12 +39,11 @@ FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
 DENSITY_BINDING, TANGENT_BINDING = 0, 6
 TENSOR_BINDINGS = (1, 2, 3, 4, 5)
 POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = 0, 2, 3   # common/strand_layout.glsl
+VOXEL_LIST_SSBO = 9                                     # volume/voxel_list.glsl
+LIST_HEADER_BYTES = 16                                  # uint groups[3], uint count
+LIST_COUNT_OFFSET = 12
+MAX_LIST_CAPACITY = 1 << 24                             # 64 MiB of voxel indices
 MAX_GROUPS_X = 65535
-
-
-def _groups_3d(n: int) -> tuple:
-    g = max(1, -(-n // 4))
-    return g, g, g
 
 
 def _groups_1d(count: int, local: int = 64) -> tuple:
@@ -63,7 +71,7 @@ class Voxelizer:
     name = "volume_voxelize"
 
     def __init__(self, gpu=None, tangents: bool = True, timing: bool = True,
-                 wall_clock: Optional[bool] = None):
+                 wall_clock: Optional[bool] = None, list_capacity: Optional[int] = None):
         self.gpu = shaders.as_gpu_context(gpu)
         if not self.gpu.tier.compute:
             raise VolumeError("GPU voxelization needs GL 4.3 compute; use voxelize_cpu() and "
@@ -78,6 +86,10 @@ class Voxelizer:
         self.tangent_texture = None
         self.filtered_texture = None
         self.mip = MinMaxMip(self.gpu)
+        self.requested_list_capacity = list_capacity
+        self.list_capacity = 0
+        self.voxel_list = None
+        self._filtered_outside_list = False
         self._buffers: dict = {}
 
     # -- resources -----------------------------------------------------------------------
@@ -100,6 +112,12 @@ class Voxelizer:
                 tex.repeat_x = tex.repeat_y = tex.repeat_z = False
         for tex in (self.density_texture, *self.tensor_textures):
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        cap = self.requested_list_capacity
+        self.list_capacity = int(min(n ** 3, MAX_LIST_CAPACITY if cap is None else max(int(cap), 1)))
+        self.voxel_list = ctx.buffer(reserve=LIST_HEADER_BYTES + 4 * self.list_capacity)
+        # New textures hold garbage: a "full" list makes the first clear walk every voxel.
+        self.voxel_list.write(struct.pack("4I", *_groups_1d(n ** 3), 0xFFFFFFFF))
+        self._filtered_outside_list = False
         self.resolution = n
 
     def _upload(self, key: str, data: np.ndarray):
@@ -113,10 +131,23 @@ class Voxelizer:
         buf.write(raw)
         return buf
 
-    def _bind_accumulators(self):
+    def _bind_grid(self):
         self.density_texture.bind_to_image(DENSITY_BINDING, read=True, write=True)
         for binding, tex in zip(TENSOR_BINDINGS, self.tensor_textures):
             tex.bind_to_image(binding, read=True, write=True)
+        if self.tangent_texture is not None:
+            self.tangent_texture.bind_to_image(TANGENT_BINDING, read=False, write=True)
+        self.filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=False, write=True)
+        self.voxel_list.bind_to_storage_buffer(VOXEL_LIST_SSBO)
+
+    def _walk(self, prog, uniforms: dict, every_voxel: bool = False):
+        """Run a list-walking pass over the occupied-voxel list (indirect), or every voxel."""
+        shaders.set_uniforms(prog, {**uniforms, "hp_list_capacity": self.list_capacity,
+                                    "hp_list_dense": int(every_voxel)})
+        if every_voxel:
+            prog.run(*_groups_1d(self.resolution ** 3))
+        else:
+            prog.run_indirect(self.voxel_list)
 
     # -- the pass ------------------------------------------------------------------------
     def run(self, strands: Optional[StrandSet] = None, resolution: int = DEFAULT_RESOLUTION,
@@ -160,40 +191,42 @@ class Voxelizer:
                          "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
                          "hp_grid_n": n}
         defines = {"HP_VOLUME_TANGENTS": 1} if self.tangents else {}
-        self._bind_accumulators()
+        self._bind_grid()
 
-        clear = shaders.compute(self.gpu, "volume/clear.comp", defines)
-        shaders.set_uniforms(clear, grid_uniforms)
         with timer.measure("clear"):
-            clear.run(*_groups_3d(n))
+            self._walk(shaders.compute(self.gpu, "volume/clear.comp", defines), grid_uniforms)
         ctx.memory_barrier()
+        self.voxel_list.write(struct.pack("I", 0), offset=LIST_COUNT_OFFSET)
 
         if method == "vertex":
             prog = shaders.compute(self.gpu, "volume/voxelize_vertex.comp", defines)
-            shaders.set_uniforms(prog, {**grid_uniforms, "hp_point_count": point_count})
+            shaders.set_uniforms(prog, {**grid_uniforms, "hp_point_count": point_count,
+                                        "hp_list_capacity": self.list_capacity})
             count = point_count
         else:
             prog = shaders.compute(self.gpu, "volume/voxelize_segment.comp", defines)
-            shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count})
+            shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count,
+                                        "hp_list_capacity": self.list_capacity})
             count = segment_count
         if count:
             with timer.measure(f"voxelize_{method}"):
                 prog.run(*_groups_1d(count))
         ctx.memory_barrier()
+        self._walk(shaders.compute(self.gpu, "volume/voxel_list_dispatch.comp"), grid_uniforms)
+        ctx.memory_barrier()
 
         if self.tangents:
-            resolve = shaders.compute(self.gpu, "volume/tangent_resolve.comp")
-            shaders.set_uniforms(resolve, grid_uniforms)
-            self.tangent_texture.bind_to_image(TANGENT_BINDING, read=False, write=True)
             with timer.measure("tangent_resolve"):
-                resolve.run(*_groups_3d(n))
+                self._walk(shaders.compute(self.gpu, "volume/tangent_resolve.comp"), grid_uniforms)
             ctx.memory_barrier()
 
-        flt = shaders.compute(self.gpu, "volume/filter.comp")
-        shaders.set_uniforms(flt, {**grid_uniforms, "hp_filter_mode": FILTER_MODES[filter_mode]})
-        self.filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=False, write=True)
+        # The copy walks the list only if every filtered voxel off it is zero already: the clear
+        # zeroed the last frame's list, which holds all nonzeros unless a 3^3 filter spread them.
+        dense_filter = filter_mode != "none" or self._filtered_outside_list
         with timer.measure(f"filter_{filter_mode}"):
-            flt.run(*_groups_3d(n))
+            self._walk(shaders.compute(self.gpu, "volume/filter.comp"),
+                       {**grid_uniforms, "hp_filter_mode": FILTER_MODES[filter_mode]}, dense_filter)
+        self._filtered_outside_list = filter_mode != "none"
         ctx.memory_barrier()
 
         if mip:
@@ -212,11 +245,17 @@ class Voxelizer:
                          timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count,
                          gpu=self.gpu)
 
+    def occupied_voxels(self) -> int:
+        """Voxels the last run touched, read from the list header (a GPU sync: for tests and
+        benchmarks). Can exceed ``list_capacity``, in which case the walks covered every voxel."""
+        return struct.unpack("I", self.voxel_list.read(4, offset=LIST_COUNT_OFFSET))[0]
+
     def _release_textures(self):
         for tex in (self.density_texture, *self.tensor_textures, self.tangent_texture,
-                    self.filtered_texture):
+                    self.filtered_texture, self.voxel_list):
             if tex is not None:
                 tex.release()
+        self.voxel_list = None
         self.density_texture = self.tangent_texture = self.filtered_texture = None
         self.tensor_textures = ()
         self.resolution = 0
