@@ -226,14 +226,14 @@ def test_rebuild_clears_and_reuses_textures(gpu):
     b = scalp_groom(60, 8, seed=2)
     g1 = vx.run(a, 32, "segment")
     first = g1.density.copy()
-    tex = vx.density_texture
+    tex = vx.accumulator_texture
     g2 = vx.run(b, 32, "segment")
-    assert vx.density_texture is tex                      # kept between frames
+    assert vx.accumulator_texture is tex                      # kept between frames
     assert np.array_equal(g2.density, segment_dda_reference(b, 32, g2.origin, g2.voxel_size))
     g3 = vx.run(a, 32, "segment")
     assert np.array_equal(g3.density, first)              # no leftovers from the last frame
     vx.run(a, 48, "segment")
-    assert vx.density_texture is not tex                  # new size, new textures
+    assert vx.accumulator_texture is not tex                  # new size, new textures
     vx.release()
 
 

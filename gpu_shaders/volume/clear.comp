@@ -13,14 +13,10 @@ layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
 void main() {
     ivec3 v;
     if (!walk_voxel(linear_invocation(64u), v)) return;
-    imageStore(hp_density_image, v, uvec4(0u));
+    for (int c = 0; c < HP_ACCUMULATOR_STRIDE; ++c)
+        imageStore(hp_accumulator, accumulator_texel(v, c), ivec4(0));
     imageStore(hp_filtered_image, v, vec4(0.0));
 #ifdef HP_VOLUME_TANGENTS
-    imageStore(hp_tensor_xx, v, ivec4(0));
-    imageStore(hp_tensor_yy, v, ivec4(0));
-    imageStore(hp_tensor_xy, v, ivec4(0));
-    imageStore(hp_tensor_xz, v, ivec4(0));
-    imageStore(hp_tensor_yz, v, ivec4(0));
     imageStore(hp_tangent_image, v, vec4(0.0));
 #endif
 }

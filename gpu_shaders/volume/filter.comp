@@ -13,7 +13,7 @@ void main() {
     if (!walk_voxel(linear_invocation(64u), v)) return;
     float result;
     if (hp_filter_mode == 0) {
-        result = float(imageLoad(hp_density_image, v).x);
+        result = float(voxel_count(v));
     } else {
         float sum = 0.0;
         uint best = 0u;
@@ -22,7 +22,7 @@ void main() {
         for (int x = -1; x <= 1; ++x) {
             ivec3 w = v + ivec3(x, y, z);
             if (any(lessThan(w, ivec3(0))) || any(greaterThanEqual(w, ivec3(hp_grid_n)))) continue;
-            uint c = imageLoad(hp_density_image, w).x;
+            uint c = voxel_count(w);
             sum += float(c);
             best = max(best, c);
         }

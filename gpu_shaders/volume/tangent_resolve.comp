@@ -37,13 +37,13 @@ vec3 principal_axis(mat3 m, vec3 fallback) {
 void main() {
     ivec3 v;
     if (!walk_voxel(linear_invocation(64u), v)) return;
-    uint count = imageLoad(hp_density_image, v).x;
+    uint count = voxel_count(v);
     if (count == 0u) { imageStore(hp_tangent_image, v, vec4(0.0)); return; }
-    float xx = float(imageLoad(hp_tensor_xx, v).x);
-    float yy = float(imageLoad(hp_tensor_yy, v).x);
-    float xy = float(imageLoad(hp_tensor_xy, v).x);
-    float xz = float(imageLoad(hp_tensor_xz, v).x);
-    float yz = float(imageLoad(hp_tensor_yz, v).x);
+    float xx = float(imageLoad(hp_accumulator, accumulator_texel(v, 1)).x);
+    float yy = float(imageLoad(hp_accumulator, accumulator_texel(v, 2)).x);
+    float xy = float(imageLoad(hp_accumulator, accumulator_texel(v, 3)).x);
+    float xz = float(imageLoad(hp_accumulator, accumulator_texel(v, 4)).x);
+    float yz = float(imageLoad(hp_accumulator, accumulator_texel(v, 5)).x);
     float trace = float(count) * HP_TENSOR_SCALE;
     float zz = trace - xx - yy;
     mat3 m = mat3(xx, xy, xz, xy, yy, yz, xz, yz, zz) * (1.0 / trace);

@@ -40,28 +40,43 @@ uint linear_invocation(uint local_size) {
            + gl_LocalInvocationIndex;
 }
 
-layout(r32ui, binding = 0) uniform coherent uimage3D hp_density_image;
+// The accumulators of a voxel sit side by side in one r32i image, so the voxelize pass's atomics
+// for a sample hit one cache line instead of one per component: texel (STRIDE * x + c, y, z)
+// holds component c of voxel (x, y, z): 0 the strand count, then (with tangents) the tensor
+// components xx, yy, xy, xz, yz.
 #ifdef HP_VOLUME_TANGENTS
-layout(r32i, binding = 1) uniform coherent iimage3D hp_tensor_xx;
-layout(r32i, binding = 2) uniform coherent iimage3D hp_tensor_yy;
-layout(r32i, binding = 3) uniform coherent iimage3D hp_tensor_xy;
-layout(r32i, binding = 4) uniform coherent iimage3D hp_tensor_xz;
-layout(r32i, binding = 5) uniform coherent iimage3D hp_tensor_yz;
+#define HP_ACCUMULATOR_STRIDE 6
+#else
+#define HP_ACCUMULATOR_STRIDE 1
 #endif
+layout(r32i, binding = 0) uniform coherent iimage2DArray hp_accumulator;
+
+ivec3 accumulator_texel(ivec3 v, int component) {
+    return ivec3(HP_ACCUMULATOR_STRIDE * v.x + component, v.y, v.z);
+}
+
+uint voxel_count(ivec3 v) {
+    return uint(imageLoad(hp_accumulator, accumulator_texel(v, 0)).x);
+}
 
 // One strand (point or segment) in voxel v with unit tangent axis t. The tangent goes in as
 // its outer product t t^T, which is the same for t and -t: strands running opposite ways
 // through a voxel add up instead of cancelling, and the sum is order independent.
 // zz is not stored: trace(t t^T) = 1, so zz = count * SCALE - xx - yy.
-// The voxel's first sample puts it on the occupied-voxel list.
+// The voxel's first sample puts it on the occupied-voxel list. A sample stands for
+// hp_sample_weight strands (a far object voxelizes every k-th strand with weight k).
+uniform int hp_sample_weight;
+
 void accumulate_voxel(ivec3 v, vec3 t) {
-    if (imageAtomicAdd(hp_density_image, v, 1u) == 0u) list_append(v);
+    int w = max(hp_sample_weight, 1);
+    if (imageAtomicAdd(hp_accumulator, accumulator_texel(v, 0), w) == 0) list_append(v);
 #ifdef HP_VOLUME_TANGENTS
-    imageAtomicAdd(hp_tensor_xx, v, int(round(t.x * t.x * HP_TENSOR_SCALE)));
-    imageAtomicAdd(hp_tensor_yy, v, int(round(t.y * t.y * HP_TENSOR_SCALE)));
-    imageAtomicAdd(hp_tensor_xy, v, int(round(t.x * t.y * HP_TENSOR_SCALE)));
-    imageAtomicAdd(hp_tensor_xz, v, int(round(t.x * t.z * HP_TENSOR_SCALE)));
-    imageAtomicAdd(hp_tensor_yz, v, int(round(t.y * t.z * HP_TENSOR_SCALE)));
+    vec3 q = t * HP_TENSOR_SCALE;
+    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 1), w * int(round(t.x * q.x)));
+    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 2), w * int(round(t.y * q.y)));
+    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 3), w * int(round(t.x * q.y)));
+    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 4), w * int(round(t.x * q.z)));
+    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 5), w * int(round(t.y * q.z)));
 #endif
 }
 #endif

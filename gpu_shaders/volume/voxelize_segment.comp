@@ -13,6 +13,7 @@
 #include "common/strand_layout.glsl"
 #include "common/math.glsl"
 #include "volume/volume_common.glsl"
+#include "volume/strand_tangent.glsl"
 
 layout(local_size_x = 64) in;
 uniform uint hp_segment_count;
@@ -29,7 +30,7 @@ void main() {
     precise vec3 g1 = world_to_grid(p1);
     precise vec3 d = g1 - g0;
     float n = float(hp_grid_n);
-    vec3 t = safe_normalize(p1 - p0, safe_normalize(point_tangent(first), vec3(0.0, 0.0, 1.0)));
+    vec3 t = safe_normalize(p1 - p0, strand_point_tangent(first));
 
     if (all(equal(d, vec3(0.0)))) {
         if (grid_contains(g0)) accumulate_voxel(grid_voxel(g0), t);

@@ -1,18 +1,25 @@
 // Vertex-based strand voxelization (vkhr, Jansson 2019): bin every point into its voxel.
 // Fast; misses voxels a segment crosses between its points (the 3^3 filter closes gaps).
+// Walks the segment list like the segment method, so both voxelize the same strand subset:
+// a segment bins its first point, and the strand's last segment its tip as well.
 #define HP_VOLUME_ACCUMULATE 1
 #include "common/strand_layout.glsl"
 #include "common/math.glsl"
 #include "volume/volume_common.glsl"
+#include "volume/strand_tangent.glsl"
 
 layout(local_size_x = 64) in;
-uniform uint hp_point_count;
+uniform uint hp_segment_count;
+
+void bin_point(int i) {
+    vec3 g = world_to_grid(point_position(i).xyz);
+    if (grid_contains(g)) accumulate_voxel(grid_voxel(g), strand_point_tangent(i));
+}
 
 void main() {
-    uint i = linear_invocation(64u);
-    if (i >= hp_point_count) return;
-    vec3 g = world_to_grid(point_position(int(i)).xyz);
-    if (!grid_contains(g)) return;
-    vec3 t = safe_normalize(point_tangent(int(i)), vec3(0.0, 0.0, 1.0));
-    accumulate_voxel(grid_voxel(g), t);
+    uint s = linear_invocation(64u);
+    if (s >= hp_segment_count) return;
+    int first = segment_first_point(int(s));
+    bin_point(first);
+    if (point_is_tip(first + 1)) bin_point(first + 1);
 }

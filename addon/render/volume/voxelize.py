@@ -12,11 +12,13 @@ dispatch -- no host readback. The hair fills a few percent of its box, so those 
 the rest; a full list (more occupied voxels than ``list_capacity``) makes them walk every
 voxel, with the same result. The mean/max filters and the mip chain still touch every voxel.
 
-Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (five
-r32i images of fixed point, scale 1024; zz follows from the count because the trace is 1).
+Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (fixed
+point, scale 1024; zz follows from the count because the trace is 1). A voxel's count and five
+tensor components sit side by side in one r32i array texture of (6 N) x N x N texels
+(volume_common.glsl), so a sample's six atomics share a cache line.
 The outer product is the same for t and -t, so strands running either way through a voxel
 reinforce instead of cancelling and the result does not depend on the atomic order; a resolve
-pass takes the principal eigenvector (power iteration). Memory at N^3: 4 B density + 20 B
+pass takes the principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B
 tensor + 8 B tangent + 2 B filtered per voxel (~570 MiB at 256^3; pass tangents=False to
 skip the 28 B of tangent state when only density is needed).
 """
@@ -36,10 +38,11 @@ from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, 
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
 
 FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
-DENSITY_BINDING, TANGENT_BINDING = 0, 6
-TENSOR_BINDINGS = (1, 2, 3, 4, 5)
+ACCUMULATOR_BINDING, TANGENT_BINDING = 0, 6
+TENSOR_COMPONENTS = 5                                  # xx, yy, xy, xz, yz after the count
 POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = 0, 2, 3   # common/strand_layout.glsl
 VOXEL_LIST_SSBO = 9                                     # volume/voxel_list.glsl
+POINT_ENDS_SSBO = 10                                    # volume/strand_tangent.glsl
 LIST_HEADER_BYTES = 16                                  # uint groups[3], uint count
 LIST_COUNT_OFFSET = 12
 MAX_LIST_CAPACITY = 1 << 24                             # 64 MiB of voxel indices
@@ -52,16 +55,23 @@ def _groups_1d(count: int, local: int = 64) -> tuple:
     return gx, -(-groups // gx), 1
 
 
-def strand_upload_arrays(strands: StrandSet) -> dict:
-    """The arrays the voxelizer reads, in common/strand_layout.glsl's layout."""
-    n = strands.point_count
-    positions = np.zeros((n, 4), np.float32)
-    positions[:, :3] = strands.points
-    tangents = np.zeros((n, 4), np.float32)
-    if n:
-        tangents[:, :3] = strands.tangents_or_computed()
-    segments = strands.segment_indices()[:, 0].astype(np.uint32) if n else np.zeros(0, np.uint32)
-    return {"positions": positions, "tangents": tangents, "segments": segments}
+def point_end_bits(offsets: np.ndarray, point_count: int) -> np.ndarray:
+    """volume/strand_tangent.glsl's topology: 2 bits per point (root, tip), 16 points a uint."""
+    bits = np.zeros(-(-max(point_count, 1) // 16) * 16, np.uint32)
+    if point_count:
+        bits[offsets[:-1]] |= 1
+        bits[offsets[1:] - 1] |= 2
+    shifts = (2 * np.arange(16, dtype=np.uint32))[None, :]
+    return np.bitwise_or.reduce(bits.reshape(-1, 16) << shifts, axis=1).astype(np.uint32)
+
+
+def subset_segments(strands: StrandSet, strand_stride: int = 1) -> np.ndarray:
+    """First point of every segment of strands 0, k, 2k, ... (k = strand_stride), uint32."""
+    starts = strands.segment_indices()[:, 0].astype(np.uint32)
+    if strand_stride <= 1 or not len(starts):
+        return starts
+    strand_of_segment = np.repeat(np.arange(strands.strand_count), np.diff(strands.offsets) - 1)
+    return starts[strand_of_segment % strand_stride == 0]
 
 
 class Voxelizer:
@@ -81,8 +91,7 @@ class Voxelizer:
         # Wall-clock per pass (ctx.finish around each): default on for software GL only.
         self.wall_clock = shaders.is_software_renderer(self.gpu.ctx) if wall_clock is None else bool(wall_clock)
         self.resolution = 0
-        self.density_texture = None
-        self.tensor_textures: tuple = ()
+        self.accumulator_texture = None
         self.tangent_texture = None
         self.filtered_texture = None
         self.mip = MinMaxMip(self.gpu)
@@ -91,27 +100,35 @@ class Voxelizer:
         self.voxel_list = None
         self._filtered_outside_list = False
         self._buffers: dict = {}
+        self._uploaded_offsets: Optional[np.ndarray] = None
+        self._uploaded_points: Optional[np.ndarray] = None
+        self._uploaded_tangents: Optional[np.ndarray] = None
+        self._uploaded_topology: tuple = ()
+        self._segment_count = 0
+
+    @property
+    def accumulator_stride(self) -> int:
+        """r32i texels per voxel in the accumulator: the count, then the tensor components."""
+        return 1 + (TENSOR_COMPONENTS if self.tangents else 0)
 
     # -- resources -----------------------------------------------------------------------
     def _ensure_textures(self, n: int):
-        if self.resolution == n and self.density_texture is not None:
+        if self.resolution == n and self.accumulator_texture is not None:
             return
         self._release_textures()
         ctx = self.gpu.ctx
         shape = (n, n, n)
-        self.density_texture = ctx.texture3d(shape, 1, dtype="u4")
+        stride = self.accumulator_stride
+        self.accumulator_texture = ctx.texture_array((stride * n, n, n), 1, dtype="i4")
+        self.accumulator_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         if self.tangents:
-            self.tensor_textures = tuple(ctx.texture3d(shape, 1, dtype="i4") for _ in TENSOR_BINDINGS)
             self.tangent_texture = ctx.texture3d(shape, 4, dtype="f2")
             self.tangent_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.filtered_texture = ctx.texture3d(shape, 1, dtype="f2")
         self.filtered_texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        for tex in (self.density_texture, *self.tensor_textures, self.tangent_texture,
-                    self.filtered_texture):
+        for tex in (self.tangent_texture, self.filtered_texture):
             if tex is not None:
                 tex.repeat_x = tex.repeat_y = tex.repeat_z = False
-        for tex in (self.density_texture, *self.tensor_textures):
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         cap = self.requested_list_capacity
         self.list_capacity = int(min(n ** 3, MAX_LIST_CAPACITY if cap is None else max(int(cap), 1)))
         self.voxel_list = ctx.buffer(reserve=LIST_HEADER_BYTES + 4 * self.list_capacity)
@@ -131,10 +148,45 @@ class Voxelizer:
         buf.write(raw)
         return buf
 
+    def _upload_topology(self, strands: StrandSet, strand_stride: int) -> int:
+        """Bind the segment list (every ``strand_stride``-th strand's segments) and the root/tip
+        bits, written only when the offsets or the stride change. Returns the segment count."""
+        key = (strand_stride, strands.point_count)
+        if (self._uploaded_offsets is None or self._uploaded_topology != key
+                or not np.array_equal(self._uploaded_offsets, strands.offsets)):
+            segments = subset_segments(strands, strand_stride)
+            self._upload("segments", segments)
+            self._segment_count = len(segments)
+            self._upload("point_ends", point_end_bits(strands.offsets, strands.point_count))
+            self._uploaded_offsets = strands.offsets.copy()
+            self._uploaded_topology = key
+            self._uploaded_points = self._uploaded_tangents = None
+        self._buffers["segments"].bind_to_storage_buffer(SEGMENT_SSBO)
+        self._buffers["point_ends"].bind_to_storage_buffer(POINT_ENDS_SSBO)
+        return self._segment_count
+
+    def _upload_points(self, strands: StrandSet) -> bool:
+        """Bind positions (and tangents the strands carry), written only when they changed.
+        Returns whether the tangents come from the strands (else the shader derives them)."""
+        if self._uploaded_points is None or not np.array_equal(self._uploaded_points, strands.points):
+            positions = np.zeros((strands.point_count, 4), np.float32)
+            positions[:, :3] = strands.points
+            self._upload("positions", positions)
+            self._uploaded_points = strands.points.copy()
+        explicit = strands.tangents is not None
+        if explicit and (self._uploaded_tangents is None
+                         or not np.array_equal(self._uploaded_tangents, strands.tangents)):
+            tangents = np.zeros((strands.point_count, 4), np.float32)
+            tangents[:, :3] = strands.tangents
+            self._upload("tangents", tangents)
+            self._uploaded_tangents = strands.tangents.copy()
+        self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
+        if explicit:
+            self._buffers["tangents"].bind_to_storage_buffer(TANGENT_SSBO)
+        return explicit
+
     def _bind_grid(self):
-        self.density_texture.bind_to_image(DENSITY_BINDING, read=True, write=True)
-        for binding, tex in zip(TENSOR_BINDINGS, self.tensor_textures):
-            tex.bind_to_image(binding, read=True, write=True)
+        self.accumulator_texture.bind_to_image(ACCUMULATOR_BINDING, read=True, write=True)
         if self.tangent_texture is not None:
             self.tangent_texture.bind_to_image(TANGENT_BINDING, read=False, write=True)
         self.filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=False, write=True)
@@ -152,8 +204,14 @@ class Voxelizer:
     # -- the pass ------------------------------------------------------------------------
     def run(self, strands: Optional[StrandSet] = None, resolution: int = DEFAULT_RESOLUTION,
             method: str = "segment", filter: Optional[str] = None, bounds=None,
-            padding: float = DEFAULT_PADDING, buffers=None, mip: bool = True) -> VoxelGrid:
-        """Voxelize ``strands`` (or the raster path's StrandBuffers in ``buffers``, SSBO tier).
+            padding: float = DEFAULT_PADDING, buffers=None, mip: bool = True,
+            strand_stride: int = 1) -> VoxelGrid:
+        """Voxelize ``strands`` (positions from the raster path's StrandBuffers in ``buffers``,
+        SSBO tier, when given).
+
+        strand_stride k > 1 voxelizes strands 0, k, 2k, ... only, each counting k times: the
+        same expected density from 1/k of the work, for objects too small on screen to show
+        single strands (their grid voxels hold many strands each).
 
         resolution: N in 32..512; method 'vertex' | 'segment'; filter 'none' | 'mean' | 'max'
         (None: 'max' for vertex, 'none' for segment); bounds (lo, hi) fixes the grid box
@@ -161,6 +219,9 @@ class Voxelizer:
         """
         n = check_resolution(resolution)
         method = check_method(method)
+        if isinstance(strand_stride, bool) or not isinstance(strand_stride, (int, np.integer)) or strand_stride < 1:
+            raise VolumeError(f"strand_stride must be an integer >= 1, got {strand_stride!r}")
+        strand_stride = int(strand_stride)
         filter_mode = resolve_filter(filter, method)
         if bounds is not None:
             origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
@@ -172,25 +233,24 @@ class Voxelizer:
         timer = shaders.GpuTimer(ctx, self.timing, self.wall_clock)
         self._ensure_textures(n)
 
-        if buffers is not None:
-            if not buffers.tier.storage_buffers:
-                raise VolumeError("StrandBuffers of the 3.3 tier have no SSBOs to voxelize from")
-            buffers.bind()
-            point_count, segment_count = buffers.point_count, buffers.segment_count
-        else:
-            if strands is None:
-                raise VolumeError("voxelize needs strands when no buffers are given")
-            arrays = strand_upload_arrays(strands)
-            with timer.measure("upload"):
-                self._upload("positions", arrays["positions"]).bind_to_storage_buffer(POSITION_SSBO)
-                self._upload("tangents", arrays["tangents"]).bind_to_storage_buffer(TANGENT_SSBO)
-                self._upload("segments", arrays["segments"]).bind_to_storage_buffer(SEGMENT_SSBO)
-            point_count, segment_count = strands.point_count, strands.segment_count
+        if strands is None:
+            raise VolumeError("voxelize needs the strands (their topology at least)")
+        with timer.measure("upload"):
+            if buffers is not None:
+                if not buffers.tier.storage_buffers:
+                    raise VolumeError("StrandBuffers of the 3.3 tier have no SSBOs to voxelize from")
+                buffers.bind()
+                explicit_tangents = True
+            else:
+                explicit_tangents = self._upload_points(strands)
+            segment_count = self._upload_topology(strands, strand_stride)
+        point_count = strands.point_count
 
         grid_uniforms = {"hp_grid_origin": tuple(map(float, origin)),
                          "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
                          "hp_grid_n": n}
         defines = {"HP_VOLUME_TANGENTS": 1} if self.tangents else {}
+        voxelize_defines = {**defines, "HP_VOLUME_POINT_TANGENTS": 1} if explicit_tangents else defines
         self._bind_grid()
 
         with timer.measure("clear"):
@@ -198,21 +258,15 @@ class Voxelizer:
         ctx.memory_barrier()
         self.voxel_list.write(struct.pack("I", 0), offset=LIST_COUNT_OFFSET)
 
-        if method == "vertex":
-            prog = shaders.compute(self.gpu, "volume/voxelize_vertex.comp", defines)
-            shaders.set_uniforms(prog, {**grid_uniforms, "hp_point_count": point_count,
-                                        "hp_list_capacity": self.list_capacity})
-            count = point_count
-        else:
-            prog = shaders.compute(self.gpu, "volume/voxelize_segment.comp", defines)
-            shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count,
-                                        "hp_list_capacity": self.list_capacity})
-            count = segment_count
-        if count:
+        prog = shaders.compute(self.gpu, f"volume/voxelize_{method}.comp", voxelize_defines)
+        shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count,
+                                    "hp_list_capacity": self.list_capacity,
+                                    "hp_sample_weight": strand_stride})
+        if segment_count:
             with timer.measure(f"voxelize_{method}"):
-                prog.run(*_groups_1d(count))
+                prog.run(*_groups_1d(segment_count))
         ctx.memory_barrier()
-        self._walk(shaders.compute(self.gpu, "volume/voxel_list_dispatch.comp"), grid_uniforms)
+        self._walk(shaders.compute(self.gpu, "volume/voxel_list_dispatch.comp", defines), grid_uniforms)
         ctx.memory_barrier()
 
         if self.tangents:
@@ -224,7 +278,7 @@ class Voxelizer:
         # zeroed the last frame's list, which holds all nonzeros unless a 3^3 filter spread them.
         dense_filter = filter_mode != "none" or self._filtered_outside_list
         with timer.measure(f"filter_{filter_mode}"):
-            self._walk(shaders.compute(self.gpu, "volume/filter.comp"),
+            self._walk(shaders.compute(self.gpu, "volume/filter.comp", defines),
                        {**grid_uniforms, "hp_filter_mode": FILTER_MODES[filter_mode]}, dense_filter)
         self._filtered_outside_list = filter_mode != "none"
         ctx.memory_barrier()
@@ -237,12 +291,13 @@ class Voxelizer:
         if wall:
             wall["total"] = sum(wall.values())
         return VoxelGrid(resolution=n, origin=origin, voxel_size=voxel, method=method,
-                         filter=filter_mode, density_texture=self.density_texture,
-                         tensor_textures=self.tensor_textures, tangent_texture=self.tangent_texture,
+                         filter=filter_mode, accumulator_texture=self.accumulator_texture,
+                         accumulator_stride=self.accumulator_stride, tangent_texture=self.tangent_texture,
                          filtered_texture=self.filtered_texture,
                          mip_buffer=self.mip.buffer if mip else None,
                          mip_levels=list(self.mip.levels) if mip else [],
                          timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count,
+                         strand_stride=strand_stride,
                          gpu=self.gpu)
 
     def occupied_voxels(self) -> int:
@@ -251,13 +306,12 @@ class Voxelizer:
         return struct.unpack("I", self.voxel_list.read(4, offset=LIST_COUNT_OFFSET))[0]
 
     def _release_textures(self):
-        for tex in (self.density_texture, *self.tensor_textures, self.tangent_texture,
-                    self.filtered_texture, self.voxel_list):
+        for tex in (self.accumulator_texture, self.tangent_texture, self.filtered_texture,
+                    self.voxel_list):
             if tex is not None:
                 tex.release()
         self.voxel_list = None
-        self.density_texture = self.tangent_texture = self.filtered_texture = None
-        self.tensor_textures = ()
+        self.accumulator_texture = self.tangent_texture = self.filtered_texture = None
         self.resolution = 0
 
     def release(self):
@@ -266,11 +320,12 @@ class Voxelizer:
         for buf in self._buffers.values():
             buf.release()
         self._buffers.clear()
+        self._uploaded_offsets = self._uploaded_points = self._uploaded_tangents = None
 
 
 def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: str = "segment",
              filter: Optional[str] = None, ctx=None, bounds=None, padding: float = DEFAULT_PADDING,
-             tangents: bool = True, mip: bool = True) -> VoxelGrid:
+             tangents: bool = True, mip: bool = True, strand_stride: int = 1) -> VoxelGrid:
     """One-shot GPU voxelization (a Voxelizer cached on the context, reused across calls)."""
     gpu = shaders.as_gpu_context(ctx)
     key = ("volume_voxelizer", bool(tangents))
@@ -279,4 +334,5 @@ def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: s
         vox = Voxelizer(gpu, tangents=tangents)
         gpu.cache[key] = vox
     gpu.make_current()
-    return vox.run(strands, resolution, method, filter, bounds, padding, mip=mip)
+    return vox.run(strands, resolution, method, filter, bounds, padding, mip=mip,
+                   strand_stride=strand_stride)
