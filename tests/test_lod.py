@@ -144,7 +144,18 @@ def test_cli_lod_volume_and_voxelize(tmp_path, groom):
 def test_volume_grid_follows_screen_size_unless_fixed():
     from hair_preview.addon.render.volume.layer import grid_resolution
     auto = Settings()
-    assert [grid_resolution(auto, px) for px in (5, 40, 100, 200, 900, float("inf"))] == [32, 64, 128, 256, 256, 256]
+    assert [grid_resolution(auto, px) for px in (5, 40, 82, 100, 165, 200, 900, float("inf"))] == \
+        [32, 32, 64, 128, 128, 256, 256, 256]
     assert grid_resolution(Settings(volume_resolution=96), 5) == 96
     with pytest.raises(ValueError, match="volume_resolution"):
         Settings(volume_resolution=16)
+
+
+def test_strand_stride_follows_strands_per_voxel_unless_fixed():
+    from hair_preview.addon.render.volume.layer import strand_stride
+    hair = scalp_groom(20000, 4)
+    auto = Settings()
+    assert [strand_stride(auto, hair, n) for n in (256, 128, 64, 32)] == [1, 1, 2, 4]
+    assert strand_stride(Settings(volume_strand_stride=7), hair, 256) == 7
+    with pytest.raises(ValueError, match="volume_strand_stride"):
+        Settings(volume_strand_stride=-1)

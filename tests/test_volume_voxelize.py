@@ -254,3 +254,86 @@ def test_single_strand(gpu):
         assert np.isfinite(g.tangent).all() and np.isfinite(g.filtered).all()
     g = voxelize(s, 32, "segment", ctx=gpu)
     assert np.array_equal(g.density, segment_dda_reference(s, 32, g.origin, g.voxel_size))
+
+
+# -- the occupied-voxel list, strand stride, GPU-derived tangents --------------------------
+def _fields(g):
+    return g.density.copy(), g.tangent.copy(), g.filtered.copy()
+
+
+def _same_grid(a, b):
+    assert np.array_equal(a[0], b[0])
+    assert np.array_equal(a[1], b[1])
+    assert np.array_equal(a[2], b[2])
+
+
+@pytest.mark.parametrize("capacity", [None, 10])
+def test_rebuilding_moving_hair_leaves_nothing_behind(gpu, capacity):
+    """Frame after frame (the hair moves, the method and filter change) the reused grid equals
+    a fresh voxelization; with a 10-voxel list every walk covers the whole grid instead."""
+    hair = scalp_groom(150, 8, seed=3)
+    frames = [(hair, "segment", None), (hair.transformed(_shift(0.03)), "segment", None),
+              (hair, "vertex", "max"), (hair.transformed(_shift(-0.05)), "vertex", "none"),
+              (hair, "segment", "mean"), (hair, "segment", None)]
+    bounds = ((-0.3, -0.3, -0.2), (0.3, 0.3, 0.4))
+    reused = Voxelizer(gpu, list_capacity=capacity)
+    for strands, method, flt in frames:
+        got = _fields(reused.run(strands, 32, method, flt, bounds=bounds))
+        fresh_vx = Voxelizer(gpu)
+        fresh = _fields(fresh_vx.run(strands, 32, method, flt, bounds=bounds))
+        fresh_vx.release()
+        _same_grid(got, fresh)
+        occupied = int((got[0] > 0).sum())
+        assert reused.occupied_voxels() == occupied
+        if capacity:
+            assert occupied > capacity                     # the list overflowed: dense walks
+    reused.release()
+
+
+def _shift(dz):
+    m = np.eye(4)
+    m[2, 3] = dz
+    return m
+
+
+def test_strand_stride_counts_every_kth_strand_k_times(gpu):
+    hair = scalp_groom(300, 8, seed=4)
+    bounds = ((-0.3, -0.3, -0.2), (0.3, 0.3, 0.4))
+    for method in ("segment", "vertex"):
+        full = vox(gpu, hair, 32, method, bounds=bounds)
+        assert full.strand_stride == 1
+        subset = hair.select(np.arange(0, hair.strand_count, 3))
+        alone = _fields(vox(gpu, subset, 32, method, bounds=bounds))
+        strided = vox(gpu, hair, 32, method, bounds=bounds, strand_stride=3)
+        assert strided.strand_stride == 3 and strided.segment_count == subset.segment_count
+        assert np.array_equal(strided.density, 3 * alone[0])
+        occupied = alone[0] > 0                              # the tensor scales with the weight
+        assert np.abs((strided.tangent * alone[1]).sum(-1))[occupied].min() > 0.999
+    with pytest.raises(VolumeError, match="strand_stride"):
+        vox(gpu, hair, 32, strand_stride=0)
+
+
+def test_tangents_derived_on_the_gpu_match_the_strands_own(gpu):
+    hair = scalp_groom(300, 10, style="wavy", seed=5)
+    with_tangents = StrandSet.from_counts(hair.points, hair.points_per_strand,
+                                          tangents=hair.computed_tangents())
+    for method in ("vertex", "segment"):
+        derived = vox(gpu, hair, 32, method, bounds=None)
+        given = vox(gpu, with_tangents, 32, method, bounds=None)
+        assert np.array_equal(derived.density, given.density)
+        occupied = derived.density > 0
+        agree = np.abs((derived.tangent * given.tangent).sum(-1))[occupied]
+        assert agree.min() > 0.999
+
+
+def test_point_end_bits_mark_roots_and_tips():
+    from hair_preview.addon.render.volume.voxelize import point_end_bits
+    offsets = np.array([0, 2, 5, 20, 37])
+    words = point_end_bits(offsets, 37)
+    bits = (words[:, None] >> (2 * np.arange(16, dtype=np.uint32))[None, :]) & 3
+    flat = bits.reshape(-1)[:37]
+    expected = np.zeros(37, np.uint32)
+    expected[offsets[:-1]] |= 1
+    expected[offsets[1:] - 1] |= 2
+    assert np.array_equal(flat, expected)
+    assert not bits.reshape(-1)[37:].any()

@@ -61,6 +61,7 @@ class Settings:
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
     volume_resolution: int = 0             # voxel grid per side (32..512); 0: from screen size
     volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
+    volume_strand_stride: int = 0          # voxelize every k-th strand (weight k); 0: from strands per voxel
 
     def __post_init__(self):
         for name in ("diffuse", "primary_shift", "primary_exponent", "primary_strength",
@@ -103,6 +104,9 @@ class Settings:
         self.volume_resolution = int(self.volume_resolution)
         if self.volume_resolution and not 32 <= self.volume_resolution <= 512:
             raise ValueError(f"Settings.volume_resolution must be 0 (auto) or 32..512, not {self.volume_resolution}")
+        self.volume_strand_stride = int(self.volume_strand_stride)
+        if not 0 <= self.volume_strand_stride <= 64:
+            raise ValueError(f"Settings.volume_strand_stride must be 0 (auto) or 1..64, not {self.volume_strand_stride}")
         if self.volume_method not in ("segment", "vertex"):
             raise ValueError(f"Settings.volume_method must be segment or vertex, not {self.volume_method!r}")
 

@@ -40,13 +40,33 @@ def _raymarch_pass(gpu, tier) -> RaymarchPass:
 
 def grid_resolution(settings, projected_px: float) -> int:
     """The fixed Settings.volume_resolution, or (0) about one voxel per pixel of the
-    object's projected size: the next power of two, 32..256. A far object then rebuilds a
-    small grid each frame instead of a 256³ one it cannot show."""
+    object's projected size: the nearest power of two (a voxel is 0.7 to 1.4 px), 32..256.
+    A far object then rebuilds a small grid each frame instead of a 256³ one it cannot show."""
     if settings.volume_resolution:
         return settings.volume_resolution
     if not math.isfinite(projected_px):
         return 256
-    return int(min(max(2 ** math.ceil(math.log2(max(projected_px, 1.0))), 32), 256))
+    return int(min(max(2 ** round(math.log2(max(projected_px, 1.0))), 32), 256))
+
+
+MAX_AUTO_STRAND_STRIDE = 4
+STRANDS_PER_FACE_VOXEL = 2
+
+
+def strand_stride(settings, strands: StrandSet, resolution: int) -> int:
+    """The fixed Settings.volume_strand_stride, or (0) how many strands one voxelized strand
+    stands for: one per STRANDS_PER_FACE_VOXEL x N^2 strands, at most 4. A small grid under a
+    dense groom holds many strands per voxel, so every k-th strand at weight k gives the same
+    density for 1/k of the work; beyond 4 the dropped strands show as holes in thin locks."""
+    if settings.volume_strand_stride:
+        return settings.volume_strand_stride
+    per_voxel = strands.strand_count / (STRANDS_PER_FACE_VOXEL * resolution * resolution)
+    return int(min(max(math.floor(per_voxel), 1), MAX_AUTO_STRAND_STRIDE))
+
+
+def _ordinal(k: int) -> str:
+    suffix = "th" if 10 <= k % 100 <= 13 else {1: "st", 2: "nd", 3: "rd"}.get(k % 10, "th")
+    return f"{k}{suffix}"
 
 
 def _pass_ms(gpu_ms: dict, wall_ms: dict | None) -> float:
@@ -66,8 +86,10 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     vs = volume_settings(settings)
     on_gpu = tier.linked_lists
     if on_gpu:
-        grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping)
-        voxel_reason = f"{method}-based voxelization into {res}³ on the GPU"
+        stride = strand_stride(settings, strands, res)
+        grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping, strand_stride=stride)
+        every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
+        voxel_reason = f"{method}-based voxelization of {every} into {res}³ on the GPU"
     else:
         grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
         voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
