@@ -226,14 +226,14 @@ def test_rebuild_clears_and_reuses_textures(gpu):
     b = scalp_groom(60, 8, seed=2)
     g1 = vx.run(a, 32, "segment")
     first = g1.density.copy()
-    tex = vx.accumulator_texture
+    tex = vx.accumulator_textures
     g2 = vx.run(b, 32, "segment")
-    assert vx.accumulator_texture is tex                      # kept between frames
+    assert vx.accumulator_textures is tex                      # kept between frames
     assert np.array_equal(g2.density, segment_dda_reference(b, 32, g2.origin, g2.voxel_size))
     g3 = vx.run(a, 32, "segment")
     assert np.array_equal(g3.density, first)              # no leftovers from the last frame
     vx.run(a, 48, "segment")
-    assert vx.accumulator_texture is not tex                  # new size, new textures
+    assert vx.accumulator_textures is not tex                  # new size, new textures
     vx.release()
 
 
@@ -337,3 +337,20 @@ def test_point_end_bits_mark_roots_and_tips():
     expected[offsets[1:] - 1] |= 2
     assert np.array_equal(flat, expected)
     assert not bits.reshape(-1)[37:].any()
+
+
+def test_unchanged_strands_reuse_the_last_grid(gpu):
+    hair = scalp_groom(120, 8, seed=6)
+    vx = Voxelizer(gpu)
+    first = vx.run(hair, 32, "segment")
+    density = first.density.copy()
+    again = vx.run(hair, 32, "segment")
+    assert first.rebuilt and not again.rebuilt
+    assert np.array_equal(again.density, density)
+    assert vx.run(hair, 32, "vertex").rebuilt                   # another method rebuilds
+    assert not vx.run(hair, 32, "vertex").rebuilt
+    hair.points[:40] += np.float32(0.01)                          # moved in place
+    moved = vx.run(hair, 32, "vertex")
+    assert moved.rebuilt
+    assert np.array_equal(moved.density, vox(gpu, hair, 32, "vertex", bounds=None).density)
+    vx.release()

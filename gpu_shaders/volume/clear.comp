@@ -13,8 +13,7 @@ layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
 void main() {
     ivec3 v;
     if (!walk_voxel(linear_invocation(64u), v)) return;
-    for (int c = 0; c < HP_ACCUMULATOR_STRIDE; ++c)
-        imageStore(hp_accumulator, accumulator_texel(v, c), ivec4(0));
+    accumulator_clear(v);
     imageStore(hp_filtered_image, v, vec4(0.0));
 #ifdef HP_VOLUME_TANGENTS
     imageStore(hp_tangent_image, v, vec4(0.0));

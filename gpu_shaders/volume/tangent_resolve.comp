@@ -39,11 +39,11 @@ void main() {
     if (!walk_voxel(linear_invocation(64u), v)) return;
     uint count = voxel_count(v);
     if (count == 0u) { imageStore(hp_tangent_image, v, vec4(0.0)); return; }
-    float xx = float(imageLoad(hp_accumulator, accumulator_texel(v, 1)).x);
-    float yy = float(imageLoad(hp_accumulator, accumulator_texel(v, 2)).x);
-    float xy = float(imageLoad(hp_accumulator, accumulator_texel(v, 3)).x);
-    float xz = float(imageLoad(hp_accumulator, accumulator_texel(v, 4)).x);
-    float yz = float(imageLoad(hp_accumulator, accumulator_texel(v, 5)).x);
+    float xx = float(accumulator_load(v, 1));
+    float yy = float(accumulator_load(v, 2));
+    float xy = float(accumulator_load(v, 3));
+    float xz = float(accumulator_load(v, 4));
+    float yz = float(accumulator_load(v, 5));
     float trace = float(count) * HP_TENSOR_SCALE;
     float zz = trace - xx - yy;
     mat3 m = mat3(xx, xy, xz, xy, yy, yz, xz, yz, zz) * (1.0 / trace);

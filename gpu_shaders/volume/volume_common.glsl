@@ -40,23 +40,56 @@ uint linear_invocation(uint local_size) {
            + gl_LocalInvocationIndex;
 }
 
-// The accumulators of a voxel sit side by side in one r32i image, so the voxelize pass's atomics
-// for a sample hit one cache line instead of one per component: texel (STRIDE * x + c, y, z)
-// holds component c of voxel (x, y, z): 0 the strand count, then (with tangents) the tensor
-// components xx, yy, xy, xz, yz.
+// The accumulators: one r32i image per component -- 0 the strand count, then (with tangents)
+// the tensor's xx, yy, xy, xz, yz.
+layout(r32i, binding = 0) uniform coherent iimage3D hp_accumulator0;
 #ifdef HP_VOLUME_TANGENTS
-#define HP_ACCUMULATOR_STRIDE 6
+#define HP_ACCUMULATOR_COMPONENTS 6
+layout(r32i, binding = 1) uniform coherent iimage3D hp_accumulator1;
+layout(r32i, binding = 2) uniform coherent iimage3D hp_accumulator2;
+layout(r32i, binding = 3) uniform coherent iimage3D hp_accumulator3;
+layout(r32i, binding = 4) uniform coherent iimage3D hp_accumulator4;
+layout(r32i, binding = 5) uniform coherent iimage3D hp_accumulator5;
 #else
-#define HP_ACCUMULATOR_STRIDE 1
+#define HP_ACCUMULATOR_COMPONENTS 1
 #endif
-layout(r32i, binding = 0) uniform coherent iimage2DArray hp_accumulator;
 
-ivec3 accumulator_texel(ivec3 v, int component) {
-    return ivec3(HP_ACCUMULATOR_STRIDE * v.x + component, v.y, v.z);
+// Called with literal components, so the image choice folds away at compile time.
+int accumulator_add(ivec3 v, int component, int value) {
+#ifdef HP_VOLUME_TANGENTS
+    if (component == 1) return imageAtomicAdd(hp_accumulator1, v, value);
+    if (component == 2) return imageAtomicAdd(hp_accumulator2, v, value);
+    if (component == 3) return imageAtomicAdd(hp_accumulator3, v, value);
+    if (component == 4) return imageAtomicAdd(hp_accumulator4, v, value);
+    if (component == 5) return imageAtomicAdd(hp_accumulator5, v, value);
+#endif
+    return imageAtomicAdd(hp_accumulator0, v, value);
+}
+
+int accumulator_load(ivec3 v, int component) {
+#ifdef HP_VOLUME_TANGENTS
+    if (component == 1) return imageLoad(hp_accumulator1, v).x;
+    if (component == 2) return imageLoad(hp_accumulator2, v).x;
+    if (component == 3) return imageLoad(hp_accumulator3, v).x;
+    if (component == 4) return imageLoad(hp_accumulator4, v).x;
+    if (component == 5) return imageLoad(hp_accumulator5, v).x;
+#endif
+    return imageLoad(hp_accumulator0, v).x;
+}
+
+void accumulator_clear(ivec3 v) {
+    imageStore(hp_accumulator0, v, ivec4(0));
+#ifdef HP_VOLUME_TANGENTS
+    imageStore(hp_accumulator1, v, ivec4(0));
+    imageStore(hp_accumulator2, v, ivec4(0));
+    imageStore(hp_accumulator3, v, ivec4(0));
+    imageStore(hp_accumulator4, v, ivec4(0));
+    imageStore(hp_accumulator5, v, ivec4(0));
+#endif
 }
 
 uint voxel_count(ivec3 v) {
-    return uint(imageLoad(hp_accumulator, accumulator_texel(v, 0)).x);
+    return uint(accumulator_load(v, 0));
 }
 
 // One strand (point or segment) in voxel v with unit tangent axis t. The tangent goes in as
@@ -69,14 +102,14 @@ uniform int hp_sample_weight;
 
 void accumulate_voxel(ivec3 v, vec3 t) {
     int w = max(hp_sample_weight, 1);
-    if (imageAtomicAdd(hp_accumulator, accumulator_texel(v, 0), w) == 0) list_append(v);
+    if (accumulator_add(v, 0, w) == 0) list_append(v);
 #ifdef HP_VOLUME_TANGENTS
     vec3 q = t * HP_TENSOR_SCALE;
-    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 1), w * int(round(t.x * q.x)));
-    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 2), w * int(round(t.y * q.y)));
-    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 3), w * int(round(t.x * q.y)));
-    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 4), w * int(round(t.x * q.z)));
-    imageAtomicAdd(hp_accumulator, accumulator_texel(v, 5), w * int(round(t.y * q.z)));
+    accumulator_add(v, 1, w * int(round(t.x * q.x)));
+    accumulator_add(v, 2, w * int(round(t.y * q.y)));
+    accumulator_add(v, 3, w * int(round(t.x * q.y)));
+    accumulator_add(v, 4, w * int(round(t.x * q.z)));
+    accumulator_add(v, 5, w * int(round(t.y * q.z)));
 #endif
 }
 #endif

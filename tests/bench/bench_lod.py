@@ -7,7 +7,9 @@
 - the distance where the volume path becomes the faster one, and the image
   error (mean absolute RGBA difference) of volume vs raster there.
 
-Volume frames include voxelizing (animated hair rebuilds its grid each frame).
+Volume frames are animated: the points move every frame, so every frame rebuilds
+its grid (a still groom reuses the last grid; that frame time is printed too), and
+the share of the frame the rebuild takes is printed beside it.
 Run: ``.venv/bin/python tests/bench/bench_lod.py [--full]`` (slow on llvmpipe).
 """
 import math
@@ -22,7 +24,7 @@ from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
 from hair_preview.addon.render import Settings, View, render_frame
 from hair_preview.addon.render.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import projected_size_px
-from hair_preview.addon.render.volume import voxelize
+from hair_preview.addon.render.volume import Voxelizer
 from hair_preview.addon.strands import concatenate
 from hair_preview.exporters import tressfx
 
@@ -46,14 +48,22 @@ def view_at(strands, distance_radii):
                         near=radius * 0.05, far=radius * (distance_radii + 4))
 
 
-def frame_ms(strands, view, lod, resolution, repeat=2):
+def animated(strands):
+    """Two poses a hair's width apart: alternating them makes every frame a new pose."""
+    moved = strands.transformed(np.eye(4))
+    moved.points = moved.points + np.float32(1e-5)
+    return [strands, moved]
+
+
+def frame_ms(poses, view, lod, resolution, repeat=2):
+    """Best of ``repeat`` frames, each on the next pose (one pose: a still groom)."""
     settings = Settings(lod=lod, volume_resolution=resolution)
     lights = render_job.default_lights(view)
-    render_frame(strands, view, lights, settings)  # warm-up
+    render_frame(poses[-1], view, lights, settings)  # warm-up
     best, frame = math.inf, None
-    for _ in range(repeat):
+    for i in range(repeat):
         t = time.perf_counter()
-        frame = render_frame(strands, view, lights, settings)
+        frame = render_frame(poses[i % len(poses)], view, lights, settings)
         best = min(best, (time.perf_counter() - t) * 1e3)
     return best, frame
 
@@ -63,15 +73,21 @@ def compare(label, strands, resolution, distances):
     print(f"\n{label}: {strands.strand_count} strands / {strands.segment_count} segments, "
           f"volume {grid}, {WIDTH}x{HEIGHT}")
     crossing = None
+    poses = animated(strands)
     for d in distances:
         view = view_at(strands, d)
-        r_ms, r = frame_ms(strands, view, "raster", resolution)
-        v_ms, v = frame_ms(strands, view, "volume", resolution)
+        r_ms, r = frame_ms([strands], view, "raster", resolution)
+        v_ms, v = frame_ms(poses, view, "volume", resolution)
+        still_ms, _ = frame_ms([strands], view, "volume", resolution)
         err = float(np.abs(r.color - v.color).mean())
+        hair = (r.color[..., 3] > 0.01) | (v.color[..., 3] > 0.01)
+        hair_err = float(np.abs(r.color - v.color)[hair].mean()) if hair.any() else 0.0
         px = projected_size_px(strands, view)
         voxel = next(p for p in v.report["passes"] if p["name"] == "voxelize")
         print(f"  distance {d:5.1f} radii ({px:6.0f} px): raster {r_ms:8.0f} ms, volume {v_ms:8.0f} ms "
-              f"(voxelize {voxel['gpu_ms']:.0f} ms), volume/raster {v_ms / r_ms:5.2f}x, image MAE {err:.4f}")
+              f"(rebuild {voxel['gpu_ms']:.0f} ms = {voxel['gpu_ms'] / v_ms:4.0%} of the frame; "
+              f"still groom {still_ms:.0f} ms), volume/raster {v_ms / r_ms:5.2f}x, "
+              f"image MAE {err:.4f} (on hair pixels {hair_err:.3f})\n{'':10s}{voxel['reason']}")
         if crossing is None and v_ms < r_ms:
             crossing = (d, px, err)
     if crossing:
@@ -82,19 +98,19 @@ def compare(label, strands, resolution, distances):
 
 
 def voxel_times(strands, resolutions):
-    print(f"\nvoxelization of {strands.strand_count} strands, rebuilt per frame "
-          f"(wall ms with glFinish; clear, voxelize, tangents, filter, mip):")
-    ctx = as_gpu_context(None).ctx
+    print(f"\nvoxelization of {strands.strand_count} strands, rebuilt per frame (new pose each "
+          f"time), wall ms per pass with glFinish:")
+    gpu = as_gpu_context(None)
+    vox = Voxelizer(gpu, wall_clock=True)
+    poses = animated(strands)
     for method in ("vertex", "segment"):
-        row = []
         for res in resolutions:
-            voxelize(strands, res, method)
-            ctx.finish()
-            t = time.perf_counter()
-            voxelize(strands, res, method)
-            ctx.finish()
-            row.append(f"{res}³ {(time.perf_counter() - t) * 1e3:8.0f}")
-        print(f"  {method:8s} " + " | ".join(row))
+            vox.run(poses[0], res, method)
+            grid = vox.run(poses[1], res, method)
+            passes = ", ".join(f"{k} {v:.0f}" for k, v in grid.wall_ms.items() if k != "total")
+            print(f"  {method:8s} {res:3d}³ {grid.wall_ms['total']:7.0f} ms  ({passes}; "
+                  f"{vox.occupied_voxels() / res ** 3:.1%} of the voxels occupied)")
+    vox.release()
 
 
 def main(argv):

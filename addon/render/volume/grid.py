@@ -124,8 +124,8 @@ class VoxelGrid:
     cached: a frame that only raymarches never copies the volume back to the CPU.
 
     GPU handles (None for a CPU-built grid until :meth:`upload`):
-      accumulator_texture  r32i array texture (stride N) x N x N: per voxel its raw count, then
-                        (stride 6) the sums of round(1024 t t^T) as xx, yy, xy, xz, yz
+      count_texture     r32i N^3: raw strand counts (imageAtomicAdd
+                        target; the tensor sums live in the Voxelizer's other accumulators)
       tangent_texture   rgba16f N^3: xyz unit principal tangent axis (0 where empty),
                         w = anisotropy lambda_max / trace in [1/3, 1]
       filtered_texture  r16f N^3: the density after the 3^3 filter, sampled by the raymarch
@@ -137,8 +137,7 @@ class VoxelGrid:
     voxel_size: np.ndarray
     method: str
     filter: str
-    accumulator_texture: object = None
-    accumulator_stride: int = 1
+    count_texture: object = None
     tangent_texture: object = None
     filtered_texture: object = None
     mip_buffer: object = None
@@ -148,6 +147,7 @@ class VoxelGrid:
     point_count: int = 0
     segment_count: int = 0            # segments voxelized (of every strand_stride-th strand)
     strand_stride: int = 1            # each voxelized strand counted this many times
+    rebuilt: bool = True              # False: the strands had not changed, the last grid stands
     gpu: object = field(default=None, repr=False)  # the GpuContext owning the textures
     _density: Optional[np.ndarray] = field(default=None, repr=False)
     _tangent: Optional[np.ndarray] = field(default=None, repr=False)
@@ -166,10 +166,8 @@ class VoxelGrid:
     def density(self) -> np.ndarray:
         """(N, N, N) uint32 raw counts, [x, y, z]."""
         if self._density is None:
-            n = self.resolution
-            raw = np.frombuffer(self._read(self.accumulator_texture), np.int32)
-            counts = raw.reshape(n, n, n, self.accumulator_stride)[..., 0]   # [z, y, x]
-            self._density = np.ascontiguousarray(counts.transpose(2, 1, 0)).astype(np.uint32)
+            counts = texture_to_xyz(self._read(self.count_texture), self.resolution, np.int32)
+            self._density = counts.astype(np.uint32)
         return self._density
 
     @property

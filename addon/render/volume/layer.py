@@ -90,6 +90,8 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
         grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping, strand_stride=stride)
         every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
         voxel_reason = f"{method}-based voxelization of {every} into {res}³ on the GPU"
+        if not grid.rebuilt:
+            voxel_reason = f"left as it was: the strands and the {res}³ grid did not change since the last frame"
     else:
         grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
         voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"

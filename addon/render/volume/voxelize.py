@@ -13,9 +13,11 @@ the rest; a full list (more occupied voxels than ``list_capacity``) makes them w
 voxel, with the same result. The mean/max filters and the mip chain still touch every voxel.
 
 Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (fixed
-point, scale 1024; zz follows from the count because the trace is 1). A voxel's count and five
-tensor components sit side by side in one r32i array texture of (6 N) x N x N texels
-(volume_common.glsl), so a sample's six atomics share a cache line.
+point, scale 1024; zz follows from the count because the trace is 1). The count and the five
+tensor components are six r32i N^3 textures (volume_common.glsl).
+
+A run whose strands and grid equal the last run's rebuilds nothing (``VoxelGrid.rebuilt`` is
+False): a still groom in the viewport costs only the comparison of its points.
 The outer product is the same for t and -t, so strands running either way through a voxel
 reinforce instead of cancelling and the result does not depend on the atomic order; a resolve
 pass takes the principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B
@@ -27,6 +29,7 @@ from __future__ import annotations
 from typing import Optional
 
 import struct
+from dataclasses import replace
 
 import moderngl
 import numpy as np
@@ -38,8 +41,7 @@ from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, 
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
 
 FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
-ACCUMULATOR_BINDING, TANGENT_BINDING = 0, 6
-TENSOR_COMPONENTS = 5                                  # xx, yy, xy, xz, yz after the count
+ACCUMULATOR_BINDINGS, TANGENT_BINDING = (0, 1, 2, 3, 4, 5), 6   # count, xx, yy, xy, xz, yz
 POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = 0, 2, 3   # common/strand_layout.glsl
 VOXEL_LIST_SSBO = 9                                     # volume/voxel_list.glsl
 POINT_ENDS_SSBO = 10                                    # volume/strand_tangent.glsl
@@ -91,7 +93,7 @@ class Voxelizer:
         # Wall-clock per pass (ctx.finish around each): default on for software GL only.
         self.wall_clock = shaders.is_software_renderer(self.gpu.ctx) if wall_clock is None else bool(wall_clock)
         self.resolution = 0
-        self.accumulator_texture = None
+        self.accumulator_textures: tuple = ()
         self.tangent_texture = None
         self.filtered_texture = None
         self.mip = MinMaxMip(self.gpu)
@@ -105,22 +107,22 @@ class Voxelizer:
         self._uploaded_tangents: Optional[np.ndarray] = None
         self._uploaded_topology: tuple = ()
         self._segment_count = 0
-
-    @property
-    def accumulator_stride(self) -> int:
-        """r32i texels per voxel in the accumulator: the count, then the tensor components."""
-        return 1 + (TENSOR_COMPONENTS if self.tangents else 0)
+        self._inputs_changed = True       # set by any upload; cleared by a rebuild
+        self._last_build: Optional[tuple] = None
+        self._last_grid: Optional[VoxelGrid] = None
 
     # -- resources -----------------------------------------------------------------------
     def _ensure_textures(self, n: int):
-        if self.resolution == n and self.accumulator_texture is not None:
+        if self.resolution == n and self.accumulator_textures:
             return
         self._release_textures()
         ctx = self.gpu.ctx
         shape = (n, n, n)
-        stride = self.accumulator_stride
-        self.accumulator_texture = ctx.texture_array((stride * n, n, n), 1, dtype="i4")
-        self.accumulator_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        images = len(ACCUMULATOR_BINDINGS) if self.tangents else 1
+        self.accumulator_textures = tuple(ctx.texture3d((n, n, n), 1, dtype="i4")
+                                          for _ in range(images))
+        for tex in self.accumulator_textures:
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         if self.tangents:
             self.tangent_texture = ctx.texture3d(shape, 4, dtype="f2")
             self.tangent_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
@@ -135,6 +137,7 @@ class Voxelizer:
         # New textures hold garbage: a "full" list makes the first clear walk every voxel.
         self.voxel_list.write(struct.pack("4I", *_groups_1d(n ** 3), 0xFFFFFFFF))
         self._filtered_outside_list = False
+        self._inputs_changed = True
         self.resolution = n
 
     def _upload(self, key: str, data: np.ndarray):
@@ -160,7 +163,7 @@ class Voxelizer:
             self._upload("point_ends", point_end_bits(strands.offsets, strands.point_count))
             self._uploaded_offsets = strands.offsets.copy()
             self._uploaded_topology = key
-            self._uploaded_points = self._uploaded_tangents = None
+            self._inputs_changed = True
         self._buffers["segments"].bind_to_storage_buffer(SEGMENT_SSBO)
         self._buffers["point_ends"].bind_to_storage_buffer(POINT_ENDS_SSBO)
         return self._segment_count
@@ -173,6 +176,7 @@ class Voxelizer:
             positions[:, :3] = strands.points
             self._upload("positions", positions)
             self._uploaded_points = strands.points.copy()
+            self._inputs_changed = True
         explicit = strands.tangents is not None
         if explicit and (self._uploaded_tangents is None
                          or not np.array_equal(self._uploaded_tangents, strands.tangents)):
@@ -180,13 +184,15 @@ class Voxelizer:
             tangents[:, :3] = strands.tangents
             self._upload("tangents", tangents)
             self._uploaded_tangents = strands.tangents.copy()
+            self._inputs_changed = True
         self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
         if explicit:
             self._buffers["tangents"].bind_to_storage_buffer(TANGENT_SSBO)
         return explicit
 
     def _bind_grid(self):
-        self.accumulator_texture.bind_to_image(ACCUMULATOR_BINDING, read=True, write=True)
+        for binding, tex in zip(ACCUMULATOR_BINDINGS, self.accumulator_textures):
+            tex.bind_to_image(binding, read=True, write=True)
         if self.tangent_texture is not None:
             self.tangent_texture.bind_to_image(TANGENT_BINDING, read=False, write=True)
         self.filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=False, write=True)
@@ -245,6 +251,13 @@ class Voxelizer:
                 explicit_tangents = self._upload_points(strands)
             segment_count = self._upload_topology(strands, strand_stride)
         point_count = strands.point_count
+        build = (n, method, filter_mode, strand_stride, tuple(map(float, origin)),
+                 tuple(map(float, voxel)), bool(mip), explicit_tangents)
+        if (buffers is None and not self._inputs_changed and build == self._last_build
+                and self._last_grid is not None):
+            # Same strands, same grid: the textures already hold this voxelization.
+            return replace(self._last_grid, rebuilt=False, timings_ms=timer.results(),
+                           wall_ms=timer.wall_results(), _density=None, _tangent=None, _filtered=None)
 
         grid_uniforms = {"hp_grid_origin": tuple(map(float, origin)),
                          "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
@@ -271,7 +284,7 @@ class Voxelizer:
 
         if self.tangents:
             with timer.measure("tangent_resolve"):
-                self._walk(shaders.compute(self.gpu, "volume/tangent_resolve.comp"), grid_uniforms)
+                self._walk(shaders.compute(self.gpu, "volume/tangent_resolve.comp", defines), grid_uniforms)
             ctx.memory_barrier()
 
         # The copy walks the list only if every filtered voxel off it is zero already: the clear
@@ -290,15 +303,17 @@ class Voxelizer:
         wall = timer.wall_results()
         if wall:
             wall["total"] = sum(wall.values())
-        return VoxelGrid(resolution=n, origin=origin, voxel_size=voxel, method=method,
-                         filter=filter_mode, accumulator_texture=self.accumulator_texture,
-                         accumulator_stride=self.accumulator_stride, tangent_texture=self.tangent_texture,
-                         filtered_texture=self.filtered_texture,
-                         mip_buffer=self.mip.buffer if mip else None,
-                         mip_levels=list(self.mip.levels) if mip else [],
-                         timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count,
-                         strand_stride=strand_stride,
-                         gpu=self.gpu)
+        self._inputs_changed = buffers is not None   # StrandBuffers may change behind our back
+        self._last_build = build
+        self._last_grid = VoxelGrid(
+            resolution=n, origin=origin, voxel_size=voxel, method=method, filter=filter_mode,
+            count_texture=self.accumulator_textures[0],
+            tangent_texture=self.tangent_texture, filtered_texture=self.filtered_texture,
+            mip_buffer=self.mip.buffer if mip else None,
+            mip_levels=list(self.mip.levels) if mip else [],
+            timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count,
+            strand_stride=strand_stride, gpu=self.gpu)
+        return self._last_grid
 
     def occupied_voxels(self) -> int:
         """Voxels the last run touched, read from the list header (a GPU sync: for tests and
@@ -306,13 +321,15 @@ class Voxelizer:
         return struct.unpack("I", self.voxel_list.read(4, offset=LIST_COUNT_OFFSET))[0]
 
     def _release_textures(self):
-        for tex in (self.accumulator_texture, self.tangent_texture, self.filtered_texture,
+        for tex in (*self.accumulator_textures, self.tangent_texture, self.filtered_texture,
                     self.voxel_list):
             if tex is not None:
                 tex.release()
         self.voxel_list = None
-        self.accumulator_texture = self.tangent_texture = self.filtered_texture = None
+        self.accumulator_textures = ()
+        self.tangent_texture = self.filtered_texture = None
         self.resolution = 0
+        self._last_grid = self._last_build = None
 
     def release(self):
         self._release_textures()
