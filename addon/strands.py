@@ -144,9 +144,7 @@ class StrandSet:
 
     def segment_indices(self) -> np.ndarray:
         """(segments, 2) uint32 point index pairs; no segment crosses strands."""
-        last = np.zeros(self.point_count, dtype=bool)
-        last[self.offsets[1:] - 1] = True
-        starts = np.flatnonzero(~last).astype(np.uint32)
+        starts = segment_starts(self.offsets)
         return np.stack([starts, starts + 1], axis=1)
 
     def computed_tangents(self) -> np.ndarray:
@@ -244,17 +242,30 @@ class StrandSet:
             tangents = np.where(norm > 1e-12, t / np.maximum(norm, 1e-30), [0.0, 0.0, 1.0])
         return replace(self, points=pts, tangents=tangents, meta=dict(self.meta))
 
-    def select(self, strand_indices: np.ndarray) -> "StrandSet":
-        """A new StrandSet holding only the given strands, in the given order."""
+    def point_indices(self, strand_indices: np.ndarray) -> np.ndarray:
+        """Indices of the points of the given strands, strand after strand (int64)."""
         idx = np.asarray(strand_indices, dtype=np.int64)
         counts = self.points_per_strand[idx]
         starts = self.offsets[idx]
-        point_idx = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) \
+        return np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) \
             + np.arange(int(counts.sum()))
+
+    def select(self, strand_indices: np.ndarray) -> "StrandSet":
+        """A new StrandSet holding only the given strands, in the given order."""
+        counts = self.points_per_strand[np.asarray(strand_indices, dtype=np.int64)]
+        point_idx = self.point_indices(strand_indices)
         arrays = {k: np.take(getattr(self, k), point_idx, axis=0) for k in PER_POINT_ARRAYS + ("uv",)
                   if getattr(self, k) is not None}
         return StrandSet.from_counts(np.take(self.points, point_idx, axis=0), counts, name=self.name,
                                      meta=dict(self.meta), **arrays)
+
+
+def segment_starts(offsets: np.ndarray) -> np.ndarray:
+    """First point of every segment of strands laid out by ``offsets`` (uint32)."""
+    point_count = int(offsets[-1])
+    last = np.zeros(point_count, dtype=bool)
+    last[offsets[1:] - 1] = True
+    return np.flatnonzero(~last).astype(np.uint32)
 
 
 def concatenate(sets: list[StrandSet], name: str = "") -> StrandSet:

@@ -34,7 +34,7 @@ from dataclasses import replace
 import moderngl
 import numpy as np
 
-from ...strands import StrandSet
+from ...strands import StrandSet, segment_starts
 from . import shaders
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, check_method,
                    check_resolution, fit_grid, grid_from_bounds, resolve_filter)
@@ -65,15 +65,6 @@ def point_end_bits(offsets: np.ndarray, point_count: int) -> np.ndarray:
         bits[offsets[1:] - 1] |= 2
     shifts = (2 * np.arange(16, dtype=np.uint32))[None, :]
     return np.bitwise_or.reduce(bits.reshape(-1, 16) << shifts, axis=1).astype(np.uint32)
-
-
-def subset_segments(strands: StrandSet, strand_stride: int = 1) -> np.ndarray:
-    """First point of every segment of strands 0, k, 2k, ... (k = strand_stride), uint32."""
-    starts = strands.segment_indices()[:, 0].astype(np.uint32)
-    if strand_stride <= 1 or not len(starts):
-        return starts
-    strand_of_segment = np.repeat(np.arange(strands.strand_count), np.diff(strands.offsets) - 1)
-    return starts[strand_of_segment % strand_stride == 0]
 
 
 class Voxelizer:
@@ -107,6 +98,7 @@ class Voxelizer:
         self._uploaded_tangents: Optional[np.ndarray] = None
         self._uploaded_topology: tuple = ()
         self._segment_count = 0
+        self._point_subset: Optional[np.ndarray] = None
         self._inputs_changed = True       # set by any upload; cleared by a rebuild
         self._last_build: Optional[tuple] = None
         self._last_grid: Optional[VoxelGrid] = None
@@ -152,39 +144,55 @@ class Voxelizer:
         return buf
 
     def _upload_topology(self, strands: StrandSet, strand_stride: int) -> int:
-        """Bind the segment list (every ``strand_stride``-th strand's segments) and the root/tip
-        bits, written only when the offsets or the stride change. Returns the segment count."""
+        """Bind the segment list and the root/tip bits of the strands voxelized -- every
+        ``strand_stride``-th one -- written only when the offsets or the stride change.
+        Returns the segment count."""
         key = (strand_stride, strands.point_count)
         if (self._uploaded_offsets is None or self._uploaded_topology != key
                 or not np.array_equal(self._uploaded_offsets, strands.offsets)):
-            segments = subset_segments(strands, strand_stride)
+            if strand_stride > 1:
+                chosen = np.arange(0, strands.strand_count, strand_stride)
+                self._point_subset = strands.point_indices(chosen)
+                offsets = np.concatenate([[0], np.cumsum(strands.points_per_strand[chosen])])
+            else:
+                self._point_subset = None
+                offsets = strands.offsets
+            segments = segment_starts(offsets) if len(offsets) > 1 else np.zeros(0, np.uint32)
             self._upload("segments", segments)
             self._segment_count = len(segments)
-            self._upload("point_ends", point_end_bits(strands.offsets, strands.point_count))
+            self._upload("point_ends", point_end_bits(offsets, int(offsets[-1])))
             self._uploaded_offsets = strands.offsets.copy()
             self._uploaded_topology = key
+            self._uploaded_points = self._uploaded_tangents = None
             self._inputs_changed = True
         self._buffers["segments"].bind_to_storage_buffer(SEGMENT_SSBO)
         self._buffers["point_ends"].bind_to_storage_buffer(POINT_ENDS_SSBO)
         return self._segment_count
 
+    def _voxelized(self, array: np.ndarray) -> np.ndarray:
+        """The rows of a per-point array that belong to the voxelized strands."""
+        return array if self._point_subset is None else np.take(array, self._point_subset, axis=0)
+
     def _upload_points(self, strands: StrandSet) -> bool:
-        """Bind positions (and tangents the strands carry), written only when they changed.
-        Returns whether the tangents come from the strands (else the shader derives them)."""
-        if self._uploaded_points is None or not np.array_equal(self._uploaded_points, strands.points):
-            positions = np.zeros((strands.point_count, 4), np.float32)
-            positions[:, :3] = strands.points
+        """Bind the voxelized strands' positions (and the tangents they carry), written only
+        when they changed. Returns whether the tangents come from the strands (else the
+        shader derives them)."""
+        points = self._voxelized(strands.points)
+        if self._uploaded_points is None or not np.array_equal(self._uploaded_points, points):
+            positions = np.zeros((len(points), 4), np.float32)
+            positions[:, :3] = points
             self._upload("positions", positions)
-            self._uploaded_points = strands.points.copy()
+            self._uploaded_points = points.copy() if points is strands.points else points
             self._inputs_changed = True
         explicit = strands.tangents is not None
-        if explicit and (self._uploaded_tangents is None
-                         or not np.array_equal(self._uploaded_tangents, strands.tangents)):
-            tangents = np.zeros((strands.point_count, 4), np.float32)
-            tangents[:, :3] = strands.tangents
-            self._upload("tangents", tangents)
-            self._uploaded_tangents = strands.tangents.copy()
-            self._inputs_changed = True
+        if explicit:
+            given = self._voxelized(strands.tangents)
+            if self._uploaded_tangents is None or not np.array_equal(self._uploaded_tangents, given):
+                tangents = np.zeros((len(given), 4), np.float32)
+                tangents[:, :3] = given
+                self._upload("tangents", tangents)
+                self._uploaded_tangents = given.copy() if given is strands.tangents else given
+                self._inputs_changed = True
         self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
         if explicit:
             self._buffers["tangents"].bind_to_storage_buffer(TANGENT_SSBO)
@@ -242,14 +250,16 @@ class Voxelizer:
         if strands is None:
             raise VolumeError("voxelize needs the strands (their topology at least)")
         with timer.measure("upload"):
+            segment_count = self._upload_topology(strands, strand_stride)
             if buffers is not None:
                 if not buffers.tier.storage_buffers:
                     raise VolumeError("StrandBuffers of the 3.3 tier have no SSBOs to voxelize from")
+                if strand_stride != 1:
+                    raise VolumeError("strand_stride > 1 needs the strands, not StrandBuffers")
                 buffers.bind()
                 explicit_tangents = True
             else:
                 explicit_tangents = self._upload_points(strands)
-            segment_count = self._upload_topology(strands, strand_stride)
         point_count = strands.point_count
         build = (n, method, filter_mode, strand_stride, tuple(map(float, origin)),
                  tuple(map(float, voxel)), bool(mip), explicit_tangents)
