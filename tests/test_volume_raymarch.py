@@ -38,13 +38,13 @@ def render(gpu, strands, view, lights=SUN, **kw):
                          lights, resolution=kw.pop("resolution", 48), **kw)
 
 
-def check_outputs(out, w=W, h=H):
+def check_outputs(out, w=W, h=H, opaque=True):
     color, depth = out["color"], out["depth"]
     assert color.shape == (h, w, 4) and color.dtype == np.float32
     assert depth.shape == (h, w) and depth.dtype == np.float32
     assert np.isfinite(color).all() and np.isfinite(depth).all()
     alpha = color[..., 3]
-    assert ((alpha == 0) | (alpha == 1)).all()
+    assert ((alpha == 0) | (alpha == 1)).all() if opaque else ((alpha >= 0) & (alpha <= 1)).all()
     assert (depth[alpha == 0] == 1e10).all()
     assert (color[alpha == 0] == 0).all()
 
@@ -206,3 +206,27 @@ def test_cpu_grid_upload_and_gl33_program(gpu, groom):
         assert np.mean(color[..., 3] != b["color"][..., 3]) < 0.01
     finally:
         release_grid(cpu_grid)
+
+
+def test_visible_layer_gives_coverage_and_deeper_shadow(gpu, groom):
+    """Thin strands cover a pixel only together: with strand layers per count the pixel's alpha
+    is the seen strands' coverage (< 1 where the hair is sparse, rising with the layers), and
+    the shadow is taken deeper in the hair than the isosurface, so it is darker there."""
+    view = front_view(groom)
+    grid = voxelize(groom, 48, "segment", ctx=gpu)
+    outs = {layers: render(gpu, groom, view, grid=grid, settings=VolumeSettings(strand_layers=layers))
+            for layers in (0.0, 0.02, 1.0)}
+    for layers, out in outs.items():
+        check_outputs(out, opaque=layers == 0.0)
+    alpha = {k: out["color"][..., 3] for k, out in outs.items()}
+    hit = alpha[0.0] > 0
+    assert set(np.unique(alpha[0.0])) <= {0.0, 1.0}                    # opaque isosurface
+    assert np.array_equal(alpha[0.02] > 0, hit)                        # same silhouette
+    assert 0.0 < alpha[0.02][hit].mean() < alpha[1.0][hit].mean() <= 1.0
+    assert (alpha[0.02][hit] < 0.999).mean() > 0.5
+    for out in outs.values():                                          # premultiplied
+        rgb, a = out["color"][..., :3], out["color"][..., 3:]
+        assert (rgb <= a * 10.0 + 1e-6).all()
+    lum = {k: (out["color"][hit][:, :3].sum(-1) / np.maximum(alpha[k][hit], 1e-6)).mean()
+           for k, out in outs.items()}
+    assert lum[0.02] < lum[0.0]

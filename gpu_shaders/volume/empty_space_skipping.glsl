@@ -96,29 +96,30 @@ float march_to_threshold(vec3 ro, vec3 rd, float t_enter, float t_exit, float st
     return -1.0;
 }
 
-// Sum of density x step (in voxels) from t_enter to t_exit; blocks whose max is 0 are skipped
-// (they add exactly 0, so the sum equals the brute-force one).
-float march_optical_depth(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float step_voxels) {
+// Last t in [t_enter, t_exit] where the density reaches threshold, or -1: how deep in the hair
+// a point lies seen from a light. Blocks whose max is below the threshold are skipped (they hold
+// no such sample, so the answer equals the brute-force one).
+float march_last_above(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float threshold) {
     vec3 inv_rd = safe_inverse(rd);
     float i = 0.0;
     int level = hp_use_mip != 0 ? hp_mip_levels : 0;
-    float sum = 0.0;
+    float last = -1.0;
     for (int it = 0; it < hp_max_steps; ++it) {
         float t = t_enter + i * step;
         if (t > t_exit) break;
         vec3 g = ro + rd * t;
         if (level >= 1) {
-            if (!(mip_max(level, g) > 0.0)) {
+            if (mip_max(level, g) < threshold) {
                 i = skip_to(i, block_exit(level, g, ro, inv_rd), t_enter, step);
                 level = min(level + 1, hp_mip_levels);
                 continue;
             }
             if (level > 1) { level -= 1; continue; }
         }
-        sum += density_at(g) * step_voxels;
+        if (density_at(g) >= threshold) last = t;
         i += 1.0;
     }
-    return sum;
+    return last;
 }
 
 #endif

@@ -8,9 +8,8 @@ Tier 4.3: the GPU :class:`~..volume.voxelize.Voxelizer`, fed from the StrandBuff
 raster passes already use (no second upload). Tier 3.3 (no compute): ``voxelize_cpu`` with numpy
 and ``upload_grid`` (DESIGN.md: "volume built on the CPU with numpy and uploaded").
 
-Units: the grid holds strand points per voxel (after the mean filter). Each point stands for
-``l = total strand length / point count`` of strand of mean diameter ``d``, so one count is
-``l * d / v^2`` strand layers (optical depth) across a voxel of mean side ``v``. The shader gets
+Units: the grid holds strand points per voxel (after the mean filter); volume/coverage.py turns
+one count into strand layers (optical depth) across a voxel. The shader gets
 ``Settings.ao_strength`` times that factor, so AO = exp(-ao_strength * mean strand layers per
 voxel in the tap shell): the same look whatever the resolution or point spacing.
 """
@@ -20,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..volume.coverage import layers_per_count
 from ..volume.cpu_voxelize import release_grid, upload_grid, voxelize_cpu
 from .base import FrameState, RenderPass, set_uniforms
 
@@ -41,28 +41,6 @@ class AmbientOcclusionGrid:
     radius_voxels: float
     source: str              # "gpu" | "cpu"
     grid: object = None      # the VoxelGrid (density / filtered readbacks for tests and tools)
-
-
-def layers_per_count(strands, voxel_size, default_thickness: float) -> float:
-    """Strand layers (projected strand area / voxel face area) one point adds to its voxel."""
-    n = strands.point_count
-    if n == 0:
-        return 0.0
-    seg = strands.segment_indices()
-    if len(seg):
-        p = np.asarray(strands.points, np.float64)
-        length = float(np.linalg.norm(p[seg[:, 1]] - p[seg[:, 0]], axis=1).sum())
-    else:
-        length = 0.0
-    if strands.thickness is not None and len(strands.thickness):
-        diameter = float(np.mean(np.maximum(strands.thickness, 0.0)))
-    else:
-        diameter = float(default_thickness)
-    v = float(np.prod(np.asarray(voxel_size, np.float64))) ** (1.0 / 3.0)
-    if not (v > 0.0) or not np.isfinite(v):
-        return 0.0
-    value = (length / n) * diameter / (v * v)
-    return value if np.isfinite(value) else 0.0
 
 
 def bind_ambient_occlusion(frame: FrameState, program, unit: int = AO_TEXTURE_UNIT):

@@ -8,19 +8,23 @@ import math
 import numpy as np
 
 from ...strands import StrandSet
+from .coverage import layers_per_count
 from .cpu_voxelize import release_grid, upload_grid, voxelize_cpu
 from .raymarch import RaymarchPass, VolumeSettings, VolumeTarget
 from .voxelize import voxelize
 
 
 def volume_settings(settings) -> VolumeSettings:
-    """The raster Settings' shared knobs carried over to the raymarch. The
-    isosurface has one tangent per voxel, so its highlight is kept weaker
-    and wider than a strand's to avoid speckle."""
+    """The raster Settings' shared knobs carried over to the raymarch: the same
+    Kajiya-Kay lobes, ambient and shadow switch, so far and near objects match."""
     return VolumeSettings(diffuse=settings.diffuse, ambient=settings.ambient,
-                          specular=0.4 * settings.primary_strength,
-                          specular_exponent=0.5 * settings.secondary_exponent,
-                          shadows=settings.shadows, background_depth=settings.background_depth,
+                          primary=(settings.primary_shift, settings.primary_exponent,
+                                   settings.primary_strength),
+                          secondary=(settings.secondary_shift, settings.secondary_exponent,
+                                     settings.secondary_strength),
+                          shadows=settings.shadows, strand_spacing=settings.strand_spacing,
+                          shadow_opacity=settings.shadow_opacity, shadow_epsilon=settings.shadow_epsilon,
+                          background_depth=settings.background_depth,
                           timing=settings.timing)
 
 
@@ -96,6 +100,8 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
         grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
         voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
     voxel_ms = _pass_ms(grid.timings_ms, grid.wall_ms)
+    vs = vs.replace(strand_layers=layers_per_count(strands, grid.voxel_size, settings.default_thickness,
+                                                   grid.method))
     target = VolumeTarget(gpu, view.width, view.height)
     try:
         target.clear(vs.background_depth)

@@ -39,21 +39,25 @@ class VolumeSettings:
     density_threshold: float = 0.5         # isosurface level
     empty_space_skipping: bool = True      # min/max mip hierarchy (needs grid.mip_buffer)
     diffuse: float = 0.75                  # Kajiya-Kay diffuse weight
-    specular: float = 0.30                 # Kajiya-Kay specular weight (light colour)
-    specular_exponent: float = 60.0
+    primary: tuple = (0.08, 120.0, 0.30)   # highlight in the light's colour: shift, exponent, strength
+    secondary: tuple = (0.10, 24.0, 0.40)  # highlight in the hair colour: shift, exponent, strength
     ambient: tuple = (0.06, 0.06, 0.07)
     shadows: bool = True
-    shadow_extinction: float = 0.08        # visibility = exp(-k * optical depth)
+    strand_spacing: float = 2e-3           # ADSM as the raster path: visibility =
+    shadow_opacity: float = 0.2            #   (1 - opacity)^(depth behind the first strand / spacing)
+    shadow_epsilon: float = 5e-4
     shadow_step_voxels: float = 1.0
     ambient_occlusion: bool = True
     ao_radius_voxels: float = 1.5
     ao_strength: float = 0.3
+    strand_layers: float = 0.0             # optical depth one count adds per voxel (coverage.py);
+                                           # > 0 blends the visible layer, 0: opaque isosurface
     background_depth: float = 1e10
     timing: bool = True
 
     def __post_init__(self):
-        for name in ("step_voxels", "density_threshold", "diffuse", "specular", "specular_exponent",
-                     "shadow_extinction", "shadow_step_voxels", "ao_radius_voxels", "ao_strength",
+        for name in ("step_voxels", "density_threshold", "diffuse",
+                     "strand_spacing", "shadow_opacity", "shadow_epsilon", "shadow_step_voxels", "ao_radius_voxels", "ao_strength", "strand_layers",
                      "background_depth"):
             value = float(getattr(self, name))
             if not math.isfinite(value):
@@ -64,6 +68,11 @@ class VolumeSettings:
         self.step_voxels = max(self.step_voxels, 0.05)
         self.shadow_step_voxels = max(self.shadow_step_voxels, 0.1)
         self.ambient = tuple(float(c) for c in np.asarray(self.ambient, np.float64).reshape(3))
+        for name in ("primary", "secondary"):
+            lobe = tuple(float(c) for c in np.asarray(getattr(self, name), np.float64).reshape(3))
+            if not all(math.isfinite(c) for c in lobe):
+                raise VolumeError(f"VolumeSettings.{name} must be finite, got {lobe}")
+            setattr(self, name, lobe)
 
     def replace(self, **changes) -> "VolumeSettings":
         return replace(self, **changes)
@@ -169,12 +178,15 @@ class RaymarchPass:
             "hp_max_steps": brute * (len(levels) + 2),
             "hp_step_voxels": s.step_voxels, "hp_threshold": s.density_threshold,
             "hp_hair_color": tuple(float(c) for c in np.asarray(hair_color, np.float64).reshape(3)),
-            "hp_ambient": s.ambient, "hp_kk_diffuse": s.diffuse, "hp_kk_specular": s.specular,
-            "hp_kk_exponent": max(s.specular_exponent, 0.0),
-            "hp_shadows": 1 if s.shadows else 0, "hp_shadow_extinction": s.shadow_extinction,
+            "hp_ambient": s.ambient, "hp_kk_diffuse": s.diffuse,
+            "hp_kk_primary": s.primary, "hp_kk_secondary": s.secondary,
+            "hp_shadows": 1 if s.shadows else 0,
+            "hp_inv_strand_spacing": 1.0 / s.strand_spacing if s.strand_spacing > 0.0 else 0.0,
+            "hp_shadow_opacity": min(max(s.shadow_opacity, 0.0), 1.0),
+            "hp_shadow_epsilon": max(s.shadow_epsilon, 0.0),
             "hp_shadow_step_voxels": s.shadow_step_voxels,
             "hp_ao": 1 if s.ambient_occlusion else 0, "hp_ao_radius": s.ao_radius_voxels,
-            "hp_ao_strength": s.ao_strength,
+            "hp_ao_strength": s.ao_strength, "hp_strand_layers": max(s.strand_layers, 0.0),
             **light_uniforms(lights),
         }
         shaders.set_uniforms(self.program, values)

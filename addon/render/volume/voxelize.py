@@ -1,9 +1,11 @@
 """Strand voxelization on the GPU (compute, GL 4.3): density, tangents, filter, min/max mips.
 
 One :class:`Voxelizer` per context and hair object. It keeps its textures between frames while
-the resolution stays the same, so an animated groom costs per frame: a position upload (or
-none, when the raster path's StrandBuffers are passed in), a clear pass, the voxelize pass,
-the tangent resolve, the 3^3 filter and the mip chain -- each timed with a GPU timer query.
+the resolution stays the same, so an animated groom costs per frame: the upload of what changed
+(positions; the topology only when the strands do), a clear pass, the voxelize pass, the
+tangent resolve, the 3^3 filter and the mip chain -- each timed with a GPU timer query. A run
+whose strands and grid equal the last run's rebuilds nothing (``VoxelGrid.rebuilt`` is False):
+a still groom in the viewport costs only the comparison of its points.
 
 Rebuild cost follows the hair, not the grid: the voxelize pass appends every voxel it touches
 first to an occupied-voxel list (volume/voxel_list.glsl), and the clear (of the previous
@@ -11,25 +13,22 @@ frame's voxels), the tangent resolve and the unfiltered copy walk that list by i
 dispatch -- no host readback. The hair fills a few percent of its box, so those passes skip
 the rest; a full list (more occupied voxels than ``list_capacity``) makes them walk every
 voxel, with the same result. The mean/max filters and the mip chain still touch every voxel.
+Tangents are derived from the positions on the GPU unless the strands carry their own.
 
 Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (fixed
 point, scale 1024; zz follows from the count because the trace is 1). The count and the five
-tensor components are six r32i N^3 textures (volume_common.glsl).
-
-A run whose strands and grid equal the last run's rebuilds nothing (``VoxelGrid.rebuilt`` is
-False): a still groom in the viewport costs only the comparison of its points.
-The outer product is the same for t and -t, so strands running either way through a voxel
-reinforce instead of cancelling and the result does not depend on the atomic order; a resolve
-pass takes the principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B
-tensor + 8 B tangent + 2 B filtered per voxel (~570 MiB at 256^3; pass tangents=False to
-skip the 28 B of tangent state when only density is needed).
+tensor components are six r32i N^3 textures (volume_common.glsl). The outer product is the
+same for t and -t, so strands running either way through a voxel reinforce instead of
+cancelling and the result does not depend on the atomic order; a resolve pass takes the
+principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B tensor + 8 B tangent +
+2 B filtered per voxel, plus 4 B per occupied voxel for the list (~600 MiB at 256^3; pass
+tangents=False to skip the 28 B of tangent state when only density is needed).
 """
 from __future__ import annotations
 
-from typing import Optional
-
 import struct
 from dataclasses import replace
+from typing import Optional
 
 import moderngl
 import numpy as np

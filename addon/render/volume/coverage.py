@@ -1,0 +1,48 @@
+"""How much of a voxel's face one density count covers: the link between the grid's strand
+counts and optical depth, shared by local ambient occlusion (both paths) and the raymarch's
+visible layer.
+
+A count stands for a piece of strand of length ``l`` and diameter ``d``; across a voxel of mean
+side ``v`` it covers ``l * d / v^2`` of the face (strand layers = optical depth). Vertex
+voxelization counts points, each standing for one segment length ``L``; segment voxelization
+counts (segment, voxel) crossings, each covering ``L / (L / v + 1)`` of strand -- a segment
+spreads its length over about ``L / v + 1`` voxels.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SAMPLED_SEGMENTS = 65536   # segments measured for the mean length (evenly spaced)
+
+
+def mean_segment_length(strands) -> float:
+    """Mean segment length from at most SAMPLED_SEGMENTS evenly spaced segments: the grid is
+    rebuilt every frame, and the exact mean over millions of segments is not needed."""
+    seg = strands.segment_indices()
+    if not len(seg):
+        return 0.0
+    pick = seg[np.linspace(0, len(seg) - 1, min(len(seg), SAMPLED_SEGMENTS)).astype(np.int64)]
+    p = strands.points
+    length = np.linalg.norm(p[pick[:, 1]].astype(np.float64) - p[pick[:, 0]], axis=1)
+    value = float(length.mean())
+    return value if np.isfinite(value) else 0.0
+
+
+def layers_per_count(strands, voxel_size, default_thickness: float, method: str = "vertex") -> float:
+    """Strand layers (projected strand area / voxel face area) one density count adds."""
+    if strands.point_count == 0:
+        return 0.0
+    if strands.thickness is not None and len(strands.thickness):
+        diameter = float(np.mean(np.maximum(strands.thickness, 0.0)))
+    else:
+        diameter = float(default_thickness)
+    v = float(np.prod(np.asarray(voxel_size, np.float64))) ** (1.0 / 3.0)
+    if not (v > 0.0) or not np.isfinite(v):
+        return 0.0
+    seg_len = mean_segment_length(strands)
+    if method == "vertex":
+        piece = seg_len * strands.segment_count / strands.point_count
+    else:
+        piece = seg_len / (seg_len / v + 1.0)
+    value = piece * diameter / (v * v)
+    return value if np.isfinite(value) and value >= 0.0 else 0.0
