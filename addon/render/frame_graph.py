@@ -340,10 +340,15 @@ class FrameGraph:
                 depth = np.where(mask, near.depth, depth)
             layers.append((color, depth))
         t1 = time.perf_counter()
-        color, depth = composite_layers(layers)
-        records.append({"name": "lod_composite", "ran": True,
-                        "reason": f"depth-sorted over of {len(layers)} layer(s)",
-                        "gpu_ms": round((time.perf_counter() - t1) * 1e3, 4)})
+        if len(layers) == 1:
+            color, depth = layers[0]
+            records.append({"name": "lod_composite", "ran": False,
+                            "reason": "left out: one layer, nothing to composite", "gpu_ms": 0.0})
+        else:
+            color, depth = composite_layers(layers)
+            records.append({"name": "lod_composite", "ran": True,
+                            "reason": f"depth-sorted over of {len(layers)} layers",
+                            "gpu_ms": round((time.perf_counter() - t1) * 1e3, 4)})
         report = {
             "width": view.width, "height": view.height,
             "strands": int(sum(o.strand_count for o in objects)),

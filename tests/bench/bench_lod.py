@@ -60,12 +60,14 @@ def frame_ms(poses, view, lod, resolution, repeat=2):
     settings = Settings(lod=lod, volume_resolution=resolution)
     lights = render_job.default_lights(view)
     render_frame(poses[-1], view, lights, settings)  # warm-up
-    best, frame = math.inf, None
+    best, best_frame = math.inf, None
     for i in range(repeat):
         t = time.perf_counter()
         frame = render_frame(poses[i % len(poses)], view, lights, settings)
-        best = min(best, (time.perf_counter() - t) * 1e3)
-    return best, frame
+        ms = (time.perf_counter() - t) * 1e3
+        if ms < best:
+            best, best_frame = ms, frame
+    return best, best_frame
 
 
 def compare(label, strands, resolution, distances):

@@ -12,19 +12,22 @@ from __future__ import annotations
 
 import numpy as np
 
-SAMPLED_SEGMENTS = 65536   # segments measured for the mean length (evenly spaced)
+SAMPLED_STRANDS = 4096    # strands measured for the mean segment length (evenly spaced)
 
 
 def mean_segment_length(strands) -> float:
-    """Mean segment length from at most SAMPLED_SEGMENTS evenly spaced segments: the grid is
+    """Mean segment length over at most SAMPLED_STRANDS evenly spaced strands: the grid is
     rebuilt every frame, and the exact mean over millions of segments is not needed."""
-    seg = strands.segment_indices()
-    if not len(seg):
+    if strands.segment_count == 0:
         return 0.0
-    pick = seg[np.linspace(0, len(seg) - 1, min(len(seg), SAMPLED_SEGMENTS)).astype(np.int64)]
-    p = strands.points
-    length = np.linalg.norm(p[pick[:, 1]].astype(np.float64) - p[pick[:, 0]], axis=1)
-    value = float(length.mean())
+    chosen = np.unique(np.linspace(0, strands.strand_count - 1,
+                                   min(strands.strand_count, SAMPLED_STRANDS)).astype(np.int64))
+    p = np.take(strands.points, strands.point_indices(chosen), axis=0).astype(np.float64)
+    counts = strands.points_per_strand[chosen]
+    inside = np.ones(len(p) - 1, bool)                 # consecutive points of one strand
+    inside[np.cumsum(counts)[:-1] - 1] = False
+    length = np.linalg.norm(np.diff(p, axis=0)[inside], axis=1)
+    value = float(length.mean()) if len(length) else 0.0
     return value if np.isfinite(value) else 0.0
 
 
