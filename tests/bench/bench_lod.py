@@ -27,6 +27,7 @@ from hair_preview.addon.render.lod import projected_size_px
 from hair_preview.addon.render.volume import Voxelizer
 from hair_preview.addon.strands import concatenate
 from hair_preview.exporters import tressfx
+from poses import animated
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
 WIDTH, HEIGHT = 1280, 720
@@ -46,13 +47,6 @@ def view_at(strands, distance_radii):
     eye = center + np.array([0.0, -distance_radii * radius, 0.0])
     return View.look_at(eye, center, fov_y_deg=40, width=WIDTH, height=HEIGHT,
                         near=radius * 0.05, far=radius * (distance_radii + 4))
-
-
-def animated(strands):
-    """Two poses a hair's width apart: alternating them makes every frame a new pose."""
-    moved = strands.transformed(np.eye(4))
-    moved.points = moved.points + np.float32(1e-5)
-    return [strands, moved]
 
 
 def frame_ms(poses, view, lod, resolution, repeat=2):

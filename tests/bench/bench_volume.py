@@ -18,6 +18,7 @@ def main(argv=None) -> int:
     from hair_preview.addon.render.view import View
     from hair_preview.addon.render.volume.raymarch import VolumeSettings, render_volume
     from hair_preview.addon.render.volume.voxelize import Voxelizer
+    from poses import animated
 
     args = list(sys.argv[1:] if argv is None else argv)
     strands = int(args[0]) if args else 20000
@@ -26,10 +27,11 @@ def main(argv=None) -> int:
     hair = scalp_groom(strands, 16)
     print(f"groom: {hair.strand_count} strands, {hair.point_count} points, {hair.segment_count} segments")
     vox = Voxelizer(gpu, wall_clock=True)
+    poses = animated(hair)                                # a new pose per run: a full rebuild
     for n in (64, 128, 256):
         for method in ("vertex", "segment"):
-            vox.run(hair, n, method)                      # warm up (compile, allocate)
-            g = vox.run(hair, n, method)
+            vox.run(poses[0], n, method)                  # warm up (compile, allocate)
+            g = vox.run(poses[1], n, method)
             wall = {k: round(v, 1) for k, v in g.wall_ms.items()}
             gpu_ms = {k: round(v, 2) for k, v in g.timings_ms.items()}
             print(f"voxelize {method:7s} {n:3d}^3: wall {wall}\n{'':22s}gpu  {gpu_ms}")
