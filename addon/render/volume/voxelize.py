@@ -93,8 +93,7 @@ class Voxelizer:
         self._filtered_outside_list = False
         self._buffers: dict = {}
         self._uploaded_offsets: Optional[np.ndarray] = None
-        self._uploaded_points: Optional[np.ndarray] = None
-        self._uploaded_tangents: Optional[np.ndarray] = None
+        self._uploaded: dict = {}          # key -> the rows last written to that SSBO
         self._uploaded_topology: tuple = ()
         self._segment_count = 0
         self._point_subset: Optional[np.ndarray] = None
@@ -162,7 +161,7 @@ class Voxelizer:
             self._upload("point_ends", point_end_bits(offsets, int(offsets[-1])))
             self._uploaded_offsets = strands.offsets.copy()
             self._uploaded_topology = key
-            self._uploaded_points = self._uploaded_tangents = None
+            self._uploaded.clear()
             self._inputs_changed = True
         self._buffers["segments"].bind_to_storage_buffer(SEGMENT_SSBO)
         self._buffers["point_ends"].bind_to_storage_buffer(POINT_ENDS_SSBO)
@@ -172,28 +171,28 @@ class Voxelizer:
         """The rows of a per-point array that belong to the voxelized strands."""
         return array if self._point_subset is None else np.take(array, self._point_subset, axis=0)
 
+    def _upload_rows(self, key: str, source: np.ndarray):
+        """Write the voxelized strands' rows of a per-point xyz array as the vec4 SSBO ``key``,
+        unless they equal the last upload."""
+        rows = self._voxelized(source)
+        last = self._uploaded.get(key)
+        if last is not None and np.array_equal(last, rows):
+            return
+        padded = np.zeros((len(rows), 4), np.float32)
+        padded[:, :3] = rows
+        self._upload(key, padded)
+        self._uploaded[key] = rows.copy() if rows is source else rows
+        self._inputs_changed = True
+
     def _upload_points(self, strands: StrandSet) -> bool:
         """Bind the voxelized strands' positions (and the tangents they carry), written only
         when they changed. Returns whether the tangents come from the strands (else the
         shader derives them)."""
-        points = self._voxelized(strands.points)
-        if self._uploaded_points is None or not np.array_equal(self._uploaded_points, points):
-            positions = np.zeros((len(points), 4), np.float32)
-            positions[:, :3] = points
-            self._upload("positions", positions)
-            self._uploaded_points = points.copy() if points is strands.points else points
-            self._inputs_changed = True
+        self._upload_rows("positions", strands.points)
+        self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
         explicit = strands.tangents is not None
         if explicit:
-            given = self._voxelized(strands.tangents)
-            if self._uploaded_tangents is None or not np.array_equal(self._uploaded_tangents, given):
-                tangents = np.zeros((len(given), 4), np.float32)
-                tangents[:, :3] = given
-                self._upload("tangents", tangents)
-                self._uploaded_tangents = given.copy() if given is strands.tangents else given
-                self._inputs_changed = True
-        self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
-        if explicit:
+            self._upload_rows("tangents", strands.tangents)
             self._buffers["tangents"].bind_to_storage_buffer(TANGENT_SSBO)
         return explicit
 
@@ -346,7 +345,8 @@ class Voxelizer:
         for buf in self._buffers.values():
             buf.release()
         self._buffers.clear()
-        self._uploaded_offsets = self._uploaded_points = self._uploaded_tangents = None
+        self._uploaded_offsets = None
+        self._uploaded.clear()
 
 
 def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: str = "segment",
