@@ -62,28 +62,51 @@ vec2 grid_box_interval(vec3 ro, vec3 inv_rd) {
     return vec2(max(tn.x, max(tn.y, tn.z)), min(tf.x, min(tf.y, tf.z)));
 }
 
+// A lattice walk along ro + rd * t, t = t_enter + i * step, that skips the samples the mip chain
+// proves below `threshold`: skip_ahead() moves i to the next sample that may reach it (coarse
+// levels first, finer near occupied blocks) and returns false once the walk passes t_exit.
+// The caller evaluates that sample and adds 1 to i.
+struct LatticeWalk {
+    vec3 ro, rd, inv_rd;
+    float t_enter, t_exit, step, threshold, i;
+    int level;
+};
+
+LatticeWalk lattice_walk(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float threshold) {
+    return LatticeWalk(ro, rd, safe_inverse(rd), t_enter, t_exit, step, threshold, 0.0,
+                       hp_use_mip != 0 ? hp_mip_levels : 0);
+}
+
+float walk_t(LatticeWalk w) { return w.t_enter + w.i * w.step; }
+
+bool skip_ahead(inout LatticeWalk w) {
+    for (int it = 0; it < hp_max_steps; ++it) {
+        float t = walk_t(w);
+        if (t > w.t_exit) return false;
+        if (w.level < 1) return true;
+        vec3 g = w.ro + w.rd * t;
+        if (mip_max(w.level, g) < w.threshold) {
+            w.i = skip_to(w.i, block_exit(w.level, g, w.ro, w.inv_rd), w.t_enter, w.step);
+            w.level = min(w.level + 1, hp_mip_levels);
+        } else if (w.level > 1) {
+            w.level -= 1;
+        } else {
+            return true;
+        }
+    }
+    return false;
+}
+
 // First t in [t_enter, t_exit] where the density reaches threshold (bisection-refined), or -1.
 float march_to_threshold(vec3 ro, vec3 rd, float t_enter, float t_exit, float step,
                          float threshold, out int samples) {
-    vec3 inv_rd = safe_inverse(rd);
-    float i = 0.0;
-    int level = hp_use_mip != 0 ? hp_mip_levels : 0;
+    LatticeWalk w = lattice_walk(ro, rd, t_enter, t_exit, step, threshold);
     samples = 0;
-    for (int it = 0; it < hp_max_steps; ++it) {
-        float t = t_enter + i * step;
-        if (t > t_exit) return -1.0;
-        vec3 g = ro + rd * t;
-        if (level >= 1) {
-            if (mip_max(level, g) < threshold) {
-                i = skip_to(i, block_exit(level, g, ro, inv_rd), t_enter, step);
-                level = min(level + 1, hp_mip_levels);
-                continue;
-            }
-            if (level > 1) { level -= 1; continue; }
-        }
+    for (int it = 0; it < hp_max_steps && skip_ahead(w); ++it) {
+        float t = walk_t(w);
         samples += 1;
-        if (density_at(g) >= threshold) {
-            if (i < 0.5) return t;
+        if (density_at(ro + rd * t) >= threshold) {
+            if (w.i < 0.5) return t;
             float a = t - step, b = t;
             for (int r = 0; r < 6; ++r) {
                 float m = 0.5 * (a + b);
@@ -91,33 +114,21 @@ float march_to_threshold(vec3 ro, vec3 rd, float t_enter, float t_exit, float st
             }
             return b;
         }
-        i += 1.0;
+        w.i += 1.0;
     }
     return -1.0;
 }
 
 // Last t in [t_enter, t_exit] where the density reaches threshold, or -1: how deep in the hair
-// a point lies seen from a light. Blocks whose max is below the threshold are skipped (they hold
-// no such sample, so the answer equals the brute-force one).
+// a point lies seen from a light. Skipped blocks hold no such sample, so the answer equals the
+// brute-force one.
 float march_last_above(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float threshold) {
-    vec3 inv_rd = safe_inverse(rd);
-    float i = 0.0;
-    int level = hp_use_mip != 0 ? hp_mip_levels : 0;
+    LatticeWalk w = lattice_walk(ro, rd, t_enter, t_exit, step, threshold);
     float last = -1.0;
-    for (int it = 0; it < hp_max_steps; ++it) {
-        float t = t_enter + i * step;
-        if (t > t_exit) break;
-        vec3 g = ro + rd * t;
-        if (level >= 1) {
-            if (mip_max(level, g) < threshold) {
-                i = skip_to(i, block_exit(level, g, ro, inv_rd), t_enter, step);
-                level = min(level + 1, hp_mip_levels);
-                continue;
-            }
-            if (level > 1) { level -= 1; continue; }
-        }
-        if (density_at(g) >= threshold) last = t;
-        i += 1.0;
+    for (int it = 0; it < hp_max_steps && skip_ahead(w); ++it) {
+        float t = walk_t(w);
+        if (density_at(ro + rd * t) >= threshold) last = t;
+        w.i += 1.0;
     }
     return last;
 }

@@ -21,8 +21,8 @@ tensor components are six r32i N^3 textures (volume_common.glsl). The outer prod
 same for t and -t, so strands running either way through a voxel reinforce instead of
 cancelling and the result does not depend on the atomic order; a resolve pass takes the
 principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B tensor + 8 B tangent +
-2 B filtered per voxel, plus 4 B per occupied voxel for the list (~600 MiB at 256^3; pass
-tangents=False to skip the 28 B of tangent state when only density is needed).
+2 B filtered per voxel, plus 4 B per occupied voxel for the list (~600 MiB at 256^3);
+tangents=False skips the 28 B of tangent state when only density is needed.
 """
 from __future__ import annotations
 
