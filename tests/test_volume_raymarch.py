@@ -208,10 +208,11 @@ def test_cpu_grid_upload_and_gl33_program(gpu, groom):
         release_grid(cpu_grid)
 
 
-def test_visible_layer_gives_coverage_and_deeper_shadow(gpu, groom):
+def test_visible_layer_gives_coverage_and_shades_deeper(gpu, groom):
     """Thin strands cover a pixel only together: with strand layers per count the pixel's alpha
     is the seen strands' coverage (< 1 where the hair is sparse, rising with the layers), and
-    the shadow is taken deeper in the hair than the isosurface, so it is darker there."""
+    the tangent and ambient occlusion come from the median seen strand, deeper in the hair than
+    the isosurface, so the pixel is darker there."""
     view = front_view(groom)
     grid = voxelize(groom, 48, "segment", ctx=gpu)
     outs = {layers: render(gpu, groom, view, grid=grid, settings=VolumeSettings(strand_layers=layers))

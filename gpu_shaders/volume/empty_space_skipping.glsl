@@ -119,18 +119,17 @@ float march_to_threshold(vec3 ro, vec3 rd, float t_enter, float t_exit, float st
     return -1.0;
 }
 
-// Last t in [t_enter, t_exit] where the density reaches threshold, or -1: how deep in the hair
-// a point lies seen from a light. Skipped blocks hold no such sample, so the answer equals the
+// Sum of density x step (in voxels) from t_enter to t_exit. The walk skips blocks whose max is
+// 0 (threshold 0 in skip_ahead terms: below 1e-30), which add exactly 0: the sum equals the
 // brute-force one.
-float march_last_above(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float threshold) {
-    LatticeWalk w = lattice_walk(ro, rd, t_enter, t_exit, step, threshold);
-    float last = -1.0;
+float march_optical_depth(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float step_voxels) {
+    LatticeWalk w = lattice_walk(ro, rd, t_enter, t_exit, step, 1e-30);
+    float sum = 0.0;
     for (int it = 0; it < hp_max_steps && skip_ahead(w); ++it) {
-        float t = walk_t(w);
-        if (density_at(ro + rd * t) >= threshold) last = t;
+        sum += density_at(ro + rd * walk_t(w)) * step_voxels;
         w.i += 1.0;
     }
-    return last;
+    return sum;
 }
 
 #endif

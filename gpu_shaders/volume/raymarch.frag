@@ -1,16 +1,15 @@
 // Direct volume rendering of the strand density (vkhr's minified LoD, Jansson 2019): march the
 // view ray with constant steps to the density isosurface, shade it with the strands' own TressFX
 // Kajiya-Kay (dual shifted highlights; the voxelized tangent, shifted along the isosurface
-// normal), self-shadow by marching density toward each light -- the raster path's approximated
-// deep shadow (ADSM) of the depth behind the first strand, found in the density instead of a
-// shadow map -- and local ambient occlusion from the density around the point.
+// normal, its highlights prefiltered by the spread of strand directions), self-shadow by
+// marching density toward each light (the strands crossed, each with the raster path's shadow
+// opacity), and local ambient occlusion from the density around the point.
 // Output: premultiplied RGBA (alpha: the coverage of the seen strands; the fragment is discarded
 // where the ray never reaches the isosurface),
 // camera depth (distance along the view axis) in location 1, and gl_FragDepth.
 #include "common/math.glsl"
 #include "common/camera.glsl"
 #include "raster/kajiya_kay.glsl"
-#include "shadow/adsm.glsl"
 #include "volume/volume_common.glsl"
 #include "volume/ambient_occlusion.glsl"
 #include "volume/empty_space_skipping.glsl"
@@ -30,9 +29,7 @@ uniform float hp_kk_diffuse;
 uniform vec3 hp_kk_primary;    // shift, exponent, strength (as the raster path)
 uniform vec3 hp_kk_secondary;  // shift, exponent, strength
 uniform int hp_shadows;
-uniform float hp_inv_strand_spacing;   // ADSM, as the raster path: strands per unit depth
-uniform float hp_shadow_opacity;        // one strand's opacity for the light
-uniform float hp_shadow_epsilon;        // depth past the first strand that counts as behind it
+uniform float hp_shadow_opacity;        // one strand's opacity for the light (as the raster path)
 uniform float hp_shadow_step_voxels;
 uniform int hp_ao;
 uniform float hp_ao_radius;
@@ -44,11 +41,14 @@ uniform vec4 hp_light_direction[HP_VOLUME_MAX_LIGHTS];  // xyz light -> scene, w
 uniform vec4 hp_light_radiance[HP_VOLUME_MAX_LIGHTS];   // rgb, w cos(inner half angle)
 
 // Principal tangent axis near grid point g: 3^3 voxels, each aligned to the first non-zero one
-// (the stored sign is arbitrary), weighted by anisotropy and closeness.
-vec3 volume_tangent(vec3 g, vec3 fallback) {
+// (the stored sign is arbitrary), weighted by anisotropy and closeness. w: how coherent the
+// strand directions are there, in [0, 1] -- the length of the weighted mean axis times the
+// mean anisotropy mapped from [1/3, 1] (isotropic .. one direction) -- for prefiltering.
+vec4 volume_tangent(vec3 g, vec3 fallback) {
     ivec3 c = clamp(ivec3(floor(g)), ivec3(0), ivec3(hp_grid_n - 1));
     vec3 ref = vec3(0.0);
     vec3 sum = vec3(0.0);
+    float weights = 0.0, anisotropy = 0.0;
     for (int z = -1; z <= 1; ++z)
     for (int y = -1; y <= 1; ++y)
     for (int x = -1; x <= 1; ++x) {
@@ -58,10 +58,26 @@ vec3 volume_tangent(vec3 g, vec3 fallback) {
         if (!(t.w > 0.0)) continue;
         if (dot(ref, ref) == 0.0) ref = t.xyz;
         vec3 d = vec3(v) + 0.5 - g;
-        float w = t.w / (0.25 + dot(d, d));
-        sum += (dot(t.xyz, ref) < 0.0 ? -t.xyz : t.xyz) * w;
+        float w = 1.0 / (0.25 + dot(d, d));
+        sum += (dot(t.xyz, ref) < 0.0 ? -t.xyz : t.xyz) * (w * t.w);
+        weights += w * t.w;
+        anisotropy += w * t.w * t.w;
     }
-    return safe_normalize(sum, fallback);
+    if (!(weights > 0.0)) return vec4(fallback, 0.0);
+    float aligned = saturate(length(sum) / weights);
+    float consistent = saturate((1.5 * anisotropy / weights) - 0.5);
+    return vec4(safe_normalize(sum, fallback), aligned * consistent);
+}
+
+// A highlight lobe pow(cos, s) seen through a spread of tangents of coherence c (Toksvig,
+// "Mipmapping Normal Maps", 2005, applied to the voxel's strand directions): the exponent
+// narrows to c s / (c + s (1 - c)) and the strength scales by (s' + 1) / (s + 1), so a voxel of
+// mixed strands shows a wide, dim highlight instead of a sharp one no strand in it has.
+vec3 prefiltered_lobe(vec3 lobe, float coherence) {
+    float s = max(lobe.y, 0.0);
+    float c = clamp(coherence, 1e-3, 1.0);
+    float s_eff = c * s / (c + s * (1.0 - c));
+    return vec3(lobe.x, s_eff, lobe.z * (s_eff + 1.0) / (s + 1.0));
 }
 
 // Isosurface normal at grid point g: minus the density gradient (central differences), or
@@ -74,55 +90,51 @@ vec3 isosurface_normal(vec3 g, vec3 E) {
 }
 
 #define HP_VOLUME_LAYER_STEPS 64
-#define HP_VOLUME_LAYER_POINTS 3
 
 // The strands a pixel sees are not all on the isosurface: thin strands cover a pixel only
-// together, so the raster path blends many, lying deeper (and more in shadow) the thinner they
-// are. From the hit on, the view ray accumulates optical depth (density x strand layers per
-// count) front to back; `alpha` is the pixel's coverage, 1 - transmittance, and `seen` the ray
-// parameters splitting what shows into HP_VOLUME_LAYER_POINTS equal parts (at their middles):
-// the shadow is averaged over them, since the mean of the visibilities is what the blended
-// strands show, not the visibility at their mean depth. hp_strand_layers = 0 keeps the opaque
-// isosurface (every point at the hit, alpha 1).
-float layer_optical_depth(vec3 ro, vec3 rd, float t) {
-    return max(density_at(ro + rd * t), 0.0) * hp_strand_layers * hp_step_voxels;
+// together (the raster path blends many). From the hit on, the view ray accumulates optical
+// depth (density x strand layers per count) front to back; `alpha` is the pixel's coverage,
+// 1 - transmittance, and the return value the ray parameter where half of it is reached: the
+// median seen strand, whose tangent and ambient occlusion shade the pixel. The light's shadow
+// stays at the isosurface, where the raster path's nearest strands are. hp_strand_layers = 0
+// keeps the opaque isosurface (alpha 1, everything at the hit).
+float layer_transmittance(vec3 ro, vec3 rd, float t) {
+    return exp(-max(density_at(ro + rd * t), 0.0) * hp_strand_layers * hp_step_voxels);
 }
 
-void visible_layer(vec3 ro, vec3 rd, float t_hit, float t_exit, float step,
-                   out float alpha, out float seen[HP_VOLUME_LAYER_POINTS]) {
-    for (int k = 0; k < HP_VOLUME_LAYER_POINTS; ++k) seen[k] = t_hit;
+float visible_layer(vec3 ro, vec3 rd, float t_hit, float t_exit, float step, out float alpha) {
     alpha = 1.0;
-    if (!(hp_strand_layers > 0.0)) return;
-    float transmittance = 1.0;
+    if (!(hp_strand_layers > 0.0)) return t_hit;
+    float seen = 1.0;
     for (int i = 0; i < HP_VOLUME_LAYER_STEPS; ++i) {
         float t = t_hit + float(i) * step;
-        if (t > t_exit || transmittance < 0.02) break;
-        transmittance *= exp(-layer_optical_depth(ro, rd, t));
+        if (t > t_exit || seen < 0.02) break;
+        seen *= layer_transmittance(ro, rd, t);
     }
-    alpha = saturate(1.0 - transmittance);
-    transmittance = 1.0;
-    int next = 0;
-    for (int i = 0; i < HP_VOLUME_LAYER_STEPS && next < HP_VOLUME_LAYER_POINTS; ++i) {
+    alpha = saturate(1.0 - seen);
+    seen = 1.0;
+    for (int i = 0; i < HP_VOLUME_LAYER_STEPS; ++i) {
         float t = t_hit + float(i) * step;
-        if (t > t_exit || transmittance < 0.02) break;
-        transmittance *= exp(-layer_optical_depth(ro, rd, t));
-        while (next < HP_VOLUME_LAYER_POINTS
-               && 1.0 - transmittance >= alpha * (float(next) + 0.5) / float(HP_VOLUME_LAYER_POINTS)) {
-            seen[next] = t;
-            next += 1;
-        }
+        if (t > t_exit) break;
+        seen *= layer_transmittance(ro, rd, t);
+        if (1.0 - seen >= 0.5 * alpha) return t;
     }
+    return t_hit;
 }
 
-// ADSM visibility of grid point g toward a light (direction L, distance light_distance).
+// Shadow visibility of grid point g toward a light (direction L, distance light_distance): the
+// strands in the way, counted from the density (optical depth x strand layers per count, the
+// expected number crossed), each letting 1 - shadow_opacity through -- the raster path's deep
+// shadow model with the hair's real strand count instead of an assumed spacing. Without strand
+// layers (opaque isosurface) every count is taken for one strand.
 float volume_light_visibility(vec3 g, vec3 L, float light_distance) {
     vec3 lrd = L * hp_grid_inv_voxel;
     vec2 lspan = grid_box_interval(g, safe_inverse(lrd));
     float lstep = hp_shadow_step_voxels / max(length(lrd), 1e-20);
     float l_exit = min(lspan.y, light_distance);
-    float depth = march_last_above(g, lrd, 0.0, l_exit, lstep, hp_threshold);
-    return approximate_deep_shadow(max(depth, 0.0), 0.0, hp_inv_strand_spacing,
-                                   hp_shadow_opacity, hp_shadow_epsilon);
+    float counts = march_optical_depth(g, lrd, lstep, l_exit, lstep, hp_shadow_step_voxels);
+    float strands = counts * (hp_strand_layers > 0.0 ? hp_strand_layers : 1.0);
+    return exp(-hp_shadow_opacity * strands);
 }
 
 void main() {
@@ -141,20 +153,20 @@ void main() {
     if (t < 0.0) discard;
 
     float alpha;
-    float seen[HP_VOLUME_LAYER_POINTS];
-    visible_layer(ro, rd, t, t_exit, step, alpha, seen);
-    vec3 world = ro_world + rd_world * t;        // the isosurface: depth and normal
+    float t_seen = visible_layer(ro, rd, t, t_exit, step, alpha);
+    vec3 world = ro_world + rd_world * t;        // the isosurface: depth, normal, shadows
+    vec3 g_hit = ro + rd * t;
     vec3 E = view_vector(world);
-    vec3 N0 = isosurface_normal(ro + rd * t, E);
-    float t_seen = seen[HP_VOLUME_LAYER_POINTS / 2];   // the seen strands: tangent, AO, lights
-    vec3 world_seen = ro_world + rd_world * t_seen;
-    vec3 g = ro + rd * t_seen;
-    vec3 T = volume_tangent(g, any_perpendicular(E));
+    vec3 N0 = isosurface_normal(g_hit, E);
+    vec3 g = ro + rd * t_seen;                   // the median seen strand: tangent, AO
+    vec4 axis = volume_tangent(g, any_perpendicular(E));
+    vec3 T = axis.xyz;
     // The strand normal for the highlight shifts: the isosurface normal made perpendicular to T.
     vec3 N = safe_normalize(N0 - dot(N0, T) * T, safe_normalize(E - dot(E, T) * T, any_perpendicular(T)));
-    KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse,
-        hp_kk_primary.x, max(hp_kk_primary.y, 0.0), hp_kk_primary.z,
-        hp_kk_secondary.x, max(hp_kk_secondary.y, 0.0), hp_kk_secondary.z);
+    vec3 primary = prefiltered_lobe(hp_kk_primary, axis.w);
+    vec3 secondary = prefiltered_lobe(hp_kk_secondary, axis.w);
+    KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse, primary.x, primary.y, primary.z,
+                                        secondary.x, secondary.y, secondary.z);
     float n = float(hp_grid_n);
     float ao = hp_ao != 0 ? local_ambient_occlusion(hp_density, g, n, hp_ao_radius, hp_ao_strength) : 1.0;
 
@@ -162,7 +174,7 @@ void main() {
     for (int i = 0; i < HP_VOLUME_MAX_LIGHTS; ++i) {
         if (i >= hp_light_count) break;
         int kind = int(hp_light_position[i].w + 0.5);
-        vec3 to_light = kind == 0 ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world_seen;
+        vec3 to_light = kind == 0 ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
         float light_distance = kind == 0 ? 1e30 : length(to_light);
         vec3 L = safe_normalize(to_light, -hp_light_direction[i].xyz);
         float cone = 1.0;
@@ -172,13 +184,7 @@ void main() {
             float inner = max(hp_light_radiance[i].w, outer + 1e-4);
             cone = smoothstep(outer, inner, c);
         }
-        float visibility = 1.0;
-        if (hp_shadows != 0 && cone > 0.0) {
-            visibility = 0.0;
-            for (int q = 0; q < HP_VOLUME_LAYER_POINTS; ++q)
-                visibility += volume_light_visibility(ro + rd * seen[q], L, light_distance);
-            visibility /= float(HP_VOLUME_LAYER_POINTS);
-        }
+        float visibility = hp_shadows != 0 && cone > 0.0 ? volume_light_visibility(g_hit, L, light_distance) : 1.0;
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone * visibility;
         vec3 lit = tressfx_kajiya_kay(T, N, L, E, hp_hair_color, k);
         // AO on the diffuse term only, as on the strands (the highlights are left alone)

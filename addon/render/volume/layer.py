@@ -22,8 +22,7 @@ def volume_settings(settings) -> VolumeSettings:
                                    settings.primary_strength),
                           secondary=(settings.secondary_shift, settings.secondary_exponent,
                                      settings.secondary_strength),
-                          shadows=settings.shadows, strand_spacing=settings.strand_spacing,
-                          shadow_opacity=settings.shadow_opacity, shadow_epsilon=settings.shadow_epsilon,
+                          shadows=settings.shadows, shadow_opacity=settings.shadow_opacity,
                           background_depth=settings.background_depth,
                           timing=settings.timing)
 

@@ -43,9 +43,7 @@ class VolumeSettings:
     secondary: tuple = (0.10, 24.0, 0.40)  # highlight in the hair colour: shift, exponent, strength
     ambient: tuple = (0.06, 0.06, 0.07)
     shadows: bool = True
-    strand_spacing: float = 2e-3           # ADSM as the raster path: visibility =
-    shadow_opacity: float = 0.2            #   (1 - opacity)^(depth behind the first strand / spacing)
-    shadow_epsilon: float = 5e-4
+    shadow_opacity: float = 0.2            # one strand's opacity for the light (as Settings)
     shadow_step_voxels: float = 1.0
     ambient_occlusion: bool = True
     ao_radius_voxels: float = 1.5
@@ -57,7 +55,7 @@ class VolumeSettings:
 
     def __post_init__(self):
         for name in ("step_voxels", "density_threshold", "diffuse",
-                     "strand_spacing", "shadow_opacity", "shadow_epsilon", "shadow_step_voxels", "ao_radius_voxels", "ao_strength", "strand_layers",
+                     "shadow_opacity", "shadow_step_voxels", "ao_radius_voxels", "ao_strength", "strand_layers",
                      "background_depth"):
             value = float(getattr(self, name))
             if not math.isfinite(value):
@@ -181,9 +179,7 @@ class RaymarchPass:
             "hp_ambient": s.ambient, "hp_kk_diffuse": s.diffuse,
             "hp_kk_primary": s.primary, "hp_kk_secondary": s.secondary,
             "hp_shadows": 1 if s.shadows else 0,
-            "hp_inv_strand_spacing": 1.0 / s.strand_spacing if s.strand_spacing > 0.0 else 0.0,
             "hp_shadow_opacity": min(max(s.shadow_opacity, 0.0), 1.0),
-            "hp_shadow_epsilon": max(s.shadow_epsilon, 0.0),
             "hp_shadow_step_voxels": s.shadow_step_voxels,
             "hp_ao": 1 if s.ambient_occlusion else 0, "hp_ao_radius": s.ao_radius_voxels,
             "hp_ao_strength": s.ao_strength, "hp_strand_layers": max(s.strand_layers, 0.0),
