@@ -49,6 +49,24 @@ def view_at(strands, distance_radii):
                         near=radius * 0.05, far=radius * (distance_radii + 4))
 
 
+def srgb(linear):
+    a = np.clip(linear, 0.0, 1.0)
+    return np.where(a <= 0.0031308, 12.92 * a, 1.055 * a ** (1 / 2.4) - 0.055)
+
+
+def blurred_srgb_error(raster, volume, block=4):
+    """Mean |difference| of the sRGB-encoded colours in block x block means, over the blocks
+    with hair in either image: the tone an eye compares when the LoD switches, without the
+    strand-level detail no volume can show."""
+    h, w = raster.shape[0] // block * block, raster.shape[1] // block * block
+
+    def blocks(a):
+        return a[:h, :w].reshape(h // block, block, w // block, block, -1).mean(axis=(1, 3))
+    hair = blocks(((raster[..., 3] > 0.01) | (volume[..., 3] > 0.01))[..., None].astype(np.float32))[..., 0] > 0
+    diff = np.abs(blocks(srgb(raster[..., :3])) - blocks(srgb(volume[..., :3])))
+    return float(diff[hair].mean()) if hair.any() else 0.0
+
+
 def frame_ms(poses, view, lod, resolution, repeat=2):
     """Best of ``repeat`` frames, each on the next pose (one pose: a still groom)."""
     settings = Settings(lod=lod, volume_resolution=resolution)
@@ -78,12 +96,14 @@ def compare(label, strands, resolution, distances):
         err = float(np.abs(r.color - v.color).mean())
         hair = (r.color[..., 3] > 0.01) | (v.color[..., 3] > 0.01)
         hair_err = float(np.abs(r.color - v.color)[hair].mean()) if hair.any() else 0.0
+        tone_err = blurred_srgb_error(r.color, v.color)
         px = projected_size_px(strands, view)
         voxel = next(p for p in v.report["passes"] if p["name"] == "voxelize")
         print(f"  distance {d:5.1f} radii ({px:6.0f} px): raster {r_ms:8.0f} ms, volume {v_ms:8.0f} ms "
               f"(rebuild {voxel['gpu_ms']:.0f} ms = {voxel['gpu_ms'] / v_ms:4.0%} of the frame; "
               f"still groom {still_ms:.0f} ms), volume/raster {v_ms / r_ms:5.2f}x, "
-              f"image MAE {err:.4f} (on hair pixels {hair_err:.3f})\n{'':10s}{voxel['reason']}")
+              f"image MAE {err:.4f} (on hair pixels {hair_err:.3f}, sRGB 4x4 blocks {tone_err:.3f})"
+              f"\n{'':10s}{voxel['reason']}")
         if crossing is None and v_ms < r_ms:
             crossing = (d, px, err)
     if crossing:
