@@ -102,6 +102,13 @@ def test_mixed_frame_reports_each_object(groom):
     assert any(p["name"] == "lod_composite" and p["ran"] for p in passes)
     for image in (frame.color, frame.depth, frame.coverage, *frame.aovs.values()):
         assert np.isfinite(image).all()
+    again = graph.render([near, far], view, render_job.default_lights(view), settings)
+    voxelize_pass = next(p for p in again.report["passes"] if p["name"] == "voxelize")
+    assert voxelize_pass["ran"] is False and "did not change" in voxelize_pass["reason"]
+    assert np.array_equal(again.color, frame.color)        # the kept grid draws the same image
+    far.points = far.points + np.float32(1e-3)               # the hair moved: rebuilt
+    moved = graph.render([near, far], view, render_job.default_lights(view), settings)
+    assert next(p for p in moved.report["passes"] if p["name"] == "voxelize")["ran"] is True
     far.meta["lod"] = "raster"
     frame = graph.render([near, far], view, (), settings)
     assert {o["name"]: o["lod"] for o in frame.report["objects"]}["far"] == "raster"

@@ -94,7 +94,7 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
         every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
         voxel_reason = f"{method}-based voxelization of {every} into {res}³ on the GPU"
         if not grid.rebuilt:
-            voxel_reason = f"left as it was: the strands and the {res}³ grid did not change since the last frame"
+            voxel_reason = f"left out: the strands and the {res}³ grid did not change since the last frame"
     else:
         grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
         voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
@@ -115,7 +115,7 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     march_ms = _pass_ms(report["gpu_ms"], report.get("wall_ms"))
     skipping = "with min/max mip empty-space skipping" if report["empty_space_skipping"] else "brute force"
     records = [
-        {"name": "voxelize", "ran": True, "reason": voxel_reason, "gpu_ms": round(voxel_ms, 4)},
+        {"name": "voxelize", "ran": bool(grid.rebuilt), "reason": voxel_reason, "gpu_ms": round(voxel_ms, 4)},
         {"name": "volume_raymarch", "ran": True,
          "reason": f"isosurface march {skipping}, {report['faces']} faces of the grid box",
          "gpu_ms": round(march_ms, 4)},
