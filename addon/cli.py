@@ -84,6 +84,9 @@ def cmd_convert(args) -> int:
     return 0
 
 
+TRESSFX_UNITS_PER_METRE = 100.0
+
+
 def cmd_render(args) -> int:
     for name in ("width", "height"):
         if getattr(args, name) is not None and getattr(args, name) < 1:
@@ -103,7 +106,11 @@ def cmd_render(args) -> int:
     if args.png:
         from .blender.png_output import write_png
         png_writer = write_png
-    render_job.render_to_files(strands, view, render_job.default_lights(view), Settings(lod=args.lod), args.out,
+    # TressFX assets are in centimetres (the importer scales them by 0.01): strands without a
+    # thickness get the default diameter in those units, not 2e-4 cm.
+    units_per_metre = TRESSFX_UNITS_PER_METRE if kind in ("tfx", "tfxproj") else 1.0
+    settings = Settings(lod=args.lod, default_thickness=Settings().default_thickness * units_per_metre)
+    render_job.render_to_files(strands, view, render_job.default_lights(view), settings, args.out,
                                args.report, png_writer, args.png, args.lod)
     return 0
 

@@ -64,3 +64,15 @@ def test_render_errors(small_hair, tmp_path, args, message):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], res.stderr
     assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("lod", ["raster", "volume"])
+def test_render_tressfx_asset_in_centimetres_shows_the_hair(tressfx_dir, tmp_path, lod):
+    """TressFX files carry no thickness and are in centimetres: the default diameter must be
+    taken in those units, or the strands come out 100 times too thin to see."""
+    exr = tmp_path / "t.exr"
+    res = run_cli("render", os.path.join(tressfx_dir, "ratboy", "Ratboy_mohawk.tfx"), "--out", exr,
+                  "--width", 96, "--height", 64, "--lod", lod)
+    assert res.returncode == 0, res.stderr
+    alpha = read_exr(str(exr))["A"]
+    assert (alpha > 0.3).sum() > 50, f"{lod}: the mohawk is barely visible"
