@@ -82,7 +82,7 @@ class AmbientOcclusionPass(RenderPass):
             grid = upload_grid(self.gpu, grid, mip=False)
             self._cpu_grid = grid
             source = "cpu"
-        scale = layers_per_count(plan.strands, grid.voxel_size, s.default_thickness)
+        scale = layers_per_count(plan.strands, grid.voxel_size, s.default_thickness, AO_METHOD)
         inv = tuple(float(np.float32(1.0) / np.float32(v)) for v in grid.voxel_size)
         frame.ambient_occlusion = AmbientOcclusionGrid(
             texture=grid.filtered_texture, resolution=n, origin=tuple(map(float, grid.origin)),
