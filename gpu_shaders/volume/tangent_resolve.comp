@@ -1,6 +1,6 @@
 // Principal tangent axis per occupied voxel from its accumulated structure tensor sum(t t^T)
 // (vkhr voxelizes tangents for Kajiya-Kay in the volume). Walks the occupied-voxel list; empty
-// voxels keep the zero the clear pass left. Output: xyz unit axis (largest |component| made
+// voxels keep the zero the clear pass left. It is the tensor's last reader, so it zeroes it. Output: xyz unit axis (largest |component| made
 // positive), w = lambda_max / trace (its Rayleigh quotient).
 #define HP_VOLUME_ACCUMULATE 1
 #define HP_VOLUME_TANGENTS 1
@@ -44,6 +44,7 @@ void main() {
     float xy = float(accumulator_load(v, 3));
     float xz = float(accumulator_load(v, 4));
     float yz = float(accumulator_load(v, 5));
+    tensor_clear(v);
     float trace = float(count) * HP_TENSOR_SCALE;
     float zz = trace - xx - yy;
     mat3 m = mat3(xx, xy, xz, xy, yy, yz, xz, yz, zz) * (1.0 / trace);

@@ -77,8 +77,9 @@ int accumulator_load(ivec3 v, int component) {
     return imageLoad(hp_accumulator0, v).x;
 }
 
-void accumulator_clear(ivec3 v) {
-    imageStore(hp_accumulator0, v, ivec4(0));
+// The tensor components of voxel v (1..5) back to zero: the tangent resolve does this once it
+// has read them, so the next frame's clear only has the count left to zero.
+void tensor_clear(ivec3 v) {
 #ifdef HP_VOLUME_TANGENTS
     imageStore(hp_accumulator1, v, ivec4(0));
     imageStore(hp_accumulator2, v, ivec4(0));
