@@ -68,3 +68,17 @@ def test_cpu_filter_and_errors():
     assert np.isclose(filter_cpu(d, "mean")[4:7, 4:7, 4:7], 1.0).all()
     with pytest.raises(VolumeError):
         voxelize_cpu(scalp_groom(4, 4), 16)
+
+
+def test_cpu_strand_stride_matches_the_gpu(gpu):
+    s = scalp_groom(300, 8, seed=7)
+    for method in ("vertex", "segment"):
+        c = voxelize_cpu(s, 32, method, strand_stride=3)
+        alone = voxelize_cpu(s.select(np.arange(0, s.strand_count, 3)), 32, method, bounds=c.bounds)
+        assert c.strand_stride == 3
+        assert np.array_equal(c.density, 3 * alone.density)
+        assert np.allclose(c.filtered, 3 * alone.filtered)
+    g = voxelize(s, 32, "vertex", ctx=gpu, strand_stride=3)
+    assert np.array_equal(voxelize_cpu(s, 32, "vertex", strand_stride=3).density, g.density)
+    with pytest.raises(VolumeError, match="strand_stride"):
+        voxelize_cpu(s, 32, strand_stride=0)

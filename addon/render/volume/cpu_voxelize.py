@@ -17,8 +17,8 @@ import moderngl
 import numpy as np
 
 from ...strands import StrandSet
-from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VoxelGrid, check_method,
-                   check_resolution, fit_grid, grid_from_bounds, resolve_filter, to_grid,
+from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VoxelGrid, check_method, check_resolution,
+                   check_strand_stride, fit_grid, grid_from_bounds, resolve_filter, to_grid,
                    xyz_to_texture)
 from .mip import mip_cpu, mip_layout
 
@@ -78,16 +78,21 @@ def filter_cpu(density: np.ndarray, mode: str) -> np.ndarray:
 
 def voxelize_cpu(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: str = "vertex",
                  filter: Optional[str] = None, bounds=None, padding: float = DEFAULT_PADDING,
-                 tangents: bool = True) -> VoxelGrid:
-    """The GL 3.3 fallback: same grid placement and outputs as Voxelizer.run, no textures
-    (call :func:`upload_grid` to raymarch it)."""
+                 tangents: bool = True, strand_stride: int = 1) -> VoxelGrid:
+    """The GL 3.3 fallback: same grid placement and outputs as Voxelizer.run (strand_stride
+    included: strands 0, k, 2k, ... each counted k times), no textures (call
+    :func:`upload_grid` to raymarch it)."""
     n = check_resolution(resolution)
     method = check_method(method)
     filter_mode = resolve_filter(filter, method)
+    strand_stride = check_strand_stride(strand_stride)
     if bounds is not None:
         origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
     else:
         origin, voxel = fit_grid(*strands.bbox(), n, padding)
+    point_count = strands.point_count
+    if strand_stride > 1:
+        strands = strands.select(np.arange(0, strands.strand_count, strand_stride))
     g = to_grid(strands.points, origin, voxel)
     cells = n ** 3
     if method == "vertex":
@@ -102,7 +107,7 @@ def voxelize_cpu(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, metho
         length = np.linalg.norm(d, axis=1, keepdims=True)
         fallback = strands.tangents_or_computed()[seg[:, 0]].astype(np.float64) if len(seg) else d
         t = np.where(length > 1e-30, d / np.maximum(length, 1e-30), fallback)[ids]
-    density = np.bincount(flat, minlength=cells).astype(np.uint32).reshape(n, n, n)
+    density = (np.bincount(flat, minlength=cells) * strand_stride).astype(np.uint32).reshape(n, n, n)
     tangent = np.zeros((n, n, n, 3), np.float32)
     if tangents and len(flat):
         norm = np.linalg.norm(t, axis=1, keepdims=True)
@@ -117,8 +122,8 @@ def voxelize_cpu(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, metho
         axis, _ = _principal_axes(tensor)
         tangent.reshape(-1, 3)[occupied] = axis
     grid = VoxelGrid(resolution=n, origin=origin, voxel_size=voxel, method=method,
-                     filter=filter_mode, point_count=strands.point_count,
-                     segment_count=strands.segment_count)
+                     filter=filter_mode, point_count=point_count,
+                     segment_count=strands.segment_count, strand_stride=int(strand_stride))
     grid._density = density
     grid._tangent = tangent
     grid._filtered = filter_cpu(density, filter_mode)

@@ -43,6 +43,13 @@ def check_resolution(resolution) -> int:
     return n
 
 
+def check_strand_stride(stride) -> int:
+    """Every stride-th strand is voxelized, counted stride times: an integer >= 1."""
+    if isinstance(stride, bool) or not isinstance(stride, (int, np.integer)) or stride < 1:
+        raise VolumeError(f"strand_stride must be an integer >= 1, got {stride!r}")
+    return int(stride)
+
+
 def check_method(method: str) -> str:
     if method not in METHODS:
         raise VolumeError(f"voxelization method {method!r}: use one of {', '.join(METHODS)}")

@@ -88,16 +88,17 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     res, method = grid_resolution(settings, projected_px), settings.volume_method
     vs = volume_settings(settings)
     on_gpu = tier.linked_lists
+    stride = strand_stride(settings, strands, res)
+    every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
     if on_gpu:
-        stride = strand_stride(settings, strands, res)
         grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping, strand_stride=stride)
-        every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
         voxel_reason = f"{method}-based voxelization of {every} into {res}³ on the GPU"
         if not grid.rebuilt:
             voxel_reason = f"left out: the strands and the {res}³ grid did not change since the last frame"
     else:
-        grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex"), mip=False)
-        voxel_reason = f"tier {tier.name}: vertex-based voxelization into {res}³ with numpy, uploaded"
+        grid = upload_grid(gpu, voxelize_cpu(strands, res, "vertex", strand_stride=stride), mip=False)
+        voxel_reason = (f"tier {tier.name}: vertex-based voxelization of {every} into {res}³ with "
+                        f"numpy, uploaded")
     voxel_ms = _pass_ms(grid.timings_ms, grid.wall_ms)
     vs = vs.replace(strand_layers=layers_per_count(strands, grid.voxel_size, settings.default_thickness,
                                                    grid.method))

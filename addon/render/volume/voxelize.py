@@ -36,6 +36,7 @@ import numpy as np
 from ...strands import StrandSet, segment_starts
 from . import shaders
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, check_method,
+                   check_strand_stride,
                    check_resolution, fit_grid, grid_from_bounds, resolve_filter)
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
 
@@ -231,9 +232,7 @@ class Voxelizer:
         """
         n = check_resolution(resolution)
         method = check_method(method)
-        if isinstance(strand_stride, bool) or not isinstance(strand_stride, (int, np.integer)) or strand_stride < 1:
-            raise VolumeError(f"strand_stride must be an integer >= 1, got {strand_stride!r}")
-        strand_stride = int(strand_stride)
+        strand_stride = check_strand_stride(strand_stride)
         filter_mode = resolve_filter(filter, method)
         if bounds is not None:
             origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
