@@ -44,14 +44,11 @@ uint linear_invocation(uint local_size) {
 // the tensor's xx, yy, xy, xz, yz.
 layout(r32i, binding = 0) uniform coherent iimage3D hp_accumulator0;
 #ifdef HP_VOLUME_TANGENTS
-#define HP_ACCUMULATOR_COMPONENTS 6
 layout(r32i, binding = 1) uniform coherent iimage3D hp_accumulator1;
 layout(r32i, binding = 2) uniform coherent iimage3D hp_accumulator2;
 layout(r32i, binding = 3) uniform coherent iimage3D hp_accumulator3;
 layout(r32i, binding = 4) uniform coherent iimage3D hp_accumulator4;
 layout(r32i, binding = 5) uniform coherent iimage3D hp_accumulator5;
-#else
-#define HP_ACCUMULATOR_COMPONENTS 1
 #endif
 
 // Called with literal components, so the image choice folds away at compile time.

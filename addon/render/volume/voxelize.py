@@ -110,8 +110,7 @@ class Voxelizer:
         ctx = self.gpu.ctx
         shape = (n, n, n)
         images = len(ACCUMULATOR_BINDINGS) if self.tangents else 1
-        self.accumulator_textures = tuple(ctx.texture3d((n, n, n), 1, dtype="i4")
-                                          for _ in range(images))
+        self.accumulator_textures = tuple(ctx.texture3d(shape, 1, dtype="i4") for _ in range(images))
         for tex in self.accumulator_textures:
             tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         if self.tangents:
@@ -215,7 +214,7 @@ class Voxelizer:
             prog.run_indirect(self.voxel_list)
 
     # -- the pass ------------------------------------------------------------------------
-    def run(self, strands: Optional[StrandSet] = None, resolution: int = DEFAULT_RESOLUTION,
+    def run(self, strands: StrandSet, resolution: int = DEFAULT_RESOLUTION,
             method: str = "segment", filter: Optional[str] = None, bounds=None,
             padding: float = DEFAULT_PADDING, buffers=None, mip: bool = True,
             strand_stride: int = 1) -> VoxelGrid:
@@ -234,18 +233,16 @@ class Voxelizer:
         method = check_method(method)
         strand_stride = check_strand_stride(strand_stride)
         filter_mode = resolve_filter(filter, method)
+        if strands is None:
+            raise VolumeError("voxelize needs the strands (their topology at least)")
         if bounds is not None:
             origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
-        elif strands is not None:
-            origin, voxel = fit_grid(*strands.bbox(), n, padding)
         else:
-            raise VolumeError("voxelize needs strands or explicit bounds")
+            origin, voxel = fit_grid(*strands.bbox(), n, padding)
         ctx = self.gpu.ctx
         timer = shaders.GpuTimer(ctx, self.timing, self.wall_clock)
         self._ensure_textures(n)
 
-        if strands is None:
-            raise VolumeError("voxelize needs the strands (their topology at least)")
         with timer.measure("upload"):
             segment_count = self._upload_topology(strands, strand_stride)
             if buffers is not None:
