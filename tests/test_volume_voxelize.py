@@ -226,14 +226,14 @@ def test_rebuild_clears_and_reuses_textures(gpu):
     b = scalp_groom(60, 8, seed=2)
     g1 = vx.run(a, 32, "segment")
     first = g1.density.copy()
-    tex = vx.accumulator_textures
+    tex = vx.accumulators
     g2 = vx.run(b, 32, "segment")
-    assert vx.accumulator_textures is tex                      # kept between frames
+    assert vx.accumulators is tex                      # kept between frames
     assert np.array_equal(g2.density, segment_dda_reference(b, 32, g2.origin, g2.voxel_size))
     g3 = vx.run(a, 32, "segment")
     assert np.array_equal(g3.density, first)              # no leftovers from the last frame
     vx.run(a, 48, "segment")
-    assert vx.accumulator_textures is not tex                  # new size, new textures
+    assert vx.accumulators is not tex                  # new size, new buffers
     vx.release()
 
 

@@ -2,7 +2,7 @@
 // copy -- at the voxels on its occupied-voxel list, so the next voxelize starts from an empty
 // grid without touching all N^3 voxels. The tensor components were zeroed by the tangent
 // resolve that read them; a walk of every voxel (new textures, or an overflowed list) clears
-// them too, since new textures hold whatever the driver left there.
+// them too, since new buffers and textures hold whatever the driver left there.
 #define HP_VOLUME_ACCUMULATE 1
 #include "volume/volume_common.glsl"
 
@@ -15,7 +15,7 @@ layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
 void main() {
     ivec3 v;
     if (!walk_voxel(linear_invocation(64u), v)) return;
-    imageStore(hp_accumulator0, v, ivec4(0));
+    hp_accumulators[accumulator_index(v, 0)] = 0;
     if (walk_every_voxel()) tensor_clear(v);
     imageStore(hp_filtered_image, v, vec4(0.0));
 #ifdef HP_VOLUME_TANGENTS

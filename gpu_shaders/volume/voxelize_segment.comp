@@ -16,13 +16,10 @@
 #include "volume/strand_tangent.glsl"
 
 layout(local_size_x = 64) in;
-uniform uint hp_segment_count;
 
 const float HP_NO_CROSSING = 3.0e38;
 
-void main() {
-    uint s = linear_invocation(64u);
-    if (s >= hp_segment_count) return;
+void voxelize_segment(uint s) {
     int first = segment_first_point(int(s));
     vec3 p0 = point_position(first).xyz;
     vec3 p1 = point_position(first + 1).xyz;
@@ -83,4 +80,10 @@ void main() {
         }
         if (outside) break;
     }
+}
+
+void main() {
+    uvec2 range = invocation_segments(64u);
+    for (uint s = range.x; s < range.y; ++s) voxelize_segment(s);
+    flush_run();
 }

@@ -9,7 +9,6 @@
 #include "volume/strand_tangent.glsl"
 
 layout(local_size_x = 64) in;
-uniform uint hp_segment_count;
 
 void bin_point(int i) {
     vec3 g = world_to_grid(point_position(i).xyz);
@@ -17,9 +16,11 @@ void bin_point(int i) {
 }
 
 void main() {
-    uint s = linear_invocation(64u);
-    if (s >= hp_segment_count) return;
-    int first = segment_first_point(int(s));
-    bin_point(first);
-    if (point_is_tip(first + 1)) bin_point(first + 1);
+    uvec2 range = invocation_segments(64u);
+    for (uint s = range.x; s < range.y; ++s) {
+        int first = segment_first_point(int(s));
+        bin_point(first);
+        if (point_is_tip(first + 1)) bin_point(first + 1);
+    }
+    flush_run();
 }

@@ -131,8 +131,9 @@ class VoxelGrid:
     cached: a frame that only raymarches never copies the volume back to the CPU.
 
     GPU handles (None for a CPU-built grid until :meth:`upload`):
-      count_texture     r32i N^3: raw strand counts (imageAtomicAdd
-                        target; the tensor sums live in the Voxelizer's other accumulators)
+      accumulators      SSBO of int32, ``accumulator_stride`` per voxel (x fastest):
+                        component 0 the raw strand count (atomicAdd target), then the
+                        tensor sums while the Voxelizer has tangents
       tangent_texture   rgba16f N^3: xyz unit principal tangent axis (0 where empty),
                         w = anisotropy lambda_max / trace in [1/3, 1]
       filtered_texture  r16f N^3: the density after the 3^3 filter, sampled by the raymarch
@@ -144,7 +145,8 @@ class VoxelGrid:
     voxel_size: np.ndarray
     method: str
     filter: str
-    count_texture: object = None
+    accumulators: object = None
+    accumulator_stride: int = 1
     tangent_texture: object = None
     filtered_texture: object = None
     mip_buffer: object = None
@@ -173,8 +175,9 @@ class VoxelGrid:
     def density(self) -> np.ndarray:
         """(N, N, N) uint32 raw counts, [x, y, z]."""
         if self._density is None:
-            counts = texture_to_xyz(self._read(self.count_texture), self.resolution, np.int32)
-            self._density = counts.astype(np.uint32)
+            raw = np.frombuffer(self._read(self.accumulators), np.int32)
+            counts = raw.reshape(-1, self.accumulator_stride)[:, 0]
+            self._density = texture_to_xyz(counts.tobytes(), self.resolution, np.int32).astype(np.uint32)
         return self._density
 
     @property
@@ -196,11 +199,12 @@ class VoxelGrid:
                                             np.float16).astype(np.float32)
         return self._filtered
 
-    def _read(self, texture) -> bytes:
-        """Read back with the owning context current (another GL user may have taken over)."""
+    def _read(self, resource) -> bytes:
+        """Read back a texture or buffer with the owning context current (another GL user may
+        have taken over)."""
         if self.gpu is not None:
             self.gpu.make_current()
-        return texture.read()
+        return resource.read()
 
     def invalidate(self):
         """Forget cached readbacks (the textures were rewritten)."""

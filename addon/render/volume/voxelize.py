@@ -17,7 +17,7 @@ Tangents are derived from the positions on the GPU unless the strands carry thei
 
 Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (fixed
 point, scale 1024; zz follows from the count because the trace is 1). The count and the five
-tensor components are six r32i N^3 textures (volume_common.glsl). The outer product is the
+tensor components sit side by side per voxel in one SSBO of ints (volume_common.glsl). The outer product is the
 same for t and -t, so strands running either way through a voxel reinforce instead of
 cancelling and the result does not depend on the atomic order; a resolve pass takes the
 principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B tensor + 8 B tangent +
@@ -41,7 +41,9 @@ from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, 
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
 
 FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
-ACCUMULATOR_BINDINGS, TANGENT_BINDING = (0, 1, 2, 3, 4, 5), 6   # count, xx, yy, xy, xz, yz
+TANGENT_BINDING = 6
+ACCUMULATOR_SSBO = 11                                   # volume/volume_common.glsl
+ACCUMULATOR_COMPONENTS = 6                              # count, xx, yy, xy, xz, yz
 POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = 0, 2, 3   # common/strand_layout.glsl
 VOXEL_LIST_SSBO = 9                                     # volume/voxel_list.glsl
 POINT_ENDS_SSBO = 10                                    # volume/strand_tangent.glsl
@@ -49,6 +51,10 @@ LIST_HEADER_BYTES = 16                                  # uint groups[3], uint c
 LIST_COUNT_OFFSET = 12
 MAX_LIST_CAPACITY = 1 << 24                             # 64 MiB of voxel indices
 MAX_GROUPS_X = 65535
+# Consecutive segments per voxelize invocation: samples in the same voxel merge into one atomic
+# add (volume_common.glsl's runs). Measured on llvmpipe (ponytail, 128^3): 4 -> 8 -> 16 saves
+# less each time (4 and 8 within noise), and GPUs want enough invocations to fill their cores.
+SEGMENTS_PER_INVOCATION = 4
 
 
 def _groups_1d(count: int, local: int = 64) -> tuple:
@@ -84,7 +90,8 @@ class Voxelizer:
         # Wall-clock per pass (ctx.finish around each): default on for software GL only.
         self.wall_clock = shaders.is_software_renderer(self.gpu.ctx) if wall_clock is None else bool(wall_clock)
         self.resolution = 0
-        self.accumulator_textures: tuple = ()
+        self.accumulators = None          # SSBO of int32, components per voxel side by side
+        self.accumulator_stride = ACCUMULATOR_COMPONENTS if self.tangents else 1
         self.tangent_texture = None
         self.filtered_texture = None
         self.mip = MinMaxMip(self.gpu)
@@ -104,15 +111,12 @@ class Voxelizer:
 
     # -- resources -----------------------------------------------------------------------
     def _ensure_textures(self, n: int):
-        if self.resolution == n and self.accumulator_textures:
+        if self.resolution == n and self.accumulators is not None:
             return
         self._release_textures()
         ctx = self.gpu.ctx
         shape = (n, n, n)
-        images = len(ACCUMULATOR_BINDINGS) if self.tangents else 1
-        self.accumulator_textures = tuple(ctx.texture3d(shape, 1, dtype="i4") for _ in range(images))
-        for tex in self.accumulator_textures:
-            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.accumulators = ctx.buffer(reserve=4 * self.accumulator_stride * n ** 3)
         if self.tangents:
             self.tangent_texture = ctx.texture3d(shape, 4, dtype="f2")
             self.tangent_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
@@ -124,7 +128,7 @@ class Voxelizer:
         cap = self.requested_list_capacity
         self.list_capacity = int(min(n ** 3, MAX_LIST_CAPACITY if cap is None else max(int(cap), 1)))
         self.voxel_list = ctx.buffer(reserve=LIST_HEADER_BYTES + 4 * self.list_capacity)
-        # New textures hold garbage: a "full" list makes the first clear walk every voxel.
+        # New buffers hold garbage: a "full" list makes the first clear walk every voxel.
         self.voxel_list.write(struct.pack("4I", *_groups_1d(n ** 3), 0xFFFFFFFF))
         self._filtered_outside_list = False
         self._inputs_changed = True
@@ -197,8 +201,7 @@ class Voxelizer:
         return explicit
 
     def _bind_grid(self):
-        for binding, tex in zip(ACCUMULATOR_BINDINGS, self.accumulator_textures):
-            tex.bind_to_image(binding, read=True, write=True)
+        self.accumulators.bind_to_storage_buffer(ACCUMULATOR_SSBO)
         if self.tangent_texture is not None:
             self.tangent_texture.bind_to_image(TANGENT_BINDING, read=False, write=True)
         self.filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=False, write=True)
@@ -277,11 +280,12 @@ class Voxelizer:
 
         prog = shaders.compute(self.gpu, f"volume/voxelize_{method}.comp", voxelize_defines)
         shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count,
+                                    "hp_segments_per_invocation": SEGMENTS_PER_INVOCATION,
                                     "hp_list_capacity": self.list_capacity,
                                     "hp_sample_weight": strand_stride})
         if segment_count:
             with timer.measure(f"voxelize_{method}"):
-                prog.run(*_groups_1d(segment_count))
+                prog.run(*_groups_1d(-(-segment_count // SEGMENTS_PER_INVOCATION)))
         ctx.memory_barrier()
         self._walk(shaders.compute(self.gpu, "volume/voxel_list_dispatch.comp", defines), grid_uniforms)
         ctx.memory_barrier()
@@ -311,7 +315,7 @@ class Voxelizer:
         self._last_build = build
         self._last_grid = VoxelGrid(
             resolution=n, origin=origin, voxel_size=voxel, method=method, filter=filter_mode,
-            count_texture=self.accumulator_textures[0],
+            accumulators=self.accumulators, accumulator_stride=self.accumulator_stride,
             tangent_texture=self.tangent_texture, filtered_texture=self.filtered_texture,
             mip_buffer=self.mip.buffer if mip else None,
             mip_levels=list(self.mip.levels) if mip else [],
@@ -325,12 +329,11 @@ class Voxelizer:
         return struct.unpack("I", self.voxel_list.read(4, offset=LIST_COUNT_OFFSET))[0]
 
     def _release_textures(self):
-        for tex in (*self.accumulator_textures, self.tangent_texture, self.filtered_texture,
+        for tex in (self.accumulators, self.tangent_texture, self.filtered_texture,
                     self.voxel_list):
             if tex is not None:
                 tex.release()
-        self.voxel_list = None
-        self.accumulator_textures = ()
+        self.voxel_list = self.accumulators = None
         self.tangent_texture = self.filtered_texture = None
         self.resolution = 0
         self._last_grid = self._last_build = None
