@@ -231,3 +231,44 @@ def test_visible_layer_gives_coverage_and_shades_deeper(gpu, groom):
     lum = {k: (out["color"][hit][:, :3].sum(-1) / np.maximum(alpha[k][hit], 1e-6)).mean()
            for k, out in outs.items()}
     assert lum[0.02] < lum[0.0]
+
+
+def test_screen_rect_read_equals_whole_target(gpu, groom):
+    """A far object clears and reads back only the rect its grid box projects to: the frame
+    must be the same as clearing and reading the whole target, with the hair inside the rect."""
+    from hair_preview.addon.render.volume.raymarch import VolumeTarget, raymarch_pass, screen_rect
+    lo, hi = groom.bbox()
+    center = (lo.astype(np.float64) + hi) / 2
+    extent = float(np.max(hi - lo))
+    view = View.look_at(center + np.array([0.0, -8.0 * extent, 0.0]),        # hair in the top half
+                        center - np.array([0.0, 0.0, 1.5 * extent]), width=W, height=H, fov_y_deg=40)
+    grid = voxelize(groom, 32, "segment", ctx=gpu)
+    rect = screen_rect(view.view_matrix, view.projection, *grid.bounds, W, H)
+    assert rect is not None and 0 < rect[2] * rect[3] < W * H / 4
+    frames = []
+    target = VolumeTarget(gpu, W, H)
+    try:
+        for r in (None, rect):
+            target.fbo.clear(0.7, 0.7, 0.7, 0.7, depth=0.5)      # what an earlier frame left
+            target.clear(rect=r)
+            raymarch_pass(gpu).run(grid, view.view_matrix, view.projection, W, H, SUN,
+                                   framebuffer=target.fbo)
+            frames.append(target.read(rect=r))
+    finally:
+        target.release()
+    (full_color, full_depth), (color, depth) = frames
+    assert full_color[..., 3].sum() > 0
+    assert np.array_equal(full_color, color) and np.array_equal(full_depth, depth)
+    x, y, w, h = rect
+    inside = np.zeros((H, W), bool)
+    inside[H - y - h:H - y, x:x + w] = True
+    assert (full_color[..., 3][~inside] == 0).all()
+    assert y > H // 2
+
+
+def test_screen_rect_is_whole_target_with_a_corner_behind_the_eye(groom):
+    from hair_preview.addon.render.volume.raymarch import screen_rect
+    lo, hi = groom.bbox()
+    center = (lo.astype(np.float64) + hi) / 2
+    view = View.look_at(center, center + np.array([0.0, 1.0, 0.0]), width=W, height=H)
+    assert screen_rect(view.view_matrix, view.projection, lo, hi, W, H) is None

@@ -10,7 +10,7 @@ import numpy as np
 from ...strands import StrandSet
 from .coverage import layers_per_count
 from .cpu_voxelize import release_grid, upload_grid, voxelize_cpu
-from .raymarch import RaymarchPass, VolumeSettings, VolumeTarget
+from .raymarch import RaymarchPass, VolumeSettings, screen_rect, volume_target
 from .voxelize import voxelize
 
 
@@ -102,15 +102,15 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     voxel_ms = _pass_ms(grid.timings_ms, grid.wall_ms)
     vs = vs.replace(strand_layers=layers_per_count(strands, grid.voxel_size, settings.default_thickness,
                                                    grid.method))
-    target = VolumeTarget(gpu, view.width, view.height)
+    target = volume_target(gpu, view.width, view.height)
+    rect = screen_rect(view.view_matrix, view.projection, *grid.bounds, view.width, view.height)
     try:
-        target.clear(vs.background_depth)
+        target.clear(vs.background_depth, rect)
         report = _raymarch_pass(gpu, tier).run(grid, view.view_matrix, view.projection, view.width,
                                                view.height, lights, hair_colour(strands, settings),
                                                target.fbo, vs)
-        color, depth = target.read(vs.background_depth)
+        color, depth = target.read(vs.background_depth, rect)
     finally:
-        target.release()
         if not on_gpu:
             release_grid(grid)
     march_ms = _pass_ms(report["gpu_ms"], report.get("wall_ms"))
@@ -121,4 +121,4 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
          "reason": f"isosurface march {skipping}, {report['faces']} faces of the grid box",
          "gpu_ms": round(march_ms, 4)},
     ]
-    return np.ascontiguousarray(color), np.ascontiguousarray(depth), records
+    return color, depth, records

@@ -225,8 +225,29 @@ def _zero_tangent(gpu):
     return tex
 
 
+def screen_rect(view_matrix, projection, lo, hi, width: int, height: int) -> Optional[tuple]:
+    """The pixels the grid box can cover, (x, y, w, h) with y up from the bottom row as GL
+    counts it, one pixel of margin; None (the whole target) when a corner is at or behind the
+    eye plane, where a projected corner says nothing. The proxy draws nothing outside it, so a
+    far object clears and reads back its own few pixels, not the whole frame."""
+    mvp = np.asarray(projection, np.float64).reshape(4, 4) @ np.asarray(view_matrix, np.float64).reshape(4, 4)
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                        for z in (lo[2], hi[2])])
+    clip = corners @ mvp.T
+    if not (np.isfinite(clip).all() and (clip[:, 3] > 1e-9).all()):
+        return None
+    ndc = clip[:, :2] / clip[:, 3:4]
+    size = np.array([width, height], np.float64)
+    px_lo = np.clip(np.floor((ndc.min(axis=0) * 0.5 + 0.5) * size) - 1, 0, size)
+    px_hi = np.clip(np.ceil((ndc.max(axis=0) * 0.5 + 0.5) * size) + 1, 0, size)
+    x0, y0 = int(px_lo[0]), int(px_lo[1])
+    return x0, y0, max(int(px_hi[0]) - x0, 0), max(int(px_hi[1]) - y0, 0)
+
+
 class VolumeTarget:
-    """Offscreen target for the volume: rgba32f colour, r32f camera depth, depth buffer."""
+    """Offscreen target for the volume: rgba32f colour, r32f camera depth, depth buffer.
+    ``clear`` and ``read`` take the screen rect the grid can cover (None: all of it)."""
 
     def __init__(self, gpu, width: int, height: int):
         ctx = gpu.ctx
@@ -238,22 +259,46 @@ class VolumeTarget:
                                    depth_attachment=self.depth_buffer)
         self._depth_only = ctx.framebuffer(color_attachments=[self.depth])
 
-    def clear(self, background_depth: float = 1e10):
-        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        self._depth_only.clear(float(background_depth), 0.0, 0.0, 0.0)
+    def _rect(self, rect) -> tuple:
+        return (0, 0) + self.size if rect is None else tuple(int(v) for v in rect)
 
-    def read(self, background_depth: float = 1e10) -> tuple:
+    def clear(self, background_depth: float = 1e10, rect: Optional[tuple] = None):
+        viewport = self._rect(rect)
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=viewport)
+        self._depth_only.clear(float(background_depth), 0.0, 0.0, 0.0, viewport=viewport)
+
+    def read(self, background_depth: float = 1e10, rect: Optional[tuple] = None) -> tuple:
+        """(colour (H, W, 4), camera depth (H, W)), row 0 = top; outside ``rect`` colour 0 and
+        the background depth. NaN or infinity never leaves: colour 0, depth the background."""
         w, h = self.size
-        color = np.frombuffer(self.color.read(), np.float32).reshape(h, w, 4)[::-1]
-        depth = np.frombuffer(self.depth.read(), np.float32).reshape(h, w)[::-1]
-        color = np.nan_to_num(np.ascontiguousarray(color), nan=0.0, posinf=0.0, neginf=0.0)
-        depth = np.nan_to_num(np.ascontiguousarray(depth), nan=background_depth,
-                              posinf=background_depth, neginf=background_depth)
+        color = np.zeros((h, w, 4), np.float32)
+        depth = np.full((h, w), float(background_depth), np.float32)
+        x, y, rw, rh = self._rect(rect)
+        if rw > 0 and rh > 0:
+            rows, cols = slice(h - y - rh, h - y), slice(x, x + rw)
+            c = np.frombuffer(self.fbo.read(viewport=(x, y, rw, rh), components=4, attachment=0,
+                                            dtype="f4"), np.float32).reshape(rh, rw, 4)[::-1]
+            d = np.frombuffer(self.fbo.read(viewport=(x, y, rw, rh), components=1, attachment=1,
+                                            dtype="f4"), np.float32).reshape(rh, rw)[::-1]
+            color[rows, cols] = np.nan_to_num(c, nan=0.0, posinf=0.0, neginf=0.0)
+            depth[rows, cols] = np.nan_to_num(d, nan=background_depth, posinf=background_depth,
+                                              neginf=background_depth)
         return color, depth
 
     def release(self):
         for res in (self.fbo, self._depth_only, self.color, self.depth, self.depth_buffer):
             res.release()
+
+
+def volume_target(gpu, width: int, height: int) -> VolumeTarget:
+    """The context's VolumeTarget of this size, kept between frames (a new size replaces it)."""
+    target = gpu.cache.get("volume_target")
+    if target is None or target.size != (int(width), int(height)):
+        if target is not None:
+            target.release()
+        target = VolumeTarget(gpu, width, height)
+        gpu.cache["volume_target"] = target
+    return target
 
 
 def raymarch_pass(gpu) -> RaymarchPass:
@@ -288,12 +333,10 @@ def render_volume(ctx, strands: Optional[StrandSet], view_matrix, projection, wi
         hair_color = (0.30, 0.16, 0.07)
         if strands is not None and strands.color is not None and strands.point_count:
             hair_color = tuple(float(c) for c in strands.color.mean(axis=0))
-    target = VolumeTarget(gpu, width, height)
-    try:
-        target.clear(s.background_depth)
-        report.update(raymarch_pass(gpu).run(grid, view_matrix, projection, width, height, lights,
-                                             hair_color, target.fbo, s))
-        color, depth = target.read(s.background_depth)
-    finally:
-        target.release()
+    target = volume_target(gpu, width, height)
+    rect = screen_rect(view_matrix, projection, *grid.bounds, width, height)
+    target.clear(s.background_depth, rect)
+    report.update(raymarch_pass(gpu).run(grid, view_matrix, projection, width, height, lights,
+                                         hair_color, target.fbo, s))
+    color, depth = target.read(s.background_depth, rect)
     return {"color": color, "depth": depth, "report": report, "grid": grid}
