@@ -292,7 +292,8 @@ class FrameGraph:
         composite by depth. Every pass of either path is in the report, run or left out."""
         settings = settings or Settings()
         objects = _as_objects(strands)
-        choices = self._choose_lods(objects, view, settings)
+        bboxes = [obj.bbox() if obj.strand_count else None for obj in objects]
+        choices = self._choose_lods(objects, bboxes, view, settings)
         if all(c.lod == "raster" for c in choices):
             frame = self._render_raster(_as_strands(objects), view, lights, settings)
             why = (f"every object drew raster ({choices[0].reason})" if len(choices) == 1
@@ -302,19 +303,19 @@ class FrameGraph:
                 for name in ("voxelize", "volume_raymarch", "lod_composite")]
             frame.report["objects"] = [c.as_report() for c in choices]
             return frame
-        return self._render_mixed(objects, choices, view, lights, settings)
+        return self._render_mixed(objects, bboxes, choices, view, lights, settings)
 
-    def _choose_lods(self, objects: list, view: View, settings: Settings) -> list:
+    def _choose_lods(self, objects: list, bboxes: list, view: View, settings: Settings) -> list:
         choices = []
-        for i, obj in enumerate(objects):
+        for i, (obj, bbox) in enumerate(zip(objects, bboxes)):
             name = obj.name or f"hair {i}"
-            size = projected_size_px(obj, view) if obj.strand_count else 0.0
+            size = projected_size_px(obj, view, bbox) if obj.strand_count else 0.0
             choice = choose_lod(name, size, settings, self._lod_state.get(name), obj.meta.get("lod"))
             self._lod_state[name] = choice.lod if choice.lod != "blend" else self._lod_state.get(name)
             choices.append(choice)
         return choices
 
-    def _render_mixed(self, objects, choices, view, lights, settings) -> Frame:
+    def _render_mixed(self, objects, bboxes, choices, view, lights, settings) -> Frame:
         t0 = time.perf_counter()
         tier = self.gpu.effective_tier(settings.force_tier)
         raster = [o for o, c in zip(objects, choices) if c.lod == "raster"]
@@ -326,11 +327,11 @@ class FrameGraph:
             shadow = base.aovs["shadow"]
             records += [dict(r, object="raster objects") for r in base.report["passes"]]
             notes += base.report["notes"]
-        for obj, choice in zip(objects, choices):
+        for obj, bbox, choice in zip(objects, bboxes, choices):
             if choice.lod == "raster":
                 continue
             color, depth, recs = render_volume_layer(self.gpu, obj, view, lights, settings, tier,
-                                                      choice.projected_px)
+                                                      choice.projected_px, bbox)
             records += [dict(r, object=choice.name) for r in recs]
             if choice.lod == "blend":
                 near = self._render_raster(obj, view, lights, settings)

@@ -36,9 +36,10 @@ class LodChoice:
                 "raster_weight": round(self.raster_weight, 4), "reason": self.reason}
 
 
-def projected_size_px(strands: StrandSet, view: View) -> float:
-    """Diameter in pixels of the bounding sphere of the hair, seen from the view."""
-    lo, hi = strands.bbox()
+def projected_size_px(strands: StrandSet, view: View, bbox=None) -> float:
+    """Diameter in pixels of the bounding sphere of the hair (of ``bbox``, when the caller has
+    it), seen from the view."""
+    lo, hi = strands.bbox() if bbox is None else bbox
     center = (lo.astype(np.float64) + hi) / 2.0
     radius = float(np.linalg.norm(hi.astype(np.float64) - lo)) / 2.0
     cam = view.view_matrix @ np.append(center, 1.0)

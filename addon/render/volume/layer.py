@@ -79,8 +79,10 @@ def _pass_ms(gpu_ms: dict, wall_ms: dict | None) -> float:
     return float(times["total"] if "total" in times else sum(times.values()))
 
 
-def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, projected_px: float) -> tuple:
-    """(color (H,W,4) premultiplied, depth (H,W), pass records) for one object.
+def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, projected_px: float,
+                        bbox=None) -> tuple:
+    """(color (H,W,4) premultiplied, depth (H,W), pass records) for one object (``bbox``: its
+    bounding box, when the frame has it already).
 
     GL 4.3 voxelizes on the GPU; GL 3.3 builds the grid with numpy (vertex
     method) and uploads it, as DESIGN.md's capability tiers say.
@@ -91,7 +93,8 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     stride = strand_stride(settings, strands, res)
     every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
     if on_gpu:
-        grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping, strand_stride=stride)
+        grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping, strand_stride=stride,
+                        bbox=bbox)
         voxel_reason = f"{method}-based voxelization of {every} into {res}³ on the GPU"
         if not grid.rebuilt:
             voxel_reason = f"left out: the strands and the {res}³ grid did not change since the last frame"

@@ -220,7 +220,7 @@ class Voxelizer:
     def run(self, strands: StrandSet, resolution: int = DEFAULT_RESOLUTION,
             method: str = "segment", filter: Optional[str] = None, bounds=None,
             padding: float = DEFAULT_PADDING, buffers=None, mip: bool = True,
-            strand_stride: int = 1) -> VoxelGrid:
+            strand_stride: int = 1, bbox=None) -> VoxelGrid:
         """Voxelize ``strands`` (positions from the raster path's StrandBuffers in ``buffers``,
         SSBO tier, when given).
 
@@ -230,7 +230,8 @@ class Voxelizer:
 
         resolution: N in 32..512; method 'vertex' | 'segment'; filter 'none' | 'mean' | 'max'
         (None: 'max' for vertex, 'none' for segment); bounds (lo, hi) fixes the grid box
-        (points outside are clipped), else the hair's bbox plus ``padding`` x its largest side.
+        (points outside are clipped), else the hair's bbox plus ``padding`` x its largest side
+        (``bbox``: that bbox when the caller already has it, saving a pass over the points).
         """
         n = check_resolution(resolution)
         method = check_method(method)
@@ -241,7 +242,7 @@ class Voxelizer:
         if bounds is not None:
             origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
         else:
-            origin, voxel = fit_grid(*strands.bbox(), n, padding)
+            origin, voxel = fit_grid(*(strands.bbox() if bbox is None else bbox), n, padding)
         ctx = self.gpu.ctx
         timer = shaders.GpuTimer(ctx, self.timing, self.wall_clock)
         self._ensure_textures(n)
@@ -350,7 +351,7 @@ class Voxelizer:
 
 def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: str = "segment",
              filter: Optional[str] = None, ctx=None, bounds=None, padding: float = DEFAULT_PADDING,
-             tangents: bool = True, mip: bool = True, strand_stride: int = 1) -> VoxelGrid:
+             tangents: bool = True, mip: bool = True, strand_stride: int = 1, bbox=None) -> VoxelGrid:
     """One-shot GPU voxelization (a Voxelizer cached on the context, reused across calls)."""
     gpu = shaders.as_gpu_context(ctx)
     key = ("volume_voxelizer", bool(tangents))
@@ -360,4 +361,4 @@ def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: s
         gpu.cache[key] = vox
     gpu.make_current()
     return vox.run(strands, resolution, method, filter, bounds, padding, mip=mip,
-                   strand_stride=strand_stride)
+                   strand_stride=strand_stride, bbox=bbox)
