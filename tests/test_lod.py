@@ -10,6 +10,7 @@ from hair_preview.addon.render.frame_graph import FrameGraph
 from hair_preview.addon.render.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import choose_lod, composite_layers, dither_mask, projected_size_px
 from hair_preview.addon import render_job
+from hair_preview.addon.metrics import block_tone_error
 from hair_preview.exporters import hair_format
 from helpers import run_cli
 
@@ -83,6 +84,39 @@ def test_volume_matches_raster_far_away_within_the_stated_bound(groom):
     error = np.abs(raster.color - volume.color).mean()
     assert error < 0.01, error
     assert raster.color[..., 3].sum() > 0 and volume.color[..., 3].sum() > 0
+
+
+@pytest.mark.parametrize("distance", [3.0, 6.0])
+def test_volume_tone_matches_the_strands_with_shadows(groom, distance):
+    """Far away (~90 and ~45 px) the LoD switch must not change the hair's tone: the sRGB
+    means of 4x4 blocks differ by under 0.085 on average (measured 0.072 and 0.071; the
+    volume's old optical-depth shadows gave 0.091 and 0.105), with the default sun and
+    deep shadows on."""
+    w, h = 320, 180
+    view = View.look_at((0.0, -distance, -0.05), (0.0, 0.0, -0.05), fov_y_deg=30, width=w, height=h)
+    lights = render_job.default_lights(view)
+    raster = render_frame(groom, view, lights, Settings(lod="raster"))
+    volume = render_frame(groom, view, lights, Settings(lod="volume"))
+    assert Settings().shadows
+    error = block_tone_error(raster.color, volume.color)
+    assert 0.0 < error < 0.085, error
+
+
+def test_volume_shadows_follow_the_strand_spacing(groom):
+    """The volume's shadows are the raster path's deep shadow model: fewer strands per metre
+    toward the light (a wider spacing) lets more light through, and with no strand in the
+    way (spacing and epsilon beyond the hair's size) the frame is the unshadowed one."""
+    view = _view(3.0)
+    lights = render_job.default_lights(view)
+
+    def brightness(**kw):
+        frame = render_frame(groom, view, lights, Settings(lod="volume", **kw))
+        return frame.color, float(frame.color[..., :3].sum())
+    unshadowed, free = brightness(shadows=False)
+    no_strands, clear = brightness(strand_spacing=1e3, shadow_epsilon=1e3)
+    assert np.abs(no_strands - unshadowed).max() < 1e-4    # strands in the way ~1e-5
+    levels = [brightness(strand_spacing=spacing)[1] for spacing in (5e-4, 2e-3, 8e-3)]
+    assert levels[0] < levels[1] < levels[2] < free
 
 
 def test_mixed_frame_reports_each_object(groom):

@@ -119,17 +119,35 @@ float march_to_threshold(vec3 ro, vec3 rd, float t_enter, float t_exit, float st
     return -1.0;
 }
 
-// Sum of density x step (in voxels) from t_enter to t_exit. The walk skips blocks whose max is
-// 0 (threshold 0 in skip_ahead terms: below 1e-30), which add exactly 0: the sum equals the
-// brute-force one.
-float march_optical_depth(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float step_voxels) {
+// First t in [t_enter, t_exit] where the strands crossed (density x strands_per_count x step in
+// voxels, summed) reach `strands`, or -1 if they never do. From a light, a small `strands` is
+// where its first strand is expected. The step that crosses is walked again in eighths: a
+// coarse grid's density rises within a step, and a crossing put at the step's centre would move
+// in jumps from pixel to pixel. Skips only blocks whose max is 0 (threshold 1e-30), which add
+// nothing.
+#define HP_VOLUME_STRAND_SUBSTEPS 8
+
+float march_to_strands(vec3 ro, vec3 rd, float t_enter, float t_exit, float step, float step_voxels,
+                       float strands_per_count, float strands) {
     LatticeWalk w = lattice_walk(ro, rd, t_enter, t_exit, step, 1e-30);
     float sum = 0.0;
     for (int it = 0; it < hp_max_steps && skip_ahead(w); ++it) {
-        sum += density_at(ro + rd * walk_t(w)) * step_voxels;
+        float t = walk_t(w);
+        float add = max(density_at(ro + rd * t), 0.0) * strands_per_count * step_voxels;
+        if (sum + add >= strands) {
+            float sub = step / float(HP_VOLUME_STRAND_SUBSTEPS);
+            for (int j = 0; j < HP_VOLUME_STRAND_SUBSTEPS; ++j) {
+                float tj = t - 0.5 * step + (float(j) + 0.5) * sub;
+                sum += max(density_at(ro + rd * tj), 0.0) * strands_per_count * step_voxels
+                       / float(HP_VOLUME_STRAND_SUBSTEPS);
+                if (sum >= strands) return max(tj, t_enter);
+            }
+            return t + 0.5 * step;
+        }
+        sum += add;
         w.i += 1.0;
     }
-    return sum;
+    return -1.0;
 }
 
 #endif

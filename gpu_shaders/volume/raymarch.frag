@@ -2,14 +2,15 @@
 // view ray with constant steps to the density isosurface, shade it with the strands' own TressFX
 // Kajiya-Kay (dual shifted highlights; the voxelized tangent, shifted along the isosurface
 // normal, its highlights prefiltered by the spread of strand directions), self-shadow by
-// marching density toward each light (the strands crossed, each with the raster path's shadow
-// opacity), and local ambient occlusion from the density around the point.
+// marching density toward each light (the raster path's approximated deep shadow, its depth map
+// taken from the grid), and local ambient occlusion from the density around the point.
 // Output: premultiplied RGBA (alpha: the coverage of the seen strands; the fragment is discarded
 // where the ray never reaches the isosurface),
 // camera depth (distance along the view axis) in location 1, and gl_FragDepth.
 #include "common/math.glsl"
 #include "common/camera.glsl"
 #include "raster/kajiya_kay.glsl"
+#include "shadow/adsm.glsl"
 #include "volume/volume_common.glsl"
 #include "volume/ambient_occlusion.glsl"
 #include "volume/empty_space_skipping.glsl"
@@ -30,7 +31,9 @@ uniform vec3 hp_kk_primary;    // shift, exponent, strength (as the raster path)
 uniform vec3 hp_kk_secondary;  // shift, exponent, strength
 uniform int hp_shadows;
 uniform float hp_shadow_opacity;        // one strand's opacity for the light (as the raster path)
-uniform float hp_shadow_step_voxels;
+uniform float hp_inv_strand_spacing;    // 1 / the raster path's strand spacing along a light ray
+uniform float hp_shadow_epsilon;        // depth past the first strand that counts as behind it
+uniform float hp_shadow_step_voxels;   // at most one strand spacing (raymarch.py)
 uniform int hp_ao;
 uniform float hp_ao_radius;
 uniform float hp_ao_strength;
@@ -94,17 +97,18 @@ vec3 isosurface_normal(vec3 g, vec3 E) {
 // The strands a pixel sees are not all on the isosurface: thin strands cover a pixel only
 // together (the raster path blends many). From the hit on, the view ray accumulates optical
 // depth (density x strand layers per count) front to back; `alpha` is the pixel's coverage,
-// 1 - transmittance, and the return value the ray parameter where half of it is reached: the
-// median seen strand, whose tangent and ambient occlusion shade the pixel. The light's shadow
-// stays at the isosurface, where the raster path's nearest strands are. hp_strand_layers = 0
-// keeps the opaque isosurface (alpha 1, everything at the hit).
+// 1 - transmittance, and the return value holds the ray parameters where 1/6, 1/2 and 5/6 of it
+// are reached: the seen strands in three equal shares. The median one's tangent and ambient
+// occlusion shade the pixel; the light reaches each share differently (deeper strands lie in
+// the shadow of the ones above), so the shadow is their mean, as the raster path's blend of
+// strands gives. hp_strand_layers = 0 keeps the opaque isosurface (alpha 1, all at the hit).
 float layer_transmittance(vec3 ro, vec3 rd, float t) {
     return exp(-max(density_at(ro + rd * t), 0.0) * hp_strand_layers * hp_step_voxels);
 }
 
-float visible_layer(vec3 ro, vec3 rd, float t_hit, float t_exit, float step, out float alpha) {
+vec3 visible_layer(vec3 ro, vec3 rd, float t_hit, float t_exit, float step, out float alpha) {
     alpha = 1.0;
-    if (!(hp_strand_layers > 0.0)) return t_hit;
+    if (!(hp_strand_layers > 0.0)) return vec3(t_hit);
     float seen = 1.0;
     for (int i = 0; i < HP_VOLUME_LAYER_STEPS; ++i) {
         float t = t_hit + float(i) * step;
@@ -112,29 +116,50 @@ float visible_layer(vec3 ro, vec3 rd, float t_hit, float t_exit, float step, out
         seen *= layer_transmittance(ro, rd, t);
     }
     alpha = saturate(1.0 - seen);
+    const vec3 shares = vec3(1.0, 3.0, 5.0) / 6.0;
+    vec3 quantiles = vec3(t_hit);
+    bvec3 found = bvec3(false);
+    // A sample's coverage builds up over its step, [t - step / 2, t + step / 2]: each share's
+    // position is interpolated there, so it moves smoothly from pixel to pixel.
     seen = 1.0;
     for (int i = 0; i < HP_VOLUME_LAYER_STEPS; ++i) {
         float t = t_hit + float(i) * step;
-        if (t > t_exit) break;
+        if (t > t_exit || all(found)) break;
+        float before = 1.0 - seen;
         seen *= layer_transmittance(ro, rd, t);
-        if (1.0 - seen >= 0.5 * alpha) return t;
+        float after = 1.0 - seen;
+        for (int q = 0; q < 3; ++q) {
+            float target = shares[q] * alpha;
+            if (!found[q] && after >= target) {
+                float f = saturate((target - before) / max(after - before, 1e-30));
+                quantiles[q] = max(t + step * (f - 0.5), t_hit);
+                found[q] = true;
+            }
+        }
     }
-    return t_hit;
+    return quantiles;
 }
 
 // Shadow visibility of grid point g toward a light (direction L, distance light_distance): the
-// strands in the way, counted from the density (optical depth x strand layers per count, the
-// expected number crossed), each letting 1 - shadow_opacity through -- the raster path's deep
-// shadow model with the hair's real strand count instead of an assumed spacing. Without strand
-// layers (opaque isosurface) every count is taken for one strand.
+// raster path's approximated deep shadow (shadow/adsm.glsl) with the light's depth map read from
+// the grid, so far and near objects darken alike. The map's depth is the light's first strand:
+// where a march from the light's side toward g has crossed half a strand (density x strand
+// layers; without strand layers, where it reaches the threshold). The strands in the way are
+// (depth past it) / strand spacing, each letting 1 - shadow_opacity through.
 float volume_light_visibility(vec3 g, vec3 L, float light_distance) {
-    vec3 lrd = L * hp_grid_inv_voxel;
+    vec3 lrd = L * hp_grid_inv_voxel;        // grid units per world unit toward the light
     vec2 lspan = grid_box_interval(g, safe_inverse(lrd));
-    float lstep = hp_shadow_step_voxels / max(length(lrd), 1e-20);
     float l_exit = min(lspan.y, light_distance);
-    float counts = march_optical_depth(g, lrd, lstep, l_exit, lstep, hp_shadow_step_voxels);
-    float strands = counts * (hp_strand_layers > 0.0 ? hp_strand_layers : 1.0);
-    return exp(-hp_shadow_opacity * strands);
+    if (!(l_exit > 0.0)) return 1.0;
+    float lstep = hp_shadow_step_voxels / max(length(lrd), 1e-20);
+    vec3 from_light = g + lrd * l_exit;
+    int samples;
+    float t = hp_strand_layers > 0.0
+        ? march_to_strands(from_light, -lrd, 0.0, l_exit, lstep, hp_shadow_step_voxels, hp_strand_layers, 0.1)
+        : march_to_threshold(from_light, -lrd, 0.0, l_exit, lstep, hp_threshold, samples);
+    float depth_past_first = t < 0.0 ? 0.0 : max(l_exit - t, 0.0);
+    return saturate(approximate_deep_shadow(depth_past_first, 0.0, hp_inv_strand_spacing,
+                                            hp_shadow_opacity, hp_shadow_epsilon));
 }
 
 void main() {
@@ -153,7 +178,8 @@ void main() {
     if (t < 0.0) discard;
 
     float alpha;
-    float t_seen = visible_layer(ro, rd, t, t_exit, step, alpha);
+    vec3 t_shares = visible_layer(ro, rd, t, t_exit, step, alpha);
+    float t_seen = t_shares.y;
     vec3 world = ro_world + rd_world * t;        // the isosurface: depth, normal, shadows
     vec3 g_hit = ro + rd * t;
     vec3 E = view_vector(world);
@@ -168,7 +194,9 @@ void main() {
     KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse, primary.x, primary.y, primary.z,
                                         secondary.x, secondary.y, secondary.z);
     float n = float(hp_grid_n);
-    float ao = hp_ao != 0 ? local_ambient_occlusion(hp_density, g, n, hp_ao_radius, hp_ao_strength) : 1.0;
+    // AO from strand layers, as on the strands (a count is one strand without strand layers).
+    float ao_per_count = hp_ao_strength * (hp_strand_layers > 0.0 ? hp_strand_layers : 1.0);
+    float ao = hp_ao != 0 ? local_ambient_occlusion(hp_density, g, n, hp_ao_radius, ao_per_count) : 1.0;
 
     vec3 color = hp_ambient * hp_hair_color * ao;
     for (int i = 0; i < HP_VOLUME_MAX_LIGHTS; ++i) {
@@ -184,7 +212,12 @@ void main() {
             float inner = max(hp_light_radiance[i].w, outer + 1e-4);
             cone = smoothstep(outer, inner, c);
         }
-        float visibility = hp_shadows != 0 && cone > 0.0 ? volume_light_visibility(g_hit, L, light_distance) : 1.0;
+        float visibility = 1.0;
+        if (hp_shadows != 0 && cone > 0.0) {
+            visibility = 0.0;
+            for (int q = 0; q < 3; ++q)
+                visibility += volume_light_visibility(ro + rd * t_shares[q], L, light_distance) / 3.0;
+        }
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone * visibility;
         vec3 lit = tressfx_kajiya_kay(T, N, L, E, hp_hair_color, k);
         // AO on the diffuse term only, as on the strands (the highlights are left alone)

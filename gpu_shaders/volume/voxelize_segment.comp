@@ -27,7 +27,8 @@ void voxelize_segment(uint s) {
     precise vec3 g1 = world_to_grid(p1);
     precise vec3 d = g1 - g0;
     float n = float(hp_grid_n);
-    vec3 t = safe_normalize(p1 - p0, strand_point_tangent(first));
+    vec3 t = safe_normalize(p1 - p0, vec3(0.0));
+    if (t == vec3(0.0)) t = strand_point_tangent(first);   // only a zero-length segment reads it
 
     if (all(equal(d, vec3(0.0)))) {
         if (grid_contains(g0)) accumulate_voxel(grid_voxel(g0), t);

@@ -21,6 +21,7 @@ import numpy as np
 
 from hair_preview.addon import render_job
 from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
+from hair_preview.addon.metrics import block_tone_error
 from hair_preview.addon.render import Settings, View, render_frame
 from hair_preview.addon.render.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import projected_size_px
@@ -47,24 +48,6 @@ def view_at(strands, distance_radii):
     eye = center + np.array([0.0, -distance_radii * radius, 0.0])
     return View.look_at(eye, center, fov_y_deg=40, width=WIDTH, height=HEIGHT,
                         near=radius * 0.05, far=radius * (distance_radii + 4))
-
-
-def srgb(linear):
-    a = np.clip(linear, 0.0, 1.0)
-    return np.where(a <= 0.0031308, 12.92 * a, 1.055 * a ** (1 / 2.4) - 0.055)
-
-
-def blurred_srgb_error(raster, volume, block=4):
-    """Mean |difference| of the sRGB-encoded colours in block x block means, over the blocks
-    with hair in either image: the tone an eye compares when the LoD switches, without the
-    strand-level detail no volume can show."""
-    h, w = raster.shape[0] // block * block, raster.shape[1] // block * block
-
-    def blocks(a):
-        return a[:h, :w].reshape(h // block, block, w // block, block, -1).mean(axis=(1, 3))
-    hair = blocks(((raster[..., 3] > 0.01) | (volume[..., 3] > 0.01))[..., None].astype(np.float32))[..., 0] > 0
-    diff = np.abs(blocks(srgb(raster[..., :3])) - blocks(srgb(volume[..., :3])))
-    return float(diff[hair].mean()) if hair.any() else 0.0
 
 
 def frame_ms(poses, view, lod, resolution, repeat=2):
@@ -96,7 +79,7 @@ def compare(label, strands, resolution, distances):
         err = float(np.abs(r.color - v.color).mean())
         hair = (r.color[..., 3] > 0.01) | (v.color[..., 3] > 0.01)
         hair_err = float(np.abs(r.color - v.color)[hair].mean()) if hair.any() else 0.0
-        tone_err = blurred_srgb_error(r.color, v.color)
+        tone_err = block_tone_error(r.color, v.color)
         px = projected_size_px(strands, view)
         voxel = next(p for p in v.report["passes"] if p["name"] == "voxelize")
         print(f"  distance {d:5.1f} radii ({px:6.0f} px): raster {r_ms:8.0f} ms, volume {v_ms:8.0f} ms "

@@ -14,15 +14,22 @@ from .raymarch import RaymarchPass, VolumeSettings, screen_rect, volume_target
 from .voxelize import voxelize
 
 
-def volume_settings(settings) -> VolumeSettings:
-    """The raster Settings' shared knobs carried over to the raymarch: the same
-    Kajiya-Kay lobes, ambient and shadow switch, so far and near objects match."""
+def volume_settings(settings, resolution: int) -> VolumeSettings:
+    """The raster Settings' shared knobs carried over to the raymarch: the same Kajiya-Kay
+    lobes, ambient, shadows and ambient occlusion, so far and near objects match. The AO taps
+    sit as far from the point in world units as on the strands, whose AO grid has
+    ``ao_resolution`` voxels across the same box."""
     return VolumeSettings(diffuse=settings.diffuse, ambient=settings.ambient,
                           primary=(settings.primary_shift, settings.primary_exponent,
                                    settings.primary_strength),
                           secondary=(settings.secondary_shift, settings.secondary_exponent,
                                      settings.secondary_strength),
                           shadows=settings.shadows, shadow_opacity=settings.shadow_opacity,
+                          strand_spacing=settings.strand_spacing,
+                          shadow_epsilon=settings.shadow_epsilon,
+                          ambient_occlusion=settings.ambient_occlusion,
+                          ao_strength=settings.ao_strength,
+                          ao_radius_voxels=settings.ao_radius_voxels * resolution / settings.ao_resolution,
                           background_depth=settings.background_depth,
                           timing=settings.timing)
 
@@ -88,7 +95,7 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     method) and uploads it, as DESIGN.md's capability tiers say.
     """
     res, method = grid_resolution(settings, projected_px), settings.volume_method
-    vs = volume_settings(settings)
+    vs = volume_settings(settings, res)
     on_gpu = tier.linked_lists
     stride = strand_stride(settings, strands, res)
     every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"

@@ -28,6 +28,7 @@ MAX_LIGHTS = 4
 MAX_MIP_LEVELS = 12
 DENSITY_UNIT, TANGENT_UNIT = 0, 1
 MIP_BINDING = 8
+MIN_SHADOW_STEP_VOXELS = 0.1
 
 
 @dataclass
@@ -44,10 +45,12 @@ class VolumeSettings:
     ambient: tuple = (0.06, 0.06, 0.07)
     shadows: bool = True
     shadow_opacity: float = 0.2            # one strand's opacity for the light (as Settings)
+    strand_spacing: float = 2e-3           # strands along a light ray, per metre past the first (as Settings)
+    shadow_epsilon: float = 5e-4           # depth past the first strand that counts as behind it (m)
     shadow_step_voxels: float = 1.0
     ambient_occlusion: bool = True
     ao_radius_voxels: float = 1.5
-    ao_strength: float = 0.3
+    ao_strength: float = 0.5               # AO = exp(-strength x strand layers around the point)
     strand_layers: float = 0.0             # optical depth one count adds per voxel (coverage.py);
                                            # > 0 blends the visible layer, 0: opaque isosurface
     background_depth: float = 1e10
@@ -55,7 +58,7 @@ class VolumeSettings:
 
     def __post_init__(self):
         for name in ("step_voxels", "density_threshold", "diffuse",
-                     "shadow_opacity", "shadow_step_voxels", "ao_radius_voxels", "ao_strength", "strand_layers",
+                     "shadow_opacity", "strand_spacing", "shadow_epsilon", "shadow_step_voxels", "ao_radius_voxels", "ao_strength", "strand_layers",
                      "background_depth"):
             value = float(getattr(self, name))
             if not math.isfinite(value):
@@ -63,8 +66,10 @@ class VolumeSettings:
             setattr(self, name, value)
         if self.step_voxels <= 0.0 or self.shadow_step_voxels <= 0.0:
             raise VolumeError("VolumeSettings step sizes must be > 0")
+        if self.strand_spacing <= 0.0:
+            raise VolumeError("VolumeSettings.strand_spacing must be > 0")
         self.step_voxels = max(self.step_voxels, 0.05)
-        self.shadow_step_voxels = max(self.shadow_step_voxels, 0.1)
+        self.shadow_step_voxels = max(self.shadow_step_voxels, MIN_SHADOW_STEP_VOXELS)
         self.ambient = tuple(float(c) for c in np.asarray(self.ambient, np.float64).reshape(3))
         for name in ("primary", "secondary"):
             lobe = tuple(float(c) for c in np.asarray(getattr(self, name), np.float64).reshape(3))
@@ -159,7 +164,11 @@ class RaymarchPass:
         sizes = np.ones(MAX_MIP_LEVELS, np.int32)
         for i, level in enumerate(levels):
             offsets[i], sizes[i] = level.offset, level.size
-        brute = int(math.ceil(math.sqrt(3.0) * n / min(s.step_voxels, s.shadow_step_voxels))) + 8
+        # The light march steps at most one strand spacing: a coarse voxel spans several, and
+        # the deep shadow counts strands per spacing (coarser steps band the shadow).
+        spacing_voxels = s.strand_spacing / float(np.max(grid.voxel_size))
+        shadow_step = min(max(spacing_voxels, MIN_SHADOW_STEP_VOXELS), s.shadow_step_voxels)
+        brute = int(math.ceil(math.sqrt(3.0) * n / min(s.step_voxels, shadow_step))) + 8
         forward = -cam[:3, 2] / max(np.linalg.norm(cam[:3, 2]), 1e-30)
         lights = list(lights or [])
         values = {
@@ -180,7 +189,9 @@ class RaymarchPass:
             "hp_kk_primary": s.primary, "hp_kk_secondary": s.secondary,
             "hp_shadows": 1 if s.shadows else 0,
             "hp_shadow_opacity": min(max(s.shadow_opacity, 0.0), 1.0),
-            "hp_shadow_step_voxels": s.shadow_step_voxels,
+            "hp_inv_strand_spacing": 1.0 / s.strand_spacing,
+            "hp_shadow_epsilon": max(s.shadow_epsilon, 0.0),
+            "hp_shadow_step_voxels": shadow_step,
             "hp_ao": 1 if s.ambient_occlusion else 0, "hp_ao_radius": s.ao_radius_voxels,
             "hp_ao_strength": s.ao_strength, "hp_strand_layers": max(s.strand_layers, 0.0),
             **light_uniforms(lights),
