@@ -353,4 +353,6 @@ def test_unchanged_strands_reuse_the_last_grid(gpu):
     moved = vx.run(hair, 32, "vertex")
     assert moved.rebuilt
     assert np.array_equal(moved.density, vox(gpu, hair, 32, "vertex", bounds=None).density)
+    hair.points[501] += np.float32(0.01)                          # one point, off the sampled rows
+    assert vx.run(hair, 32, "vertex").rebuilt
     vx.release()

@@ -51,6 +51,7 @@ LIST_HEADER_BYTES = 16                                  # uint groups[3], uint c
 LIST_COUNT_OFFSET = 12
 MAX_LIST_CAPACITY = 1 << 24                             # 64 MiB of voxel indices
 MAX_GROUPS_X = 65535
+CHANGE_SAMPLE_STRIDE = 997                              # rows compared first for a change
 # Consecutive segments per voxelize invocation: samples in the same voxel merge into one atomic
 # add (volume_common.glsl's runs). Measured on llvmpipe (ponytail, 128^3): 4 -> 8 -> 16 saves
 # less each time (4 and 8 within noise), and GPUs want enough invocations to fill their cores.
@@ -104,7 +105,6 @@ class Voxelizer:
         self._uploaded: dict = {}          # key -> the rows last written to that SSBO
         self._uploaded_topology: tuple = ()
         self._segment_count = 0
-        self._point_subset: Optional[np.ndarray] = None
         self._inputs_changed = True       # set by any upload; cleared by a rebuild
         self._last_build: Optional[tuple] = None
         self._last_grid: Optional[VoxelGrid] = None
@@ -135,34 +135,37 @@ class Voxelizer:
         self.resolution = n
 
     def _upload(self, key: str, data: np.ndarray):
-        raw = data.tobytes() if data.size else b"\0" * 16
+        """Write a C-contiguous array into the SSBO ``key``, grown when it is too small."""
+        size = max(data.nbytes, 16)
         buf = self._buffers.get(key)
-        if buf is None or buf.size < len(raw):
+        if buf is None or buf.size < size:
             if buf is not None:
                 buf.release()
-            buf = self.gpu.ctx.buffer(reserve=max(len(raw), 16))
+            buf = self.gpu.ctx.buffer(reserve=size)
             self._buffers[key] = buf
-        buf.write(raw)
+        if data.nbytes:
+            buf.write(np.ascontiguousarray(data))
         return buf
 
     def _upload_topology(self, strands: StrandSet, strand_stride: int) -> int:
-        """Bind the segment list and the root/tip bits of the strands voxelized -- every
-        ``strand_stride``-th one -- written only when the offsets or the stride change.
-        Returns the segment count."""
+        """Bind the segment list of the strands voxelized -- every ``strand_stride``-th one,
+        by their points' indices in the whole set -- and the root/tip bits of every point,
+        written only when the offsets or the stride change. Returns the segment count."""
         key = (strand_stride, strands.point_count)
         if (self._uploaded_offsets is None or self._uploaded_topology != key
                 or not np.array_equal(self._uploaded_offsets, strands.offsets)):
-            if strand_stride > 1:
+            if strands.strand_count == 0:
+                segments = np.zeros(0, np.uint32)
+            elif strand_stride > 1:
                 chosen = np.arange(0, strands.strand_count, strand_stride)
-                self._point_subset = strands.point_indices(chosen)
-                offsets = np.concatenate([[0], np.cumsum(strands.points_per_strand[chosen])])
+                counts = strands.points_per_strand[chosen]
+                last = (np.cumsum(counts) - 1)[counts > 0]      # each chosen strand's tip
+                segments = np.delete(strands.point_indices(chosen), last).astype(np.uint32)
             else:
-                self._point_subset = None
-                offsets = strands.offsets
-            segments = segment_starts(offsets) if len(offsets) > 1 else np.zeros(0, np.uint32)
+                segments = segment_starts(strands.offsets)
             self._upload("segments", segments)
             self._segment_count = len(segments)
-            self._upload("point_ends", point_end_bits(offsets, int(offsets[-1])))
+            self._upload("point_ends", point_end_bits(strands.offsets, strands.point_count))
             self._uploaded_offsets = strands.offsets.copy()
             self._uploaded_topology = key
             self._uploaded.clear()
@@ -171,32 +174,33 @@ class Voxelizer:
         self._buffers["point_ends"].bind_to_storage_buffer(POINT_ENDS_SSBO)
         return self._segment_count
 
-    def _voxelized(self, array: np.ndarray) -> np.ndarray:
-        """The rows of a per-point array that belong to the voxelized strands."""
-        return array if self._point_subset is None else np.take(array, self._point_subset, axis=0)
-
-    def _upload_rows(self, key: str, source: np.ndarray):
-        """Write the voxelized strands' rows of a per-point xyz array as the vec4 SSBO ``key``,
-        unless they equal the last upload."""
-        rows = self._voxelized(source)
+    def _upload_points_array(self, key: str, source: np.ndarray):
+        """Write a per-point xyz array as the packed SSBO ``key`` (HP_PACKED_POINTS) unless it
+        equals the last upload. Every point goes up, also under a strand stride: the segment
+        list picks the strands, and one contiguous write is cheaper than gathering them."""
+        rows = np.ascontiguousarray(source, dtype=np.float32)
         last = self._uploaded.get(key)
-        if last is not None and np.array_equal(last, rows):
-            return
-        padded = np.zeros((len(rows), 4), np.float32)
-        padded[:, :3] = rows
-        self._upload(key, padded)
-        self._uploaded[key] = rows.copy() if rows is source else rows
+        if last is not None and last.shape == rows.shape:
+            # A moving groom differs almost everywhere: a sparse sample says so at once, and
+            # only a sample that matches pays for the full comparison.
+            sample = slice(None, None, CHANGE_SAMPLE_STRIDE)
+            if np.array_equal(last[sample], rows[sample]) and np.array_equal(last, rows):
+                return
+            np.copyto(last, rows)            # into the kept copy: no new pages each frame
+        else:
+            self._uploaded[key] = rows.copy()
+        self._upload(key, rows)
         self._inputs_changed = True
 
     def _upload_points(self, strands: StrandSet) -> bool:
-        """Bind the voxelized strands' positions (and the tangents they carry), written only
-        when they changed. Returns whether the tangents come from the strands (else the
-        shader derives them)."""
-        self._upload_rows("positions", strands.points)
+        """Bind the strands' positions (and the tangents they carry), written only when they
+        changed. Returns whether the tangents come from the strands (else the shader derives
+        them)."""
+        self._upload_points_array("positions", strands.points)
         self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
         explicit = strands.tangents is not None
         if explicit:
-            self._upload_rows("tangents", strands.tangents)
+            self._upload_points_array("tangents", strands.tangents)
             self._buffers["tangents"].bind_to_storage_buffer(TANGENT_SSBO)
         return explicit
 
@@ -271,7 +275,11 @@ class Voxelizer:
                          "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
                          "hp_grid_n": n}
         defines = {"HP_VOLUME_TANGENTS": 1} if self.tangents else {}
-        voxelize_defines = {**defines, "HP_VOLUME_POINT_TANGENTS": 1} if explicit_tangents else defines
+        voxelize_defines = dict(defines)
+        if explicit_tangents:
+            voxelize_defines["HP_VOLUME_POINT_TANGENTS"] = 1
+        if buffers is None:
+            voxelize_defines["HP_PACKED_POINTS"] = 1
         self._bind_grid()
 
         with timer.measure("clear"):
