@@ -105,6 +105,7 @@ class Voxelizer:
         self._uploaded: dict = {}          # key -> the rows last written to that SSBO
         self._uploaded_topology: tuple = ()
         self._segment_count = 0
+        self._point_subset: Optional[np.ndarray] = None   # the points of the strands voxelized
         self._inputs_changed = True       # set by any upload; cleared by a rebuild
         self._last_build: Optional[tuple] = None
         self._last_grid: Optional[VoxelGrid] = None
@@ -148,24 +149,23 @@ class Voxelizer:
         return buf
 
     def _upload_topology(self, strands: StrandSet, strand_stride: int) -> int:
-        """Bind the segment list of the strands voxelized -- every ``strand_stride``-th one,
-        by their points' indices in the whole set -- and the root/tip bits of every point,
-        written only when the offsets or the stride change. Returns the segment count."""
+        """Bind the segment list and the root/tip bits of the strands voxelized -- every
+        ``strand_stride``-th one -- written only when the offsets or the stride change.
+        Returns the segment count."""
         key = (strand_stride, strands.point_count)
         if (self._uploaded_offsets is None or self._uploaded_topology != key
                 or not np.array_equal(self._uploaded_offsets, strands.offsets)):
-            if strands.strand_count == 0:
-                segments = np.zeros(0, np.uint32)
-            elif strand_stride > 1:
+            if strand_stride > 1:
                 chosen = np.arange(0, strands.strand_count, strand_stride)
-                counts = strands.points_per_strand[chosen]
-                last = (np.cumsum(counts) - 1)[counts > 0]      # each chosen strand's tip
-                segments = np.delete(strands.point_indices(chosen), last).astype(np.uint32)
+                self._point_subset = strands.point_indices(chosen)
+                offsets = np.concatenate([[0], np.cumsum(strands.points_per_strand[chosen])])
             else:
-                segments = segment_starts(strands.offsets)
+                self._point_subset = None
+                offsets = strands.offsets
+            segments = segment_starts(offsets) if len(offsets) > 1 else np.zeros(0, np.uint32)
             self._upload("segments", segments)
             self._segment_count = len(segments)
-            self._upload("point_ends", point_end_bits(strands.offsets, strands.point_count))
+            self._upload("point_ends", point_end_bits(offsets, int(offsets[-1])))
             self._uploaded_offsets = strands.offsets.copy()
             self._uploaded_topology = key
             self._uploaded.clear()
@@ -175,10 +175,12 @@ class Voxelizer:
         return self._segment_count
 
     def _upload_points_array(self, key: str, source: np.ndarray):
-        """Write a per-point xyz array as the packed SSBO ``key`` (HP_PACKED_POINTS) unless it
-        equals the last upload. Every point goes up, also under a strand stride: the segment
-        list picks the strands, and one contiguous write is cheaper than gathering them."""
-        rows = np.ascontiguousarray(source, dtype=np.float32)
+        """Write the voxelized strands' rows of a per-point xyz array as the packed SSBO
+        ``key`` (HP_PACKED_POINTS), unless they equal the last upload."""
+        if self._point_subset is None:
+            rows = np.ascontiguousarray(source, dtype=np.float32)
+        else:
+            rows = np.take(source, self._point_subset, axis=0).astype(np.float32, copy=False)
         last = self._uploaded.get(key)
         if last is not None and last.shape == rows.shape:
             # A moving groom differs almost everywhere: a sparse sample says so at once, and
