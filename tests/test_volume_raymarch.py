@@ -75,12 +75,18 @@ def test_row_zero_is_the_image_top(gpu, groom):
     assert alpha[:H // 2].sum() > 3 * alpha[H // 2:].sum()
 
 
-def test_empty_space_skipping_equals_brute_force(gpu, groom):
+@pytest.mark.parametrize("strand_layers", [0.0, 0.08])
+def test_empty_space_skipping_equals_brute_force(gpu, groom, strand_layers):
+    """Both the opaque isosurface and the visible layer (whose shadows march to the light's
+    first strand) give the brute-force image."""
     view = front_view(groom)
     grid = voxelize(groom, 48, "segment", ctx=gpu)
-    fast = render(gpu, groom, view, grid=grid, settings=VolumeSettings(empty_space_skipping=True))
-    slow = render(gpu, groom, view, grid=grid, settings=VolumeSettings(empty_space_skipping=False))
+    settings = VolumeSettings(strand_layers=strand_layers)
+    fast = render(gpu, groom, view, grid=grid, settings=settings.replace(empty_space_skipping=True))
+    slow = render(gpu, groom, view, grid=grid, settings=settings.replace(empty_space_skipping=False))
     assert fast["report"]["empty_space_skipping"] and not slow["report"]["empty_space_skipping"]
+    alpha = fast["color"][..., 3]
+    assert ((alpha > 0) & (alpha < 1)).any() == (strand_layers > 0)
     assert np.array_equal(fast["color"][..., 3], slow["color"][..., 3])
     assert np.abs(fast["color"] - slow["color"]).max() < 1e-4
     hit = fast["color"][..., 3] > 0
