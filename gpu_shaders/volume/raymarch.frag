@@ -214,9 +214,11 @@ void main() {
         }
         float visibility = 1.0;
         if (hp_shadows != 0 && cone > 0.0) {
+            int shares = hp_strand_layers > 0.0 ? 3 : 1;    // an opaque isosurface: all at the hit
             visibility = 0.0;
-            for (int q = 0; q < 3; ++q)
-                visibility += volume_light_visibility(ro + rd * t_shares[q], L, light_distance) / 3.0;
+            for (int q = 0; q < shares; ++q)
+                visibility += volume_light_visibility(ro + rd * t_shares[q], L, light_distance);
+            visibility /= float(shares);
         }
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone * visibility;
         vec3 lit = tressfx_kajiya_kay(T, N, L, E, hp_hair_color, k);
