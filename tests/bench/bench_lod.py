@@ -5,7 +5,9 @@
   guide, ~240k strands; 19 → ~961k, the thesis scale, with --full);
 - voxelization time per resolution (64–512) and method (vertex, segment);
 - the distance where the volume path becomes the faster one, and the image
-  error (mean absolute RGBA difference) of volume vs raster there.
+  error (mean absolute RGBA difference) of volume vs raster there; per distance also
+  the error on hair pixels and the tone error (addon/metrics: sRGB means of 4x4 blocks),
+  the difference a LoD switch would show.
 
 Volume frames are animated: the points move every frame, so every frame rebuilds
 its grid (a still groom reuses the last grid; that frame time is printed too), and
