@@ -143,9 +143,14 @@ vec3 visible_layer(vec3 ro, vec3 rd, float t_hit, float t_exit, float step, out 
 // Shadow visibility of grid point g toward a light (direction L, distance light_distance): the
 // raster path's approximated deep shadow (shadow/adsm.glsl) with the light's depth map read from
 // the grid, so far and near objects darken alike. The map's depth is the light's first strand:
-// where a march from the light's side toward g has crossed half a strand (density x strand
-// layers; without strand layers, where it reaches the threshold). The strands in the way are
-// (depth past it) / strand spacing, each letting 1 - shadow_opacity through.
+// where a march from the light's side toward g has crossed HP_VOLUME_FIRST_STRAND strands
+// (density x strand layers; without strand layers, where it reaches the threshold). The
+// strands in the way are (depth past it) / strand spacing, each letting 1 - shadow_opacity
+// through. A shadow map texel keeps the nearest of the strands in it, nearer than one ray's
+// expected first strand: a tenth of a strand matched the strands' tone (bench_lod, ponytail
+// and bear), half a strand left the volume too bright, the density threshold too dark.
+#define HP_VOLUME_FIRST_STRAND 0.1
+
 float volume_light_visibility(vec3 g, vec3 L, float light_distance) {
     vec3 lrd = L * hp_grid_inv_voxel;        // grid units per world unit toward the light
     vec2 lspan = grid_box_interval(g, safe_inverse(lrd));
@@ -155,7 +160,8 @@ float volume_light_visibility(vec3 g, vec3 L, float light_distance) {
     vec3 from_light = g + lrd * l_exit;
     int samples;
     float t = hp_strand_layers > 0.0
-        ? march_to_strands(from_light, -lrd, 0.0, l_exit, lstep, hp_shadow_step_voxels, hp_strand_layers, 0.1)
+        ? march_to_strands(from_light, -lrd, 0.0, l_exit, lstep, hp_shadow_step_voxels, hp_strand_layers,
+                           HP_VOLUME_FIRST_STRAND)
         : march_to_threshold(from_light, -lrd, 0.0, l_exit, lstep, hp_threshold, samples);
     float depth_past_first = t < 0.0 ? 0.0 : max(l_exit - t, 0.0);
     return saturate(approximate_deep_shadow(depth_past_first, 0.0, hp_inv_strand_spacing,

@@ -17,12 +17,13 @@ Tangents are derived from the positions on the GPU unless the strands carry thei
 
 Tangents: every strand sample adds its unit tangent's outer product t t^T to the voxel (fixed
 point, scale 1024; zz follows from the count because the trace is 1). The count and the five
-tensor components sit side by side per voxel in one SSBO of ints (volume_common.glsl). The outer product is the
-same for t and -t, so strands running either way through a voxel reinforce instead of
-cancelling and the result does not depend on the atomic order; a resolve pass takes the
-principal eigenvector (closed form). Memory at N^3: 4 B density + 20 B tensor + 8 B tangent +
-2 B filtered per voxel, plus 4 B per occupied voxel for the list (~600 MiB at 256^3);
-tangents=False skips the 28 B of tangent state when only density is needed.
+tensor components sit side by side per voxel in one SSBO of ints (volume_common.glsl). The
+outer product is the same for t and -t, so strands running either way through a voxel
+reinforce instead of cancelling and the result does not depend on the atomic order; a
+resolve pass takes the principal eigenvector (closed form). Memory at N^3: 4 B density +
+20 B tensor + 8 B tangent + 2 B filtered per voxel, plus 4 B per occupied voxel for the list
+(~600 MiB at 256^3); tangents=False skips the 28 B of tangent state when only density is
+needed.
 """
 from __future__ import annotations
 
@@ -136,7 +137,7 @@ class Voxelizer:
         self.resolution = n
 
     def _upload(self, key: str, data: np.ndarray):
-        """Write a C-contiguous array into the SSBO ``key``, grown when it is too small."""
+        """Write an array (C order) into the SSBO ``key``, grown when it is too small."""
         size = max(data.nbytes, 16)
         buf = self._buffers.get(key)
         if buf is None or buf.size < size:
