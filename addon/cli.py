@@ -106,10 +106,10 @@ def cmd_render(args) -> int:
     if args.png:
         from .blender.png_output import write_png
         png_writer = write_png
-    # TressFX assets are in centimetres (the importer scales them by 0.01): strands without a
-    # thickness get the default diameter in those units, not 2e-4 cm.
+    # TressFX assets are in centimetres (the importer scales them by 0.01): the default strand
+    # diameter and the deep shadows' strand spacing are lengths in those units, not 2e-4 cm.
     units_per_metre = TRESSFX_UNITS_PER_METRE if kind in ("tfx", "tfxproj") else 1.0
-    settings = Settings(lod=args.lod, default_thickness=Settings().default_thickness * units_per_metre)
+    settings = Settings(lod=args.lod).in_scene_units(units_per_metre)
     render_job.render_to_files(strands, view, render_job.default_lights(view), settings, args.out,
                                args.report, png_writer, args.png, args.lod)
     return 0

@@ -202,3 +202,21 @@ def test_strand_stride_follows_strands_per_voxel_unless_fixed():
     assert strand_stride(Settings(volume_strand_stride=7), hair, 256) == 7
     with pytest.raises(ValueError, match="volume_strand_stride"):
         Settings(volume_strand_stride=-1)
+
+
+@pytest.mark.parametrize("lod", ["raster", "volume"])
+def test_a_centimetre_scene_looks_like_the_metre_one(groom, lod):
+    """TressFX assets are in centimetres: with the lengths of the settings in those units
+    (Settings.in_scene_units) the hair 100 times larger renders as the metre hair does --
+    strand width, deep shadows and the volume's first-strand march alike."""
+    metres = groom.transformed(np.eye(4))
+    metres.thickness = None
+    centimetres = metres.transformed(np.diag([100.0, 100.0, 100.0, 1.0]))
+    frames = []
+    for hair, units in ((metres, 1.0), (centimetres, 100.0)):
+        view = render_job.auto_view(hair, W, H)
+        settings = Settings(lod=lod, volume_resolution=64).in_scene_units(units)
+        frames.append(render_frame(hair, view, render_job.default_lights(view), settings).color)
+    assert frames[0][..., 3].sum() > 0
+    assert block_tone_error(frames[0], frames[1]) < 0.01
+    assert abs(frames[0][..., 3].mean() - frames[1][..., 3].mean()) < 0.01 * frames[0][..., 3].mean()

@@ -152,3 +152,16 @@ def test_settings_validation():
         with pytest.raises(ValueError):
             Settings(**bad)
     assert s.replace(coverage_aa=False).coverage_aa is False and s.coverage_aa is True
+
+
+def test_settings_in_scene_units_scale_only_lengths():
+    base = Settings()
+    cm = base.in_scene_units(100.0)
+    assert cm.default_thickness == pytest.approx(base.default_thickness * 100)
+    assert cm.strand_spacing == pytest.approx(base.strand_spacing * 100)
+    assert cm.shadow_epsilon == pytest.approx(base.shadow_epsilon * 100)
+    assert cm.replace(default_thickness=base.default_thickness, strand_spacing=base.strand_spacing,
+                      shadow_epsilon=base.shadow_epsilon) == base
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="units per metre"):
+            base.in_scene_units(bad)

@@ -9,6 +9,7 @@ import numpy as np
 from .gl_context import parse_tier
 
 MAX_LIGHTS = 4           # lights shaded per frame (the rest are ignored and reported)
+LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in metres
 MAX_SORTED_FRAGMENTS = 32
 NODE_BYTES = 16          # one fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
 
@@ -112,6 +113,15 @@ class Settings:
 
     def replace(self, **changes) -> "Settings":
         return replace(self, **changes)
+
+    def in_scene_units(self, units_per_metre: float) -> "Settings":
+        """These settings for a scene measured in other units (TressFX assets: centimetres,
+        100 per metre): the lengths in LENGTH_FIELDS scaled, everything else kept, so the
+        frame looks as the same hair in metres would."""
+        scale = float(units_per_metre)
+        if not (np.isfinite(scale) and scale > 0.0):
+            raise ValueError(f"units per metre must be finite and > 0, got {units_per_metre}")
+        return self.replace(**{name: getattr(self, name) * scale for name in LENGTH_FIELDS})
 
     @property
     def node_capacity(self) -> int:
