@@ -220,3 +220,31 @@ def test_a_centimetre_scene_looks_like_the_metre_one(groom, lod):
     assert frames[0][..., 3].sum() > 0
     assert block_tone_error(frames[0], frames[1]) < 0.01
     assert abs(frames[0][..., 3].mean() - frames[1][..., 3].mean()) < 0.01 * frames[0][..., 3].mean()
+
+
+def test_composite_of_sparse_layers_equals_sorting_every_pixel():
+    """The composite sorts only pixels two layers draw; on layers that overlap in places it
+    must give exactly the per-pixel depth-sorted over (the reference below)."""
+    rng = np.random.default_rng(3)
+    h, w = 24, 40
+    layers = []
+    for k in range(3):
+        color = rng.uniform(0, 1, (h, w, 4)).astype(np.float32)
+        color[..., :3] *= color[..., 3:4]
+        color[rng.uniform(size=(h, w)) < 0.6] = 0.0                  # each layer draws 40 %
+        depth = rng.uniform(1, 5, (h, w)).astype(np.float32)
+        depth[color[..., 3] == 0] = 1e10
+        layers.append((color, depth))
+    color, depth = composite_layers(layers)
+    colors = np.stack([c for c, _ in layers])
+    depths = np.stack([d for _, d in layers])
+    order = np.argsort(depths, axis=0, kind="stable")
+    sorted_colors = np.take_along_axis(colors, order[..., None], axis=0)
+    expected = np.zeros((h, w, 4), np.float32)
+    for layer in sorted_colors:
+        expected += layer * (1.0 - expected[..., 3:4])
+    drawn = (colors[..., 3] > 0).sum(axis=0)
+    assert (drawn >= 2).any() and (drawn == 1).any() and (drawn == 0).any()
+    assert np.array_equal(color, expected)
+    with_alpha = np.where(colors[..., 3] > 0, depths, np.inf).min(axis=0)
+    assert np.array_equal(depth, np.where(np.isfinite(with_alpha), with_alpha, depths.max(axis=0)))

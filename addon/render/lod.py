@@ -82,11 +82,8 @@ def dither_mask(width: int, height: int, raster_weight: float) -> np.ndarray:
     return tiled < raster_weight
 
 
-def composite_layers(layers: list) -> tuple:
-    """Depth-sorted 'over' of premultiplied layers [(color (H,W,4), depth (H,W))]:
-    nearest first per pixel. Returns (color, depth of the nearest layer with alpha)."""
-    colors = np.stack([c for c, _ in layers])
-    depths = np.stack([d for _, d in layers])
+def _over_sorted(colors: np.ndarray, depths: np.ndarray) -> tuple:
+    """Depth-sorted 'over' of (L, P, 4) premultiplied colours at (L, P) depths."""
     order = np.argsort(depths, axis=0, kind="stable")
     colors = np.take_along_axis(colors, order[..., None], axis=0)
     depths = np.take_along_axis(depths, order, axis=0)
@@ -97,3 +94,32 @@ def composite_layers(layers: list) -> tuple:
     first = np.argmax(has, axis=0)
     near = np.take_along_axis(depths, first[None], axis=0)[0]
     return out, np.where(has.any(axis=0), near, depths[-1])
+
+
+def composite_layers(layers: list) -> tuple:
+    """Depth-sorted 'over' of premultiplied layers [(color (H,W,4), depth (H,W))]:
+    nearest first per pixel. Returns (color, depth of the nearest layer with alpha, else the
+    farthest depth). Only pixels that two or more layers draw are sorted: elsewhere the over
+    of one colour and zeros is that colour, so the sum is exact -- and a far object covers
+    a small rect of the frame."""
+    colors = [np.ascontiguousarray(c, np.float32) for c, _ in layers]
+    depths = [np.ascontiguousarray(d, np.float32) for _, d in layers]
+    color = colors[0].copy()
+    nearest = np.full(depths[0].shape, np.inf, np.float32)
+    farthest = depths[0].copy()
+    drawn_count = np.zeros(depths[0].shape, np.uint8)
+    for c, d in zip(colors, depths):
+        bits = c.view(np.uint32)
+        drawn_count += ((bits[..., 0] | bits[..., 1] | bits[..., 2] | bits[..., 3]) != 0)
+        np.minimum(nearest, d, out=nearest, where=c[..., 3] > 0)
+        np.maximum(farthest, d, out=farthest)
+    for c in colors[1:]:
+        color += c
+    depth = np.where(np.isfinite(nearest), nearest, farthest)
+    shared = np.flatnonzero(drawn_count >= 2)
+    if len(shared):
+        flat_color, flat_depth = color.reshape(-1, 4), depth.reshape(-1)
+        flat_color[shared], flat_depth[shared] = _over_sorted(
+            np.stack([c.reshape(-1, 4)[shared] for c in colors]),
+            np.stack([d.reshape(-1)[shared] for d in depths]))
+    return color, depth
