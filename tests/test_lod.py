@@ -197,8 +197,8 @@ def test_strand_stride_follows_strands_per_voxel_unless_fixed():
     hair = scalp_groom(20000, 4)
     auto = Settings()
     assert [strand_stride(auto, hair, n) for n in (256, 128, 64, 32)] == [1, 1, 2, 9]
-    dense = scalp_groom(40000, 2)
-    assert strand_stride(auto, dense, 32) == 16                    # capped
+    dense = scalp_groom(70000, 2)
+    assert strand_stride(auto, dense, 32) == 32                    # capped
     assert strand_stride(Settings(volume_strand_stride=7), hair, 256) == 7
     with pytest.raises(ValueError, match="volume_strand_stride"):
         Settings(volume_strand_stride=-1)

@@ -62,16 +62,18 @@ def grid_resolution(settings, projected_px: float) -> int:
     return int(min(max(2 ** round(math.log2(max(projected_px / 2.0, 1.0))), 64), 256))
 
 
-MAX_AUTO_STRAND_STRIDE = 16
+MAX_AUTO_STRAND_STRIDE = 32
 STRANDS_PER_FACE_VOXEL = 2
 
 
 def strand_stride(settings, strands: StrandSet, resolution: int) -> int:
     """The fixed Settings.volume_strand_stride, or (0) how many strands one voxelized strand
-    stands for: one per STRANDS_PER_FACE_VOXEL x N^2 strands, at most 16. A small grid under a
+    stands for: one per STRANDS_PER_FACE_VOXEL x N^2 strands, at most 32. A small grid under a
     dense groom holds many strands per voxel, so every k-th strand at weight k gives the same
     density for 1/k of the work. Measured (block tone error against the strands, ponytail and
-    bear at 82 to 334 px): k = 16 within 0.004 of k = 4; k = 32 leaves the locks stringy."""
+    bear at 82 to 334 px): up to the rule's k, 16 and 32 stay within 0.005 of k = 4 (the
+    bear's fur a little more speckled); past it (the ponytail at k = 32 where the rule says
+    16) the locks turn stringy."""
     if settings.volume_strand_stride:
         return settings.volume_strand_stride
     per_voxel = strands.strand_count / (STRANDS_PER_FACE_VOXEL * resolution * resolution)
