@@ -185,8 +185,8 @@ def test_cli_lod_volume_and_voxelize(tmp_path, groom):
 def test_volume_grid_follows_screen_size_unless_fixed():
     from hair_preview.addon.render.volume.layer import grid_resolution
     auto = Settings()
-    assert [grid_resolution(auto, px) for px in (5, 82, 100, 165, 200, 334, 400, 900, float("inf"))] == \
-        [32, 32, 64, 64, 128, 128, 256, 256, 256]
+    assert [grid_resolution(auto, px) for px in (5, 82, 165, 200, 334, 400, 900, float("inf"))] == \
+        [64, 64, 64, 128, 128, 256, 256, 256]
     assert grid_resolution(Settings(volume_resolution=96), 5) == 96
     with pytest.raises(ValueError, match="volume_resolution"):
         Settings(volume_resolution=16)

@@ -69,7 +69,7 @@ def frame_ms(poses, view, lod, resolution, repeat=2):
 
 
 def compare(label, strands, resolution, distances):
-    grid = f"{resolution}³" if resolution else "grid from screen size (nearest power of two to half its pixels, 32..256)"
+    grid = f"{resolution}³" if resolution else "grid from screen size (nearest power of two to half its pixels, 64..256)"
     print(f"\n{label}: {strands.strand_count} strands / {strands.segment_count} segments, "
           f"volume {grid}, {WIDTH}x{HEIGHT}")
     crossing = None

@@ -50,17 +50,16 @@ def _raymarch_pass(gpu, tier) -> RaymarchPass:
 
 def grid_resolution(settings, projected_px: float) -> int:
     """The fixed Settings.volume_resolution, or (0) about one voxel per two pixels of the
-    object's projected size: the nearest power of two to half of it, 32..256. A far object
+    object's projected size: the nearest power of two to half of it, 64..256. A far object
     then rebuilds a small grid each frame instead of a 256³ one it cannot show. Measured
     (tests/bench/bench_lod.py, block tone error against the strands): at 165 px 64³ is
-    within 0.006 of 128³ for 1.6x less rebuild, where 32³ would be up to 0.017 worse; at
-    334 px 64³, 128³ and 256³ agree; at 82 px 32³ halves the ponytail's rebuild at the same
-    tone and costs the bear 0.011-0.015 (0.040 against the strands)."""
+    within 0.006 of 128³ for 1.6x less rebuild; at 334 px 64³, 128³ and 256³ agree; 32³ is
+    up to 0.017 worse, hence the floor."""
     if settings.volume_resolution:
         return settings.volume_resolution
     if not math.isfinite(projected_px):
         return 256
-    return int(min(max(2 ** round(math.log2(max(projected_px / 2.0, 1.0))), 32), 256))
+    return int(min(max(2 ** round(math.log2(max(projected_px / 2.0, 1.0))), 64), 256))
 
 
 MAX_AUTO_STRAND_STRIDE = 32
