@@ -199,6 +199,9 @@ def test_strand_stride_follows_strands_per_voxel_unless_fixed():
     assert [strand_stride(auto, hair, n) for n in (256, 128, 64, 32)] == [1, 1, 2, 9]
     dense = scalp_groom(70000, 2)
     assert strand_stride(auto, dense, 32) == 32                    # capped
+    # a grid finer than two pixels a voxel: the screen's 2x2-pixel cells count instead
+    assert strand_stride(auto, hair, 64, projected_px=400.0) == 2
+    assert strand_stride(auto, hair, 64, projected_px=60.0) == 11
     assert strand_stride(Settings(volume_strand_stride=7), hair, 256) == 7
     with pytest.raises(ValueError, match="volume_strand_stride"):
         Settings(volume_strand_stride=-1)

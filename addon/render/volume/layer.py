@@ -66,17 +66,21 @@ MAX_AUTO_STRAND_STRIDE = 32
 STRANDS_PER_FACE_VOXEL = 2
 
 
-def strand_stride(settings, strands: StrandSet, resolution: int) -> int:
+def strand_stride(settings, strands: StrandSet, resolution: int, projected_px: float = math.inf) -> int:
     """The fixed Settings.volume_strand_stride, or (0) how many strands one voxelized strand
-    stands for: one per STRANDS_PER_FACE_VOXEL x N^2 strands, at most 32. A small grid under a
-    dense groom holds many strands per voxel, so every k-th strand at weight k gives the same
+    stands for: one per STRANDS_PER_FACE_VOXEL x N^2 strands, at most 32, where N is the grid
+    or, when the grid is finer than two pixels a voxel (its 64³ floor under a tiny object),
+    half the object's size in pixels: what the screen can show. A small grid under a dense
+    groom holds many strands per voxel, so every k-th strand at weight k gives the same
     density for 1/k of the work. Measured (block tone error against the strands, ponytail and
     bear at 82 to 334 px): up to the rule's k, 16 and 32 stay within 0.005 of k = 4 (the
-    bear's fur a little more speckled); past it (the ponytail at k = 32 where the rule says
-    16) the locks turn stringy."""
+    bear's fur a little more speckled); past it (the ponytail at 165 px at k = 32 where the
+    rule says 16) the locks turn stringy. At 82 px the ponytail's k = 32 (by the screen)
+    looks as k = 16 (by the 64³ grid), 0.002 apart."""
     if settings.volume_strand_stride:
         return settings.volume_strand_stride
-    per_voxel = strands.strand_count / (STRANDS_PER_FACE_VOXEL * resolution * resolution)
+    cells = min(float(resolution), max(projected_px / 2.0, 1.0))
+    per_voxel = strands.strand_count / (STRANDS_PER_FACE_VOXEL * cells * cells)
     return int(min(max(math.floor(per_voxel), 1), MAX_AUTO_STRAND_STRIDE))
 
 
@@ -103,7 +107,7 @@ def render_volume_layer(gpu, strands: StrandSet, view, lights, settings, tier, p
     res, method = grid_resolution(settings, projected_px), settings.volume_method
     vs = volume_settings(settings, res)
     on_gpu = tier.linked_lists
-    stride = strand_stride(settings, strands, res)
+    stride = strand_stride(settings, strands, res, projected_px)
     every = "every strand" if stride == 1 else f"every {_ordinal(stride)} strand (weight {stride})"
     if on_gpu:
         grid = voxelize(strands, res, method, ctx=gpu, mip=vs.empty_space_skipping, strand_stride=stride,
