@@ -1,17 +1,19 @@
-"""Close-up strand hair renderer (moderngl, no bpy).
+"""Strand hair renderer (moderngl, no bpy).
 
-``render_frame(strands, view, lights, settings, ctx=None) -> Frame`` is the entry point.
+``Renderer(ctx).render(objects, view, lights, settings, target=None, read=())`` draws a frame
+and keeps the GPU state for the next; ``render_frame(...)`` is the one-shot convenience.
 """
-from .frame_graph import (DEFAULT_PASSES, Frame, FrameGraph, FramePlan, PassSpec, frame_graph_for,
-                          register_pass, render_frame)
+from .frame_graph import DEFAULT_PASSES, Frame, FramePlan, PassSpec
 from .gl_context import (TIER_33, TIER_43, GpuContext, Tier, as_gpu_context, attach_current_context,
                          create_headless_context)
 from .lights import Light, LightCamera, light_camera
+from .renderer import HairObject, Renderer, render_frame
 from .settings import Settings
 from .strand_buffers import StrandBuffers
+from .targets import HostTarget
 from .view import View
 
-__all__ = ["render_frame", "Frame", "FrameGraph", "FramePlan", "PassSpec", "DEFAULT_PASSES",
-           "register_pass", "frame_graph_for", "View", "Light", "LightCamera", "light_camera",
-           "Settings", "GpuContext", "Tier", "TIER_33", "TIER_43", "create_headless_context",
-           "attach_current_context", "as_gpu_context", "StrandBuffers"]
+__all__ = ["Renderer", "HairObject", "HostTarget", "render_frame", "Frame", "FramePlan", "PassSpec",
+           "DEFAULT_PASSES", "View", "Light", "LightCamera", "light_camera", "Settings", "GpuContext",
+           "Tier", "TIER_33", "TIER_43", "create_headless_context", "attach_current_context",
+           "as_gpu_context", "StrandBuffers"]

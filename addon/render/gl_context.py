@@ -10,11 +10,11 @@ any machine; a higher tier than the context has is never used.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Optional
+from typing import Optional
 
 import moderngl
 
-from . import shader_source
+from .gpu_resources import ProgramCache
 
 
 @dataclass(frozen=True)
@@ -63,11 +63,10 @@ def parse_tier(value) -> Optional[Tier]:
 
 
 class GpuContext:
-    """One moderngl context, its tier, and the programs compiled for it.
+    """One moderngl context, its tier and its program cache.
 
-    Build with :func:`create_headless_context` or :func:`attach_current_context`.
-    Resources the frame graph caches (strand buffers, targets, pass objects) live in
-    ``self.cache`` so they die with the context.
+    Build with :func:`create_headless_context` or :func:`attach_current_context`. What a
+    frame needs besides programs (buffers, targets, grids) belongs to the Renderer.
     """
 
     def __init__(self, ctx: moderngl.Context, owned: bool):
@@ -78,8 +77,9 @@ class GpuContext:
         self.max_storage_block_bytes = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", 1 << 27) or (1 << 27)) \
             if self.tier.storage_buffers else 0
         self.max_texture_size = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 8192) or 8192)
-        self._programs: dict = {}
-        self.cache: dict = {}
+        self.software = any(word in str(self.renderer).lower()
+                            for word in ("llvmpipe", "softpipe", "swrast", "lavapipe"))
+        self.programs = ProgramCache(ctx)
 
     def make_current(self) -> None:
         """Make our own (headless) context current. Another GL user in the process
@@ -97,40 +97,10 @@ class GpuContext:
             return self.tier
         return want
 
-    def program(self, vertex: str, fragment: str, tier: Tier,
-                defines: Optional[Mapping[str, object]] = None) -> moderngl.Program:
-        """Compile (once) a program from gpu_shaders/ files for a tier."""
-        all_defines = {"HP_TIER": tier.code, "HP_DATA_TEXTURE_WIDTH": DATA_TEXTURE_WIDTH}
-        all_defines.update(defines or {})
-        key = (vertex, fragment, tier.name, tuple(sorted(all_defines.items())))
-        prog = self._programs.get(key)
-        if prog is None:
-            vs = shader_source.build(vertex, tier.glsl_version, all_defines)
-            fs = shader_source.build(fragment, tier.glsl_version, all_defines)
-            try:
-                prog = self.ctx.program(vertex_shader=vs, fragment_shader=fs)
-            except Exception as exc:  # moderngl raises plain Error with the driver log
-                files = {**shader_source.describe_source_numbers(vertex),
-                         **{f"fs {k}": v for k, v in shader_source.describe_source_numbers(fragment).items()}}
-                raise shader_source.ShaderSourceError(
-                    f"compiling {vertex} + {fragment} (tier {tier.name}) failed: {exc}\n"
-                    f"#line file numbers: {files}") from exc
-            self._programs[key] = prog
-        return prog
-
     def release(self):
-        for prog in self._programs.values():
-            prog.release()
-        self._programs.clear()
-        for value in self.cache.values():
-            if hasattr(value, "release"):
-                value.release()
-        self.cache.clear()
+        self.programs.release()
         if self.owned:
             self.ctx.release()
-
-
-DATA_TEXTURE_WIDTH = 2048  # texels per row of the GL 3.3 strand data textures
 
 
 def create_headless_context(require: int = 430) -> GpuContext:
@@ -152,7 +122,8 @@ def attach_current_context(backend: Optional[str] = None) -> GpuContext:
 
 
 def as_gpu_context(ctx) -> GpuContext:
-    """GpuContext from a GpuContext, a moderngl.Context (wrapped once), or None (shared headless)."""
+    """GpuContext from a GpuContext, a moderngl.Context (wrapped once: the wrapper rides on
+    the context's ``extra`` slot and dies with it), or None (the shared headless context)."""
     global _DEFAULT
     if isinstance(ctx, GpuContext):
         return ctx
@@ -161,13 +132,10 @@ def as_gpu_context(ctx) -> GpuContext:
             _DEFAULT = create_headless_context()
         return _DEFAULT
     if isinstance(ctx, moderngl.Context):
-        wrapped = _WRAPPED.get(id(ctx))
-        if wrapped is None or wrapped.ctx is not ctx:
-            wrapped = GpuContext(ctx, False)
-            _WRAPPED[id(ctx)] = wrapped
-        return wrapped
+        if not isinstance(ctx.extra, GpuContext):
+            ctx.extra = GpuContext(ctx, False)
+        return ctx.extra
     raise TypeError(f"expected a GpuContext or moderngl.Context, got {type(ctx).__name__}")
 
 
-_DEFAULT: Optional[GpuContext] = None
-_WRAPPED: dict = {}
+_DEFAULT: Optional[GpuContext] = None  # render_frame(ctx=None): one headless context per process

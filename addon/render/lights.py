@@ -12,6 +12,12 @@ import numpy as np
 
 from .view import look_at_matrix, orthographic_matrix, perspective_matrix, _unit
 
+from ..strands import HairError
+
+
+class LightError(HairError):
+    """A light with an unknown kind or non-finite parameters."""
+
 LIGHT_KINDS = {"sun": 0, "point": 1, "spot": 2}  # value = the kind code the shaders read
 
 
@@ -31,14 +37,14 @@ class Light:
 
     def __post_init__(self):
         if self.kind not in LIGHT_KINDS:
-            raise ValueError(f"light kind {self.kind!r}: use one of {sorted(LIGHT_KINDS)}")
+            raise LightError(f"light kind {self.kind!r}: use one of {sorted(LIGHT_KINDS)}")
         self.color = tuple(float(c) for c in np.asarray(self.color, dtype=np.float64).reshape(3))
         self.direction = tuple(_unit(self.direction))
         self.position = tuple(float(c) for c in np.asarray(self.position, dtype=np.float64).reshape(3))
         self.spot_angle = float(min(max(self.spot_angle, 1e-3), math.radians(179.0)))
         for value in (*self.color, self.intensity, *self.position):
             if not math.isfinite(value):
-                raise ValueError("light parameters must be finite")
+                raise LightError("light parameters must be finite")
 
     @classmethod
     def sun(cls, direction, color=(1.0, 1.0, 1.0), intensity=1.0, **kw) -> "Light":

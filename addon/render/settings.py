@@ -6,12 +6,18 @@ from typing import Optional
 
 import numpy as np
 
+from ..strands import HairError
 from .gl_context import parse_tier
+from .shader_interface import FAR_DEPTH, MAX_LIGHTS  # noqa: F401 (MAX_LIGHTS: the frame's light cap)
 
-MAX_LIGHTS = 4           # lights shaded per frame (the rest are ignored and reported)
 LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in metres
 MAX_SORTED_FRAGMENTS = 32
 NODE_BYTES = 16          # one fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
+
+
+
+class SettingsError(HairError):
+    """A Settings knob out of range (the CLI prints it as one line)."""
 
 
 @dataclass
@@ -52,7 +58,7 @@ class Settings:
     ao_resolution: int = 64                # AO density grid voxels per side (32..512)
     ao_strength: float = 0.5               # AO = exp(-strength * strand layers per voxel around the point)
     ao_radius_voxels: float = 1.5          # AO tap distance from the point, in voxels
-    background_depth: float = 1e10         # depth where no hair is (finite, like Blender's Z)
+    background_depth: float = FAR_DEPTH    # depth where no hair is (finite, like Blender's Z)
     timing: bool = True                    # GPU timer queries, one per pass run
 
     # --- level of detail (see lod.py) -----------------------------------------------------
@@ -63,22 +69,27 @@ class Settings:
     volume_resolution: int = 0             # voxel grid per side (32..512); 0: from screen size
     volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
     volume_strand_stride: int = 0          # voxelize every k-th strand (weight k); 0: from strands per voxel
+    volume_step_voxels: float = 0.5        # view ray step of the raymarch
+    volume_density_threshold: float = 0.5  # isosurface level (strand counts per voxel, filtered)
+    volume_shadow_step_voxels: float = 1.0 # light march step (at most one strand spacing, see raymarch)
+    volume_empty_space_skipping: bool = True  # min/max mip hierarchy (GPU grids)
 
     def __post_init__(self):
         for name in ("diffuse", "primary_shift", "primary_exponent", "primary_strength",
                      "secondary_shift", "secondary_exponent", "secondary_strength",
                      "default_thickness", "strand_spacing", "shadow_opacity", "shadow_epsilon",
-                     "pcf_stride", "min_width_px", "aa_pad_px", "background_depth", "opaque_threshold"):
+                     "pcf_stride", "min_width_px", "aa_pad_px", "background_depth", "opaque_threshold",
+                     "volume_step_voxels", "volume_density_threshold", "volume_shadow_step_voxels"):
             value = float(getattr(self, name))
             if not np.isfinite(value):
-                raise ValueError(f"Settings.{name} must be finite, got {value}")
+                raise SettingsError(f"Settings.{name} must be finite, got {value}")
             setattr(self, name, value)
         for name in ("primary_exponent", "secondary_exponent", "default_thickness", "shadow_epsilon",
                      "pcf_stride", "min_width_px", "aa_pad_px"):
             if getattr(self, name) < 0.0:
-                raise ValueError(f"Settings.{name} must be >= 0, got {getattr(self, name)}")
+                raise SettingsError(f"Settings.{name} must be >= 0, got {getattr(self, name)}")
         if self.strand_spacing <= 0.0:
-            raise ValueError("Settings.strand_spacing must be > 0")
+            raise SettingsError("Settings.strand_spacing must be > 0")
         self.shadow_opacity = min(max(self.shadow_opacity, 0.0), 1.0)
         self.ambient = tuple(float(c) for c in np.asarray(self.ambient, dtype=np.float64).reshape(3))
         self.default_color = tuple(float(c) for c in np.asarray(self.default_color, dtype=np.float64).reshape(3))
@@ -86,30 +97,36 @@ class Settings:
         self.pcf_radius = int(min(max(int(self.pcf_radius), 0), 4))
         self.sorted_fragments = int(self.sorted_fragments)
         if not 1 <= self.sorted_fragments <= MAX_SORTED_FRAGMENTS:
-            raise ValueError(f"Settings.sorted_fragments must be 1..{MAX_SORTED_FRAGMENTS}")
+            raise SettingsError(f"Settings.sorted_fragments must be 1..{MAX_SORTED_FRAGMENTS}")
         self.node_budget_bytes = max(int(self.node_budget_bytes), 0)
-        parse_tier(self.force_tier)  # raises on a bad tier name
+        try:
+            parse_tier(self.force_tier)
+        except ValueError as exc:
+            raise SettingsError(f"Settings.force_tier: {exc}") from None
         self.ao_resolution = int(self.ao_resolution)
         if not 32 <= self.ao_resolution <= 512:
-            raise ValueError(f"Settings.ao_resolution must be 32..512, got {self.ao_resolution}")
+            raise SettingsError(f"Settings.ao_resolution must be 32..512, got {self.ao_resolution}")
         for name in ("ao_strength", "ao_radius_voxels"):
             value = float(getattr(self, name))
             if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"Settings.{name} must be finite and >= 0, got {value}")
+                raise SettingsError(f"Settings.{name} must be finite and >= 0, got {value}")
             setattr(self, name, value)
         if self.lod not in ("raster", "volume", "auto"):
-            raise ValueError(f"Settings.lod must be raster, volume or auto, not {self.lod!r}")
+            raise SettingsError(f"Settings.lod must be raster, volume or auto, not {self.lod!r}")
         if not 0.0 <= float(self.lod_volume_px) < float(self.lod_raster_px):
-            raise ValueError("Settings.lod_volume_px must be >= 0 and below lod_raster_px")
+            raise SettingsError("Settings.lod_volume_px must be >= 0 and below lod_raster_px")
         self.lod_hysteresis = min(max(float(self.lod_hysteresis), 0.0), 0.5)
         self.volume_resolution = int(self.volume_resolution)
         if self.volume_resolution and not 32 <= self.volume_resolution <= 512:
-            raise ValueError(f"Settings.volume_resolution must be 0 (auto) or 32..512, not {self.volume_resolution}")
+            raise SettingsError(f"Settings.volume_resolution must be 0 (auto) or 32..512, not {self.volume_resolution}")
         self.volume_strand_stride = int(self.volume_strand_stride)
         if not 0 <= self.volume_strand_stride <= 64:
-            raise ValueError(f"Settings.volume_strand_stride must be 0 (auto) or 1..64, not {self.volume_strand_stride}")
+            raise SettingsError(f"Settings.volume_strand_stride must be 0 (auto) or 1..64, not {self.volume_strand_stride}")
+        if self.volume_step_voxels <= 0.0 or self.volume_shadow_step_voxels <= 0.0:
+            raise SettingsError("Settings.volume_step_voxels and volume_shadow_step_voxels must be > 0")
+        self.volume_step_voxels = max(self.volume_step_voxels, 0.05)
         if self.volume_method not in ("segment", "vertex"):
-            raise ValueError(f"Settings.volume_method must be segment or vertex, not {self.volume_method!r}")
+            raise SettingsError(f"Settings.volume_method must be segment or vertex, not {self.volume_method!r}")
 
     def replace(self, **changes) -> "Settings":
         return replace(self, **changes)
@@ -120,7 +137,7 @@ class Settings:
         frame looks as the same hair in metres would."""
         scale = float(units_per_metre)
         if not (np.isfinite(scale) and scale > 0.0):
-            raise ValueError(f"units per metre must be finite and > 0, got {units_per_metre}")
+            raise SettingsError(f"units per metre must be finite and > 0, got {units_per_metre}")
         return self.replace(**{name: getattr(self, name) * scale for name in LENGTH_FIELDS})
 
     @property

@@ -2,18 +2,19 @@
 
 Four arrays (see gpu_shaders/common/strand_layout.glsl): per point position+diameter,
 colour+transparency, tangent (vec4 each), and per segment the index of its first point.
-Tier 4.3 keeps them in SSBOs (bindings 0-3); tier 3.3 in 2-D data textures.
+Tier 4.3 keeps them in SSBOs (shader_interface.SSBO); tier 3.3 in 2-D data textures.
 """
 from __future__ import annotations
 
-from typing import Optional
-
+import moderngl
 import numpy as np
 
 from ..strands import HairError, StrandSet
-from .gl_context import DATA_TEXTURE_WIDTH, GpuContext, Tier
+from .gl_context import GpuContext, Tier
+from .shader_interface import DATA_TEXTURE_WIDTH, SSBO, TEXTURE
 
-SSBO_BINDINGS = {"positions": 0, "colors": 1, "tangents": 2, "segments": 3}
+SSBO_BINDINGS = {"positions": SSBO["STRAND_POSITIONS"], "colors": SSBO["STRAND_COLORS"],
+                 "tangents": SSBO["STRAND_TANGENTS"], "segments": SSBO["STRAND_SEGMENTS"]}
 TEXTURE_UNIFORMS = {"positions": "strand_position_tex", "colors": "strand_color_tex",
                     "tangents": "strand_tangent_tex", "segments": "strand_segment_tex"}
 
@@ -39,7 +40,10 @@ def strand_arrays(strands: StrandSet, default_thickness: float, default_color) -
 
 
 class StrandBuffers:
-    """Strand data on the GPU for one topology (offsets) and tier."""
+    """Strand data on the GPU for one hair object's topology (offsets), tier and defaults.
+    The caller knows when the hair changed (its version): ``write_positions`` rewrites
+    positions and tangents in place, and nothing is compared or read back. ``uploaded_bytes``
+    counts what each call sent."""
 
     def __init__(self, gpu: GpuContext, strands: StrandSet, tier: Tier,
                  default_thickness: float, default_color):
@@ -48,18 +52,14 @@ class StrandBuffers:
             raise HairError(f"{strands.point_count} points do not fit 32-bit GPU indices")
         self.gpu = gpu
         self.tier = tier
-        self.offsets = strands.offsets.copy()
         self.defaults = (float(default_thickness), tuple(default_color))
         self.strand_count = strands.strand_count
         self.point_count = strands.point_count
         self.segment_count = strands.segment_count
-        self.source_id = id(strands)
-        self._points = strands.points.copy()
-        self._attributes = self._attribute_copies(strands)
         arrays = strand_arrays(strands, default_thickness, default_color)
-        self.resources = {}
-        for key, data in arrays.items():
-            self.resources[key] = self._create(key, data)
+        self._positions = arrays["positions"]      # kept: the diameters of a position update
+        self.uploaded_bytes = 0
+        self.resources = {key: self._create(key, data) for key, data in arrays.items()}
 
     # -- creation / update ------------------------------------------------------------
     def _texture_shape(self, count: int) -> tuple:
@@ -78,78 +78,43 @@ class StrandBuffers:
     def _create(self, key: str, data: np.ndarray):
         ctx = self.gpu.ctx
         if self.tier.storage_buffers:
+            self.uploaded_bytes += max(data.nbytes, 16)
             return ctx.buffer(data.tobytes() if data.size else b"\0" * 16)
         w, h = self._texture_shape(len(data))
+        payload = self._texture_bytes(key, data)
+        self.uploaded_bytes += len(payload)
         if key == "segments":
-            tex = ctx.texture((w, h), 1, self._texture_bytes(key, data), dtype="i4")
+            tex = ctx.texture((w, h), 1, payload, dtype="i4")
         else:
-            tex = ctx.texture((w, h), 4, self._texture_bytes(key, data), dtype="f4")
-        import moderngl
+            tex = ctx.texture((w, h), 4, payload, dtype="f4")
         tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
         return tex
 
     def _write(self, key: str, data: np.ndarray):
         res = self.resources[key]
-        if self.tier.storage_buffers:
-            res.write(data.tobytes())
-        else:
-            res.write(self._texture_bytes(key, data))
+        payload = data.tobytes() if self.tier.storage_buffers else self._texture_bytes(key, data)
+        res.write(payload)
+        self.uploaded_bytes += len(payload)
 
     def matches(self, strands: StrandSet, tier: Tier, default_thickness, default_color) -> bool:
-        """Same topology, tier and defaults: the buffers can be updated in place."""
+        """Same point count, tier and defaults (the caller's version says the topology)."""
         return (tier is self.tier and self.defaults == (float(default_thickness), tuple(default_color))
-                and strands.point_count == self.point_count
-                and np.array_equal(strands.offsets, self.offsets))
+                and strands.point_count == self.point_count and strands.strand_count == self.strand_count)
 
-    def update(self, strands: StrandSet, default_thickness, default_color) -> bool:
-        """Rewrite the point arrays in place (buffer.write). Returns whether anything changed.
-        Raises HairError when the topology differs (make new buffers then)."""
-        if strands.point_count != self.point_count or not np.array_equal(strands.offsets, self.offsets):
-            raise HairError("strand topology changed: build new StrandBuffers")
-        same_points = np.array_equal(strands.points, self._points)
-        current = (strands.thickness, strands.transparency, strands.color, strands.tangents)
-        same_attributes = all(
-            (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
-            for a, b in zip(current, self._attributes))
-        if same_points and same_attributes:
-            return False  # an unchanged frame copies and uploads nothing
-        arrays = strand_arrays(strands, default_thickness, default_color)
-        self._write("positions", arrays["positions"])
-        self._write("tangents", arrays["tangents"])
-        if not same_attributes:
-            self._write("colors", arrays["colors"])
-        self._points = strands.points.copy()
-        if not same_attributes:
-            self._attributes = self._attribute_copies(strands)
-        self.source_id = id(strands)
-        return True
-
-    def _attribute_copies(self, strands: StrandSet) -> tuple:
-        return tuple(None if a is None else a.copy()
-                     for a in (strands.thickness, strands.transparency, strands.color, strands.tangents))
-
-    def update_positions(self, points: np.ndarray, tangents: Optional[np.ndarray] = None,
-                         thickness: Optional[np.ndarray] = None):
-        """Fast path for simulation: new positions (and tangents) for the same strands."""
-        pts = np.ascontiguousarray(points, np.float32).reshape(-1, 3)
+    def write_positions(self, strands: StrandSet) -> None:
+        """New positions (and tangents: the strands' own or computed) for the same strands;
+        the uploaded diameters, colours and segments stay."""
+        pts = np.asarray(strands.points, np.float32).reshape(-1, 3)
         if len(pts) != self.point_count:
             raise HairError(f"{len(pts)} positions for {self.point_count} points")
-        tmp = StrandSet(points=pts, offsets=self.offsets, thickness=thickness, tangents=tangents)
-        arrays = strand_arrays(tmp, self.defaults[0], self.defaults[1])
-        if thickness is None:  # keep the uploaded diameters
-            arrays["positions"][:, 3] = self._diameters()
-        self._write("positions", arrays["positions"])
-        self._write("tangents", arrays["tangents"])
-        self._points = pts.copy()
-        self.source_id = None
-
-    def _diameters(self) -> np.ndarray:
-        res = self.resources["positions"]
-        raw = np.frombuffer(res.read(), np.float32).reshape(-1, 4)
-        return raw[:self.point_count, 3]
+        self._positions[:, :3] = pts
+        tangents = np.zeros((self.point_count, 4), np.float32)
+        tangents[:, :3] = strands.tangents_or_computed()
+        self._write("positions", self._positions)
+        self._write("tangents", tangents)
 
     # -- use --------------------------------------------------------------------------
-    def bind(self, program=None, first_texture_unit: int = 8):
+    def bind(self, program=None, first_texture_unit: int = TEXTURE["STRAND_DATA"]):
         """SSBOs to their bindings, or data textures to units for ``program``."""
         if self.tier.storage_buffers:
             for key, binding in SSBO_BINDINGS.items():

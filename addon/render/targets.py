@@ -1,20 +1,61 @@
-"""The frame's output images on the GPU and their readback (row 0 = top)."""
+"""Where a frame draws: the raster and volume layers the passes fill, and the target the
+frame ends in -- the renderer's own offscreen one for headless work, or the host's
+framebuffer (Blender's viewport) given as a HostTarget. Readback (row 0 = top) is a last,
+optional step; each read says how many bytes it brought back."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Optional
+
+import moderngl
 import numpy as np
 
 from .gl_context import GpuContext
 
+Rect = Optional[tuple]   # (x, y, w, h), y up from the bottom row as GL counts; None: everything
+
+
+def _read(fbo, rect: tuple, components: int, attachment: int) -> np.ndarray:
+    x, y, w, h = rect
+    raw = fbo.read(viewport=(x, y, w, h), components=components, attachment=attachment, dtype="f4")
+    return np.frombuffer(raw, np.float32).reshape(h, w, components)[::-1]
+
+
+def union(a: Rect, b: Rect, size: tuple) -> tuple:
+    """The smallest rect holding both (None counts as the whole target)."""
+    full = (0, 0, *size)
+    a, b = full if a is None else a, full if b is None else b
+    if a[2] <= 0 or a[3] <= 0:
+        return tuple(b)
+    if b[2] <= 0 or b[3] <= 0:
+        return tuple(a)
+    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+    return x0, y0, x1 - x0, y1 - y0
+
+
+class Readback:
+    """Counts the bytes each read brings back to the CPU."""
+
+    def __init__(self):
+        self.bytes = 0
+
+    def take(self, fbo, rect: tuple, components: int, attachment: int) -> np.ndarray:
+        if rect[2] <= 0 or rect[3] <= 0:
+            return np.zeros((0, 0, components), np.float32)
+        self.bytes += 4 * components * rect[2] * rect[3]
+        return _read(fbo, rect, components, attachment)
+
 
 class FrameTargets:
-    """color: RGBA32F premultiplied linear; aux: RGBA32F (camera depth, 1 - shadow,
-    fragment count, hit). Both clear to zero, so 'no hair' needs no special clear value.
+    """The raster layer. color: RGBA32F premultiplied linear; aux: RGBA32F (camera depth,
+    1 - shadow, fragment count, hit). Both clear to zero, so 'no hair' needs no special
+    clear value.
 
     ao (made on first use, only for frames where the ambient occlusion pass ran): R32F
     1 - AO of the nearest fragment, also cleared to zero. The passes that write it draw
     through ``ao_framebuffer`` (color, aux, ao); ``fbo``/``fbo_no_depth`` keep two
-    attachments, so programs without an AO output never touch it. ``read`` returns 'ao'
-    only when it was written this frame."""
+    attachments, so programs without an AO output never touch it."""
 
     def __init__(self, gpu: GpuContext, width: int, height: int):
         ctx = gpu.ctx
@@ -47,24 +88,25 @@ class FrameTargets:
             self.ao_written = True
         return self._ao_fbo if depth else self._ao_fbo_no_depth
 
-    def read(self, background_depth: float) -> dict:
-        w, h = self.size
-        color = np.frombuffer(self.color.read(), np.float32).reshape(h, w, 4)[::-1]
-        aux = np.frombuffer(self.aux.read(), np.float32).reshape(h, w, 4)[::-1]
-        hit = aux[..., 3] > 0.5
-        color = np.nan_to_num(color, nan=0.0, posinf=65000.0, neginf=0.0)
-        aux = np.nan_to_num(aux, nan=0.0, posinf=0.0, neginf=0.0)
-        images = {
-            "color": np.ascontiguousarray(color),
-            "coverage": np.ascontiguousarray(np.clip(color[..., 3], 0.0, 1.0)),
-            "depth": np.where(hit, aux[..., 0], np.float32(background_depth)).astype(np.float32),
-            "shadow": np.where(hit, np.clip(1.0 - aux[..., 1], 0.0, 1.0), 1.0).astype(np.float32),
-            "fragments": np.ascontiguousarray(aux[..., 2]),
-        }
-        if self.ao_written:
-            ao = np.frombuffer(self.ao.read(), np.float32).reshape(h, w)[::-1]
-            ao = np.nan_to_num(ao, nan=0.0, posinf=0.0, neginf=0.0)
-            images["ao"] = np.where(hit, np.clip(1.0 - ao, 0.0, 1.0), 1.0).astype(np.float32)
+    def read(self, names, background_depth: float, readback: Readback) -> dict:
+        """The images in ``names`` (color, coverage, depth, shadow, fragments, ao) as numpy;
+        NaN or infinity never leaves."""
+        full = (0, 0, *self.size)
+        images = {}
+        if {"color", "coverage"} & set(names):
+            color = np.nan_to_num(readback.take(self.fbo, full, 4, 0), nan=0.0, posinf=65000.0, neginf=0.0)
+            images["color"] = np.ascontiguousarray(color)
+            images["coverage"] = np.ascontiguousarray(np.clip(color[..., 3], 0.0, 1.0))
+        if {"depth", "shadow", "fragments", "ao"} & set(names):
+            aux = np.nan_to_num(readback.take(self.fbo, full, 4, 1), nan=0.0, posinf=0.0, neginf=0.0)
+            hit = aux[..., 3] > 0.5
+            images["depth"] = np.where(hit, aux[..., 0], np.float32(background_depth)).astype(np.float32)
+            images["shadow"] = np.where(hit, np.clip(1.0 - aux[..., 1], 0.0, 1.0), 1.0).astype(np.float32)
+            images["fragments"] = np.ascontiguousarray(aux[..., 2])
+            if "ao" in names and self.ao_written:
+                ao = np.nan_to_num(readback.take(self._ao_only, full, 1, 0)[..., 0], nan=0.0, posinf=0.0,
+                                   neginf=0.0)
+                images["ao"] = np.where(hit, np.clip(1.0 - ao, 0.0, 1.0), 1.0).astype(np.float32)
         return images
 
     def release(self):
@@ -72,3 +114,69 @@ class FrameTargets:
                     self.color, self.aux, self.ao, self.depth):
             if res is not None:
                 res.release()
+
+
+class ColorDepthTarget:
+    """RGBA32F premultiplied colour and R32F camera depth (the background depth where nothing
+    drew). The volume layer and the renderer's own offscreen target are both one. ``clear``
+    and ``read`` take a rect: a far object clears and reads its own few pixels."""
+
+    def __init__(self, gpu: GpuContext, width: int, height: int):
+        ctx = gpu.ctx
+        self.size = (int(width), int(height))
+        self.color = ctx.texture(self.size, 4, dtype="f4")
+        self.depth = ctx.texture(self.size, 1, dtype="f4")
+        for tex in (self.color, self.depth):
+            tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.fbo = ctx.framebuffer(color_attachments=[self.color, self.depth])
+        self._color_only = ctx.framebuffer(color_attachments=[self.color])
+        self._depth_only = ctx.framebuffer(color_attachments=[self.depth])
+
+    def _rect(self, rect: Rect) -> tuple:
+        return (0, 0) + self.size if rect is None else tuple(int(v) for v in rect)
+
+    def clear(self, background_depth: float, rect: Rect = None):
+        viewport = self._rect(rect)
+        self._color_only.clear(0.0, 0.0, 0.0, 0.0, viewport=viewport)
+        self._depth_only.clear(float(background_depth), 0.0, 0.0, 0.0, viewport=viewport)
+
+    def read(self, names, background_depth: float, readback: Readback, rect: Rect = None) -> dict:
+        """Colour (H, W, 4) and camera depth (H, W), row 0 = top; outside ``rect`` colour 0 and
+        the background depth. NaN or infinity never leaves: colour 0, depth the background."""
+        w, h = self.size
+        x, y, rw, rh = self._rect(rect)
+        rows, cols = slice(h - y - rh, h - y), slice(x, x + rw)
+        images = {}
+        if {"color", "coverage"} & set(names):
+            color = np.zeros((h, w, 4), np.float32)
+            color[rows, cols] = np.nan_to_num(readback.take(self.fbo, (x, y, rw, rh), 4, 0),
+                                              nan=0.0, posinf=0.0, neginf=0.0)
+            images["color"] = color
+            images["coverage"] = np.ascontiguousarray(np.clip(color[..., 3], 0.0, 1.0))
+        if "depth" in names:
+            depth = np.full((h, w), float(background_depth), np.float32)
+            depth[rows, cols] = np.nan_to_num(readback.take(self.fbo, (x, y, rw, rh), 1, 1)[..., 0],
+                                              nan=background_depth, posinf=background_depth,
+                                              neginf=background_depth)
+            images["depth"] = depth
+        return images
+
+    def release(self):
+        for res in (self.fbo, self._color_only, self._depth_only, self.color, self.depth):
+            res.release()
+
+
+@dataclass
+class HostTarget:
+    """The host's framebuffer (Blender's viewport, from ``ctx.detect_framebuffer()``): the
+    frame's hair is composited "over" its colour, premultiplied, and depth-tested against its
+    depth, so the host's meshes hide the hair behind them. ``viewport``: the region drawn
+    (x, y, w, h); None: the framebuffer's own viewport."""
+
+    framebuffer: object
+    viewport: Optional[tuple] = None
+
+    @property
+    def size(self) -> tuple:
+        vp = self.viewport or self.framebuffer.viewport
+        return int(vp[2]), int(vp[3])

@@ -10,12 +10,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..strands import HairError
+
+
+class ViewError(HairError):
+    """A camera that cannot be drawn from (empty size, bad matrices or lens)."""
+
 
 def _unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64).reshape(3)
     n = float(np.linalg.norm(v))
     if not np.isfinite(n) or n < 1e-12:
-        raise ValueError(f"direction {v.tolist()} has no length")
+        raise ViewError(f"direction {v.tolist()} has no length")
     return v / n
 
 
@@ -36,7 +42,7 @@ def look_at_matrix(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
 
 def perspective_matrix(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
     if not (0.0 < fov_y_deg < 180.0) or near <= 0.0 or far <= near or aspect <= 0.0:
-        raise ValueError(f"bad perspective: fov {fov_y_deg}, aspect {aspect}, near {near}, far {far}")
+        raise ViewError(f"bad perspective: fov {fov_y_deg}, aspect {aspect}, near {near}, far {far}")
     f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
     m = np.zeros((4, 4))
     m[0, 0], m[1, 1] = f / aspect, f
@@ -48,7 +54,7 @@ def perspective_matrix(fov_y_deg: float, aspect: float, near: float, far: float)
 
 def orthographic_matrix(half_width: float, half_height: float, near: float, far: float) -> np.ndarray:
     if half_width <= 0 or half_height <= 0 or far <= near:
-        raise ValueError(f"bad orthographic: {half_width}x{half_height}, near {near}, far {far}")
+        raise ViewError(f"bad orthographic: {half_width}x{half_height}, near {near}, far {far}")
     m = np.eye(4)
     m[0, 0], m[1, 1] = 1.0 / half_width, 1.0 / half_height
     m[2, 2] = -2.0 / (far - near)
@@ -70,9 +76,9 @@ class View:
         self.projection = np.asarray(self.projection, dtype=np.float64).reshape(4, 4)
         self.width, self.height = int(self.width), int(self.height)
         if self.width < 1 or self.height < 1:
-            raise ValueError(f"view size {self.width}x{self.height} is empty")
+            raise ViewError(f"view size {self.width}x{self.height} is empty")
         if not (np.isfinite(self.view_matrix).all() and np.isfinite(self.projection).all()):
-            raise ValueError("view matrices must be finite")
+            raise ViewError("view matrices must be finite")
 
     @property
     def camera_to_world(self) -> np.ndarray:

@@ -7,14 +7,14 @@
 #define HP_COMMON_STRAND_LAYOUT_GLSL
 
 #if HP_TIER >= 43
-layout(std430, binding = 3) readonly buffer StrandSegments { uint strand_segment_starts[]; };
+layout(std430, binding = HP_SSBO_STRAND_SEGMENTS) readonly buffer StrandSegments { uint strand_segment_starts[]; };
 int segment_first_point(int s) { return int(strand_segment_starts[s]); }
 #ifdef HP_PACKED_POINTS
 // Positions and tangents as the numpy (N, 3) float32 arrays are laid out (the voxelizer's own
 // upload: a moving groom's points go to the GPU every frame, with no padding to build first).
 // No diameter: w is 0.
-layout(std430, binding = 0) readonly buffer StrandPositions { float strand_positions[]; };
-layout(std430, binding = 2) readonly buffer StrandTangents { float strand_tangents[]; };
+layout(std430, binding = HP_SSBO_STRAND_POSITIONS) readonly buffer StrandPositions { float strand_positions[]; };
+layout(std430, binding = HP_SSBO_STRAND_TANGENTS) readonly buffer StrandTangents { float strand_tangents[]; };
 
 vec4 point_position(int i) {
     return vec4(strand_positions[3 * i], strand_positions[3 * i + 1], strand_positions[3 * i + 2], 0.0);
@@ -23,9 +23,9 @@ vec3 point_tangent(int i) {
     return vec3(strand_tangents[3 * i], strand_tangents[3 * i + 1], strand_tangents[3 * i + 2]);
 }
 #else
-layout(std430, binding = 0) readonly buffer StrandPositions { vec4 strand_positions[]; };
-layout(std430, binding = 1) readonly buffer StrandColors { vec4 strand_colors[]; };
-layout(std430, binding = 2) readonly buffer StrandTangents { vec4 strand_tangents[]; };
+layout(std430, binding = HP_SSBO_STRAND_POSITIONS) readonly buffer StrandPositions { vec4 strand_positions[]; };
+layout(std430, binding = HP_SSBO_STRAND_COLORS) readonly buffer StrandColors { vec4 strand_colors[]; };
+layout(std430, binding = HP_SSBO_STRAND_TANGENTS) readonly buffer StrandTangents { vec4 strand_tangents[]; };
 
 vec4 point_position(int i) { return strand_positions[i]; }
 vec4 point_color(int i) { return strand_colors[i]; }

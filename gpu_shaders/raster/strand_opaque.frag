@@ -1,6 +1,9 @@
 // Opaque strands: depth-tested, shaded, no blending (hair fully opaque, coverage AA off).
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
+#ifdef HP_LOD_DITHER
+#include "lod/bayer_dither.glsl"
+#endif
 
 uniform float hp_min_half_width_px;
 
@@ -20,6 +23,9 @@ layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion (FrameTargets.a
 #endif
 
 void main() {
+#ifdef HP_LOD_DITHER
+    if (!lod_pixel_is_raster(gl_FragCoord.xy)) discard;
+#endif
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
     StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     o_color = vec4(s.color, 1.0);

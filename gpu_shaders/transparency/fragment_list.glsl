@@ -9,9 +9,9 @@
 
 #define HP_LIST_END 0xFFFFFFFFu
 
-layout(r32ui, binding = 0) uniform coherent uimage2D hp_fragment_heads;
-layout(std430, binding = 4) coherent buffer FragmentNodes { uvec4 hp_fragment_nodes[]; };
-layout(std430, binding = 5) coherent buffer FragmentCounter { uint hp_fragment_counter; };
+layout(r32ui, binding = HP_IMAGE_FRAGMENT_HEADS) uniform coherent uimage2D hp_fragment_heads;
+layout(std430, binding = HP_SSBO_FRAGMENT_NODES) coherent buffer FragmentNodes { uvec4 hp_fragment_nodes[]; };
+layout(std430, binding = HP_SSBO_FRAGMENT_COUNTER) coherent buffer FragmentCounter { uint hp_fragment_counter; };
 uniform uint hp_node_capacity;
 
 uvec4 pack_fragment(vec3 rgb, float alpha, float shadow, float depth, uint next) {

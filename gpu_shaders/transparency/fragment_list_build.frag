@@ -3,6 +3,9 @@
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
 #include "transparency/fragment_list.glsl"
+#ifdef HP_LOD_DITHER
+#include "lod/bayer_dither.glsl"
+#endif
 
 uniform float hp_min_half_width_px;
 uniform int hp_coverage_aa;
@@ -17,6 +20,9 @@ noperspective in float v_quad_half_px;
 noperspective in float v_true_half_px;
 
 void main() {
+#ifdef HP_LOD_DITHER
+    if (!lod_pixel_is_raster(gl_FragCoord.xy)) discard;
+#endif
     float coverage = hp_coverage_aa == 1
         ? strand_coverage(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px) : 1.0;
     float alpha = coverage * saturate(1.0 - v_color.a);

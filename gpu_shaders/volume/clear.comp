@@ -8,9 +8,9 @@
 
 layout(local_size_x = 64) in;
 #ifdef HP_VOLUME_TANGENTS
-layout(rgba16f, binding = 6) uniform writeonly image3D hp_tangent_image;
+layout(rgba16f, binding = HP_IMAGE_VOLUME_TANGENT) uniform writeonly image3D hp_tangent_image;
 #endif
-layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
+layout(r16f, binding = HP_IMAGE_VOLUME_FILTERED) uniform writeonly image3D hp_filtered_image;
 
 void main() {
     ivec3 v;

@@ -11,12 +11,12 @@
 uniform sampler3D hp_density;  // filtered density, trilinear, normalized coordinates
 uniform int hp_use_mip;        // 0: brute force
 uniform int hp_mip_levels;
-uniform int hp_mip_offset[12];
-uniform int hp_mip_size[12];
+uniform int hp_mip_offset[HP_MAX_MIP_LEVELS];
+uniform int hp_mip_size[HP_MAX_MIP_LEVELS];
 uniform int hp_max_steps;
 
 #if HP_TIER >= 43
-layout(std430, binding = 8) readonly buffer VolumeMip { vec2 hp_mip[]; };
+layout(std430, binding = HP_SSBO_VOLUME_MIP) readonly buffer VolumeMip { vec2 hp_mip[]; };
 #endif
 
 float density_at(vec3 g) { return texture(hp_density, g / float(hp_grid_n)).r; }

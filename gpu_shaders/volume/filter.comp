@@ -5,7 +5,7 @@
 #include "volume/volume_common.glsl"
 
 layout(local_size_x = 64) in;
-layout(r16f, binding = 7) uniform writeonly image3D hp_filtered_image;
+layout(r16f, binding = HP_IMAGE_VOLUME_FILTERED) uniform writeonly image3D hp_filtered_image;
 uniform int hp_filter_mode;
 
 void main() {

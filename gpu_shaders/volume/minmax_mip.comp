@@ -6,8 +6,8 @@
 #include "volume/volume_common.glsl"
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
-layout(std430, binding = 8) buffer VolumeMip { vec2 hp_mip[]; };
-layout(r16f, binding = 7) uniform readonly image3D hp_filtered_image;
+layout(std430, binding = HP_SSBO_VOLUME_MIP) buffer VolumeMip { vec2 hp_mip[]; };
+layout(r16f, binding = HP_IMAGE_VOLUME_FILTERED) uniform readonly image3D hp_filtered_image;
 uniform int hp_mip_level;       // level being written (>= 1)
 uniform int hp_mip_dst_offset;
 uniform int hp_mip_dst_size;

@@ -6,7 +6,8 @@
 // taken from the grid), and local ambient occlusion from the density around the point.
 // Output: premultiplied RGBA (alpha: the coverage of the seen strands; the fragment is discarded
 // where the ray never reaches the isosurface),
-// camera depth (distance along the view axis) in location 1, and gl_FragDepth.
+// camera depth (distance along the view axis) in location 1, and gl_FragDepth. Volume objects
+// blend "over" far to near into one layer (passes/volume_raymarch.py).
 #include "common/math.glsl"
 #include "common/camera.glsl"
 #include "raster/kajiya_kay.glsl"
@@ -14,12 +15,13 @@
 #include "volume/volume_common.glsl"
 #include "volume/ambient_occlusion.glsl"
 #include "volume/empty_space_skipping.glsl"
-
-#define HP_VOLUME_MAX_LIGHTS 4
+#ifdef HP_LOD_DITHER
+#include "lod/bayer_dither.glsl"
+#endif
 
 in vec3 v_world;
 layout(location = 0) out vec4 out_color;
-layout(location = 1) out float out_depth;
+layout(location = 1) out vec4 out_depth;   // camera depth in x; alpha 1 replaces it under "over"
 
 uniform sampler3D hp_tangent;        // rgba16f: xyz principal axis, w anisotropy
 uniform float hp_step_voxels;
@@ -39,9 +41,9 @@ uniform float hp_ao_radius;
 uniform float hp_ao_strength;
 uniform float hp_strand_layers;     // optical depth of one density count per voxel of path (0: opaque)
 uniform int hp_light_count;
-uniform vec4 hp_light_position[HP_VOLUME_MAX_LIGHTS];   // xyz, w kind (0 sun, 1 point, 2 spot)
-uniform vec4 hp_light_direction[HP_VOLUME_MAX_LIGHTS];  // xyz light -> scene, w cos(outer half angle)
-uniform vec4 hp_light_radiance[HP_VOLUME_MAX_LIGHTS];   // rgb, w cos(inner half angle)
+uniform vec4 hp_light_position[HP_MAX_LIGHTS];   // xyz, w kind (0 sun, 1 point, 2 spot)
+uniform vec4 hp_light_direction[HP_MAX_LIGHTS];  // xyz light -> scene, w cos(outer half angle)
+uniform vec4 hp_light_radiance[HP_MAX_LIGHTS];   // rgb, w cos(inner half angle)
 
 // Principal tangent axis near grid point g: 3^3 voxels, each aligned to the first non-zero one
 // (the stored sign is arbitrary), weighted by anisotropy and closeness. w: how coherent the
@@ -169,6 +171,9 @@ float volume_light_visibility(vec3 g, vec3 L, float light_distance) {
 }
 
 void main() {
+#ifdef HP_LOD_DITHER
+    if (lod_pixel_is_raster(gl_FragCoord.xy)) discard;
+#endif
     vec3 rd_world = hp_orthographic == 1 ? hp_eye_forward : safe_normalize(v_world - hp_eye, hp_eye_forward);
     // Ray origin on the camera: the eye, or the fragment's point on the camera plane.
     vec3 ro_world = hp_orthographic == 1 ? v_world - rd_world * dot(v_world - hp_eye, rd_world) : hp_eye;
@@ -205,7 +210,7 @@ void main() {
     float ao = hp_ao != 0 ? local_ambient_occlusion(hp_density, g, n, hp_ao_radius, ao_per_count) : 1.0;
 
     vec3 color = hp_ambient * hp_hair_color * ao;
-    for (int i = 0; i < HP_VOLUME_MAX_LIGHTS; ++i) {
+    for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
         if (i >= hp_light_count) break;
         int kind = int(hp_light_position[i].w + 0.5);
         vec3 to_light = kind == 0 ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
@@ -233,7 +238,7 @@ void main() {
         color += radiance * lit;
     }
     out_color = vec4(finite_color(color) * alpha, alpha);
-    out_depth = finite_or(camera_depth(world), 1e10);
+    out_depth = vec4(finite_or(camera_depth(world), HP_FAR_DEPTH), 0.0, 0.0, 1.0);
     vec4 clip = hp_projection * hp_view * vec4(world, 1.0);
     float ndc = clip.w > 1e-20 ? clip.z / clip.w : 1.0;
     gl_FragDepth = clamp(finite_or(ndc * 0.5 + 0.5, 1.0), 0.0, 1.0);

@@ -7,7 +7,7 @@
 #define HP_VOLUME_STRAND_TANGENT_GLSL
 
 // 2 bits per point, 16 points per uint: bit 0 root, bit 1 tip (a topology, uploaded once).
-layout(std430, binding = 10) readonly buffer StrandPointEnds { uint hp_point_ends[]; };
+layout(std430, binding = HP_SSBO_POINT_ENDS) readonly buffer StrandPointEnds { uint hp_point_ends[]; };
 
 uint point_ends(int i) { return (hp_point_ends[i >> 4] >> (2 * (i & 15))) & 3u; }
 bool point_is_tip(int i) { return (point_ends(i) & 2u) != 0u; }

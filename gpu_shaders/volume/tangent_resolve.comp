@@ -7,7 +7,7 @@
 #include "volume/volume_common.glsl"
 
 layout(local_size_x = 64) in;
-layout(rgba16f, binding = 6) uniform writeonly image3D hp_tangent_image;
+layout(rgba16f, binding = HP_IMAGE_VOLUME_TANGENT) uniform writeonly image3D hp_tangent_image;
 
 // Eigenvector of the largest eigenvalue of a symmetric 3x3 m with trace 1, in closed form: the
 // eigenvalue from the trigonometric solution of the characteristic cubic (Smith, CACM 1961),

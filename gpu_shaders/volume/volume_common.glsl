@@ -8,8 +8,8 @@ uniform vec3 hp_grid_origin;
 uniform vec3 hp_grid_inv_voxel;   // 1 / voxel size, per axis
 uniform int hp_grid_n;            // voxels per axis
 
-// Fixed point of the tangent structure tensor: each unit tangent adds round(t t^T * SCALE).
-#define HP_TENSOR_SCALE 1024.0
+// Fixed point of the tangent structure tensor: each unit tangent adds round(t t^T *
+// HP_TENSOR_SCALE), a float define from render/shader_interface.py.
 
 #if HP_TIER >= 43
 #define HP_PRECISE precise
@@ -45,11 +45,11 @@ uint linear_invocation(uint local_size) {
 // Side by side, a sample's six atomics hit one cache line; on llvmpipe an SSBO atomic also
 // costs a sixth of an r32i image atomic on six separate images (8 vs 52 ns, measured).
 #ifdef HP_VOLUME_TANGENTS
-#define HP_ACCUMULATOR_STRIDE 6u
+#define HP_ACCUMULATOR_STRIDE uint(HP_ACCUMULATOR_COMPONENTS)
 #else
 #define HP_ACCUMULATOR_STRIDE 1u
 #endif
-layout(std430, binding = 11) coherent buffer Accumulators { int hp_accumulators[]; };
+layout(std430, binding = HP_SSBO_ACCUMULATORS) coherent buffer Accumulators { int hp_accumulators[]; };
 
 uint accumulator_index(ivec3 v, int component) {
     uint n = uint(hp_grid_n);

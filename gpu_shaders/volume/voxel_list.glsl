@@ -7,7 +7,7 @@
 #ifndef HP_VOLUME_VOXEL_LIST_GLSL
 #define HP_VOLUME_VOXEL_LIST_GLSL
 
-layout(std430, binding = 9) coherent buffer VoxelList {
+layout(std430, binding = HP_SSBO_VOXEL_LIST) coherent buffer VoxelList {
     uint hp_list_groups[3];     // indirect dispatch size of a walk (written by voxel_list_dispatch)
     uint hp_list_count;         // voxels appended this frame; may exceed the capacity
     uint hp_list_voxels[];      // x | y << 10 | z << 20

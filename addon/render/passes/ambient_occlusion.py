@@ -1,12 +1,11 @@
-"""Local ambient occlusion for the raster path: voxelize the frame's strands into a small
-density grid (vertex method, 3^3 mean filter) and leave it on ``FrameState.ambient_occlusion``;
-the strand programs (opaque, fragment lists) then sample it with the volume engineer's
-``volume/ambient_occlusion.glsl`` (Hernell et al. 2010 as in vkhr) and multiply the ambient and
-diffuse terms by it.
+"""Local ambient occlusion for the raster path: voxelize each raster object's strands into a
+small density grid (vertex method, 3^3 mean filter), kept on the object while its hair and
+the AO knobs stay; the strand programs (opaque, fragment lists) then sample it with the
+volume engineer's ``volume/ambient_occlusion.glsl`` (Hernell et al. 2010 as in vkhr) and
+multiply the ambient and diffuse terms by it.
 
-Tier 4.3: the GPU :class:`~..volume.voxelize.Voxelizer`, fed from the StrandBuffers SSBOs the
-raster passes already use (no second upload). Tier 3.3 (no compute): ``voxelize_cpu`` with numpy
-and ``upload_grid`` (DESIGN.md: "volume built on the CPU with numpy and uploaded").
+Tier 4.3: the object's GPU Voxelizer. Tier 3.3 (no compute): numpy and an upload
+(DESIGN.md: "volume built on the CPU with numpy and uploaded").
 
 Units: the grid holds strand points per voxel (after the mean filter); volume/coverage.py turns
 one count into strand layers (optical depth) across a voxel. The shader gets
@@ -19,11 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..shader_interface import TEXTURE
 from ..volume.coverage import layers_per_count
-from ..volume.cpu_voxelize import release_grid, upload_grid, voxelize_cpu
-from .base import FrameState, RenderPass, set_uniforms
+from .base import RenderPass, set_uniforms
 
-AO_TEXTURE_UNIT = 5     # StrandBuffers (3.3) use 8..11, the shadow atlas 4
 AO_FILTER = "mean"
 AO_METHOD = "vertex"
 
@@ -43,60 +41,48 @@ class AmbientOcclusionGrid:
     grid: object = None      # the VoxelGrid (density / filtered readbacks for tests and tools)
 
 
-def bind_ambient_occlusion(frame: FrameState, program, unit: int = AO_TEXTURE_UNIT):
+def bind_ambient_occlusion(ao: AmbientOcclusionGrid, program, unit: int = TEXTURE["AO_DENSITY"]):
     """Texture and uniforms of raster/strand_ao.glsl (programs built with HP_AO)."""
-    ao = frame.ambient_occlusion
     ao.texture.use(unit)
     set_uniforms(program, {"hp_ao_density": unit, "hp_ao_grid_origin": ao.origin,
                            "hp_ao_grid_inv_voxel": ao.inv_voxel, "hp_ao_grid_n": float(ao.resolution),
                            "hp_ao_radius": ao.radius_voxels, "hp_ao_strength": ao.strength})
 
 
+def _key(frame, obj) -> tuple:
+    s = frame.plan.settings
+    token = obj.token
+    return None if token is None else (token, frame.plan.tier.name, s.ao_resolution, s.ao_strength,
+                                       s.ao_radius_voxels, s.default_thickness)
+
+
 class AmbientOcclusionPass(RenderPass):
     name = "ambient_occlusion"
 
-    def __init__(self, gpu, tier):
-        super().__init__(gpu, tier)
-        self.voxelizer = None
-        self._cpu_grid = None
-        if tier.compute and gpu.tier.compute:
-            from ..volume.voxelize import Voxelizer
-            # No timer queries of its own: the frame graph already times this pass, and
-            # GL_TIME_ELAPSED queries do not nest.
-            self.voxelizer = Voxelizer(gpu, tangents=False, timing=False, wall_clock=False)
+    def kept(self, frame, obj=None):
+        state = obj.state
+        if state.ao_grid is None or not state.ao.kept(_key(frame, obj)):
+            return None
+        obj.ambient_occlusion = state.ao_grid
+        frame.stats["ambient_occlusion"] = state.ao_stats
+        return f"left out for {obj.name}: its hair did not change, the {state.ao_grid.resolution}\u00b3 AO grid holds"
 
-    def run(self, frame: FrameState) -> None:
-        plan = frame.plan
+    def run(self, frame, obj=None) -> None:
+        plan, state = frame.plan, obj.state
         s = plan.settings
         n = s.ao_resolution
-        if self.voxelizer is not None:
-            buffers = frame.buffers if (frame.buffers is not None and frame.buffers.tier.storage_buffers) else None
-            grid = self.voxelizer.run(plan.strands, resolution=n, method=AO_METHOD, filter=AO_FILTER,
-                                      buffers=buffers, mip=False)
-            source = "gpu"
-        else:
-            grid = voxelize_cpu(plan.strands, resolution=n, method=AO_METHOD, filter=AO_FILTER,
-                                tangents=False)
-            if self._cpu_grid is not None:
-                release_grid(self._cpu_grid)
-            grid = upload_grid(self.gpu, grid, mip=False)
-            self._cpu_grid = grid
-            source = "cpu"
-        scale = layers_per_count(plan.strands, grid.voxel_size, s.default_thickness, AO_METHOD)
+        on_gpu = plan.tier.compute
+        grid = state.ao.build(obj.strands, _key(frame, obj), on_gpu, n, AO_METHOD, AO_FILTER, mip=False,
+                              bbox=obj.bbox, buffers=state.buffers if on_gpu else None)
+        frame.uploaded_bytes += state.ao.uploaded_bytes
+        scale = layers_per_count(obj.strands, grid.voxel_size, s.default_thickness, AO_METHOD)
         inv = tuple(float(np.float32(1.0) / np.float32(v)) for v in grid.voxel_size)
-        frame.ambient_occlusion = AmbientOcclusionGrid(
+        source = "gpu" if on_gpu else "cpu"
+        state.ao_grid = obj.ambient_occlusion = AmbientOcclusionGrid(
             texture=grid.filtered_texture, resolution=n, origin=tuple(map(float, grid.origin)),
             inv_voxel=inv, strength=float(s.ao_strength * scale), radius_voxels=float(s.ao_radius_voxels),
             source=source, grid=grid)
-        frame.stats["ambient_occlusion"] = {
+        state.ao_stats = frame.stats["ambient_occlusion"] = {
             "resolution": n, "method": AO_METHOD, "filter": AO_FILTER, "voxelized_on": source,
             "layers_per_count": float(scale), "strength": float(s.ao_strength),
             "radius_voxels": float(s.ao_radius_voxels)}
-
-    def release(self):
-        if self.voxelizer is not None:
-            self.voxelizer.release()
-            self.voxelizer = None
-        if self._cpu_grid is not None:
-            release_grid(self._cpu_grid)
-            self._cpu_grid = None

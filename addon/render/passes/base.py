@@ -1,66 +1,38 @@
-"""What every pass shares: the per-frame state it reads and small uniform helpers."""
+"""What every pass shares: the pass interface, program variants and uniform helpers."""
 from __future__ import annotations
 
 import abc
-
-from dataclasses import dataclass, field
 from typing import Optional
 
-import numpy as np
-
 from ..gl_context import GpuContext, Tier
-
-
-def mat4_bytes(m) -> bytes:
-    """numpy row-major (column-vector convention) -> GLSL column-major mat4 bytes."""
-    return np.ascontiguousarray(np.asarray(m, dtype=np.float64).reshape(4, 4).T, dtype=np.float32).tobytes()
-
-
-def set_uniforms(program, values: dict):
-    """Set uniforms the program actually has (the compiler drops unused ones)."""
-    for name, value in values.items():
-        if name not in program:
-            continue
-        member = program[name]
-        if isinstance(value, (bytes, bytearray)):
-            member.write(value)
-        else:
-            member.value = value
-
-
-@dataclass
-class FrameState:
-    """Everything a pass may read or leave for the next ones during one frame."""
-
-    gpu: GpuContext
-    tier: Tier
-    plan: "object"            # frame_graph.FramePlan
-    buffers: Optional[object]  # StrandBuffers
-    targets: "object"          # targets.FrameTargets
-    shadow: Optional[object] = None  # light_depth.ShadowAtlas once the depth maps ran
-    ambient_occlusion: Optional[object] = None  # ambient_occlusion.AmbientOcclusionGrid once AO ran
-    stats: dict = field(default_factory=dict)
+from ..uniforms import mat4_bytes, set_uniforms  # noqa: F401 (the passes' helpers)
 
 
 class ProgramVariants:
-    """One pass's program built per set of extra compile-time defines (e.g. HP_AO), each
-    on first use, with its attribute-less VAO (vertex pulling)."""
+    """One pass's program built per set of extra compile-time defines (HP_AO, HP_LOD_DITHER),
+    each on first use, with its attribute-less VAO (vertex pulling)."""
 
-    def __init__(self, gpu: GpuContext, tier: Tier, vertex: str, fragment: str, defines: dict):
+    def __init__(self, gpu: GpuContext, tier: Tier, vertex: str, fragment: str, defines: Optional[dict] = None):
         self.gpu, self.tier = gpu, tier
-        self.vertex, self.fragment, self.defines = vertex, fragment, dict(defines)
+        self.vertex, self.fragment, self.defines = vertex, fragment, dict(defines or {})
         self._built: dict = {}
 
     def get(self, **extra) -> tuple:
         key = tuple(sorted(extra.items()))
         if key not in self._built:
-            program = self.gpu.program(self.vertex, self.fragment, self.tier, {**self.defines, **extra})
+            program = self.gpu.programs.program(self.vertex, self.fragment, self.tier, {**self.defines, **extra})
             self._built[key] = (program, self.gpu.ctx.vertex_array(program, []))
         return self._built[key]
 
-    def for_frame(self, frame: "FrameState") -> tuple:
-        """The AO variant when the ambient occlusion pass ran this frame, else the plain one."""
-        return self.get(HP_AO=1) if frame.ambient_occlusion is not None else self.get()
+    def for_object(self, obj) -> tuple:
+        """The variant one hair object draws with this frame: with AO when its grid is there,
+        with the LoD dither when it is in the raster/volume band."""
+        extra = {}
+        if obj.ambient_occlusion is not None:
+            extra["HP_AO"] = 1
+        if obj.lod.lod == "blend":
+            extra["HP_LOD_DITHER"] = 1
+        return self.get(**extra)
 
     def release(self) -> None:
         for _, vao in self._built.values():
@@ -69,7 +41,8 @@ class ProgramVariants:
 
 
 class RenderPass(abc.ABC):
-    """A pass owns its programs and buffers and has one run(frame)."""
+    """A pass owns its programs and buffers and has one run(frame, obj). A pass over hair
+    objects (voxelize, raymarch) gets each object in turn; a frame pass gets None."""
 
     name = "pass"
 
@@ -77,8 +50,13 @@ class RenderPass(abc.ABC):
         self.gpu = gpu
         self.tier = tier
 
+    def kept(self, frame, obj=None) -> Optional[str]:
+        """Why last frame's output of this pass still holds (then ``run`` is left out), or
+        None when it must run."""
+        return None
+
     @abc.abstractmethod
-    def run(self, frame: FrameState) -> None:
+    def run(self, frame, obj=None) -> None:
         """Draw or compute this pass's part of the frame."""
 
     def release(self) -> None:

@@ -1,34 +1,39 @@
-"""Per-pixel linked lists (GL 4.3 tier): build (append shaded strand fragments) and resolve
-(K nearest sorted, the rest blended in list order; premultiplied RGBA out).
+"""Per-pixel linked lists (GL 4.3 tier): build (append shaded strand fragments of every
+raster object, each from its own buffers) and resolve (K nearest sorted, the rest blended in
+list order; premultiplied RGBA out). The storage (head image, node pool, counter) belongs to
+the build pass; the resolve reads the build's.
 
 With the ambient occlusion pass, HP_AO variants shade with AO (build) and write the AO AOV of
 the nearest fragment (resolve: sampled again at the point its depth reconstructs, since a
-16-byte node has no room left for it)."""
+16-byte node has no room left for it; a node does not say its object, so the first raster
+object's grid gives the AOV of every pixel)."""
 from __future__ import annotations
 
 import moderngl
 import numpy as np
 
-from ..settings import MAX_LIGHTS, NODE_BYTES
+from ..settings import NODE_BYTES
+from ..shader_interface import IMAGE, SSBO
 from .ambient_occlusion import bind_ambient_occlusion
-from .base import FrameState, ProgramVariants, RenderPass, mat4_bytes, set_uniforms
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program
+from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_uniforms
 
-LIST_END = 0xFFFFFFFF
-NODE_BINDING, COUNTER_BINDING, HEAD_IMAGE_UNIT = 4, 5, 0
+NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
+HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
+EMPTY_HEADS_GROUP = 8          # transparency/fragment_list_clear.comp's local size
 
 
 class FragmentListStorage:
     """Head-pointer image (r32ui), node pool SSBO and atomic counter, shared by build and
     resolve. The pool holds min(budget // 16, GL max block size // 16) nodes."""
 
-    def __init__(self, gpu):
+    def __init__(self, gpu, tier):
         self.gpu = gpu
         self.heads = self.nodes = None
         self.counter = gpu.ctx.buffer(reserve=4)
         self.capacity = 0
         self._head_size = None
-        self._clear_bytes = b""
+        self._clear = gpu.programs.compute("transparency/fragment_list_clear.comp", tier)
 
     def prepare(self, width: int, height: int, budget_bytes: int) -> int:
         ctx = self.gpu.ctx
@@ -46,9 +51,11 @@ class FragmentListStorage:
             self.heads = ctx.texture((width, height), 1, dtype="u4")
             self.heads.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self._head_size = (width, height)
-            self._clear_bytes = np.full(width * height, LIST_END, np.uint32).tobytes()
-        self.heads.write(self._clear_bytes)
-        self.counter.write(np.zeros(1, np.uint32).tobytes())
+        self.heads.bind_to_image(HEAD_IMAGE_UNIT, read=False, write=True)
+        self.counter.bind_to_storage_buffer(COUNTER_BINDING)
+        set_uniforms(self._clear, {"hp_head_size": (width, height)})
+        self._clear.run(-(-width // EMPTY_HEADS_GROUP), -(-height // EMPTY_HEADS_GROUP), 1)
+        self.gpu.ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT | moderngl.SHADER_STORAGE_BARRIER_BIT)
         return capacity
 
     def bind(self, program):
@@ -66,40 +73,33 @@ class FragmentListStorage:
                 res.release()
 
 
-def _storage(gpu) -> FragmentListStorage:
-    store = gpu.cache.get("fragment_list_storage")
-    if store is None:
-        store = gpu.cache["fragment_list_storage"] = FragmentListStorage(gpu)
-    return store
-
-
 class FragmentListBuildPass(RenderPass):
     name = "strand_fragment_lists"
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
-        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
-                                        {"HP_MAX_LIGHTS": MAX_LIGHTS})
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag")
         self.programs.get()
-        self.storage = _storage(gpu)
+        self.storage = FragmentListStorage(gpu, tier)
 
-    def run(self, frame: FrameState) -> None:
+    def run(self, frame, obj=None) -> None:
         ctx = self.gpu.ctx
         plan = frame.plan
-        targets = frame.targets
+        targets = frame.raster_layer
         capacity = self.storage.prepare(*targets.size, plan.settings.node_budget_bytes)
         targets.fbo_no_depth.use()
         targets.fbo_no_depth.viewport = (0, 0, *targets.size)
         targets.fbo_no_depth.color_mask = ((False,) * 4, (False,) * 4)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        program, vao = self.programs.for_frame(frame)
-        bind_strand_program(frame, program, aa=plan.settings.coverage_aa)
-        if frame.ambient_occlusion is not None:
-            bind_ambient_occlusion(frame, program)
-        self.storage.bind(program)
-        vao.render(moderngl.TRIANGLES, vertices=6 * frame.buffers.segment_count)
+        values = strand_uniforms(frame, aa=plan.settings.coverage_aa)
+        for hair in plan.raster:
+            program, vao = self.programs.for_object(hair)
+            bind_strand_program(frame, hair, program, values)
+            self.storage.bind(program)
+            vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         targets.fbo_no_depth.color_mask = ((True,) * 4, (True,) * 4)
+        frame.fragment_lists = self.storage
         offered = self.storage.fragments_offered()
         frame.stats["fragment_lists"] = {
             "node_capacity": capacity, "budget_bytes": int(plan.settings.node_budget_bytes),
@@ -108,6 +108,7 @@ class FragmentListBuildPass(RenderPass):
 
     def release(self):
         self.programs.release()
+        self.storage.release()
 
 
 class FragmentListResolvePass(RenderPass):
@@ -120,25 +121,25 @@ class FragmentListResolvePass(RenderPass):
                                         "transparency/fragment_list_resolve.frag",
                                         {"HP_SORTED_FRAGMENTS": self.sorted_fragments})
         self.programs.get()
-        self.storage = _storage(gpu)
 
-    def run(self, frame: FrameState) -> None:
+    def run(self, frame, obj=None) -> None:
         ctx = self.gpu.ctx
-        targets = frame.targets
-        program, vao = self.programs.for_frame(frame)
-        fbo = targets.ao_framebuffer(depth=False) if frame.ambient_occlusion is not None else targets.fbo_no_depth
+        targets = frame.raster_layer
+        ao = next((o.ambient_occlusion for o in frame.plan.raster if o.ambient_occlusion is not None), None)
+        program, vao = self.programs.get(HP_AO=1) if ao is not None else self.programs.get()
+        fbo = targets.ao_framebuffer(depth=False) if ao is not None else targets.fbo_no_depth
         fbo.use()
         fbo.viewport = (0, 0, *targets.size)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        self.storage.bind(program)
+        frame.fragment_lists.bind(program)
         set_uniforms(program, {"hp_background_depth": frame.plan.settings.background_depth})
-        if frame.ambient_occlusion is not None:
+        if ao is not None:
             view = frame.plan.view
             inv = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
             set_uniforms(program, {"hp_inv_view_projection": mat4_bytes(inv),
                                    "hp_view": mat4_bytes(view.view_matrix),
                                    "hp_viewport": (float(view.width), float(view.height))})
-            bind_ambient_occlusion(frame, program)
+            bind_ambient_occlusion(ao, program)
         vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self):

@@ -1,21 +1,35 @@
 """ADSM light-space depth maps: for each shadowed light, the linear depth of the strand
-nearest to the light, in one tile of a shared atlas (tiles side by side)."""
+nearest to the light, in one tile of a shared atlas (tiles side by side). Every raster
+object draws into the same atlas (objects shadow one another), from its own buffers. The
+atlas is kept while no raster object and no shadowed light changed."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
+from typing import Optional
 
 import moderngl
 
 from ..lights import light_camera
-from .base import FrameState, RenderPass, mat4_bytes, set_uniforms
+from ..shader_interface import FAR_DEPTH
+from .base import RenderPass, mat4_bytes, set_uniforms
 
 
 @dataclass
 class ShadowAtlas:
-    texture: object          # R32F, linear light depth, 1e10 where no hair
+    texture: object          # R32F, linear light depth, FAR_DEPTH where no hair
     tile_texels: int
     cameras: dict            # light index -> LightCamera
     tiles: dict              # light index -> (u offset, v offset, u size, v size)
+
+
+def shadow_key(plan) -> Optional[tuple]:
+    """What the atlas depends on; None when a raster object has no version (it may have
+    changed without saying so)."""
+    tokens = tuple(obj.token for obj in plan.raster)
+    if any(t is None for t in tokens):
+        return None
+    lights = tuple(astuple(plan.shaded_lights[i]) for i in plan.shadow_lights)
+    return tokens, lights, plan.settings.shadow_map_size, plan.tier.name
 
 
 class LightDepthPass(RenderPass):
@@ -23,12 +37,15 @@ class LightDepthPass(RenderPass):
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
-        self.program = gpu.program("shadow/light_depth.vert", "shadow/light_depth.frag", tier)
+        self.program = gpu.programs.program("shadow/light_depth.vert", "shadow/light_depth.frag", tier)
         self.vao = gpu.ctx.vertex_array(self.program, [])
         self._atlas_key = None
+        self._kept_for = None
+        self._atlas: Optional[ShadowAtlas] = None
+        self._stats: dict = {}
         self.texture = self.depth = self.fbo = None
 
-    def _atlas(self, size: int, tiles: int):
+    def _target(self, size: int, tiles: int):
         key = (size, tiles)
         if key != self._atlas_key:
             self.release_targets()
@@ -41,42 +58,50 @@ class LightDepthPass(RenderPass):
             self._atlas_key = key
         return self.fbo
 
-    def run(self, frame: FrameState) -> None:
+    def kept(self, frame, obj=None) -> Optional[str]:
+        key = shadow_key(frame.plan)
+        if key is None or key != self._kept_for or self._atlas is None:
+            return None
+        frame.shadow = self._atlas
+        frame.stats["shadow_map"] = self._stats
+        return "left out: no raster object and no shadowed light changed, last frame's depth maps hold"
+
+    def run(self, frame, obj=None) -> None:
         plan = frame.plan
-        size = plan.settings.shadow_map_size
-        max_width = self.gpu.max_texture_size
-        size = min(size, max_width // max(len(plan.shadow_lights), 1))
-        fbo = self._atlas(size, len(plan.shadow_lights))
+        n = len(plan.shadow_lights)
+        size = min(plan.settings.shadow_map_size, self.gpu.max_texture_size // max(n, 1))
+        fbo = self._target(size, n)
         ctx = self.gpu.ctx
         fbo.use()
-        fbo.viewport = (0, 0, size * len(plan.shadow_lights), size)
-        fbo.clear(1e10, 1e10, 1e10, 1e10, depth=1.0)
+        fbo.viewport = (0, 0, size * n, size)
+        fbo.clear(FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
         ctx.depth_func = "<"
-        frame.buffers.bind(self.program)
         lo, hi = plan.bbox
         cameras, tiles = {}, {}
-        n = len(plan.shadow_lights)
         for tile, index in enumerate(plan.shadow_lights):
             cam = light_camera(plan.shaded_lights[index], lo, hi)
             fbo.viewport = (tile * size, 0, size, size)
             set_uniforms(self.program, {"hp_light_view_projection": mat4_bytes(cam.view_projection),
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
-            self.vao.render(moderngl.LINES, vertices=2 * frame.buffers.segment_count)
+            for hair in plan.raster:
+                hair.state.buffers.bind(self.program)
+                self.vao.render(moderngl.LINES, vertices=2 * hair.state.buffers.segment_count)
             cameras[index] = cam
             tiles[index] = (tile / n, 0.0, 1.0 / n, 1.0)
-        ctx.disable(moderngl.DEPTH_TEST)
-        frame.shadow = ShadowAtlas(self.texture, size, cameras, tiles)
-        frame.stats["shadow_map"] = {"tile_texels": size, "lights": [int(i) for i in plan.shadow_lights],
-                                     "projections": [cameras[i].note for i in plan.shadow_lights]}
+        self._atlas = frame.shadow = ShadowAtlas(self.texture, size, cameras, tiles)
+        self._stats = frame.stats["shadow_map"] = {
+            "tile_texels": size, "lights": [int(i) for i in plan.shadow_lights],
+            "projections": [cameras[i].note for i in plan.shadow_lights]}
+        self._kept_for = shadow_key(plan)
 
     def release_targets(self):
         for res in (self.fbo, self.depth, self.texture):
             if res is not None:
                 res.release()
         self.fbo = self.depth = self.texture = None
-        self._atlas_key = None
+        self._atlas_key = self._kept_for = self._atlas = None
 
     def release(self):
         self.release_targets()

@@ -1,18 +1,18 @@
 """Uniforms of the strand expansion + Kajiya-Kay + ADSM programs (opaque and list build)."""
 from __future__ import annotations
 
-
 import numpy as np
 
 from ..lights import light_uniforms, vec4_array
-from ..settings import MAX_LIGHTS
-from .base import FrameState, mat4_bytes, set_uniforms
+from ..shader_interface import MAX_LIGHTS, TEXTURE
+from .ambient_occlusion import bind_ambient_occlusion
+from .base import mat4_bytes, set_uniforms
 
 EXPANSION_VERTEX = "raster/strand_quad.vert"
 
 
-
-def strand_uniforms(frame: FrameState, aa: bool) -> dict:
+def strand_uniforms(frame, aa: bool) -> dict:
+    """The frame's camera, shading, lights and shadow uniforms (the same for every object)."""
     plan = frame.plan
     view, s = plan.view, plan.settings
     values = {
@@ -55,20 +55,13 @@ def strand_uniforms(frame: FrameState, aa: bool) -> dict:
     return values
 
 
-def bind_strand_program(frame: FrameState, program, aa: bool, shadow_unit: int = 4):
-    """Strand buffers, shadow atlas and uniforms for a strand-drawing program."""
-    frame.buffers.bind(program)
-    values = strand_uniforms(frame, aa)
-    if frame.shadow is not None:
-        frame.shadow.texture.use(shadow_unit)
-    else:
-        if "dummy_shadow_map" not in frame.gpu.cache:
-            frame.gpu.cache["dummy_shadow_map"] = _dummy_texture(frame.gpu)
-        frame.gpu.cache["dummy_shadow_map"].use(shadow_unit)
-    values["hp_shadow_atlas"] = shadow_unit
-    set_uniforms(program, values)
-
-
-def _dummy_texture(gpu):
-    tex = gpu.ctx.texture((1, 1), 1, np.full(1, 1e10, np.float32).tobytes(), dtype="f4")
-    return tex
+def bind_strand_program(frame, obj, program, values: dict):
+    """One hair object's buffers, its AO grid and LoD weight, the shadow atlas (or the far
+    fallback) and the frame's ``values`` for a strand-drawing program."""
+    unit = TEXTURE["SHADOW_ATLAS"]
+    obj.state.buffers.bind(program)
+    atlas = frame.shadow.texture if frame.shadow is not None else frame.fallbacks.far_depth_map()
+    atlas.use(unit)
+    set_uniforms(program, {**values, "hp_shadow_atlas": unit, "hp_lod_raster_weight": obj.lod.raster_weight})
+    if obj.ambient_occlusion is not None:
+        bind_ambient_occlusion(obj.ambient_occlusion, program)

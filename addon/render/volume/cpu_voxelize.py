@@ -17,6 +17,7 @@ import moderngl
 import numpy as np
 
 from ...strands import StrandSet
+from ..gl_context import as_gpu_context
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VoxelGrid, check_method, check_resolution,
                    check_strand_stride, fit_grid, grid_from_bounds, resolve_filter, to_grid,
                    xyz_to_texture)
@@ -133,9 +134,7 @@ def voxelize_cpu(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, metho
 def upload_grid(ctx, grid: VoxelGrid, mip: bool = True) -> VoxelGrid:
     """Create the textures (and, on 4.3 contexts, the mip SSBO) the raymarch reads, from a
     CPU-built grid. The grid owns them: ``release_grid`` frees them."""
-    from . import shaders
-
-    gpu = shaders.as_gpu_context(ctx)
+    gpu = as_gpu_context(ctx)
     c = gpu.ctx
     n = grid.resolution
     shape = (n, n, n)

@@ -18,17 +18,17 @@ from typing import Optional
 
 import numpy as np
 
+from ...strands import HairError
+
 MIN_RESOLUTION = 32
 MAX_RESOLUTION = 512
 DEFAULT_RESOLUTION = 256
 DEFAULT_PADDING = 0.02      # of the largest bbox side, added on every side
 METHODS = ("vertex", "segment")
 FILTERS = ("none", "mean", "max")
-# Tangent structure tensor fixed point: each unit tangent adds round(t_i * t_j * SCALE).
-TENSOR_SCALE = 1024.0
 
 
-class VolumeError(ValueError):
+class VolumeError(HairError):
     """A bad request to the volume passes (resolution, method, filter, inputs)."""
 
 
@@ -158,6 +158,7 @@ class VoxelGrid:
     strand_stride: int = 1            # each voxelized strand counted this many times
     rebuilt: bool = True              # False: the strands had not changed, the last grid stands
     gpu: object = field(default=None, repr=False)  # the GpuContext owning the textures
+    owner: object = field(default=None, repr=False)  # what frees them (voxelize()'s Voxelizer)
     _density: Optional[np.ndarray] = field(default=None, repr=False)
     _tangent: Optional[np.ndarray] = field(default=None, repr=False)
     _filtered: Optional[np.ndarray] = field(default=None, repr=False)
@@ -205,6 +206,12 @@ class VoxelGrid:
         if self.gpu is not None:
             self.gpu.make_current()
         return resource.read()
+
+    def release(self):
+        """Free the GPU resources of a grid that owns them (from ``voxelize()``)."""
+        if self.owner is not None:
+            self.owner.release()
+            self.owner = None
 
     def invalidate(self):
         """Forget cached readbacks (the textures were rewritten)."""

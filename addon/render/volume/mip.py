@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import shaders
+from ..gl_context import TIER_43, as_gpu_context
+from ..shader_interface import IMAGE, SSBO
+from ..uniforms import set_uniforms
 from .grid import MipLevel
 
-MIP_BINDING = 8
-FILTERED_IMAGE_BINDING = 7
+MIP_BINDING = SSBO["VOLUME_MIP"]
+FILTERED_IMAGE_BINDING = IMAGE["VOLUME_FILTERED"]
 
 
 def mip_layout(n: int) -> list:
@@ -37,7 +39,7 @@ class MinMaxMip:
     """Owns the mip SSBO for one resolution; ``run`` rebuilds it from a filtered texture."""
 
     def __init__(self, gpu):
-        self.gpu = shaders.as_gpu_context(gpu)
+        self.gpu = as_gpu_context(gpu)
         self.buffer = None
         self.resolution = 0
         self.levels: list = []
@@ -51,23 +53,23 @@ class MinMaxMip:
         self.buffer = self.gpu.ctx.buffer(reserve=cells * 8)
         self.resolution = n
 
-    def run(self, filtered_texture, n: int, timer=None):
+    def run(self, filtered_texture, n: int, timed=None):
+        """Rebuild the chain; ``timed(name, work)`` (optional) times each level's dispatch."""
         self.ensure(n)
         ctx = self.gpu.ctx
-        prog = shaders.compute(self.gpu, "volume/minmax_mip.comp")
+        prog = self.gpu.programs.compute("volume/minmax_mip.comp", TIER_43)
         filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=True, write=False)
         self.buffer.bind_to_storage_buffer(MIP_BINDING)
         prev = None
         for level in self.levels:
-            shaders.set_uniforms(prog, {
+            set_uniforms(prog, {
                 "hp_grid_n": n, "hp_mip_level": level.level,
                 "hp_mip_dst_offset": level.offset, "hp_mip_dst_size": level.size,
                 "hp_mip_src_offset": prev.offset if prev else 0,
                 "hp_mip_src_size": prev.size if prev else n})
             g = _groups(level.size)
-            if timer is not None:
-                with timer.measure("mip"):
-                    prog.run(g, g, g)
+            if timed is not None:
+                timed("mip", lambda: prog.run(g, g, g))
             else:
                 prog.run(g, g, g)
             ctx.memory_barrier()

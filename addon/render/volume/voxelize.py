@@ -35,19 +35,21 @@ import moderngl
 import numpy as np
 
 from ...strands import StrandSet, segment_starts
-from . import shaders
+from ..gl_context import TIER_43, as_gpu_context
+from ..gpu_resources import TimerPool
+from ..shader_interface import ACCUMULATOR_COMPONENTS, IMAGE, SSBO
+from ..uniforms import set_uniforms
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, check_method,
                    check_strand_stride,
                    check_resolution, fit_grid, grid_from_bounds, resolve_filter)
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
 
 FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
-TANGENT_BINDING = 6
-ACCUMULATOR_SSBO = 11                                   # volume/volume_common.glsl
-ACCUMULATOR_COMPONENTS = 6                              # count, xx, yy, xy, xz, yz
-POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = 0, 2, 3   # common/strand_layout.glsl
-VOXEL_LIST_SSBO = 9                                     # volume/voxel_list.glsl
-POINT_ENDS_SSBO = 10                                    # volume/strand_tangent.glsl
+TANGENT_BINDING = IMAGE["VOLUME_TANGENT"]
+ACCUMULATOR_SSBO = SSBO["ACCUMULATORS"]
+POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = SSBO["STRAND_POSITIONS"], SSBO["STRAND_TANGENTS"], SSBO["STRAND_SEGMENTS"]
+VOXEL_LIST_SSBO = SSBO["VOXEL_LIST"]
+POINT_ENDS_SSBO = SSBO["POINT_ENDS"]
 LIST_HEADER_BYTES = 16                                  # uint groups[3], uint count
 LIST_COUNT_OFFSET = 12
 MAX_LIST_CAPACITY = 1 << 24                             # 64 MiB of voxel indices
@@ -83,14 +85,17 @@ class Voxelizer:
 
     def __init__(self, gpu=None, tangents: bool = True, timing: bool = True,
                  wall_clock: Optional[bool] = None, list_capacity: Optional[int] = None):
-        self.gpu = shaders.as_gpu_context(gpu)
+        self.gpu = as_gpu_context(gpu)
         if not self.gpu.tier.compute:
             raise VolumeError("GPU voxelization needs GL 4.3 compute; use voxelize_cpu() and "
                               "VoxelGrid upload on this context")
         self.tangents = bool(tangents)
-        self.timing = bool(timing)
-        # Wall-clock per pass (ctx.finish around each): default on for software GL only.
-        self.wall_clock = shaders.is_software_renderer(self.gpu.ctx) if wall_clock is None else bool(wall_clock)
+        # Per-step times (timer queries; wall clock around ctx.finish on software GL, whose
+        # queries read ~0 for compute). Off inside the frame graph, which times the whole pass.
+        self.wall_clock = self.gpu.software if wall_clock is None else bool(wall_clock)
+        self.timers = TimerPool(self.gpu.ctx, bool(timing), self.wall_clock)
+        self._timings: dict = {}
+        self.uploaded_bytes = 0
         self.resolution = 0
         self.accumulators = None          # SSBO of int32, components per voxel side by side
         self.accumulator_stride = ACCUMULATOR_COMPONENTS if self.tangents else 1
@@ -147,6 +152,7 @@ class Voxelizer:
             self._buffers[key] = buf
         if data.nbytes:
             buf.write(np.ascontiguousarray(data))
+            self.uploaded_bytes += data.nbytes
         return buf
 
     def _upload_topology(self, strands: StrandSet, strand_stride: int) -> int:
@@ -175,13 +181,19 @@ class Voxelizer:
         self._buffers["point_ends"].bind_to_storage_buffer(POINT_ENDS_SSBO)
         return self._segment_count
 
-    def _upload_points_array(self, key: str, source: np.ndarray):
+    def _upload_points_array(self, key: str, source: np.ndarray, changed: Optional[bool]):
         """Write the voxelized strands' rows of a per-point xyz array as the packed SSBO
-        ``key`` (HP_PACKED_POINTS), unless they equal the last upload."""
+        ``key`` (HP_PACKED_POINTS). ``changed`` None: unless they equal the last upload;
+        True: the caller knows they changed (its version moved), write without comparing."""
         if self._point_subset is None:
             rows = np.ascontiguousarray(source, dtype=np.float32)
         else:
             rows = np.take(source, self._point_subset, axis=0).astype(np.float32, copy=False)
+        if changed:
+            self._upload(key, rows)
+            self._uploaded.pop(key, None)
+            self._inputs_changed = True
+            return
         last = self._uploaded.get(key)
         if last is not None and last.shape == rows.shape:
             # A moving groom differs almost everywhere: a sparse sample says so at once, and
@@ -195,15 +207,15 @@ class Voxelizer:
         self._upload(key, rows)
         self._inputs_changed = True
 
-    def _upload_points(self, strands: StrandSet) -> bool:
+    def _upload_points(self, strands: StrandSet, changed: Optional[bool]) -> bool:
         """Bind the strands' positions (and the tangents they carry), written only when they
         changed. Returns whether the tangents come from the strands (else the shader derives
         them)."""
-        self._upload_points_array("positions", strands.points)
+        self._upload_points_array("positions", strands.points, changed)
         self._buffers["positions"].bind_to_storage_buffer(POSITION_SSBO)
         explicit = strands.tangents is not None
         if explicit:
-            self._upload_points_array("tangents", strands.tangents)
+            self._upload_points_array("tangents", strands.tangents, changed)
             self._buffers["tangents"].bind_to_storage_buffer(TANGENT_SSBO)
         return explicit
 
@@ -216,7 +228,7 @@ class Voxelizer:
 
     def _walk(self, prog, uniforms: dict, every_voxel: bool = False):
         """Run a list-walking pass over the occupied-voxel list (indirect), or every voxel."""
-        shaders.set_uniforms(prog, {**uniforms, "hp_list_capacity": self.list_capacity,
+        set_uniforms(prog, {**uniforms, "hp_list_capacity": self.list_capacity,
                                     "hp_list_dense": int(every_voxel)})
         if every_voxel:
             prog.run(*_groups_1d(self.resolution ** 3))
@@ -224,10 +236,16 @@ class Voxelizer:
             prog.run_indirect(self.voxel_list)
 
     # -- the pass ------------------------------------------------------------------------
+    def _timed(self, name: str, work) -> None:
+        self._timings[name] = self._timings.get(name, 0.0) + self.timers.measure(name, work)
+
+    def _program(self, rel: str, defines: dict):
+        return self.gpu.programs.compute(rel, TIER_43, defines)
+
     def run(self, strands: StrandSet, resolution: int = DEFAULT_RESOLUTION,
             method: str = "segment", filter: Optional[str] = None, bounds=None,
             padding: float = DEFAULT_PADDING, buffers=None, mip: bool = True,
-            strand_stride: int = 1, bbox=None) -> VoxelGrid:
+            strand_stride: int = 1, bbox=None, points_changed: Optional[bool] = None) -> VoxelGrid:
         """Voxelize ``strands`` (positions from the raster path's StrandBuffers in ``buffers``,
         SSBO tier, when given).
 
@@ -239,6 +257,8 @@ class Voxelizer:
         (None: 'max' for vertex, 'none' for segment); bounds (lo, hi) fixes the grid box
         (points outside are clipped), else the hair's bbox plus ``padding`` x its largest side
         (``bbox``: that bbox when the caller already has it, saving a pass over the points).
+        points_changed: None compares the points with the last run's (an unchanged run
+        rebuilds nothing); True is the caller's word that they changed (no comparison).
         """
         n = check_resolution(resolution)
         method = check_method(method)
@@ -250,79 +270,23 @@ class Voxelizer:
             origin, voxel = grid_from_bounds(bounds[0], bounds[1], n)
         else:
             origin, voxel = fit_grid(*(strands.bbox() if bbox is None else bbox), n, padding)
-        ctx = self.gpu.ctx
-        timer = shaders.GpuTimer(ctx, self.timing, self.wall_clock)
+        self._timings = {}
         self._ensure_textures(n)
-
-        with timer.measure("upload"):
-            segment_count = self._upload_topology(strands, strand_stride)
-            if buffers is not None:
-                if not buffers.tier.storage_buffers:
-                    raise VolumeError("StrandBuffers of the 3.3 tier have no SSBOs to voxelize from")
-                if strand_stride != 1:
-                    raise VolumeError("strand_stride > 1 needs the strands, not StrandBuffers")
-                buffers.bind()
-                explicit_tangents = True
-            else:
-                explicit_tangents = self._upload_points(strands)
-        point_count = strands.point_count
+        inputs = {}
+        self._timed("upload", lambda: inputs.update(self._bind_inputs(strands, strand_stride, buffers,
+                                                                      points_changed)))
         build = (n, method, filter_mode, strand_stride, tuple(map(float, origin)),
-                 tuple(map(float, voxel)), bool(mip), explicit_tangents)
+                 tuple(map(float, voxel)), bool(mip), inputs["explicit_tangents"])
         if (buffers is None and not self._inputs_changed and build == self._last_build
                 and self._last_grid is not None):
             # Same strands, same grid: the textures already hold this voxelization.
-            return replace(self._last_grid, rebuilt=False, timings_ms=timer.results(),
-                           wall_ms=timer.wall_results(), _density=None, _tangent=None, _filtered=None)
-
-        grid_uniforms = {"hp_grid_origin": tuple(map(float, origin)),
-                         "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
-                         "hp_grid_n": n}
-        defines = {"HP_VOLUME_TANGENTS": 1} if self.tangents else {}
-        voxelize_defines = dict(defines)
-        if explicit_tangents:
-            voxelize_defines["HP_VOLUME_POINT_TANGENTS"] = 1
-        if buffers is None:
-            voxelize_defines["HP_PACKED_POINTS"] = 1
-        self._bind_grid()
-
-        with timer.measure("clear"):
-            self._walk(shaders.compute(self.gpu, "volume/clear.comp", defines), grid_uniforms)
-        ctx.memory_barrier()
-        self.voxel_list.write(struct.pack("I", 0), offset=LIST_COUNT_OFFSET)
-
-        prog = shaders.compute(self.gpu, f"volume/voxelize_{method}.comp", voxelize_defines)
-        shaders.set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count,
-                                    "hp_segments_per_invocation": SEGMENTS_PER_INVOCATION,
-                                    "hp_list_capacity": self.list_capacity,
-                                    "hp_sample_weight": strand_stride})
-        if segment_count:
-            with timer.measure(f"voxelize_{method}"):
-                prog.run(*_groups_1d(-(-segment_count // SEGMENTS_PER_INVOCATION)))
-        ctx.memory_barrier()
-        self._walk(shaders.compute(self.gpu, "volume/voxel_list_dispatch.comp", defines), grid_uniforms)
-        ctx.memory_barrier()
-
-        if self.tangents:
-            with timer.measure("tangent_resolve"):
-                self._walk(shaders.compute(self.gpu, "volume/tangent_resolve.comp", defines), grid_uniforms)
-            ctx.memory_barrier()
-
-        # The copy walks the list only if every filtered voxel off it is zero already: the clear
-        # zeroed the last frame's list, which holds all nonzeros unless a 3^3 filter spread them.
-        dense_filter = filter_mode != "none" or self._filtered_outside_list
-        with timer.measure(f"filter_{filter_mode}"):
-            self._walk(shaders.compute(self.gpu, "volume/filter.comp", defines),
-                       {**grid_uniforms, "hp_filter_mode": FILTER_MODES[filter_mode]}, dense_filter)
-        self._filtered_outside_list = filter_mode != "none"
-        ctx.memory_barrier()
-
-        if mip:
-            self.mip.run(self.filtered_texture, n, timer)
-        timings = timer.results()
+            return replace(self._last_grid, rebuilt=False, timings_ms=dict(self._timings),
+                           wall_ms=dict(self._timings) if self.wall_clock else {},
+                           _density=None, _tangent=None, _filtered=None)
+        self._rebuild(n, method, filter_mode, strand_stride, origin, voxel, mip, buffers is None,
+                      inputs["explicit_tangents"], inputs["segment_count"])
+        timings = dict(self._timings)
         timings["total"] = sum(timings.values())
-        wall = timer.wall_results()
-        if wall:
-            wall["total"] = sum(wall.values())
         self._inputs_changed = buffers is not None   # StrandBuffers may change behind our back
         self._last_build = build
         self._last_grid = VoxelGrid(
@@ -331,9 +295,65 @@ class Voxelizer:
             tangent_texture=self.tangent_texture, filtered_texture=self.filtered_texture,
             mip_buffer=self.mip.buffer if mip else None,
             mip_levels=list(self.mip.levels) if mip else [],
-            timings_ms=timings, wall_ms=wall, point_count=point_count, segment_count=segment_count,
+            timings_ms=timings, wall_ms=dict(timings) if self.wall_clock else {},
+            point_count=strands.point_count, segment_count=inputs["segment_count"],
             strand_stride=strand_stride, gpu=self.gpu)
         return self._last_grid
+
+    def _bind_inputs(self, strands: StrandSet, strand_stride: int, buffers, points_changed) -> dict:
+        segment_count = self._upload_topology(strands, strand_stride)
+        if buffers is None:
+            return {"segment_count": segment_count,
+                    "explicit_tangents": self._upload_points(strands, points_changed)}
+        if not buffers.tier.storage_buffers:
+            raise VolumeError("StrandBuffers of the 3.3 tier have no SSBOs to voxelize from")
+        if strand_stride != 1:
+            raise VolumeError("strand_stride > 1 needs the strands, not StrandBuffers")
+        buffers.bind()
+        return {"segment_count": segment_count, "explicit_tangents": True}
+
+    def _rebuild(self, n: int, method: str, filter_mode: str, strand_stride: int, origin, voxel,
+                 mip: bool, packed: bool, explicit_tangents: bool, segment_count: int) -> None:
+        """Clear last run's voxels, voxelize, list the occupied voxels, resolve tangents,
+        filter and build the mip chain."""
+        ctx = self.gpu.ctx
+        grid_uniforms = {"hp_grid_origin": tuple(map(float, origin)),
+                         "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in voxel),
+                         "hp_grid_n": n}
+        defines = {"HP_VOLUME_TANGENTS": 1} if self.tangents else {}
+        voxelize_defines = dict(defines)
+        if explicit_tangents:
+            voxelize_defines["HP_VOLUME_POINT_TANGENTS"] = 1
+        if packed:
+            voxelize_defines["HP_PACKED_POINTS"] = 1
+        self._bind_grid()
+        self._timed("clear", lambda: self._walk(self._program("volume/clear.comp", defines), grid_uniforms))
+        ctx.memory_barrier()
+        self.voxel_list.write(struct.pack("I", 0), offset=LIST_COUNT_OFFSET)
+        prog = self._program(f"volume/voxelize_{method}.comp", voxelize_defines)
+        set_uniforms(prog, {**grid_uniforms, "hp_segment_count": segment_count,
+                            "hp_segments_per_invocation": SEGMENTS_PER_INVOCATION,
+                            "hp_list_capacity": self.list_capacity, "hp_sample_weight": strand_stride})
+        if segment_count:
+            self._timed(f"voxelize_{method}",
+                        lambda: prog.run(*_groups_1d(-(-segment_count // SEGMENTS_PER_INVOCATION))))
+        ctx.memory_barrier()
+        self._walk(self._program("volume/voxel_list_dispatch.comp", defines), grid_uniforms)
+        ctx.memory_barrier()
+        if self.tangents:
+            self._timed("tangent_resolve", lambda: self._walk(
+                self._program("volume/tangent_resolve.comp", defines), grid_uniforms))
+            ctx.memory_barrier()
+        # The copy walks the list only if every filtered voxel off it is zero already: the clear
+        # zeroed the last frame's list, which holds all nonzeros unless a 3^3 filter spread them.
+        dense_filter = filter_mode != "none" or self._filtered_outside_list
+        self._timed(f"filter_{filter_mode}", lambda: self._walk(
+            self._program("volume/filter.comp", defines),
+            {**grid_uniforms, "hp_filter_mode": FILTER_MODES[filter_mode]}, dense_filter))
+        self._filtered_outside_list = filter_mode != "none"
+        ctx.memory_barrier()
+        if mip:
+            self.mip.run(self.filtered_texture, n, self._timed)
 
     def occupied_voxels(self) -> int:
         """Voxels the last run touched, read from the list header (a GPU sync: for tests and
@@ -363,13 +383,16 @@ class Voxelizer:
 def voxelize(strands: StrandSet, resolution: int = DEFAULT_RESOLUTION, method: str = "segment",
              filter: Optional[str] = None, ctx=None, bounds=None, padding: float = DEFAULT_PADDING,
              tangents: bool = True, mip: bool = True, strand_stride: int = 1, bbox=None) -> VoxelGrid:
-    """One-shot GPU voxelization (a Voxelizer cached on the context, reused across calls)."""
-    gpu = shaders.as_gpu_context(ctx)
-    key = ("volume_voxelizer", bool(tangents))
-    vox = gpu.cache.get(key)
-    if vox is None:
-        vox = Voxelizer(gpu, tangents=tangents)
-        gpu.cache[key] = vox
+    """One-shot GPU voxelization by a Voxelizer of its own, which the returned grid owns:
+    ``grid.release()`` frees it (a renderer keeps one Voxelizer per hair object instead)."""
+    gpu = as_gpu_context(ctx)
     gpu.make_current()
-    return vox.run(strands, resolution, method, filter, bounds, padding, mip=mip,
-                   strand_stride=strand_stride, bbox=bbox)
+    vox = Voxelizer(gpu, tangents=tangents)
+    try:
+        grid = vox.run(strands, resolution, method, filter, bounds, padding, mip=mip,
+                       strand_stride=strand_stride, bbox=bbox)
+    except Exception:
+        vox.release()
+        raise
+    grid.owner = vox
+    return grid

@@ -1,0 +1,67 @@
+"""The frame's last pass: the strand layer and the volume layer composited by depth on the
+GPU (lod/depth_sorted_over.frag) into the frame's target -- the renderer's own (colour and
+camera depth, for readback) or the host's framebuffer, "over" its image and depth-tested
+against its depth. Only the rect the hair can cover is drawn."""
+from __future__ import annotations
+
+import moderngl
+
+from ..shader_interface import TEXTURE
+from ..targets import HostTarget
+from .base import ProgramVariants, RenderPass, set_uniforms
+
+
+def depth_projection(projection) -> tuple:
+    """Rows 2 and 3 of the projection, z and w columns: z_ndc of a camera depth."""
+    p = projection
+    return float(p[2, 2]), float(p[2, 3]), float(p[3, 2]), float(p[3, 3])
+
+
+class LodCompositePass(RenderPass):
+    name = "lod_composite"
+
+    def __init__(self, gpu, tier):
+        super().__init__(gpu, tier)
+        self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert", "lod/depth_sorted_over.frag")
+        self.programs.get()
+
+    def run(self, frame, obj=None) -> None:
+        ctx = self.gpu.ctx
+        plan = frame.plan
+        host = isinstance(frame.target, HostTarget)
+        program, vao = self.programs.get(HP_HOST_DEPTH=1) if host else self.programs.get()
+        units = {"hp_raster_color": TEXTURE["LAYER_COLOR"], "hp_raster_aux": TEXTURE["LAYER_AUX"],
+                 "hp_volume_color": TEXTURE["VOLUME_COLOR"], "hp_volume_depth": TEXTURE["VOLUME_DEPTH"]}
+        raster, volume = frame.raster_layer if plan.raster else None, frame.volume_layer if plan.volume else None
+        if raster is not None:
+            raster.color.use(units["hp_raster_color"])
+            raster.aux.use(units["hp_raster_aux"])
+        if volume is not None:
+            volume.color.use(units["hp_volume_color"])
+            volume.depth.use(units["hp_volume_depth"])
+        x0, y0, w, h = frame.target_viewport
+        set_uniforms(program, {**units, "hp_has_raster": int(raster is not None),
+                               "hp_has_volume": int(volume is not None), "hp_layer_offset": (x0, y0),
+                               "hp_background_depth": plan.settings.background_depth,
+                               "hp_depth_projection": depth_projection(plan.view.projection)})
+        fbo = frame.target.framebuffer if host else frame.target.fbo
+        fbo.use()
+        rect = frame.volume_rect if not plan.raster and frame.volume_rect else frame.composite_rect
+        rx, ry, rw, rh = rect
+        ctx.viewport = (x0, y0, w, h)
+        ctx.scissor = (x0 + rx, y0 + ry, rw, rh)
+        ctx.disable(moderngl.CULL_FACE)
+        if host:
+            ctx.enable(moderngl.BLEND | moderngl.DEPTH_TEST)
+            ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+            ctx.depth_func = "<="
+            fbo.depth_mask = False
+        else:
+            ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        if host:
+            fbo.depth_mask = True
+        ctx.scissor = None
+
+    def release(self):
+        self.programs.release()

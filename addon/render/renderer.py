@@ -1,0 +1,391 @@
+"""The renderer: kept by its caller (the CLI for one frame, the viewport for a session, a
+regression run for all its frames), it owns every GPU resource a frame needs -- per hair
+object under a stable key its strand buffers, AO and volume grids and LoD state, and the
+pass objects, layers and targets of the frame graph -- and releases them in ``release``.
+
+The caller says when hair changed: a HairObject's ``version`` (bump it when the topology or
+the attributes change: that object is rebuilt) and ``positions_version`` (bump it when only
+the points moved: positions and tangents are rewritten in place). Nothing is compared array
+by array; an unchanged object costs no upload. A plain StrandSet has no version and is
+rebuilt every frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ..strands import StrandSet
+from . import gl_state
+from .frame_graph import DEFAULT_PASSES, Frame, FrameObject, FramePlan, FrameState, PassSpec, run_passes, with_pass
+from .gl_context import GpuContext, as_gpu_context
+from .gpu_resources import FallbackTextures, TimerPool
+from .lights import Light
+from .lod import choose_lod, projected_size_px
+from .passes.voxelize import grid_resolution, strand_stride
+from .settings import MAX_LIGHTS, Settings, SettingsError
+from .strand_buffers import StrandBuffers
+from .targets import ColorDepthTarget, FrameTargets, HostTarget, Readback, union
+from .view import View, ViewError
+from .volume.object_grid import ObjectGrid
+
+READABLE = ("color", "depth", "coverage", "shadow", "fragments", "ao")
+
+
+@dataclass(frozen=True)
+class HairObject:
+    """One hair object of a frame under a stable ``key`` (its name in the report)."""
+
+    key: str
+    strands: StrandSet
+    version: Optional[int] = None     # None: unversioned, rebuilt every frame
+    positions_version: int = 0
+
+    @property
+    def token(self) -> Optional[tuple]:
+        return None if self.version is None else (self.version, self.positions_version)
+
+
+def gpu_state_change(previous: Optional[tuple], token: Optional[tuple], first: bool) -> str:
+    """What an object's GPU state needs this frame, from the versions alone."""
+    if first:
+        return "built"
+    if token is None or previous is None:
+        return "rebuilt"
+    if token == previous:
+        return "reused"
+    return "positions updated" if token[0] == previous[0] else "rebuilt"
+
+
+class ObjectState:
+    """One hair object's GPU state, kept between frames."""
+
+    def __init__(self, gpu: GpuContext):
+        self.gpu = gpu
+        self.token: Optional[tuple] = None
+        self.buffers: Optional[StrandBuffers] = None
+        self._buffers_for = None
+        self.ao = ObjectGrid(gpu, tangents=False)
+        self.ao_grid = None
+        self.ao_stats: dict = {}
+        self.volume = ObjectGrid(gpu, tangents=True)
+        self.lod_previous: Optional[str] = None
+        self._memo: dict = {}
+
+    def memo(self, name: str, key: tuple, compute):
+        """``compute()`` once per key (a key led by None, unversioned hair: every call)."""
+        if key[0] is None:
+            return compute()
+        hit = self._memo.get(name)
+        if hit is None or hit[0] != key:
+            hit = self._memo[name] = (key, compute())
+        return hit[1]
+
+    def sync_buffers(self, hair: HairObject, change: str, tier, settings: Settings) -> int:
+        """Bring the strand buffers to this frame's hair; returns the bytes uploaded."""
+        build_for = (hair.version, tier.name, settings.default_thickness, settings.default_color)
+        buffers = self.buffers
+        if (buffers is None or change in ("built", "rebuilt") or build_for != self._buffers_for
+                or not buffers.matches(hair.strands, tier, settings.default_thickness, settings.default_color)):
+            if buffers is not None:
+                buffers.release()
+            self.buffers = StrandBuffers(self.gpu, hair.strands, tier, settings.default_thickness,
+                                         settings.default_color)
+            self._buffers_for = build_for
+            return self.buffers.uploaded_bytes
+        if change == "positions updated":
+            before = buffers.uploaded_bytes
+            buffers.write_positions(hair.strands)
+            return buffers.uploaded_bytes - before
+        return 0
+
+    def release(self):
+        if self.buffers is not None:
+            self.buffers.release()
+            self.buffers = None
+        self.ao.release()
+        self.volume.release()
+
+
+def _is_opaque(strands: StrandSet, settings: Settings) -> bool:
+    if settings.opaque is not None:
+        return bool(settings.opaque)
+    t = strands.transparency
+    return t is None or len(t) == 0 or float(np.max(t)) <= settings.opaque_threshold
+
+
+def _mode(raster: list, tier, settings: Settings, notes: list) -> tuple:
+    if not raster:
+        return "none", "no strands"
+    opaque = all(o.state.memo("opaque", (o.token, settings.opaque, settings.opaque_threshold),
+                              lambda o=o: _is_opaque(o.strands, settings)) for o in raster)
+    if opaque and not settings.coverage_aa:
+        return "opaque", "hair fully opaque and coverage AA off: depth test, no linked lists"
+    why = "coverage AA" if opaque else "transparent hair"
+    if tier.linked_lists:
+        return "fragment_lists", f"{why} needs per-pixel linked lists"
+    reason = (f"tier {tier.name} has no linked lists (needs GL 4.3 image atomics and SSBOs): "
+              f"{why} dropped, strands drawn opaque")
+    notes.append(reason)
+    return "opaque", reason
+
+
+def _union_bbox(objects: list) -> tuple:
+    if not objects:
+        return np.zeros(3), np.zeros(3)
+    lo = np.min([o.bbox[0] for o in objects], axis=0)
+    hi = np.max([o.bbox[1] for o in objects], axis=0)
+    return lo, hi
+
+
+def _camera_depth(view: View, bbox: tuple) -> float:
+    centre = (np.asarray(bbox[0], np.float64) + bbox[1]) / 2.0
+    return float(-(view.view_matrix @ np.append(centre, 1.0))[2])
+
+
+class Renderer:
+    """``render(objects, view, lights, settings, target=None, read=())`` returns the Frame."""
+
+    def __init__(self, ctx=None, passes: Optional[Sequence[PassSpec]] = None):
+        self.gpu = as_gpu_context(ctx)
+        self.passes = tuple(DEFAULT_PASSES if passes is None else passes)
+        self.timers = TimerPool(self.gpu.ctx, wall=self.gpu.software)
+        self.fallbacks = FallbackTextures(self.gpu.ctx)
+        self._states: dict = {}
+        self._pass_objects: dict = {}
+        self._layers: dict = {}
+        self._last_rects: dict = {}
+
+    def insert_pass(self, spec: PassSpec, before: Optional[str] = None, after: Optional[str] = None):
+        self.passes = with_pass(self.passes, spec, before, after)
+
+    def forget(self, key: str) -> None:
+        """Release the state of a hair object that is gone (deleted in the scene)."""
+        state = self._states.pop(key, None)
+        if state is not None:
+            state.release()
+
+    # -- a frame ----------------------------------------------------------------------------
+    def render(self, objects, view: View, lights: Sequence[Light] = (), settings: Optional[Settings] = None,
+               target: Optional[HostTarget] = None, read: Sequence[str] = ()) -> Frame:
+        """Draw the hair objects (HairObjects, or StrandSets: unversioned) into ``target`` (the
+        host's framebuffer; None: the renderer's own) and read back the images ``read`` names
+        (color, depth, coverage, shadow, fragments, ao). The report lists every pass, run or
+        left out with the reason, each object's LoD and GPU state, and the bytes uploaded and
+        read back."""
+        settings = settings if settings is not None else Settings()
+        if not isinstance(settings, Settings):
+            raise SettingsError(f"expected Settings, got {type(settings).__name__}")
+        if not isinstance(view, View):
+            raise ViewError(f"expected a View, got {type(view).__name__}")
+        read = tuple(read)
+        unknown = sorted(set(read) - set(READABLE))
+        if unknown:
+            raise SettingsError(f"cannot read {', '.join(unknown)}: choose from {', '.join(READABLE)}")
+        if read and target is not None:
+            raise SettingsError("a frame drawn into a HostTarget is the host's: read nothing back")
+        hair = self._hair_objects(objects)
+        self.gpu.make_current()
+        with gl_state.preserved():
+            frame, records, changes = self._draw(hair, view, list(lights or []), settings, target)
+            readback = Readback()
+            images = self._read(frame, read, readback)
+        return self._frame(frame, records, changes, images, readback.bytes, target)
+
+    def _hair_objects(self, objects) -> list:
+        if isinstance(objects, (StrandSet, HairObject)):
+            objects = [objects]
+        out, keys = [], set()
+        for i, obj in enumerate(objects):
+            if isinstance(obj, StrandSet):
+                obj = HairObject(obj.name or f"hair {i}", obj)
+            if not isinstance(obj, HairObject):
+                raise SettingsError(f"hair object {i}: expected a HairObject or StrandSet, got {type(obj).__name__}")
+            if obj.key in keys:
+                raise SettingsError(f"two hair objects share the key {obj.key!r}")
+            keys.add(obj.key)
+            out.append(obj)
+        return out
+
+    def _draw(self, hair: list, view: View, lights: list, settings: Settings, target) -> tuple:
+        tier = self.gpu.effective_tier(settings.force_tier)
+        self.timers.enabled = settings.timing
+        plan, changes, uploaded = self._plan(hair, view, lights, settings, tier, target)
+        frame = self._frame_state(plan, target)
+        frame.uploaded_bytes = uploaded
+        clear_ms = self.timers.measure("clear", lambda: self._clear_layers(frame))
+        records = run_passes(self.passes, plan, frame, self._pass, self.timers)
+        self._last_rects["volume"] = frame.volume_rect
+        self._last_rects["composite"] = frame.composite_rect
+        frame.stats["clear_gpu_ms"] = float(round(clear_ms, 4))
+        return frame, records, changes
+
+    def _plan(self, hair: list, view: View, lights: list, settings: Settings, tier, target) -> tuple:
+        notes = []
+        if len(lights) > MAX_LIGHTS:
+            notes.append(f"{len(lights) - MAX_LIGHTS} light(s) past the first {MAX_LIGHTS} ignored")
+        if tier is not self.gpu.tier:
+            notes.append(f"tier forced to {tier.name} (context has {self.gpu.tier.name})")
+        shaded = lights[:MAX_LIGHTS]
+        shadow_lights = [i for i, l in enumerate(shaded) if l.cast_shadow and l.intensity > 0] \
+            if settings.shadows else []
+        frame_objects, changes, uploaded = [], {}, 0
+        for obj in hair:
+            fo, change, sent = self._frame_object(obj, view, settings, tier)
+            frame_objects.append(fo)
+            changes[obj.key] = change
+            uploaded += sent
+        drawn = [o for o in frame_objects if o.strands.strand_count]
+        raster = [o for o in drawn if o.lod.lod in ("raster", "blend")]
+        volume = sorted((o for o in drawn if o.lod.lod in ("volume", "blend")),
+                        key=lambda o: -_camera_depth(view, o.bbox))
+        mode, reason = _mode(raster, tier, settings, notes)
+        plan = FramePlan(view, lights, shaded, shadow_lights, settings, tier, self.gpu.tier, mode, reason,
+                         raster, volume, frame_objects, _union_bbox(raster), target is not None, notes)
+        return plan, changes, uploaded
+
+    def _frame_object(self, obj: HairObject, view: View, settings: Settings, tier) -> tuple:
+        first = obj.key not in self._states
+        state = self._states.get(obj.key) or self._states.setdefault(obj.key, ObjectState(self.gpu))
+        token = obj.token
+        change = gpu_state_change(state.token, token, first)
+        state.token = token
+        strands = obj.strands
+        if not strands.strand_count:
+            lod = choose_lod(obj.key, 0.0, settings, state.lod_previous, strands.meta.get("lod"))
+            return FrameObject(obj.key, strands, state, token, lod, (np.zeros(3), np.zeros(3))), change, 0
+        bbox = state.memo("bbox", (token,), strands.bbox)
+        size = projected_size_px(strands, view, bbox)
+        lod = choose_lod(obj.key, size, settings, state.lod_previous, strands.meta.get("lod"))
+        if lod.lod != "blend":
+            state.lod_previous = lod.lod
+        fo = FrameObject(obj.key, strands, state, token, lod, bbox)
+        sent = 0
+        if lod.lod in ("raster", "blend"):
+            sent = state.sync_buffers(obj, change, tier, settings)
+        if lod.lod in ("volume", "blend"):
+            fo.hair_color = state.memo("hair_color", (token, settings.default_color),
+                                       lambda: _hair_colour(strands, settings))
+            fo.volume_resolution = grid_resolution(settings, size)
+            fo.volume_stride = strand_stride(settings, strands, fo.volume_resolution, size)
+        return fo, change, sent
+
+    # -- layers and targets -----------------------------------------------------------------
+    def _layer(self, name: str, make, size: tuple):
+        layer = self._layers.get(name)
+        if layer is None or layer.size != size:
+            if layer is not None:
+                layer.release()
+            layer = self._layers[name] = make(self.gpu, *size)
+            self._last_rects.pop(name, None)
+        return layer
+
+    def _frame_state(self, plan: FramePlan, target) -> FrameState:
+        size = (plan.view.width, plan.view.height)
+        raster_layer = self._layer("raster", FrameTargets, size) if plan.raster or not plan.volume else None
+        volume_layer = self._layer("volume", ColorDepthTarget, size) if plan.volume else None
+        if target is not None:
+            if target.size != size:
+                raise ViewError(f"the host target is {target.size[0]}x{target.size[1]}, the view "
+                                f"{size[0]}x{size[1]}: they must match")
+            viewport = tuple(target.viewport or target.framebuffer.viewport)
+        else:
+            viewport = (0, 0, *size)
+            if plan.raster and plan.volume:
+                target = self._layer("target", ColorDepthTarget, size)
+        return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
+                          last_volume_rect=self._last_rects.get("volume"))
+
+    def _clear_layers(self, frame: FrameState) -> None:
+        plan = frame.plan
+        size = (plan.view.width, plan.view.height)
+        if frame.raster_layer is not None:
+            frame.raster_layer.clear()
+        if plan.volume and frame.volume_layer is not None:
+            frame.volume_rect = None   # the raymarch pass clears its rect once the grids are known
+        frame.composite_rect = (0, 0, *size)
+
+    def _pass(self, spec: PassSpec, plan: FramePlan):
+        key = (spec.name, plan.tier.name, spec.cache_key(plan))
+        obj = self._pass_objects.get(key)
+        if obj is None:
+            obj = self._pass_objects[key] = spec.create(self.gpu, plan.tier, plan)
+        return obj
+
+    # -- readback and report ----------------------------------------------------------------
+    def _read(self, frame: FrameState, read: tuple, readback: Readback) -> dict:
+        if not read:
+            return {}
+        plan, bg = frame.plan, frame.plan.settings.background_depth
+        images = {}
+        if frame.raster_layer is not None:
+            images = frame.raster_layer.read(read, bg, readback)
+        if plan.volume:
+            source = frame.volume_layer if not plan.raster else frame.target
+            rect = frame.volume_rect if not plan.raster else None
+            images.update(source.read(read, bg, readback, rect))
+        h, w = plan.view.height, plan.view.width
+        images.setdefault("shadow", np.ones((h, w), np.float32))
+        images.setdefault("fragments", np.zeros((h, w), np.float32))
+        return {k: v for k, v in images.items() if k in read or (k == "coverage" and "color" in read)}
+
+    def _frame(self, frame: FrameState, records: list, changes: dict, images: dict, read_bytes: int,
+               target) -> Frame:
+        plan = frame.plan
+        clear_ms = frame.stats.pop("clear_gpu_ms")
+        objects = []
+        for fo in plan.objects:
+            entry = dict(fo.lod.as_report(), gpu_state=changes[fo.name])
+            if fo.volume_resolution:
+                entry.update(grid=fo.volume_resolution, strand_stride=fo.volume_stride)
+            objects.append(entry)
+        report = {
+            "width": plan.view.width, "height": plan.view.height,
+            "strands": int(sum(o.strands.strand_count for o in plan.objects)),
+            "segments": int(sum(o.strands.segment_count for o in plan.objects)),
+            "lod": plan.settings.lod, "tier": plan.tier.name, "context_tier": self.gpu.tier.name,
+            "mode": plan.mode, "lights": len(plan.shaded_lights),
+            "passes": records,
+            "total_gpu_ms": float(round(clear_ms + sum(r["gpu_ms"] for r in records), 4)),
+            "clear_gpu_ms": clear_ms,
+            "renderer": self.gpu.renderer, "notes": list(plan.notes), "objects": objects,
+            "target": "host framebuffer" if target is not None else "offscreen",
+            "uploaded_bytes": int(frame.uploaded_bytes), "read_back_bytes": int(read_bytes),
+        }
+        report.update(frame.stats)
+        aovs = {k: images[k] for k in ("shadow", "fragments", "ao") if k in images}
+        return Frame(color=images.get("color"), depth=images.get("depth"), coverage=images.get("coverage"),
+                     aovs=aovs, report=report)
+
+    def release(self) -> None:
+        """Free every GPU resource the renderer holds (objects, passes, layers, fallbacks)."""
+        for state in self._states.values():
+            state.release()
+        self._states.clear()
+        for obj in self._pass_objects.values():
+            obj.release()
+        self._pass_objects.clear()
+        for layer in self._layers.values():
+            layer.release()
+        self._layers.clear()
+        self._last_rects.clear()
+        self.fallbacks.release()
+
+
+def _hair_colour(strands: StrandSet, settings: Settings) -> tuple:
+    """The volume's one hair colour: the strands' mean, or the default."""
+    if strands.color is None or not strands.point_count:
+        return tuple(settings.default_color)
+    return tuple(float(c) for c in strands.color.mean(axis=0))
+
+
+def render_frame(strands, view: View, lights: Sequence[Light] = (), settings: Optional[Settings] = None,
+                 ctx=None) -> Frame:
+    """One frame, everything read back, in a renderer made for it and released after. ``ctx``:
+    a GpuContext, a moderngl.Context, or None for the process's headless EGL context."""
+    renderer = Renderer(ctx)
+    try:
+        return renderer.render(strands, view, lights, settings, read=READABLE)
+    finally:
+        renderer.release()

@@ -1,0 +1,55 @@
+// The frame's layers composited by depth: per pixel the nearer of the strand layer and the
+// volume layer goes "over" the farther (premultiplied; on a tie the strands are in front). The
+// result goes to the renderer's own target (colour, camera depth) or "over" the host's
+// framebuffer, depth-tested against the host's depth (HP_HOST_DEPTH: gl_FragDepth from the
+// hair's camera depth), so the host's meshes hide the hair behind them.
+uniform sampler2D hp_raster_color;   // premultiplied rgba
+uniform sampler2D hp_raster_aux;     // camera depth, 1 - shadow, fragments, hit
+uniform sampler2D hp_volume_color;   // premultiplied rgba
+uniform sampler2D hp_volume_depth;   // camera depth (the background where nothing drew)
+uniform int hp_has_raster;
+uniform int hp_has_volume;
+uniform ivec2 hp_layer_offset;       // the target's pixel of the layers' (0, 0)
+uniform float hp_background_depth;
+
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out vec4 o_depth;   // camera depth in x (the renderer's own target)
+
+#ifdef HP_HOST_DEPTH
+uniform vec4 hp_depth_projection;    // projection rows 2 and 3, z and w columns: z_ndc from depth
+float window_depth(float camera_depth) {
+    float z = hp_depth_projection.x * -camera_depth + hp_depth_projection.y;
+    float w = hp_depth_projection.z * -camera_depth + hp_depth_projection.w;
+    float ndc = abs(w) > 1e-20 ? z / w : 1.0;
+    return clamp(ndc * 0.5 + 0.5, 0.0, 1.0);
+}
+#endif
+
+void main() {
+    ivec2 p = ivec2(gl_FragCoord.xy) - hp_layer_offset;
+    vec4 raster = vec4(0.0);
+    float raster_depth = hp_background_depth;
+    if (hp_has_raster == 1) {
+        raster = texelFetch(hp_raster_color, p, 0);
+        vec4 aux = texelFetch(hp_raster_aux, p, 0);
+        raster_depth = aux.w > 0.5 ? aux.x : hp_background_depth;
+    }
+    vec4 volume = vec4(0.0);
+    float volume_depth = hp_background_depth;
+    if (hp_has_volume == 1) {
+        volume = texelFetch(hp_volume_color, p, 0);
+        volume_depth = texelFetch(hp_volume_depth, p, 0).x;
+    }
+    bool raster_near = raster_depth <= volume_depth;
+    vec4 near = raster_near ? raster : volume;
+    vec4 far = raster_near ? volume : raster;
+    o_color = near + far * (1.0 - near.a);
+    float depth = max(raster_depth, volume_depth);
+    if (volume.a > 0.0) depth = volume_depth;
+    if (raster.a > 0.0 && (volume.a <= 0.0 || raster_near)) depth = raster_depth;
+    o_depth = vec4(depth, 0.0, 0.0, 1.0);
+#ifdef HP_HOST_DEPTH
+    if (!(o_color.a > 0.0)) discard;
+    gl_FragDepth = window_depth(depth);
+#endif
+}

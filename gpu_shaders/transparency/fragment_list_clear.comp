@@ -1,0 +1,14 @@
+// Empty every per-pixel list and the node counter before a build: on the GPU, so a frame
+// uploads no head image.
+#include "transparency/fragment_list.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+uniform ivec2 hp_head_size;
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (p == ivec2(0)) hp_fragment_counter = 0u;
+    if (any(greaterThanEqual(p, hp_head_size))) return;
+    imageStore(hp_fragment_heads, p, uvec4(HP_LIST_END));
+}
