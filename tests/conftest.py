@@ -1,6 +1,7 @@
 """Shared fixtures: the shared TressFX assets, a small random StrandSet."""
 import os
 
+import moderngl
 import pytest
 
 from helpers import DATA, random_strands
@@ -28,3 +29,21 @@ def gpu():
 @pytest.fixture
 def strands():
     return random_strands()
+
+
+@pytest.fixture
+def attached(gpu):
+    """A second moderngl context attached to the standalone EGL context current on this thread,
+    as ``moderngl.create_context()`` attaches to Blender's in a viewport draw handler.
+
+    ``moderngl.create_context()`` attaches through moderngl's DefaultLoader (eglGetProcAddress,
+    checked with eglGetCurrentContext) only while the process has no moderngl context yet; after
+    one (``gpu``) it asks glcontext for mode="detect", which the egl backend lacks ("unknown mode")
+    and the x11 one answers with GLX only. Handing the same loader over as ``context=`` attaches
+    in either case.
+    """
+    from _moderngl import DefaultLoader
+    gpu.make_current()
+    ctx = moderngl.create_context(context=DefaultLoader(), require=430)
+    yield ctx
+    ctx.release()

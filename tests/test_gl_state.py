@@ -97,24 +97,6 @@ def scene(gpu):
     made.release()
 
 
-@pytest.fixture
-def attached(gpu):
-    """A second moderngl context attached to the standalone EGL context current on this thread,
-    as ``moderngl.create_context()`` attaches to Blender's in a viewport draw handler.
-
-    ``moderngl.create_context()`` attaches through moderngl's DefaultLoader (eglGetProcAddress,
-    checked with eglGetCurrentContext) only while the process has no moderngl context yet; after
-    one (``gpu``) it asks glcontext for mode="detect", which the egl backend lacks ("unknown mode")
-    and the x11 one answers with GLX only. Handing the same loader over as ``context=`` attaches
-    in either case.
-    """
-    from _moderngl import DefaultLoader
-    gpu.make_current()
-    ctx = moderngl.create_context(context=DefaultLoader(), require=430)
-    yield ctx
-    ctx.release()
-
-
 def test_restore_puts_back_every_field(gpu, scene):
     scene.apply(0)
     first = gl_state.capture()

@@ -5,10 +5,13 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.groom import scalp_groom
-from hair_preview.addon.render import Settings, View, render_frame
-from hair_preview.addon.render.frame_graph import FrameGraph
+from types import SimpleNamespace
+
+from hair_preview.addon.render import HairObject, Renderer, Settings, View, render_frame
 from hair_preview.addon.render.gl_context import as_gpu_context
-from hair_preview.addon.render.lod import choose_lod, composite_layers, dither_mask, projected_size_px
+from hair_preview.addon.render.lod import choose_lod, projected_size_px
+from hair_preview.addon.render.passes import LodCompositePass
+from hair_preview.addon.render.targets import ColorDepthTarget, FrameTargets, Readback
 from hair_preview.addon import render_job
 from hair_preview.addon.metrics import block_tone_error
 from hair_preview.exporters import hair_format
@@ -55,22 +58,84 @@ def test_no_flicker_when_the_size_wobbles_around_a_threshold():
     assert set(levels) == {"raster"}
 
 
-def test_dither_is_stable_and_matches_the_weight():
-    a, b = dither_mask(64, 32, 0.3), dither_mask(64, 32, 0.3)
-    assert np.array_equal(a, b)
-    assert a.mean() == pytest.approx(0.3, abs=0.04)
-    assert not dither_mask(8, 8, 0.0).any() and dither_mask(8, 8, 1.0).all()
+def bayer_raster_pixels(width, height, weight):
+    """The pixels (row 0 = top) whose 4x4 Bayer threshold is below the raster weight, counted
+    from the bottom row as gl_FragCoord is (lod/bayer_dither.glsl)."""
+    bayer = np.array([[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]], np.float32)
+    threshold = (bayer + 0.5) / 16.0
+    rows_up = np.arange(height)[::-1] % 4
+    return threshold[rows_up[:, None], (np.arange(width) % 4)[None, :]] < weight
 
 
-def test_composite_puts_the_nearer_layer_in_front():
-    red = np.zeros((1, 2, 4), np.float32)
-    red[..., 0] = red[..., 3] = 1.0
-    half_blue = np.zeros((1, 2, 4), np.float32)
-    half_blue[..., 2] = half_blue[..., 3] = 0.5
-    depth_a, depth_b = np.array([[1.0, 3.0]]), np.array([[2.0, 2.0]])
-    color, depth = composite_layers([(red, depth_a), (half_blue, depth_b)])
-    assert np.allclose(color[0, 0], [1, 0, 0, 1]) and np.allclose(color[0, 1], [0.5, 0, 0.5, 1])
-    assert np.allclose(depth, [[1.0, 2.0]])
+def test_band_blend_splits_the_pixels_by_the_dither(groom):
+    """A band object's strands draw only in the Bayer pixels its raster weight gives, its
+    volume only in the others: each pixel equals the strands-only or the volume-only frame,
+    exactly, and the strands' share of pixels is the weight."""
+    view = _view(1.0)
+    size = projected_size_px(groom, view)
+    lights = render_job.default_lights(view)
+    band = Settings(lod="auto", lod_raster_px=size * 1.6, lod_volume_px=size * 0.6, volume_resolution=32)
+    frame = render_frame(groom, view, lights, band)
+    weight = frame.report["objects"][0]["raster_weight"]
+    assert frame.report["objects"][0]["lod"] == "blend" and 0.3 < weight < 0.5
+    raster = render_frame(groom, view, lights, band.replace(lod="raster"))
+    volume = render_frame(groom, view, lights, band.replace(lod="volume"))
+    mask = bayer_raster_pixels(W, H, weight)
+    assert abs(mask.mean() - weight) < 0.06
+    assert np.array_equal(frame.color[mask], raster.color[mask])
+    assert np.array_equal(frame.color[~mask], volume.color[~mask])
+    assert np.array_equal(frame.depth[mask], raster.depth[mask])
+    again = render_frame(groom, view, lights, band)
+    assert np.array_equal(again.color, frame.color)            # stable from frame to frame
+
+
+def depth_sorted_over(layers):
+    """The reference: per pixel, layers sorted by depth (stable), "over" nearest first; depth
+    of the nearest layer with alpha, else the farthest."""
+    colors = np.stack([c for c, _ in layers])
+    depths = np.stack([d for _, d in layers])
+    order = np.argsort(depths, axis=0, kind="stable")
+    out = np.zeros(colors.shape[1:], np.float32)
+    for layer in np.take_along_axis(colors, order[..., None], axis=0):
+        out += layer * (1.0 - out[..., 3:4])
+    with_alpha = np.where(colors[..., 3] > 0, depths, np.inf).min(axis=0)
+    return out, np.where(np.isfinite(with_alpha), with_alpha, depths.max(axis=0))
+
+
+def test_gpu_composite_equals_the_depth_sorted_over():
+    """The LoD composite pass on random strand and volume layers that overlap in places gives
+    the per-pixel depth-sorted over, to float rounding."""
+    gpu = as_gpu_context(None)
+    gpu.make_current()
+    rng = np.random.default_rng(3)
+    h, w = 24, 40
+    layers = []
+    for _ in range(2):
+        color = rng.uniform(0, 1, (h, w, 4)).astype(np.float32)
+        color[..., :3] *= color[..., 3:4]
+        color[rng.uniform(size=(h, w)) < 0.5] = 0.0
+        depth = rng.uniform(1, 5, (h, w)).astype(np.float32)
+        depth[color[..., 3] == 0] = 1e10
+        layers.append((color, depth))
+    raster, volume, target = FrameTargets(gpu, w, h), ColorDepthTarget(gpu, w, h), ColorDepthTarget(gpu, w, h)
+    (rc, rd), (vc, vd) = layers
+    aux = np.zeros((h, w, 4), np.float32)
+    aux[..., 0], aux[..., 3] = rd, (rc[..., 3] > 0)
+    for tex, data in ((raster.color, rc), (raster.aux, aux), (volume.color, vc), (volume.depth, vd)):
+        tex.write(np.ascontiguousarray(data[::-1]).tobytes())
+    plan = SimpleNamespace(raster=[1], volume=[1], settings=Settings(), view=_view(1.0))
+    frame = SimpleNamespace(plan=plan, target=target, target_viewport=(0, 0, w, h), raster_layer=raster,
+                            volume_layer=volume, volume_rect=None, composite_rect=(0, 0, w, h))
+    composite = LodCompositePass(gpu, gpu.tier)
+    composite.run(frame)
+    images = target.read(("color", "depth"), 1e10, Readback())
+    color, depth = depth_sorted_over(layers)
+    drawn = sum((c[..., 3] > 0).astype(int) for c, _ in layers)
+    assert (drawn == 2).any() and (drawn == 1).any() and (drawn == 0).any()
+    assert np.abs(images["color"] - color).max() < 1e-6
+    assert np.array_equal(images["depth"], depth)
+    for res in (composite, raster, volume, target):
+        res.release()
 
 
 def test_volume_matches_raster_far_away_within_the_stated_bound(groom):
@@ -120,41 +185,47 @@ def test_volume_shadows_follow_the_strand_spacing(groom):
 
 
 def test_mixed_frame_reports_each_object(groom):
-    gpu = as_gpu_context(None)
-    graph = FrameGraph(gpu)
+    renderer = Renderer()
     near = groom.select(np.arange(0, 3000, 2))
-    near.name = "near"
     far = groom.transformed(np.array([[1, 0, 0, 0], [0, 1, 0, 30.0], [0, 0, 1, 0], [0, 0, 0, 1]]))
-    far.name = "far"
     view = _view(0.7)
+    lights = render_job.default_lights(view)
     settings = Settings(lod="auto", lod_raster_px=120, lod_volume_px=60, volume_resolution=32)
-    frame = graph.render([near, far], view, render_job.default_lights(view), settings)
+    hair = [HairObject("near", near, 1), HairObject("far", far, 1)]
+    frame = renderer.render(hair, view, lights, settings, read=("color", "depth", "coverage", "shadow"))
     objects = {o["name"]: o for o in frame.report["objects"]}
     assert objects["near"]["lod"] == "raster" and objects["far"]["lod"] == "volume"
+    assert objects["far"]["gpu_state"] == "built" and objects["far"]["grid"] == 32
     passes = frame.report["passes"]
     assert any(p["name"] == "voxelize" and p.get("object") == "far" and p["ran"] for p in passes)
     assert any(p["name"] == "lod_composite" and p["ran"] for p in passes)
     for image in (frame.color, frame.depth, frame.coverage, *frame.aovs.values()):
         assert np.isfinite(image).all()
-    again = graph.render([near, far], view, render_job.default_lights(view), settings)
+    again = renderer.render(hair, view, lights, settings, read=("color",))
     voxelize_pass = next(p for p in again.report["passes"] if p["name"] == "voxelize")
     assert voxelize_pass["ran"] is False and "did not change" in voxelize_pass["reason"]
+    shadow_pass = next(p for p in again.report["passes"] if p["name"] == "light_depth_maps")
+    assert shadow_pass["ran"] is False and "hold" in shadow_pass["reason"]
+    assert {o["gpu_state"] for o in again.report["objects"]} == {"reused"}
+    assert again.report["uploaded_bytes"] == 0
     assert np.array_equal(again.color, frame.color)        # the kept grid draws the same image
     far.points = far.points + np.float32(1e-3)               # the hair moved: rebuilt
-    moved = graph.render([near, far], view, render_job.default_lights(view), settings)
+    hair[1] = HairObject("far", far, 1, 1)
+    moved = renderer.render(hair, view, lights, settings, read=("color",))
     assert next(p for p in moved.report["passes"] if p["name"] == "voxelize")["ran"] is True
+    assert {o["name"]: o["gpu_state"] for o in moved.report["objects"]}["far"] == "positions updated"
     far.meta["lod"] = "raster"
-    frame = graph.render([near, far], view, (), settings)
+    frame = renderer.render(hair, view, (), settings, read=("color",))
     assert {o["name"]: o["lod"] for o in frame.report["objects"]}["far"] == "raster"
     assert [p for p in frame.report["passes"] if p["name"] == "voxelize"][0]["ran"] is False
-    graph.release()
+    renderer.release()
 
 
 def test_band_blend_mixes_both_paths(groom):
     view = _view(1.0)
     size = projected_size_px(groom, view)
     settings = Settings(lod="auto", lod_raster_px=size * 1.5, lod_volume_px=size * 0.5, volume_resolution=32)
-    frame = FrameGraph(as_gpu_context(None)).render(groom, view, (), settings)
+    frame = render_frame(groom, view, (), settings)
     obj = frame.report["objects"][0]
     assert obj["lod"] == "blend" and obj["raster_weight"] == pytest.approx(0.5, abs=0.01)
     names = [p["name"] for p in frame.report["passes"] if p["ran"]]
@@ -183,7 +254,7 @@ def test_cli_lod_volume_and_voxelize(tmp_path, groom):
 
 
 def test_volume_grid_follows_screen_size_unless_fixed():
-    from hair_preview.addon.render.volume.layer import grid_resolution
+    from hair_preview.addon.render.passes.voxelize import grid_resolution
     auto = Settings()
     assert [grid_resolution(auto, px) for px in (5, 82, 165, 200, 334, 400, 900, float("inf"))] == \
         [64, 64, 64, 128, 128, 256, 256, 256]
@@ -193,7 +264,7 @@ def test_volume_grid_follows_screen_size_unless_fixed():
 
 
 def test_strand_stride_follows_strands_per_voxel_unless_fixed():
-    from hair_preview.addon.render.volume.layer import strand_stride
+    from hair_preview.addon.render.passes.voxelize import strand_stride
     hair = scalp_groom(20000, 4)
     auto = Settings()
     assert [strand_stride(auto, hair, n) for n in (256, 128, 64, 32)] == [1, 1, 2, 9]
@@ -223,31 +294,3 @@ def test_a_centimetre_scene_looks_like_the_metre_one(groom, lod):
     assert frames[0][..., 3].sum() > 0
     assert block_tone_error(frames[0], frames[1]) < 0.01
     assert abs(frames[0][..., 3].mean() - frames[1][..., 3].mean()) < 0.01 * frames[0][..., 3].mean()
-
-
-def test_composite_of_sparse_layers_equals_sorting_every_pixel():
-    """The composite sorts only pixels two layers draw; on layers that overlap in places it
-    must give exactly the per-pixel depth-sorted over (the reference below)."""
-    rng = np.random.default_rng(3)
-    h, w = 24, 40
-    layers = []
-    for k in range(3):
-        color = rng.uniform(0, 1, (h, w, 4)).astype(np.float32)
-        color[..., :3] *= color[..., 3:4]
-        color[rng.uniform(size=(h, w)) < 0.6] = 0.0                  # each layer draws 40 %
-        depth = rng.uniform(1, 5, (h, w)).astype(np.float32)
-        depth[color[..., 3] == 0] = 1e10
-        layers.append((color, depth))
-    color, depth = composite_layers(layers)
-    colors = np.stack([c for c, _ in layers])
-    depths = np.stack([d for _, d in layers])
-    order = np.argsort(depths, axis=0, kind="stable")
-    sorted_colors = np.take_along_axis(colors, order[..., None], axis=0)
-    expected = np.zeros((h, w, 4), np.float32)
-    for layer in sorted_colors:
-        expected += layer * (1.0 - expected[..., 3:4])
-    drawn = (colors[..., 3] > 0).sum(axis=0)
-    assert (drawn >= 2).any() and (drawn == 1).any() and (drawn == 0).any()
-    assert np.array_equal(color, expected)
-    with_alpha = np.where(colors[..., 3] > 0, depths, np.inf).min(axis=0)
-    assert np.array_equal(depth, np.where(np.isfinite(with_alpha), with_alpha, depths.max(axis=0)))

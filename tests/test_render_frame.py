@@ -8,11 +8,15 @@ import math
 import os
 from pathlib import Path
 
+import moderngl
 import numpy as np
 import pytest
 
 from hair_preview.addon.strands import StrandSet
-from hair_preview.addon.render import Frame, FrameGraph, Light, PassSpec, Settings, View, render_frame
+from hair_preview.addon.render import (DEFAULT_PASSES, Frame, HairObject, HostTarget, Light, PassSpec, Renderer,
+                                       Settings, View, gl_state, render_frame)
+from hair_preview.addon.render.passes import RenderPass
+from hair_preview.addon.strands import HairError, concatenate
 from hair_preview.addon.render import shader_source
 
 GOLDEN = Path(__file__).parent / "golden"
@@ -415,61 +419,186 @@ def test_empty_strands_and_several_sets(gpu):
     assert f.report["strands"] == 150
 
 
-def test_positions_update_in_place(gpu):
-    graph = FrameGraph(gpu)
+def test_versions_decide_what_is_rewritten(gpu):
+    """A kept renderer rebuilds, rewrites or reuses an object's buffers by its versions alone:
+    unchanged costs no upload, moved points rewrite positions and tangents in place (same GL
+    objects, 32 bytes a point), a new version rebuilds that object only."""
+    renderer = Renderer(gpu)
     hair = sphere_hair(strands=400, seed=13)
+    other = sphere_hair(strands=50, seed=16)
     view = framed(hair, 64)
     s = Settings(coverage_aa=False, **FAST)
-    first = graph.render(hair, view, [sun()], s)
-    buffers = graph._buffers
+    keep = HairObject("other", other, version=1)
+    first = renderer.render([HairObject("hair", hair, 1, 0), keep], view, [sun()], s, read=("color",))
+    states = {o["name"]: o["gpu_state"] for o in first.report["objects"]}
+    assert states == {"hair": "built", "other": "built"} and first.report["uploaded_bytes"] > 0
+    buffers = renderer._states["hair"].buffers
     handles = {k: v.glo for k, v in buffers.resources.items()}
+    again = renderer.render([HairObject("hair", hair, 1, 0), keep], view, [sun()], s, read=("color",))
+    assert again.report["uploaded_bytes"] == 0 and np.array_equal(again.color, first.color)
+    assert {o["gpu_state"] for o in again.report["objects"]} == {"reused"}
     moved = StrandSet(points=hair.points + np.float32([0.02, 0.0, 0.0]), offsets=hair.offsets,
                       thickness=hair.thickness, color=hair.color)
-    second = graph.render(moved, view, [sun()], s)
-    assert graph._buffers is buffers
+    second = renderer.render([HairObject("hair", moved, 1, 1), keep], view, [sun()], s, read=("color",))
+    assert second.report["objects"][0]["gpu_state"] == "positions updated"
+    assert second.report["objects"][1]["gpu_state"] == "reused"
+    assert second.report["uploaded_bytes"] == 32 * moved.point_count
+    assert renderer._states["hair"].buffers is buffers
     assert {k: v.glo for k, v in buffers.resources.items()} == handles
     assert image_error(first.color, second.color)[0] > 1e-3
-    # fast path used by a simulation: same result as a full render of the moved hair
-    buffers.update_positions(hair.points)
-    third = graph.render(moved, view, [sun()], s)  # detects points differ again and rewrites
-    assert image_error(third.color, second.color)[0] < 1e-6
-    # same points, new colour: rewritten in place too
+    fresh = render_frame([moved, other], view, [sun()], s, ctx=gpu)
+    assert image_error(second.color, fresh.color)[0] < 1e-6
     recolored = StrandSet(points=moved.points, offsets=moved.offsets, thickness=moved.thickness,
                           color=np.full_like(moved.color, 0.9))
-    fourth = graph.render(recolored, view, [sun()], s)
-    assert graph._buffers is buffers and fourth.color[..., 0].max() > second.color[..., 0].max()
-    # new topology: new buffers
-    graph.render(hair.select(np.arange(100)), view, [sun()], s)
-    assert graph._buffers is not buffers
-    graph.release()
+    third = renderer.render([HairObject("hair", recolored, 2, 1), keep], view, [sun()], s, read=("color",))
+    assert third.report["objects"][0]["gpu_state"] == "rebuilt"
+    assert renderer._states["other"].buffers is not None and third.color[..., 0].max() > second.color[..., 0].max()
+    renderer.release()
+
+
+def test_several_objects_draw_from_their_own_buffers(gpu):
+    """Two objects in one frame look as the two joined into one set."""
+    a, b = sphere_hair(strands=300, seed=21), sphere_hair(strands=200, seed=22, radius=0.08)
+    view = framed(a, 64)
+    for s in (Settings(coverage_aa=False, **FAST), Settings(**FAST)):
+        apart = render_frame([a, b], view, [sun()], s, ctx=gpu)
+        joined = render_frame(concatenate([a, b]), view, [sun()], s, ctx=gpu)
+        mae, over = image_error(apart.color, joined.color, 0.02)
+        assert mae < 1e-4 and over < 1e-3, (mae, over)
+        assert apart.report["strands"] == 500 and len(apart.report["objects"]) == 2
 
 
 def test_pass_list_is_extensible(gpu):
     calls = []
 
-    class CountingPass:
+    class CountingPass(RenderPass):
         name = "volume_stub"
 
-        def __init__(self, g, t):
-            self.tier = t
-
-        def run(self, frame):
-            calls.append(frame.plan.lod)
+        def run(self, frame, obj=None):
+            calls.append(frame.plan.mode)
 
         def release(self):
             calls.append("released")
 
-    graph = FrameGraph(gpu)
-    graph.insert_pass(PassSpec("volume_stub", lambda plan: (True, "test pass"),
-                               lambda g, t, p: CountingPass(g, t)), after="light_depth_maps")
-    graph.insert_pass(PassSpec("lod_blend_stub", lambda plan: (False, "lod is raster")), before="opaque_strands")
+    before = DEFAULT_PASSES
+    renderer = Renderer(gpu)
+    renderer.insert_pass(PassSpec("volume_stub", lambda plan: (True, "test pass"),
+                                  lambda g, t, p: CountingPass(g, t)), after="light_depth_maps")
+    renderer.insert_pass(PassSpec("lod_blend_stub", lambda plan: (False, "lod is raster"), lambda g, t, p: None),
+                         before="opaque_strands")
     hair = sphere_hair(strands=50, seed=14)
-    f = graph.render(hair, framed(hair, 32), [], Settings(**FAST))
+    f = renderer.render(hair, framed(hair, 32), [], Settings(**FAST))
     names = [p["name"] for p in f.report["passes"]]
     assert names.index("volume_stub") == names.index("light_depth_maps") + 1
     assert names.index("lod_blend_stub") == names.index("opaque_strands") - 1
-    assert calls == ["raster"]
-    graph.release()
+    assert calls == ["fragment_lists"]
+    renderer.release()
+    assert calls == ["fragment_lists", "released"]
+    assert DEFAULT_PASSES is before and "volume_stub" not in [p.name for p in DEFAULT_PASSES]
+    with pytest.raises(ValueError, match="already"):
+        renderer.insert_pass(PassSpec("voxelize", lambda plan: (False, ""), lambda g, t, p: None))
+
+
+def test_timer_queries_are_reused_and_release_frees_everything(gpu):
+    renderer = Renderer(gpu)
+    hair = sphere_hair(strands=200, seed=17)
+    view = framed(hair, 48)
+    settings = [Settings(**FAST), Settings(lod="volume", volume_resolution=32, **FAST),
+                Settings(ambient_occlusion=True, ao_resolution=32, **FAST)]
+    for s in settings:
+        renderer.render(hair, view, [sun()], s, read=("color",))
+    queries = renderer.timers.query_count
+    for _ in range(3):
+        for s in settings:
+            renderer.render(hair, view, [sun()], s, read=("color",))
+    assert renderer.timers.query_count == queries
+    held = []
+    for state in renderer._states.values():
+        held += list(state.buffers.resources.values())
+        held += [state.volume.voxelizer.accumulators, state.ao.voxelizer.accumulators]
+    held += [layer.fbo for layer in renderer._layers.values()]
+    assert all(type(r.mglo).__name__ != "InvalidObject" for r in held)
+    renderer.release()
+    assert all(type(r.mglo).__name__ == "InvalidObject" for r in held)
+    assert not renderer._states and not renderer._pass_objects and not renderer._layers
+
+
+def test_bad_settings_views_and_lights_are_hair_errors(gpu):
+    hair = sphere_hair(strands=20, seed=18)
+    for make in (lambda: Settings(strand_spacing=0.0), lambda: Settings(force_tier="9.9"),
+                 lambda: View.look_at((0, 0, 0), (0, 0, 0)), lambda: Light(kind="laser"),
+                 lambda: render_frame(hair, "not a view", [], ctx=gpu),
+                 lambda: Renderer(gpu).render(hair, framed(hair, 16), [], read=("colour",))):
+        with pytest.raises(HairError):
+            make()
+
+
+def _host(ctx, size, color, depth):
+    """A host framebuffer (the viewport's stand-in): RGBA32F colour filled with ``color``, a
+    depth buffer at ``depth``."""
+    tex = ctx.texture(size, 4, dtype="f4")
+    rb = ctx.depth_renderbuffer(size)
+    fbo = ctx.framebuffer(color_attachments=[tex], depth_attachment=rb)
+    fbo.clear(*color, depth=depth)
+    return fbo, (tex, rb)
+
+
+def test_host_target_composites_over_and_is_hidden_by_its_depth(gpu):
+    hair = sphere_hair(strands=300, seed=19)
+    view = framed(hair, 48)
+    s = Settings(**FAST)
+    ref = render_frame(hair, view, [sun()], s, ctx=gpu)
+    renderer = Renderer(gpu)
+    blue = (0.0, 0.0, 1.0, 1.0)
+    fbo, parts = _host(gpu.ctx, (48, 48), blue, 1.0)
+    frame = renderer.render(hair, view, [sun()], s, target=HostTarget(fbo))
+    assert frame.report["target"] == "host framebuffer" and frame.report["read_back_bytes"] == 0
+    host = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(48, 48, 4)[::-1]
+    expected = ref.color + np.float32(blue) * (1.0 - ref.color[..., 3:4])
+    assert np.abs(host - expected).max() < 1e-5
+    fbo.clear(*blue, depth=0.0)                       # the host's meshes in front of everything
+    renderer.render(hair, view, [sun()], s, target=HostTarget(fbo))
+    host = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(48, 48, 4)
+    assert np.array_equal(host, np.broadcast_to(np.float32(blue), host.shape))
+    renderer.release()
+    for res in (fbo, *parts):
+        res.release()
+
+
+@pytest.mark.parametrize("settings", [Settings(**FAST), Settings(lod="volume", volume_resolution=32,
+                                                                  ambient_occlusion=True, ao_resolution=32, **FAST)],
+                         ids=["raster", "volume with AO"])
+def test_a_frame_in_an_attached_context_leaves_the_gl_state(gpu, attached, settings):
+    """The viewport shares Blender's context: with odd state bound by the host (program, VAO,
+    framebuffer, viewport, blend, depth, cull, buffers, images, textures), a frame drawn into
+    the host's framebuffer leaves every captured GL field as it found it."""
+    hair = sphere_hair(strands=200, seed=20)
+    view = framed(hair, 40)
+    fbo, parts = _host(attached, (40, 40), (0.1, 0.2, 0.3, 1.0), 1.0)
+    prog = attached.program(vertex_shader="#version 330\nvoid main() { gl_Position = vec4(0.0); }",
+                            fragment_shader="#version 330\nout vec4 c; void main() { c = vec4(1.0); }")
+    vao = attached.vertex_array(prog, [])
+    buf = attached.buffer(reserve=64)
+    tex = attached.texture((4, 4), 4, dtype="f4")
+    renderer = Renderer(attached)
+    fbo.use()
+    fbo.viewport = (2, 3, 30, 31)
+    attached.enable(moderngl.BLEND | moderngl.CULL_FACE | moderngl.DEPTH_TEST)
+    attached.blend_func = moderngl.SRC_ALPHA, moderngl.ONE
+    attached.depth_func = ">"
+    attached.cull_face = "front"
+    buf.bind_to_storage_buffer(3)
+    buf.bind_to_storage_buffer(11)
+    tex.use(5)
+    tex.bind_to_image(1, read=True, write=False)
+    vao.render(moderngl.POINTS, vertices=1)       # leaves the host's program and VAO bound
+    before = gl_state.capture()
+    renderer.render(hair, view, [sun()], settings, target=HostTarget(fbo, (0, 0, 40, 40)))
+    after = gl_state.capture()
+    assert not gl_state.differences(before, after), gl_state.differences(before, after)
+    renderer.release()
+    for res in (vao, prog, buf, tex, fbo, *parts):
+        res.release()
 
 
 def test_moderngl_context_entry(gpu):
