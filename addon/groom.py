@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .strands import HairError, StrandSet
+from .strands import DEFAULT_HAIR_COLOR, HairError, StrandSet
 
 STYLES = ("straight", "wavy", "curly")
 
@@ -17,7 +17,7 @@ STYLES = ("straight", "wavy", "curly")
 def scalp_groom(strands: int = 20000, points: int = 16, style: str = "wavy", seed: int = 1,
                 scalp_radius: float = 0.1, length: float = 0.22,
                 root_thickness: float = 6e-4, tip_thickness: float = 1.5e-4,
-                color=(0.30, 0.16, 0.07)) -> StrandSet:
+                color=DEFAULT_HAIR_COLOR) -> StrandSet:
     if style not in STYLES:
         raise HairError(f"unknown style {style!r}; choose one of {', '.join(STYLES)}")
     if strands < 1 or points < 2:

@@ -12,6 +12,7 @@ from typing import Optional
 import numpy as np
 
 PER_POINT_ARRAYS = ("thickness", "transparency", "color", "tangents")
+DEFAULT_HAIR_COLOR = (0.28, 0.17, 0.09)   # linear RGB of hair that says no colour (renderer, groom, demo)
 _WIDTHS = {"thickness": 1, "transparency": 1, "color": 3, "tangents": 3}
 
 

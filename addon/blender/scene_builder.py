@@ -7,6 +7,7 @@ import math
 import bpy
 
 from ..groom import scalp_groom
+from ..strands import DEFAULT_HAIR_COLOR
 from .hair_io import add_curves_object
 
 
@@ -17,7 +18,7 @@ def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy"
     groom = scalp_groom(strands, points, style, seed)
     hair = add_curves_object(groom, "Hair")
     material = bpy.data.materials.new("Hair")
-    material.diffuse_color = (0.30, 0.16, 0.07, 1.0)
+    material.diffuse_color = (*DEFAULT_HAIR_COLOR, 1.0)
     hair.data.materials.append(material)
 
     bpy.ops.mesh.primitive_uv_sphere_add(radius=0.098, segments=48, ring_count=24)

@@ -72,9 +72,10 @@ class ProgramCache:
 class TimerPool:
     """Milliseconds per named piece of GPU work, from one reused timer query per name.
 
-    ``wall=True`` (software GL: llvmpipe reads ~0 for compute work) brackets the work with
-    ``finish`` and takes the wall clock instead. Disabled, ``measure`` runs the work and
-    returns 0."""
+    Reading a query's result waits for the work, so a timed frame syncs once per pass: the
+    viewport turns timing off. ``wall=True`` (software GL: llvmpipe reads ~0 for compute
+    work) brackets the work with ``finish`` and takes the wall clock instead. Disabled,
+    ``measure`` runs the work and returns 0."""
 
     def __init__(self, ctx: moderngl.Context, enabled: bool = True, wall: bool = False):
         self.ctx = ctx
@@ -89,13 +90,15 @@ class TimerPool:
         query = self._queries.get(name)
         if query is None:
             query = self._queries[name] = self.ctx.query(time=True)
-        self.ctx.finish()
+        if self.wall:
+            self.ctx.finish()
         start = time.perf_counter()
         with query:
             work()
-        self.ctx.finish()
+        if self.wall:
+            self.ctx.finish()
+        elapsed = query.elapsed                    # waits for the GPU to finish the work
         wall_ms = (time.perf_counter() - start) * 1e3
-        elapsed = query.elapsed
         if self.wall or elapsed is None or elapsed < 0 or elapsed >= TIMER_SATURATED:
             return wall_ms
         return elapsed / 1e6
