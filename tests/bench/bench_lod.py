@@ -11,7 +11,10 @@
 
 Volume frames are animated: the points move every frame, so every frame rebuilds
 its grid (a still groom reuses the last grid; that frame time is printed too), and
-the share of the frame the rebuild takes is printed beside it.
+the share of the frame the rebuild takes is printed beside it. Each case's frames go
+through one Renderer kept across them (as the viewport keeps one), the hair a HairObject
+whose positions_version moves with the pose, every image read back as render_frame does;
+render_frame itself makes and frees a Renderer per call, so it could never reuse a grid.
 Run: ``.venv/bin/python tests/bench/bench_lod.py [--full]`` (slow on llvmpipe).
 """
 import math
@@ -24,7 +27,8 @@ import numpy as np
 from hair_preview.addon import render_job
 from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
 from hair_preview.addon.metrics import block_tone_error
-from hair_preview.addon.render import Settings, View, render_frame
+from hair_preview.addon.render import HairObject, Renderer, Settings, View
+from hair_preview.addon.render.renderer import READABLE
 from hair_preview.addon.render.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import projected_size_px
 from hair_preview.addon.render.volume import Voxelizer
@@ -54,17 +58,31 @@ def view_at(strands, distance_radii):
 
 
 def frame_ms(poses, view, lod, resolution, repeat=2):
-    """Best of ``repeat`` frames, each on the next pose (one pose: a still groom)."""
+    """Best of ``repeat`` frames, each on the next pose (one pose: a still groom), drawn by one
+    Renderer after a warm-up frame; a new pose bumps the hair's positions_version."""
     settings = Settings(lod=lod, volume_resolution=resolution)
     lights = render_job.default_lights(view)
-    render_frame(poses[-1], view, lights, settings)  # warm-up
-    best, best_frame = math.inf, None
-    for i in range(repeat):
-        t = time.perf_counter()
-        frame = render_frame(poses[i % len(poses)], view, lights, settings)
-        ms = (time.perf_counter() - t) * 1e3
-        if ms < best:
-            best, best_frame = ms, frame
+    renderer = Renderer(as_gpu_context(None))
+    drawn = {"pose": None, "positions": 0}
+
+    def render(strands):
+        if drawn["pose"] is not None and strands is not drawn["pose"]:
+            drawn["positions"] += 1
+        drawn["pose"] = strands
+        hair = HairObject("hair", strands, version=0, positions_version=drawn["positions"])
+        return renderer.render(hair, view, lights, settings, read=READABLE)
+
+    try:
+        render(poses[-1])  # warm-up
+        best, best_frame = math.inf, None
+        for i in range(repeat):
+            t = time.perf_counter()
+            frame = render(poses[i % len(poses)])
+            ms = (time.perf_counter() - t) * 1e3
+            if ms < best:
+                best, best_frame = ms, frame
+    finally:
+        renderer.release()
     return best, best_frame
 
 

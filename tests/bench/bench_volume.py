@@ -1,7 +1,10 @@
 """Timings of the volume passes on this machine: ``.venv/bin/python tests/bench/bench_volume.py``.
 
 Voxelization per pass (GPU timer queries, and ctx.finish()-bracketed wall clock where the GL is
-software) at several resolutions for both methods, then the raymarch brute force vs mip skipping.
+software) at several resolutions for both methods, then the raymarch brute force vs mip skipping:
+``RaymarchPass.draw`` of the grid alone (the opaque isosurface, ambient occlusion on) into a
+ColorDepthTarget, its wall clock bracketed by ctx.finish() and its GPU timer query, and the
+same with the clear and the readback. An optional first argument: the strand count (20000).
 """
 from __future__ import annotations
 
@@ -13,10 +16,13 @@ import numpy as np
 
 def main(argv=None) -> int:
     from hair_preview.addon.groom import scalp_groom
+    from hair_preview.addon.render import Settings
     from hair_preview.addon.render.gl_context import create_headless_context
+    from hair_preview.addon.render.gpu_resources import FallbackTextures, TimerPool
     from hair_preview.addon.render.lights import Light
+    from hair_preview.addon.render.passes.volume_raymarch import RaymarchPass
+    from hair_preview.addon.render.targets import ColorDepthTarget, Readback
     from hair_preview.addon.render.view import View
-    from hair_preview.addon.render.volume.raymarch import VolumeSettings, render_volume
     from hair_preview.addon.render.volume.voxelize import Voxelizer
     from poses import animated
 
@@ -39,23 +45,44 @@ def main(argv=None) -> int:
     w, h = 640, 360
     view = View.frame_bbox(lo, hi, w, h, direction=(0.3, 1.0, -0.2))
     lights = [Light.sun((0.3, 0.5, -1.0), intensity=2.0)]
+    hair_color = tuple(float(c) for c in hair.color.mean(axis=0)) if hair.color is not None \
+        else Settings().default_color
+    ctx = gpu.ctx
+    rp = RaymarchPass(gpu, gpu.tier)
+    target = ColorDepthTarget(gpu, w, h)
+    fallbacks = FallbackTextures(ctx)
+    timers = TimerPool(ctx, wall=False)                    # the timer query (wall if it reads nothing)
+
+    def frame(settings, grid):
+        """(pass wall ms, pass GPU ms, clear + pass + readback ms, colour)."""
+        t0 = time.perf_counter()
+        target.clear(settings.background_depth)
+        target.fbo.use()
+        ctx.finish()
+        t1 = time.perf_counter()
+        gpu_ms = timers.measure("raymarch", lambda: rp.draw(grid, view, lights, settings, hair_color,
+                                                            0.0, fallbacks))
+        pass_ms = (time.perf_counter() - t1) * 1e3
+        color = target.read(("color",), settings.background_depth, Readback())["color"]
+        return pass_ms, gpu_ms, (time.perf_counter() - t0) * 1e3, color
+
     for n in (128, 256):
         grid = vox.run(hair, n, "segment")
         results = {}
         for skip in (False, True):
-            s = VolumeSettings(empty_space_skipping=skip)
-            render_volume(gpu, hair, view.view_matrix, view.projection, w, h, lights, grid=grid, settings=s)
-            t = time.perf_counter()
-            out = render_volume(gpu, hair, view.view_matrix, view.projection, w, h, lights,
-                                grid=grid, settings=s)
-            results[skip] = (time.perf_counter() - t, out)
-        diff = float(np.abs(results[True][1]["color"] - results[False][1]["color"]).max())
+            s = Settings(ambient_occlusion=True, volume_empty_space_skipping=skip)
+            frame(s, grid)                                 # warm up
+            results[skip] = frame(s, grid)
+        diff = float(np.abs(results[True][3] - results[False][3]).max())
         for skip in (False, True):
-            rep = results[skip][1]["report"]
+            pass_ms, gpu_ms, total_ms, _ = results[skip]
             print(f"raymarch {w}x{h} {n}^3 {'mip skipping' if skip else 'brute force '}: "
-                  f"pass wall {rep['wall_ms'].get('raymarch', float('nan')):.1f} ms, "
-                  f"with readback {results[skip][0] * 1e3:.1f} ms")
+                  f"pass wall {pass_ms:.1f} ms (timer query {gpu_ms:.1f} ms), "
+                  f"with clear and readback {total_ms:.1f} ms")
         print(f"  max |mip - brute| colour difference: {diff:.2e}")
+    fallbacks.release()
+    target.release()
+    rp.release()
     vox.release()
     gpu.release()
     return 0
