@@ -188,7 +188,7 @@ class Renderer:
         hair = self._hair_objects(objects)
         self.gpu.make_current()
         with gl_state.preserved():
-            frame, records, changes = self._draw(hair, view, list(lights or []), settings, target)
+            frame, records, changes = self._draw(hair, view, list(lights or []), settings, target, read)
             readback = Readback()
             images = self._read(frame, read, readback)
         return self._frame(frame, records, changes, images, readback.bytes, target)
@@ -208,11 +208,11 @@ class Renderer:
             out.append(obj)
         return out
 
-    def _draw(self, hair: list, view: View, lights: list, settings: Settings, target) -> tuple:
+    def _draw(self, hair: list, view: View, lights: list, settings: Settings, target, read: tuple) -> tuple:
         tier = self.gpu.effective_tier(settings.force_tier)
         self.timers.enabled = settings.timing
         plan, changes, uploaded = self._plan(hair, view, lights, settings, tier, target)
-        frame = self._frame_state(plan, target)
+        frame = self._frame_state(plan, target, read)
         frame.uploaded_bytes = uploaded
         clear_ms = self.timers.measure("clear", lambda: self._clear_layers(frame))
         records = run_passes(self.passes, plan, frame, self._pass, self.timers)
@@ -272,18 +272,22 @@ class Renderer:
         return fo, change, sent
 
     # -- layers and targets -----------------------------------------------------------------
-    def _layer(self, name: str, make, size: tuple):
+    def _layer(self, name: str, make, size: tuple, kind=None):
         layer = self._layers.get(name)
-        if layer is None or layer.size != size:
+        if layer is None or layer.size != size or getattr(layer, "kind", None) != kind:
             if layer is not None:
                 layer.release()
             layer = self._layers[name] = make(self.gpu, *size)
             self._last_rects.pop(name, None)
         return layer
 
-    def _frame_state(self, plan: FramePlan, target) -> FrameState:
+    def _frame_state(self, plan: FramePlan, target, read: tuple) -> FrameState:
         size = (plan.view.width, plan.view.height)
-        raster_layer = self._layer("raster", FrameTargets, size) if plan.raster or not plan.volume else None
+        aovs = bool({"shadow", "fragments"} & set(read))
+        raster_layer = None
+        if plan.raster or not plan.volume:
+            raster_layer = self._layer("raster", lambda gpu, w, h: FrameTargets(gpu, w, h, aovs), size,
+                                       "aovs" if aovs else "depth")
         volume_layer = self._layer("volume", ColorDepthTarget, size) if plan.volume else None
         if target is not None:
             if target.size != size:

@@ -49,19 +49,22 @@ class Readback:
 
 class FrameTargets:
     """The raster layer. color: RGBA32F premultiplied linear; aux: RGBA32F (camera depth,
-    1 - shadow, fragment count, hit). Both clear to zero, so 'no hair' needs no special
-    clear value.
+    1 - shadow, fragment count, hit) when the frame reads the shadow or fragment AOVs, else
+    R32F camera depth alone (a hit is a depth above zero: a quarter of the bandwidth for the
+    viewport's frames). Both clear to zero, so 'no hair' needs no special clear value.
 
     ao (made on first use, only for frames where the ambient occlusion pass ran): R32F
     1 - AO of the nearest fragment, also cleared to zero. The passes that write it draw
     through ``ao_framebuffer`` (color, aux, ao); ``fbo``/``fbo_no_depth`` keep two
     attachments, so programs without an AO output never touch it."""
 
-    def __init__(self, gpu: GpuContext, width: int, height: int):
+    def __init__(self, gpu: GpuContext, width: int, height: int, aovs: bool = True):
         ctx = gpu.ctx
         self.size = (int(width), int(height))
+        self.kind = "aovs" if aovs else "depth"
+        self.aux_components = 4 if aovs else 1
         self.color = ctx.texture(self.size, 4, dtype="f4")
-        self.aux = ctx.texture(self.size, 4, dtype="f4")
+        self.aux = ctx.texture(self.size, self.aux_components, dtype="f4")
         self.depth = ctx.depth_renderbuffer(self.size)
         self.fbo = ctx.framebuffer(color_attachments=[self.color, self.aux], depth_attachment=self.depth)
         self.fbo_no_depth = ctx.framebuffer(color_attachments=[self.color, self.aux])
@@ -98,11 +101,13 @@ class FrameTargets:
             images["color"] = np.ascontiguousarray(color)
             images["coverage"] = np.ascontiguousarray(np.clip(color[..., 3], 0.0, 1.0))
         if {"depth", "shadow", "fragments", "ao"} & set(names):
-            aux = np.nan_to_num(readback.take(self.fbo, full, 4, 1), nan=0.0, posinf=0.0, neginf=0.0)
-            hit = aux[..., 3] > 0.5
+            n = self.aux_components
+            aux = np.nan_to_num(readback.take(self.fbo, full, n, 1), nan=0.0, posinf=0.0, neginf=0.0)
+            hit = aux[..., 3] > 0.5 if n == 4 else aux[..., 0] > 0.0
             images["depth"] = np.where(hit, aux[..., 0], np.float32(background_depth)).astype(np.float32)
-            images["shadow"] = np.where(hit, np.clip(1.0 - aux[..., 1], 0.0, 1.0), 1.0).astype(np.float32)
-            images["fragments"] = np.ascontiguousarray(aux[..., 2])
+            if n == 4:
+                images["shadow"] = np.where(hit, np.clip(1.0 - aux[..., 1], 0.0, 1.0), 1.0).astype(np.float32)
+                images["fragments"] = np.ascontiguousarray(aux[..., 2])
             if "ao" in names and self.ao_written:
                 ao = np.nan_to_num(readback.take(self._ao_only, full, 1, 0)[..., 0], nan=0.0, posinf=0.0,
                                    neginf=0.0)

@@ -4,7 +4,7 @@
 // framebuffer, depth-tested against the host's depth (HP_HOST_DEPTH: gl_FragDepth from the
 // hair's camera depth), so the host's meshes hide the hair behind them.
 uniform sampler2D hp_raster_color;   // premultiplied rgba
-uniform sampler2D hp_raster_aux;     // camera depth, 1 - shadow, fragments, hit
+uniform sampler2D hp_raster_aux;     // camera depth in x (above zero where a strand is)
 uniform sampler2D hp_volume_color;   // premultiplied rgba
 uniform sampler2D hp_volume_depth;   // camera depth (the background where nothing drew)
 uniform int hp_has_raster;
@@ -32,7 +32,7 @@ void main() {
     if (hp_has_raster == 1) {
         raster = texelFetch(hp_raster_color, p, 0);
         vec4 aux = texelFetch(hp_raster_aux, p, 0);
-        raster_depth = aux.w > 0.5 ? aux.x : hp_background_depth;
+        raster_depth = aux.x > 0.0 ? aux.x : hp_background_depth;
     }
     vec4 volume = vec4(0.0);
     float volume_depth = hp_background_depth;

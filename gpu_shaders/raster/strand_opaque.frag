@@ -29,7 +29,7 @@ void main() {
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
     StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     o_color = vec4(s.color, 1.0);
-    o_aux = vec4(max(v_depth, 0.0), 1.0 - s.shadow, 1.0, 1.0);
+    o_aux = vec4(max(v_depth, 1e-20), 1.0 - s.shadow, 1.0, 1.0);   // depth > 0 marks a hit (R32F aux)
 #ifdef HP_AO
     o_ao = vec4(1.0 - s.ao, 0.0, 0.0, 1.0);
 #endif

@@ -5,6 +5,10 @@
 
 #include "common/math.glsl"
 
+#ifndef HP_PCF_RADIUS
+#define HP_PCF_RADIUS 2
+#endif
+
 // Occluding strands ~ (fragment light depth - first-strand depth) / strand spacing, +1 past epsilon;
 // visibility = (1 - strand opacity)^strands.
 float approximate_deep_shadow(float fragment_depth, float map_depth, float inv_strand_spacing,
@@ -18,9 +22,9 @@ float approximate_deep_shadow(float fragment_depth, float map_depth, float inv_s
 // Gaussian-weighted ADSM over (2r+1)^2 taps, taps `stride` texels apart, inside one atlas tile.
 // tile: xy offset, zw size, in atlas uv; tile_texels: the tile's size in texels.
 float adsm_pcf(sampler2D atlas, vec4 tile, float tile_texels, vec2 uv, float fragment_depth,
-               int radius, float stride, float inv_strand_spacing, float strand_opacity, float epsilon) {
-    int r = clamp(radius, 0, 4);
-    float sigma = max(0.5 * float(r), 0.5);
+               float stride, float inv_strand_spacing, float strand_opacity, float epsilon) {
+    const int r = clamp(HP_PCF_RADIUS, 0, 4);   // compile-time: the taps unroll, their weights fold
+    const float sigma = max(0.5 * float(r), 0.5);
     float texel = 1.0 / max(tile_texels, 1.0);
     float sum = 0.0;
     float weights = 0.0;

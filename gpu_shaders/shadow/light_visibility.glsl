@@ -11,7 +11,6 @@ uniform mat4 hp_light_shadow_view[HP_MAX_LIGHTS];    // world -> light camera (l
 uniform vec4 hp_light_shadow_tile[HP_MAX_LIGHTS];    // atlas uv offset.xy, size.zw
 uniform int hp_light_shadowed[HP_MAX_LIGHTS];
 uniform float hp_shadow_tile_texels;
-uniform int hp_pcf_radius;
 uniform float hp_pcf_stride;
 uniform float hp_inv_strand_spacing;
 uniform float hp_shadow_opacity;
@@ -25,7 +24,7 @@ float light_visibility(int i, vec3 world) {
     if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) return 1.0;
     float depth = -(hp_light_shadow_view[i] * vec4(world, 1.0)).z;
     float v = adsm_pcf(hp_shadow_atlas, hp_light_shadow_tile[i], hp_shadow_tile_texels, uv, depth,
-                       hp_pcf_radius, hp_pcf_stride, hp_inv_strand_spacing, hp_shadow_opacity,
+                       hp_pcf_stride, hp_inv_strand_spacing, hp_shadow_opacity,
                        hp_shadow_epsilon);
     return saturate(finite_or(v, 1.0));
 }

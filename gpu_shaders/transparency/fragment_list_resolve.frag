@@ -87,7 +87,7 @@ void main() {
     }
     result = clamp(result, vec4(0.0), vec4(65000.0, 65000.0, 65000.0, 1.0));
     o_color = result;
-    o_aux = count > 0 ? vec4(nearest, 1.0 - nearest_shadow, float(count), 1.0) : vec4(0.0);
+    o_aux = count > 0 ? vec4(max(nearest, 1e-20), 1.0 - nearest_shadow, float(count), 1.0) : vec4(0.0);
 #ifdef HP_AO
     o_ao = count > 0 ? vec4(1.0 - nearest_ambient_occlusion(nearest), 0.0, 0.0, 1.0) : vec4(0.0);
 #endif

@@ -24,10 +24,10 @@ class ProgramVariants:
             self._built[key] = (program, self.gpu.ctx.vertex_array(program, []))
         return self._built[key]
 
-    def for_object(self, obj) -> tuple:
-        """The variant one hair object draws with this frame: with AO when its grid is there,
-        with the LoD dither when it is in the raster/volume band."""
-        extra = {}
+    def for_object(self, obj, **extra) -> tuple:
+        """The variant one hair object draws with this frame (``extra``: the frame's defines):
+        with AO when its grid is there, with the LoD dither when it is in the raster/volume
+        band."""
         if obj.ambient_occlusion is not None:
             extra["HP_AO"] = 1
         if obj.lod.lod == "blend":

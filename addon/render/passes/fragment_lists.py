@@ -93,7 +93,7 @@ class FragmentListBuildPass(RenderPass):
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
         values = strand_uniforms(frame, aa=plan.settings.coverage_aa)
         for hair in plan.raster:
-            program, vao = self.programs.for_object(hair)
+            program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius)
             bind_strand_program(frame, hair, program, values)
             self.storage.bind(program)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)

@@ -30,7 +30,7 @@ class OpaqueStrandPass(RenderPass):
         ctx.depth_func = "<"
         values = strand_uniforms(frame, aa=False)
         for hair in frame.plan.raster:
-            program, vao = self.programs.for_object(hair)
+            program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
             bind_strand_program(frame, hair, program, values)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
 

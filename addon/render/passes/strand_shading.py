@@ -32,7 +32,6 @@ def strand_uniforms(frame, aa: bool) -> dict:
         "hp_inv_strand_spacing": 1.0 / s.strand_spacing,
         "hp_shadow_opacity": s.shadow_opacity,
         "hp_shadow_epsilon": s.shadow_epsilon,
-        "hp_pcf_radius": s.pcf_radius,
         "hp_pcf_stride": s.pcf_stride,
     }
     values.update(light_uniforms(plan.shaded_lights, MAX_LIGHTS))
