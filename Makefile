@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(PY) tests/bench/bench_raster.py
 	$(PY) tests/bench/bench_volume.py
 	$(PY) tests/bench/bench_lod.py
+	$(PY) tests/bench/bench_renderer.py
 
 clean:
 	rm -rf $(VENV) out
