@@ -217,7 +217,6 @@ class Renderer:
         clear_ms = self.timers.measure("clear", lambda: self._clear_layers(frame))
         records = run_passes(self.passes, plan, frame, self._pass, self.timers)
         self._last_rects["volume"] = frame.volume_rect
-        self._last_rects["composite"] = frame.composite_rect
         frame.stats["clear_gpu_ms"] = float(round(clear_ms, 4))
         return frame, records, changes
 
@@ -299,16 +298,13 @@ class Renderer:
             if plan.raster and plan.volume:
                 target = self._layer("target", ColorDepthTarget, size)
         return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
-                          last_volume_rect=self._last_rects.get("volume"))
+                          last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size))
 
     def _clear_layers(self, frame: FrameState) -> None:
-        plan = frame.plan
-        size = (plan.view.width, plan.view.height)
+        """The strand layer is cleared whole; the volume layer is cleared by the raymarch pass,
+        once the grids say which rect it covers."""
         if frame.raster_layer is not None:
             frame.raster_layer.clear()
-        if plan.volume and frame.volume_layer is not None:
-            frame.volume_rect = None   # the raymarch pass clears its rect once the grids are known
-        frame.composite_rect = (0, 0, *size)
 
     def _pass(self, spec: PassSpec, plan: FramePlan):
         key = (spec.name, plan.tier.name, spec.cache_key(plan))
