@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 LINK := $(VENV)/links/hair_preview
 
-.PHONY: demo test bench venv clean wheels
+.PHONY: demo test bench venv clean wheels extension blender-chroot
 
 venv: $(STAMP)
 
@@ -27,8 +27,41 @@ demo: $(STAMP)
 	$(PY) -m hair_preview info out/demo.hair
 	$(PY) -m hair_preview render out/demo.blend --out out/demo.exr --png out/demo.png --report out/demo.json
 
-test: $(STAMP)
+# The suite's other legs: the newest Blender (bpy 5.3.1, Python 3.13, numpy 2) and the oldest
+# the manifest claims (bpy 4.2.13 LTS, Python 3.11), each in .venvs/<leg> from
+# requirements-<leg>.txt; a leg whose Python does not run is skipped, saying so. The real
+# Blender's tests run once, in the first leg (they do not depend on the module's version).
+ifndef PY313
+PY313 := $(firstword $(foreach p,python3.13 $(wildcard $(or $(PYENV_ROOT),$(HOME)/.pyenv)/versions/3.13*/bin/python3.13),\
+  $(shell $(p) -c 'print("$(p)")' 2>/dev/null)))
+endif
+LEG_PY_bpy-5.3 = $(PY313)
+LEG_PY_bpy-4.2 = $(PY_SYS)
+
+.venvs/%/.installed: requirements-%.txt | $(STAMP)
+	rm -rf .venvs/$*
+	$(LEG_PY_$*) -m venv .venvs/$*
+	.venvs/$*/bin/python -m pip install --quiet --upgrade pip
+	.venvs/$*/bin/python -m pip install --quiet -r $<
+	mkdir -p .venvs/$*/links
+	ln -sfn ../../.. .venvs/$*/links/hair_preview
+	echo "$(abspath .venvs/$*/links)" > $$(.venvs/$*/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/hair_preview_dev.pth
+	touch $@
+
+leg = if [ -n "$(LEG_PY_$(1))" ] && $(LEG_PY_$(1)) -c '' 2>/dev/null; then \
+	  $(MAKE) --no-print-directory .venvs/$(1)/.installed && \
+	  .venvs/$(1)/bin/python -m pytest -q tests --ignore=tests/test_real_blender.py; \
+	else echo "skipping the $(1) leg: $(or $(LEG_PY_$(1)),python3.13) does not run here"; fi
+
+test: $(STAMP) extension blender-chroot
 	$(PY) -m pytest -q tests
+	@$(call leg,bpy-5.3)
+	@$(call leg,bpy-4.2)
+
+# A real Blender 4.3.2 (Debian trixie chroot, built outside the tree; CHROOT moves it)
+# for tests/test_real_blender.py; reused while complete.
+blender-chroot:
+	tools/blender-chroot
 
 bench: $(STAMP)
 	$(PY) tests/bench/bench_io.py
@@ -38,12 +71,32 @@ bench: $(STAMP)
 	$(PY) tests/bench/bench_renderer.py
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) .venvs out dist
 
-# The wheels blender_manifest.toml bundles (Blender's Python is 3.11).
-WHEEL_PLATFORMS := manylinux2014_x86_64 win_amd64 macosx_11_0_arm64
-wheels: $(STAMP)
+# The wheels blender_manifest.toml bundles, unmodified from PyPI: cp311 (Blender 4.2-5.0)
+# and cp313 (5.1+) per platform; macOS x64 has no moderngl 5.13 wheel, so 5.12.0 there.
+BUNDLE := moderngl==5.13.0 glcontext==3.1.0 OpenEXR==3.5.3
+BUNDLE_MACOS_X64 := moderngl==5.12.0 glcontext==3.0.0 OpenEXR==3.5.3
+WHEELS := wheels/.fetched
+fetch = $(PY) -m pip download --quiet --only-binary :all: --no-deps -d wheels \
+  $(foreach p,$(1),--platform $(p)) --python-version $$py $(2)
+BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
+
+wheels: $(WHEELS)
+
+$(WHEELS): blender_manifest.toml | $(STAMP)
 	mkdir -p wheels
-	for plat in $(WHEEL_PLATFORMS); do \
-	  $(PY) -m pip download --quiet --only-binary :all: --no-deps --platform $$plat \
-	    --python-version 3.11 -d wheels moderngl==5.13.0 glcontext==3.1.0; done
+	for py in 3.11 3.13; do \
+	  $(call fetch,manylinux_2_28_x86_64 manylinux2014_x86_64,$(BUNDLE)) && \
+	  $(call fetch,win_amd64,$(BUNDLE)) && \
+	  $(call fetch,macosx_11_0_arm64,$(BUNDLE)) && \
+	  $(call fetch,macosx_11_0_x86_64,$(BUNDLE_MACOS_X64)) || exit 1; done
+	touch $@
+
+# dist/hair_preview-<version>-<platform>.zip, one per manifest platform, each with only
+# that platform's wheels; checked by Blender's own extension tool before and after.
+extension: $(WHEELS)
+	mkdir -p dist && rm -f dist/hair_preview-*.zip
+	$(PY) $(BLENDER_EXT) validate .
+	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist --split-platforms
+	for zip in dist/hair_preview-*.zip; do $(PY) $(BLENDER_EXT) validate $$zip || exit 1; done

@@ -1,42 +1,52 @@
 """Command-line verbs, the same from ``python -m hair_preview`` and from
 ``blender -b file.blend -c hair_preview``.
 
-Bad input exits with status 2 and one line on stderr:
-``error: <path>: <what is wrong>``. No output file is written on error.
+Bad input exits with status 2 and one line on stderr,
+``error: <path or --flag>: <what is wrong>``, checked before any work where
+the arguments show it; nothing is written then and an existing output is left
+as it was. ``warning: <path>: …`` lines (values clamped, an empty frame) come
+only after a run that succeeded. An interrupt (SIGINT, SIGTERM, SIGHUP) exits
+with 128 + the signal, its temporaries removed.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import signal
 import sys
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exporters import hair_format, tressfx
-from .strands import HairError, concatenate
+from ..exporters import hair_format, safe_input, tressfx
+from ..exporters.atomic_write import check_distinct, check_target, interrupts_unwind, replaced_on_success
+from .strands import HairError, StrandSet, concatenate
 
 
 DEFAULT_SIZE = (1280, 720)  # render size for hair files (a .blend brings its own)
+TRESSFX_UNITS_PER_METRE = 100.0  # TressFX assets are in centimetres (the importer scales them by 0.01)
+KIND_NAMES = {"hair": ".hair", "tfx": ".tfx", "tfxproj": ".tfxproj", "blend": ".blend"}
+_warnings: list = []  # printed after a run that succeeds
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
-        raise HairError(f"{self.prog}: {message}")
+        raise HairError(message, self.prog)
 
 
-def _exists(path: str) -> str:
-    if not os.path.exists(path):
-        raise HairError("no such file", path)
-    return path
+def warn(message: str, path: str | None) -> None:
+    _warnings.append(f"warning: {path}: {message}" if path else f"warning: {message}")
+
+
+def units_per_metre(kind: str) -> float:
+    return TRESSFX_UNITS_PER_METRE if kind in ("tfx", "tfxproj") else 1.0
 
 
 def detect_format(path: str) -> str:
-    _exists(path)
+    head = safe_input.read_file(path, head=4)
     if path.lower().endswith(".tfxproj"):
         return "tfxproj"
-    with open(path, "rb") as handle:
-        head = handle.read(4)
     if head == hair_format.MAGIC:
         return "hair"
     if len(head) == 4 and np.frombuffer(head, "<f4")[0] in (3.0, 4.0):
@@ -46,24 +56,58 @@ def detect_format(path: str) -> str:
     raise HairError("unknown file type (not .hair, .tfx, .tfxproj or .blend)", path)
 
 
-def load_strands(path: str, follow: int | None = None, seed: int = 0):
-    """Any hair file as one StrandSet, plus its info dict for ``info``."""
+@dataclass
+class Loaded:
+    """A hair file as one StrandSet, with what ``info`` says and every file read."""
+
+    strands: StrandSet
+    kind: str
+    info: dict
+    sources: list = field(default_factory=list)
+
+
+def load_strands(path: str, follow: int | None = None, seed: int | None = None,
+                 allow_outside: bool = False) -> Loaded:
+    """Any hair file as one StrandSet. The .tfxproj options are refused for other inputs."""
     kind = detect_format(path)
+    if kind == "blend":
+        raise HairError("a .blend file is not a hair file here; use export or render", path)
+    if kind != "tfxproj":
+        for flag, value in (("--follow", follow), ("--seed", seed), ("--allow-outside", allow_outside or None)):
+            if value is not None:
+                raise HairError(f"applies to a .tfxproj input only ({path} is a {KIND_NAMES[kind]} file)", flag)
     if kind == "hair":
         hf = hair_format.read(path)
-        return hf.strands, {"format": hf.format, "arrays": hf.arrays, "notes": hf.notes}
-    if kind == "tfx":
+        sets, info = [hf.strands], {"format": hf.format, "arrays": hf.arrays, "notes": hf.notes}
+    elif kind == "tfx":
         asset = tressfx.read_tfx(path)
-        return asset.strands, {"format": f"tfx{asset.version}", "arrays": asset.arrays}
-    if kind == "tfxproj":
-        sets = tressfx.read_tfxproj(path, follow, seed)
-        return concatenate(sets, name=os.path.basename(path)), {
-            "format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}
-    raise HairError("a .blend file is not a hair file here; use export or render", path)
+        sets, info = [asset.strands], {"format": f"tfx{asset.version}", "arrays": asset.arrays}
+    else:
+        sets = tressfx.read_tfxproj(path, follow, seed or 0, allow_outside)
+        info = {"format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}
+    for s in sets:
+        for message in s.meta.get("warnings", ()):
+            warn(message, s.meta.get("source", path))
+    strands = sets[0] if kind != "tfxproj" else concatenate(sets, name=os.path.basename(path))
+    return Loaded(strands, kind, info, [path] + [s.meta["source"] for s in sets if "source" in s.meta])
+
+
+def _at_least(args, name: str, minimum: int) -> None:
+    value = getattr(args, name, None)
+    if value is not None and value < minimum:
+        raise HairError(f"must be {minimum} or more (got {value})", "--" + name.replace("_", "-"))
+
+
+def _diameter(args) -> float | None:
+    value = getattr(args, "thickness", None)
+    if value is not None and not (np.isfinite(value) and value > 0.0):
+        raise HairError(f"must be a finite diameter > 0 (got {value})", "--thickness")
+    return value
 
 
 def cmd_info(args) -> int:
-    strands, info = load_strands(args.file)
+    loaded = load_strands(args.file, allow_outside=args.allow_outside)
+    strands, info = loaded.strands, loaded.info
     lo, hi = strands.bbox()
     out = {"format": info["format"], "strands": strands.strand_count, "points": strands.point_count,
            "segments": strands.segment_count, "arrays": info["arrays"],
@@ -71,60 +115,93 @@ def cmd_info(args) -> int:
     for key in ("groups", "notes"):
         if info.get(key):
             out[key] = info[key]
-    print(json.dumps(out))
+    try:
+        text = json.dumps(out, allow_nan=False)
+    except ValueError:
+        raise HairError("holds a non-finite number that JSON cannot carry", args.file) from None
+    print(text)
     return 0
 
 
 def cmd_convert(args) -> int:
+    _at_least(args, "follow", 0)
+    _at_least(args, "seed", 0)
+    thickness = _diameter(args)
+    check_target(args.output, "OUT")
     kind = detect_format(args.input)
+    check_distinct([(args.output, "OUT")], [args.input])
     if kind == "blend":
         raise HairError("convert reads .tfx, .tfxproj or .hair; for a .blend use export", args.input)
-    strands, _ = load_strands(args.input, args.follow, args.seed)
-    hair_format.write(args.output, strands, extended=not args.plain)
+    loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
+    check_distinct([(args.output, "OUT")], loaded.sources)
+    strands = loaded.strands
+    if thickness is not None:
+        strands.thickness = None
+    default = thickness or hair_format.DEFAULT_THICKNESS * units_per_metre(loaded.kind)
+    hair_format.write(args.output, strands, extended=not args.plain, default_thickness=default)
     return 0
 
 
-TRESSFX_UNITS_PER_METRE = 100.0
-
-
 def cmd_render(args) -> int:
+    from . import render_job
     for name in ("width", "height"):
-        if getattr(args, name) is not None and getattr(args, name) < 1:
-            raise HairError(f"--{name} must be positive (got {getattr(args, name)})")
+        _at_least(args, name, 1)
+        value = getattr(args, name)
+        if value is not None and value > render_job.MAX_RENDER_SIZE:
+            raise HairError(f"{value} pixels is more than the cap of {render_job.MAX_RENDER_SIZE}", f"--{name}")
+    outputs = [(args.out, "--out"), (args.png, "--png"), (args.report, "--report")]
+    for path, label in outputs:
+        if path is not None:
+            check_target(path, label)
     kind = detect_format(args.input)
+    check_distinct(outputs, [args.input])
     if kind == "blend":
+        if args.allow_outside:
+            raise HairError(f"applies to a .tfxproj input only ({args.input} is a .blend file)", "--allow-outside")
         from .blender import cli_verbs
         return cli_verbs.render_blend(args)
     if args.camera:
         raise HairError("--camera needs a .blend input", args.input)
-    from . import render_job
     from .render.settings import Settings
-    strands, _ = load_strands(args.input)
-    view = render_job.auto_view(strands, args.width or DEFAULT_SIZE[0], args.height or DEFAULT_SIZE[1],
+    loaded = load_strands(args.input, allow_outside=args.allow_outside)
+    check_distinct(outputs, loaded.sources)
+    view = render_job.auto_view(loaded.strands, args.width or DEFAULT_SIZE[0], args.height or DEFAULT_SIZE[1],
                                 y_up=kind in ("tfx", "tfxproj"))
     png_writer = None
-    if args.png:
+    if args.png is not None:
         from .blender.png_output import write_png
         png_writer = write_png
-    # TressFX assets are in centimetres (the importer scales them by 0.01): the default strand
-    # diameter and the deep shadows' strand spacing are lengths in those units, not 2e-4 cm.
-    units_per_metre = TRESSFX_UNITS_PER_METRE if kind in ("tfx", "tfxproj") else 1.0
-    settings = Settings(lod=args.lod).in_scene_units(units_per_metre)
-    render_job.render_to_files(strands, view, render_job.default_lights(view), settings, args.out,
-                               args.report, png_writer, args.png, args.lod)
+    # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
+    # spacing are lengths in those units, not 2e-4 cm.
+    settings = Settings(lod=args.lod).in_scene_units(units_per_metre(kind))
+    report = render_job.render_to_files(loaded.strands, view, render_job.default_lights(view), settings, args.out,
+                                        args.report, png_writer, args.png, args.lod, source=args.input)
+    for message in report.get("warnings", ()):
+        warn(message, args.out)
     return 0
 
 
 def cmd_voxelize(args) -> int:
     from .render.volume import VolumeError, voxelize
-    strands, _ = load_strands(args.input)
+    if not 32 <= args.res <= 512:
+        raise HairError(f"{args.res} voxels per side is outside 32..512", "--res")
+    check_target(args.out, "--out")
+    out = args.out if args.out.endswith(".npz") else args.out + ".npz"
+    check_target(out, "--out")
+    check_distinct([(out, "--out")], [args.input])
+    loaded = load_strands(args.input, allow_outside=args.allow_outside)
+    check_distinct([(out, "--out")], loaded.sources)
+    strands = loaded.strands
+    _check_grid_range(strands, args.res, args.input)
     try:
         grid = voxelize(strands, args.res, args.method)
     except VolumeError as exc:
-        raise HairError(str(exc), args.input) from None
-    from .frame_files import replaced_on_success
-    out = args.out if args.out.endswith(".npz") else args.out + ".npz"
-    with replaced_on_success(out, ".npz") as tmp:
+        raise HairError(exc.message, args.input) from None
+    lost = points_lost(strands, grid)
+    if lost:
+        raise HairError(f"{lost} of {strands.point_count} points fell in no voxel of the {args.res}^3 grid "
+                        f"(float32 at this hair's scale); nothing written", args.input)
+    with replaced_on_success(out, ".npz", "--out") as tmp:
         with open(tmp, "wb") as handle:
             np.savez_compressed(handle, density=grid.density.astype(np.uint32),
                                 tangent=grid.tangent.astype(np.float32),
@@ -133,14 +210,54 @@ def cmd_voxelize(args) -> int:
     return 0
 
 
+def _check_grid_range(strands: StrandSet, res: int, path: str) -> None:
+    """Refuse hair whose grid float32 cannot hold: voxels with no finite reciprocal."""
+    from .render.volume import fit_grid
+    lo, hi = strands.bbox()
+    origin, voxel = fit_grid(lo, hi, res)
+    with np.errstate(all="ignore"):
+        inverse = np.float32(1.0) / voxel
+        far = origin + voxel * np.float32(res)
+    if not (np.isfinite(inverse).all() and np.isfinite(far).all() and (voxel > 0).all()):
+        size = float(np.linalg.norm(np.asarray(hi, np.float64) - lo))
+        raise HairError(f"the hair is {size:.3g} units across: its {res}^3 voxels do not fit float32", path)
+
+
+def points_lost(strands: StrandSet, grid) -> int:
+    """Points whose voxel (found as the shaders find it) the grid left at zero."""
+    from .render.volume.grid import to_grid
+    if not strands.point_count:
+        return 0
+    n = grid.density.shape[0]
+    with np.errstate(all="ignore"):
+        g = to_grid(strands.points, grid.origin, grid.voxel_size)
+    inside = np.isfinite(g).all(axis=1) & ((g >= 0.0) & (g <= np.float32(n))).all(axis=1)
+    v = np.clip(np.floor(np.where(np.isfinite(g), g, 0.0)).astype(np.int64), 0, n - 1)
+    counted = grid.density[v[:, 0], v[:, 1], v[:, 2]] > 0
+    return int(np.count_nonzero(~(inside & counted)))
+
+
 def cmd_demo_scene(args) -> int:
+    _at_least(args, "strands", 1)
+    _at_least(args, "points", 2)
+    _at_least(args, "seed", 0)
+    safe_input.check_point_count(args.strands * args.points, "--strands", f"{args.strands} strands of {args.points}")
+    check_target(args.output, "OUT")
     from .blender import cli_verbs
     return cli_verbs.demo_scene(args)
 
 
 def cmd_export(args) -> int:
+    _diameter(args)
+    check_target(args.output, "OUT")
+    check_distinct([(args.output, "OUT")], [args.scene])
     from .blender import cli_verbs
     return cli_verbs.export(args)
+
+
+def _add_allow_outside(p) -> None:
+    p.add_argument("--allow-outside", action="store_true",
+                   help=".tfxproj: read files it names outside its own folder (absolute or ../ paths)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,13 +265,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
     p = sub.add_parser("info", help="print a hair file's header as JSON")
     p.add_argument("file")
+    _add_allow_outside(p)
     p.set_defaults(run=cmd_info)
     p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair")
     p.add_argument("input")
     p.add_argument("output")
     p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None, help="follow hair seed (.tfxproj; default 0)")
+    p.add_argument("--thickness", type=float, default=None,
+                   help="every strand's diameter, in the file's units (default: the input's own; "
+                        "hair without: 2e-4 m, 0.02 for TressFX centimetres)")
     p.add_argument("--plain", action="store_true", help="classic Cem Yuksel (bits 0-4 only)")
+    _add_allow_outside(p)
     p.set_defaults(run=cmd_convert)
     p = sub.add_parser("render", help="render a .blend or a hair file to EXR (+ PNG, report)")
     p.add_argument("input")
@@ -166,12 +288,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="level of detail: strands, volume raymarch, or per object by screen size")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    _add_allow_outside(p)
     p.set_defaults(run=cmd_render)
     p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")
     p.add_argument("input")
     p.add_argument("--res", type=int, default=256, help="voxels per side, 32..512")
     p.add_argument("--method", choices=("vertex", "segment"), default="segment")
     p.add_argument("--out", required=True, help="GRID.npz")
+    _add_allow_outside(p)
     p.set_defaults(run=cmd_voxelize)
     p = sub.add_parser("demo-scene", help="build the procedural demo groom into a .blend")
     p.add_argument("output")
@@ -186,18 +310,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--object", default="")
     p.add_argument("--plain", action="store_true")
     p.add_argument("--up", choices=("Z", "Y"), default="Z")
+    p.add_argument("--thickness", type=float, default=None,
+                   help="every strand's diameter, in scene units (default: the curves' radius x 2)")
     p.set_defaults(run=cmd_export)
     return parser
 
 
+def _subject(args) -> str | None:
+    """The file an error without a path of its own is about: the verb's input."""
+    for name in ("file", "input", "scene", "output"):
+        if getattr(args, name, None):
+            return getattr(args, name)
+    return None
+
+
 def main(argv: list[str]) -> int:
+    args = None
+    _warnings.clear()
     try:
-        args = build_parser().parse_args(argv)
-        if getattr(args, "follow", None) is not None and args.follow < 0:
-            raise HairError("--follow must be 0 or more")
-        return args.run(args)
+        with interrupts_unwind():
+            args = build_parser().parse_args(argv)
+            code = args.run(args)
     except HairError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        path = exc.path or _subject(args)
+        print(f"error: {path}: {exc.message}" if path else f"error: {exc.message}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print(f"error: {_subject(args) or 'hair_preview'}: not enough memory (set "
+              f"{safe_input.MAX_POINTS_ENV} lower to refuse such input before it is read)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"error: interrupted by {signal.Signals(signum).name}; unfinished outputs removed", file=sys.stderr)
+        return 128 + signum
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
+    for line in _warnings:
+        print(line, file=sys.stderr)
+    return code

@@ -8,39 +8,14 @@ C-contiguous first. Writes go to a temporary file and are renamed.
 """
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import tempfile
 
 import numpy as np
 import OpenEXR
 
+from ..exporters.atomic_write import replaced_on_success
+from . import exr_child
 from .strands import HairError
-
-
-def _temp_beside(path: str, suffix: str) -> str:
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise HairError("output folder does not exist", path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".~", suffix=suffix, dir=folder)
-    except OSError as exc:
-        raise HairError(f"cannot write here ({exc.strerror})", path) from None
-    os.close(fd)
-    return tmp
-
-
-@contextlib.contextmanager
-def replaced_on_success(path: str, suffix: str):
-    """Yield a temporary path beside ``path``; rename it over ``path`` on success."""
-    tmp = _temp_beside(path, suffix)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
 
 
 def frame_channels(frame) -> dict:
@@ -63,7 +38,10 @@ def write_exr(path: str, frame) -> None:
     channels = frame_channels(frame)
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     with replaced_on_success(path, ".exr") as tmp:
-        OpenEXR.File(header, channels).write(tmp)
+        if exr_child.wanted():
+            exr_child.write(tmp, header, channels)
+        else:
+            OpenEXR.File(header, channels).write(tmp)
 
 
 def read_exr(path: str) -> dict:
@@ -80,6 +58,10 @@ def read_exr(path: str) -> dict:
 
 
 def write_report(path: str, report: dict) -> None:
+    try:
+        text = json.dumps(report, indent=2, allow_nan=False)
+    except ValueError:
+        raise HairError("the report holds a non-finite number; refusing to write it", path) from None
     with replaced_on_success(path, ".json") as tmp:
         with open(tmp, "w") as handle:
-            json.dump(report, handle, indent=2)
+            handle.write(text)

@@ -32,12 +32,8 @@ class HairError(ValueError):
         return f"{self.path}: {self.message}" if self.path else self.message
 
 
-def _finite_check(name: str, array: np.ndarray, offsets: np.ndarray) -> None:
-    # A sum is one pass with no temporary; it is non-finite whenever an element
-    # is (or on overflow), and only then do we look for the culprit.
-    with np.errstate(over="ignore", invalid="ignore"):
-        if np.isfinite(array.sum()):
-            return
+def _raise_not_finite(name: str, array: np.ndarray, offsets: np.ndarray) -> None:
+    """Name the first non-finite point of ``array``, if it has one."""
     bad = ~np.isfinite(array.reshape(len(array), -1)).all(axis=1)
     if bad.any():
         flat = np.flatnonzero(bad)
@@ -47,28 +43,77 @@ def _finite_check(name: str, array: np.ndarray, offsets: np.ndarray) -> None:
                         f"({len(flat)} bad point(s) in all)")
 
 
-def _column_reduce(array: np.ndarray, ufunc) -> np.ndarray:
-    """Reduce an (N, K) array per column. numpy's axis-0 reduction over
-    narrow rows is slow (~20 ms for a million points), so rows are viewed
-    in blocks of 512 as wide rows, reduced, then folded: ~25× faster."""
-    n, k = array.shape
-    block = 512
-    whole = (n // block) * block
-    parts = []
-    if whole:
-        wide = ufunc.reduce(array[:whole].reshape(-1, k * block), axis=0)
-        parts.append(ufunc.reduce(wide.reshape(block, k), axis=0))
+_BLOCK = 512            # rows viewed as one wide row
+_PIECE_BYTES = 1 << 20  # what one piece of a pass reads: it stays in the core's L2 for what follows
+
+
+def _pieces(array: np.ndarray, visit=None):
+    """``array``'s rows in pieces of about 1 MiB, each piece's 512-row blocks
+    viewed as wide rows (numpy reduces narrow rows ~25x slower), then the rows
+    after the last whole block as they are. ``visit(a, b)`` runs on rows a:b
+    after their piece is used, while those rows are in cache."""
+    n = len(array)
+    if n == 0:
+        return
+    rows = array.reshape(n, -1)
+    whole = n - n % _BLOCK
+    wide = rows[:whole].reshape(-1, rows.shape[1] * _BLOCK)
+    step = max(1, _PIECE_BYTES // max(1, wide[:1].nbytes))
+    for start in range(0, len(wide), step):
+        piece = wide[start:start + step]
+        yield piece
+        if visit:
+            visit(start * _BLOCK, (start + len(piece)) * _BLOCK)
     if whole < n:
-        parts.append(ufunc.reduce(array[whole:], axis=0))
-    return ufunc.reduce(np.stack(parts), axis=0)
+        yield rows[whole:]
+        if visit:
+            visit(whole, n)
 
 
-def column_min(array: np.ndarray) -> np.ndarray:
-    return _column_reduce(np.ascontiguousarray(array), np.minimum)
+def _all_finite(array: np.ndarray, visit=None) -> bool:
+    """True when no value is NaN or Inf, in one pass with no temporary: the
+    dot product of the values with themselves has no negative term, so it is
+    finite exactly when every value is (an overflow only sends the caller on
+    to the exact search). It runs about 3x faster than a per-column minimum
+    and maximum."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        for piece in _pieces(np.ascontiguousarray(array), visit):
+            flat = piece.reshape(-1)
+            if not np.isfinite(np.dot(flat, flat)):
+                return False
+    return True
 
 
-def column_max(array: np.ndarray) -> np.ndarray:
-    return _column_reduce(np.ascontiguousarray(array), np.maximum)
+def column_extent(array: np.ndarray, visit=None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column (minimum, maximum) of an (N, K) or (N,) array in one pass
+    over memory, each piece (see ``_pieces``) reduced twice while it is in
+    cache. A NaN anywhere makes both NaN; an empty array gives zeros."""
+    array = np.ascontiguousarray(array)
+    shape = array.shape[1:]
+    if len(array) == 0:
+        zero = np.zeros(shape, array.dtype)
+        return zero, zero.copy()
+    k = array[0].size
+    found = {np.minimum: ([], []), np.maximum: ([], [])}  # per ufunc: wide pieces' results, the tail's
+    for piece in _pieces(array, visit):
+        for ufunc, (wide, tail) in found.items():
+            (wide if piece.shape[1] > k else tail).append(ufunc.reduce(piece, axis=0))
+    extent = []
+    for ufunc, (wide, tail) in found.items():
+        if wide:
+            tail.append(ufunc.reduce(ufunc.reduce(np.stack(wide), axis=0).reshape(_BLOCK, k), axis=0))
+        extent.append(ufunc.reduce(np.stack(tail), axis=0).reshape(shape))
+    return extent[0], extent[1]
+
+
+@dataclass(frozen=True)
+class Extents:
+    """What ``StrandSet.validated_extents`` found on its way: the fewest and
+    most points of a strand, and the points' per-column minimum and maximum."""
+
+    counts: tuple[int, int]
+    lo: np.ndarray
+    hi: np.ndarray
 
 
 @dataclass
@@ -138,10 +183,7 @@ class StrandSet:
         return np.repeat(np.arange(self.strand_count), self.points_per_strand)
 
     def bbox(self) -> tuple[np.ndarray, np.ndarray]:
-        if self.point_count == 0:
-            zero = np.zeros(3, np.float32)
-            return zero, zero.copy()
-        return column_min(self.points), column_max(self.points)
+        return column_extent(self.points)
 
     def segment_indices(self) -> np.ndarray:
         """(segments, 2) uint32 point index pairs; no segment crosses strands."""
@@ -183,8 +225,23 @@ class StrandSet:
         strand has at least 2 points; per-point arrays have one row per point;
         nothing is NaN or Inf; no strand has zero total length (no direction
         to shade with). Single zero-length segments are legal: tangents and
-        the renderer step over them.
+        the renderer step over them. Each array is read once: the
+        zero-length test rides on the finite test's pass over the points.
         """
+        self._check(bounds=False)
+        return self
+
+    def validated_extents(self) -> Extents:
+        """``validate()``, with the points' finite test done by their
+        per-column minimum and maximum, which the writer needs for the
+        bounding box anyway: both are finite exactly when every value is (a
+        NaN propagates to both, +Inf reaches the maximum, -Inf the minimum)."""
+        counts, box = self._check(bounds=True)
+        return Extents(counts, *box)
+
+    def _check(self, bounds: bool) -> tuple:
+        """The checks of ``validate()``; returns the fewest and most points of
+        a strand and, with ``bounds``, the points' (minimum, maximum)."""
         off = self.offsets
         if len(off) < 1 or off[0] != 0:
             raise HairError("strand offsets must start at 0")
@@ -192,32 +249,68 @@ class StrandSet:
             raise HairError(f"strand offsets add up to {int(off[-1])} points, "
                             f"but there are {self.point_count}")
         counts = np.diff(off)
-        short = np.flatnonzero(counts < 2)
-        if len(short):
+        fewest, most = (int(counts.min()), int(counts.max())) if len(counts) else (0, 0)
+        if len(counts) and fewest < 2:
+            short = np.flatnonzero(counts < 2)
             raise HairError(f"strand {int(short[0])} has {int(counts[short[0]])} point(s); "
                             f"a strand needs at least 2 ({len(short)} such strand(s))")
         for key in PER_POINT_ARRAYS + ("uv",):
             value = getattr(self, key)
             if value is not None and len(value) != self.point_count:
                 raise HairError(f"{key} has {len(value)} entries for {self.point_count} points")
-        _finite_check("position", self.points, off)
-        for key in PER_POINT_ARRAYS + ("uv",):
+        same_x = []
+        visit = self._strand_ends_visitor(fewest == most, same_x)
+        box = None
+        for key in ("points",) + PER_POINT_ARRAYS + ("uv",):
             value = getattr(self, key)
-            if value is not None:
-                _finite_check(key, value, off)
-        if self.strand_count:
-            flat = self._zero_length_strands()
+            if value is None:
+                continue
+            ends = visit if key == "points" else None
+            if key == "points" and bounds:
+                box = column_extent(value, ends)
+                finite = bool(np.isfinite(box[0]).all() and np.isfinite(box[1]).all())
+            else:
+                finite = _all_finite(value, ends)
+            if not finite:
+                _raise_not_finite("position" if key == "points" else key, value, off)
+        if same_x:
+            flat = self._coinciding(np.concatenate(same_x))
             if len(flat):
                 raise HairError(f"strand {int(flat[0])} has zero length "
                                 f"(all its points coincide; {len(flat)} such strand(s))")
-        return self
+        return (fewest, most), box
 
-    def _zero_length_strands(self) -> np.ndarray:
-        """Strands whose points all coincide. Only strands whose tip equals
-        their root can be such, so only those are looked at point by point."""
-        roots, tips = self.offsets[:-1], self.offsets[1:] - 1
-        same = np.take(self.points, roots, axis=0) == np.take(self.points, tips, axis=0)
-        closed = np.flatnonzero(same[:, 0] & same[:, 1] & same[:, 2])
+    def _strand_ends_visitor(self, uniform: bool, found: list):
+        """``visit(a, b)`` for the pass over the points: appends to ``found``
+        the strands rooted in rows a:b whose tip has their root's x, while
+        those rows are in cache (strided views when every strand has the same
+        count, else one gather per end). Only a strand whose tip equals its
+        root can have zero length."""
+        x = self.points[:, 0]
+        count = int(self.offsets[1]) if uniform and self.strand_count else 0
+        roots = self.offsets[:-1]
+        tips = None if count else self.offsets[1:] - 1
+
+        def visit(a: int, b: int) -> None:
+            if count:
+                first, last = -(-a // count), -(-b // count)
+                root, tip = first * count, first * count + count - 1
+                same = x[root:last * count:count] == x[tip:last * count + count - 1:count]
+            else:
+                first, last = np.searchsorted(roots, (a, b))
+                same = x[roots[first:last]] == x[tips[first:last]]
+            hits = np.flatnonzero(same)
+            if len(hits):
+                found.append(hits + first)
+
+        return visit
+
+    def _coinciding(self, same_x: np.ndarray) -> np.ndarray:
+        """Of the strands whose tip has their root's x, those whose points all
+        coincide: both ends compared whole, then the strands left point by
+        point."""
+        roots, tips = self.offsets[same_x], self.offsets[same_x + 1] - 1
+        closed = same_x[(self.points[roots] == self.points[tips]).all(axis=1)]
         if not len(closed):
             return closed
         sub = self.select(closed)

@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..addon.strands import HairError, StrandSet, column_max, column_min
+from ..addon.strands import HairError, StrandSet
 from .atomic_write import atomic_open
+from .safe_input import check_point_count, checked_values, read_file
 
 MAGIC = b"HAIR"
 HEADER_SIZE = 128
@@ -25,6 +26,10 @@ HEADER = struct.Struct("<4sIIIIff3f")  # 40 bytes, then the info field
 INFO_SIZE = 88
 EXTENDED_INFO_SIZE = 64
 MAX_SEGMENTS = 0xFFFF
+# The header's diameter for hair without thickness of its own: the one the preview draws such
+# hair with (Settings.default_thickness, metres), not the format's customary 1.0, which a
+# renderer honouring the header would draw as a 1-unit strand.
+DEFAULT_THICKNESS = 2e-4
 
 BIT_SEGMENTS, BIT_POINTS, BIT_THICKNESS, BIT_TRANSPARENCY, BIT_COLOR = 1, 2, 4, 8, 16
 BIT_TANGENTS, BIT_INDICES, BIT_BBOX = 32, 64, 128
@@ -52,42 +57,49 @@ class HairFile:
         return "hair-extended" if self.bits & ~CLASSIC_BITS else "hair"
 
 
-def _uniform(values: np.ndarray | None) -> bool:
-    """One value for every point (min == max per column: no temporaries)."""
-    if values is None or len(values) == 0:
-        return True
-    if values.ndim == 1:
-        return bool(values.min() == values.max())
-    return bool((column_min(values) == column_max(values)).all())
+def _uniform(values: np.ndarray) -> bool:
+    """One value for every point. Rows are compared with the first in pieces
+    growing 16-fold: hair that varies shows it in its first rows, and only
+    uniform hair, whose array is then left out, is read whole."""
+    start, size = 0, 64
+    while start < len(values):
+        if not (values[start:start + size] == values[0]).all():
+            return False
+        start, size = start + size, size * 16
+    return True
 
 
 def _f32(values: np.ndarray) -> memoryview:
-    return memoryview(np.ascontiguousarray(values, dtype="<f4")).cast("B")
+    return memoryview(np.ascontiguousarray(values, dtype="<f4").reshape(-1)).cast("B")
 
 
 def layout(strands: StrandSet, extended: bool = True, tangents: bool = False,
-           indices: bool = False, info: str = "Hair Preview") -> list:
+           indices: bool = False, info: str = "Hair Preview",
+           default_thickness: float = DEFAULT_THICKNESS) -> list:
     """The header and the arrays of a .hair file, as buffers in file order.
 
     Arrays with one value for every point are left out and carried by the
     header default instead; so is the segments array when every strand has
-    the same segment count.
+    the same segment count. ``default_thickness`` is the header's diameter for
+    hair without thickness of its own.
     """
-    strands.validate()
-    segs = strands.segments_per_strand
-    if len(segs) and segs.max() > MAX_SEGMENTS:
+    if not (np.isfinite(default_thickness) and default_thickness > 0.0):
+        raise HairError(f"default thickness must be finite and > 0, got {default_thickness}")
+    extents = strands.validated_extents()
+    if extents.counts[1] - 1 > MAX_SEGMENTS:
+        segs = strands.segments_per_strand
         bad = int(np.argmax(segs))
         raise HairError(f"strand {bad} has {int(segs[bad])} segments; .hair allows at most {MAX_SEGMENTS}")
     if not extended and (tangents or indices):
         raise HairError("tangents and indices need the extended format")
     bits = BIT_POINTS
-    default_segments = int(segs[0]) if len(segs) else 0
+    default_segments = int(strands.offsets[1]) - 1 if strands.strand_count else 0
     body = []
-    if not _uniform(segs):
+    if extents.counts[0] != extents.counts[1]:
         bits |= BIT_SEGMENTS
-        body.append(memoryview(segs.astype("<u2")).cast("B"))
+        body.append(memoryview(strands.segments_per_strand.astype("<u2")).cast("B"))
     body.append(_f32(strands.points))
-    defaults = {"thickness": 1.0, "transparency": 0.0, "color": (1.0, 1.0, 1.0)}
+    defaults = {"thickness": float(default_thickness), "transparency": 0.0, "color": (1.0, 1.0, 1.0)}
     for bit, key in ((BIT_THICKNESS, "thickness"), (BIT_TRANSPARENCY, "transparency"), (BIT_COLOR, "color")):
         values = getattr(strands, key)
         if values is None:
@@ -107,8 +119,8 @@ def layout(strands: StrandSet, extended: bool = True, tangents: bool = False,
             bits |= BIT_INDICES
             body.append(memoryview(strands.segment_indices().astype("<u4")).cast("B"))
         bits |= BIT_BBOX
-        lo, hi = strands.bbox()
-        info_field = info_bytes.ljust(EXTENDED_INFO_SIZE, b"\0") + np.concatenate([lo, hi]).astype("<f4").tobytes()
+        box = np.concatenate([extents.lo, extents.hi]).astype("<f4").tobytes()
+        info_field = info_bytes.ljust(EXTENDED_INFO_SIZE, b"\0") + box
     else:
         info_field = info_bytes.ljust(INFO_SIZE, b"\0")
     header = HEADER.pack(MAGIC, strands.strand_count, strands.point_count, bits, default_segments,
@@ -164,14 +176,15 @@ def decode(data: bytes, path: str = "<bytes>") -> HairFile:
         raise HairError("file has no points array (bit 1 clear)", path)
     cur = _Cursor(memoryview(data), path)
     notes = []
-    if bits & BIT_SEGMENTS:
-        segs = cur.take("segments", "<u2", n_strands).astype(np.int64)
-    else:
-        segs = np.full(n_strands, default_segs, dtype=np.int64)
-    expected = int((segs + 1).sum())
+    # Every count is held against the bytes there are before anything is allocated for it.
+    segs = cur.take("segments", "<u2", n_strands).astype(np.int64) if bits & BIT_SEGMENTS else None
+    expected = int(segs.sum()) + n_strands if segs is not None else n_strands * (default_segs + 1)
     if expected != n_points:
         raise HairError(f"counts do not add up: segments give {expected} points, header says {n_points}", path)
+    check_point_count(n_points, path)
     points = cur.take("points", "<f4", n_points, 3)
+    if segs is None:
+        segs = np.full(n_strands, default_segs, dtype=np.int64)
     arrays = {}
     arrays["thickness"] = (cur.take("thickness", "<f4", n_points) if bits & BIT_THICKNESS
                            else np.full(n_points, d_thick, np.float32))
@@ -215,15 +228,11 @@ def decode(data: bytes, path: str = "<bytes>") -> HairFile:
         strands.validate()
     except HairError as exc:
         raise HairError(exc.message, path) from None
+    checked_values(strands, path)
     return HairFile(strands=strands, bits=bits, arrays=names,
                     info=info_raw.split(b"\0", 1)[0].decode("utf-8", "replace"),
                     bbox=bbox, indices=None if indices is None else indices.copy(), notes=notes)
 
 
 def read(path: str) -> HairFile:
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read()
-    except OSError as exc:
-        raise HairError(f"cannot read ({exc.strerror})", path) from exc
-    return decode(data, path)
+    return decode(read_file(path), path)

@@ -4,16 +4,23 @@ Byte layouts are in DESIGN.md. Assets are Y-up and come back unchanged (the
 Blender importer converts to Z-up). Follow hairs are generated as TressFX
 does: each follow hair is its guide offset by a random vector in the guide's
 root plane, the offset growing toward the tip by the tip separation factor.
+
+Project files travel between studios, so a ``.tfxproj`` naming a file outside
+its own folder (an absolute path, a ``..``) is refused unless the caller allows
+it; its numbers must be finite, and the follow hairs it asks for must fit the
+point ceiling (safe_input) before any is generated.
 """
 from __future__ import annotations
 
 import os
+import re
 import struct
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..addon.strands import HairError, StrandSet, concatenate
+from .safe_input import MAX_TEXT_BYTES, check_point_count, checked_values, read_file
 
 V3_HEADER = 296
 V4_HEADER = 160
@@ -61,6 +68,7 @@ def _decode_v3(data: bytes, path: str) -> TfxAsset:
     _check_counts(n_strands, n_verts, path)
     off_verts, off_thick, off_tex, off_color, off_guide, off_vtex = struct.unpack_from("<6I", data, 144)
     n_points = n_strands * n_verts
+    check_point_count(n_points, path)
     points = _array(data, path, "vertices", off_verts, "<f4", n_points * 3).reshape(-1, 3)
     arrays = ["vertices"]
     extra = {}
@@ -88,6 +96,7 @@ def _decode_v4(data: bytes, path: str) -> TfxAsset:
     n_strands, n_verts, off_pos, off_suv, off_vuv, off_thick, off_color = struct.unpack_from("<7I", data, 4)
     _check_counts(n_strands, n_verts, path)
     n_points = n_strands * n_verts
+    check_point_count(n_points, path)
     points = _array(data, path, "vertex positions", off_pos, "<f4", n_points * 4).reshape(-1, 4)[:, :3]
     arrays = ["positions"]
     extra = {}
@@ -108,21 +117,14 @@ def _decode_v4(data: bytes, path: str) -> TfxAsset:
 def _strands(points: np.ndarray, n_verts: int, path: str, extra: dict) -> StrandSet:
     strands = StrandSet.from_counts(points, n_verts, name=os.path.splitext(os.path.basename(path))[0], **extra)
     try:
-        return strands.validate()
+        strands.validate()
     except HairError as exc:
         raise HairError(exc.message, path) from None
+    return checked_values(strands, path)
 
 
 def read_tfx(path: str) -> TfxAsset:
-    return decode_tfx(_read_bytes(path), path)
-
-
-def _read_bytes(path: str) -> bytes:
-    try:
-        with open(path, "rb") as handle:
-            return handle.read()
-    except OSError as exc:
-        raise HairError(f"cannot read ({exc.strerror})", path) from exc
+    return decode_tfx(read_file(path), path)
 
 
 def generate_follow_hairs(guides: StrandSet, follow: int, radius: float, tip_separation: float,
@@ -131,15 +133,19 @@ def generate_follow_hairs(guides: StrandSet, follow: int, radius: float, tip_sep
 
     Each follow hair gets one random offset in the disc of ``radius`` in its
     guide's root plane (perpendicular to the first segment); point k of n is
-    moved by offset × (1 + tip_separation × k / (n − 1)).
+    moved by offset × (1 + tip_separation × k / (n − 1)). The result is built
+    in place, one follow hair per guide at a time: no temporaries of its size.
     """
-    if follow <= 0:
+    if follow <= 0 or not guides.strand_count:
         return guides
+    if seed < 0:
+        raise HairError(f"the seed must be 0 or more, got {seed}")
     counts = guides.points_per_strand
     n_verts = int(counts[0])
     if not (counts == n_verts).all():
         raise HairError("follow hairs need guides with one vertex count")
-    g = guides.points.reshape(guides.strand_count, n_verts, 3).astype(np.float64)
+    n_guides = guides.strand_count
+    g = guides.points.reshape(n_guides, n_verts, 3).astype(np.float64)
     root_dir = g[:, 1] - g[:, 0]
     root_dir /= np.maximum(np.linalg.norm(root_dir, axis=1, keepdims=True), 1e-12)
     helper = np.where(np.abs(root_dir[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
@@ -147,20 +153,22 @@ def generate_follow_hairs(guides: StrandSet, follow: int, radius: float, tip_sep
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
     v = np.cross(root_dir, u)
     rng = np.random.default_rng(seed)
-    r = radius * np.sqrt(rng.random((guides.strand_count, follow)))
-    a = rng.random((guides.strand_count, follow)) * (2.0 * np.pi)
-    offset = (r * np.cos(a))[..., None] * u[:, None] + (r * np.sin(a))[..., None] * v[:, None]
+    r = radius * np.sqrt(rng.random((n_guides, follow)))
+    a = rng.random((n_guides, follow)) * (2.0 * np.pi)
     grow = 1.0 + tip_separation * np.linspace(0.0, 1.0, n_verts)
-    follows = g[:, None, :, :] + offset[:, :, None, :] * grow[None, None, :, None]
-    allp = np.concatenate([g[:, None], follows], axis=1).reshape(-1, 3)
+    allp = np.empty((n_guides, follow + 1, n_verts, 3), np.float32)
+    allp[:, 0] = guides.points.reshape(n_guides, n_verts, 3)
+    for k in range(follow):
+        offset = (r[:, k, None] * np.cos(a[:, k, None])) * u + (r[:, k, None] * np.sin(a[:, k, None])) * v
+        allp[:, k + 1] = g + offset[:, None, :] * grow[None, :, None]
     extra = {}
     for key in ("thickness", "color", "transparency", "uv"):
         value = getattr(guides, key)
         if value is not None:
-            per = value.reshape((guides.strand_count, 1, n_verts) + value.shape[1:])
-            extra[key] = np.broadcast_to(per, (guides.strand_count, follow + 1, n_verts) + value.shape[1:]) \
+            per = value.reshape((n_guides, 1, n_verts) + value.shape[1:])
+            extra[key] = np.broadcast_to(per, (n_guides, follow + 1, n_verts) + value.shape[1:]) \
                 .reshape((-1,) + value.shape[1:])
-    return StrandSet.from_counts(allp, n_verts, name=guides.name, **extra)
+    return StrandSet.from_counts(allp.reshape(-1, 3), n_verts, name=guides.name, **extra)
 
 
 @dataclass
@@ -171,6 +179,7 @@ class TfxProjGroup:
     tip_separation: float
     tfxsim: str = ""
     name: str = ""
+    line: int = 0
 
 
 @dataclass
@@ -181,8 +190,16 @@ class TfxProject:
     collision_spheres: list[tuple] = field(default_factory=list)
 
 
+def _finite(text: str, lineno: int, what: str, path: str, minimum: float | None = None) -> float:
+    value = float(text)
+    if not np.isfinite(value) or (minimum is not None and value < minimum):
+        bound = "finite" if minimum is None else f"finite and >= {minimum:g}"
+        raise HairError(f"line {lineno}: {what} must be {bound}, got {text}", path)
+    return value
+
+
 def parse_tfxproj(path: str) -> TfxProject:
-    text = _read_bytes(path).decode("utf-8", "replace")
+    text = read_file(path, MAX_TEXT_BYTES).decode("utf-8", "replace")
     groups, settings, spheres = [], {}, []
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
@@ -191,14 +208,25 @@ def parse_tfxproj(path: str) -> TfxProject:
         parts = line.split()
         if parts[0].lower().endswith(".tfx"):
             try:
-                groups.append(TfxProjGroup(parts[0], int(parts[1]), float(parts[2]), float(parts[3]),
-                                           parts[4] if len(parts) > 4 else "",
-                                           " ".join(parts[5:]) or os.path.splitext(parts[0])[0]))
+                follow = int(parts[1])
+                radius = _finite(parts[2], lineno, "the follow radius", path, 0.0)
+                tip = _finite(parts[3], lineno, "the tip separation factor", path, 0.0)
+            except HairError:
+                raise
             except (IndexError, ValueError):
                 raise HairError(f"line {lineno}: a .tfx line needs 'file follow radius tip_separation'",
                                 path) from None
+            if follow < 0:
+                raise HairError(f"line {lineno}: follow hairs per guide must be 0 or more, got {follow}", path)
+            groups.append(TfxProjGroup(parts[0], follow, radius, tip, parts[4] if len(parts) > 4 else "",
+                                       " ".join(parts[5:]) or os.path.splitext(parts[0])[0], lineno))
         elif parts[0] == "collision_sphere" and len(parts) == 5:
-            spheres.append(tuple(float(x) for x in parts[1:]))
+            try:
+                spheres.append(tuple(_finite(x, lineno, "a collision sphere", path) for x in parts[1:]))
+            except HairError:
+                raise
+            except ValueError:
+                raise HairError(f"line {lineno}: a collision sphere needs four numbers", path) from None
         elif len(parts) >= 2:
             settings[parts[0]] = " ".join(parts[1:])
     if not groups:
@@ -206,30 +234,55 @@ def parse_tfxproj(path: str) -> TfxProject:
     return TfxProject(path, groups, settings, spheres)
 
 
-def read_tfxproj(path: str, follow: int | None = None, seed: int = 0) -> list[StrandSet]:
+def inside_folder(name: str) -> bool:
+    """A name a project gives that stays in the project's folder: relative, no '..',
+    in either slash (a project written on Windows means the same there)."""
+    if os.path.isabs(name) or re.match(r"[A-Za-z]:|[\\/]", name):
+        return False
+    return ".." not in re.split(r"[\\/]+", name)
+
+
+def read_tfxproj(path: str, follow: int | None = None, seed: int = 0,
+                 allow_outside: bool = False) -> list[StrandSet]:
     """One StrandSet per group, follow hairs generated (``follow`` overrides
-    every group's count; 0 gives guides only). Group i uses seed + i."""
+    every group's count; 0 gives guides only). Group i uses seed + i. Each
+    set's ``meta['source']`` is the .tfx it came from."""
     project = parse_tfxproj(path)
     folder = os.path.dirname(os.path.abspath(path))
-    out = []
+    if not allow_outside:
+        for group in project.groups:
+            for name in filter(None, (group.tfx, group.tfxsim)):
+                if not inside_folder(name):
+                    raise HairError(f"line {group.line}: {name!r} is outside the project's folder; project "
+                                    f"files travel between studios, so this is refused unless allowed "
+                                    f"(--allow-outside)", path)
+    out, total = [], 0
     for i, group in enumerate(project.groups):
-        guides = read_tfx(os.path.join(folder, group.tfx)).strands
+        source = os.path.join(folder, group.tfx)
+        guides = read_tfx(source).strands
         count = group.follow if follow is None else follow
+        total += guides.point_count * (max(count, 0) + 1)
+        check_point_count(total, path, f"the project with {count} follow hairs per guide")
         strands = generate_follow_hairs(guides, count, group.follow_radius, group.tip_separation, seed + i)
+        try:
+            strands.validate()
+        except HairError as exc:
+            raise HairError(f"line {group.line}: follow hairs of {group.tfx}: {exc.message}", path) from None
         strands.name = group.name
+        strands.meta["source"] = source
         out.append(strands)
     return out
 
 
-def read_any(path: str, follow: int | None = None, seed: int = 0) -> list[StrandSet]:
+def read_any(path: str, follow: int | None = None, seed: int = 0, allow_outside: bool = False) -> list[StrandSet]:
     """.tfx or .tfxproj as a list of StrandSets (one per group)."""
     if path.lower().endswith(".tfxproj"):
-        return read_tfxproj(path, follow, seed)
+        return read_tfxproj(path, follow, seed, allow_outside)
     return [read_tfx(path).strands]
 
 
-def merged(path: str, follow: int | None = None, seed: int = 0) -> StrandSet:
-    sets = read_any(path, follow, seed)
+def merged(path: str, follow: int | None = None, seed: int = 0, allow_outside: bool = False) -> StrandSet:
+    sets = read_any(path, follow, seed, allow_outside)
     return sets[0] if len(sets) == 1 else concatenate(sets, name=os.path.splitext(os.path.basename(path))[0])
 
 
@@ -248,7 +301,7 @@ class SimSettings:
 
 
 def read_tfxsim(path: str) -> SimSettings:
-    text = _read_bytes(path).decode("utf-8", "replace")
+    text = read_file(path, MAX_TEXT_BYTES).decode("utf-8", "replace")
     settings = SimSettings()
     known = {f.name: f.type for f in fields(SimSettings)}
     for lineno, raw in enumerate(text.splitlines(), 1):
@@ -256,7 +309,9 @@ def read_tfxsim(path: str) -> SimSettings:
         if len(parts) >= 2 and parts[0] in known:
             kind = int if getattr(settings, parts[0]).__class__ is int else float
             try:
-                setattr(settings, parts[0], kind(float(parts[1])))
+                setattr(settings, parts[0], kind(_finite(parts[1], lineno, parts[0], path)))
+            except HairError:
+                raise
             except ValueError:
                 raise HairError(f"line {lineno}: {parts[0]} needs a number, got {parts[1]!r}", path) from None
     return settings

@@ -26,3 +26,13 @@ def run_cli(*args, timeout=300):
     """Run ``python -m hair_preview`` in a fresh process."""
     return subprocess.run([sys.executable, "-m", "hair_preview", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, cwd=REPO)
+
+
+def one_error_line(res, *parts):
+    """Status 2 and one stderr line, ``error: …``, holding every part; returns the line."""
+    assert res.returncode == 2, res.stdout + res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    for part in parts:
+        assert str(part) in lines[0], lines[0]
+    return lines[0]

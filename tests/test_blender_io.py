@@ -49,13 +49,14 @@ def test_colour_attribute_curve_domain_byte_colour_and_named_setting(empty_scene
     obj = _curves_object(s)
     curves = obj.data
     per_curve = np.random.default_rng(0).random((10, 4)).astype(np.float32)
+    # made first and on the point domain, yet second by name: "tint" is the default on every Blender
+    byte = curves.attributes.new("veil", "BYTE_COLOR", "POINT")
+    byte.data.foreach_set("color", np.full(s.point_count * 4, 0.5, np.float32))
     attr = curves.attributes.new("tint", "FLOAT_COLOR", "CURVE")
     attr.data.foreach_set("color", per_curve.ravel())
-    byte = curves.attributes.new("bytes", "BYTE_COLOR", "POINT")
-    byte.data.foreach_set("color", np.full(s.point_count * 4, 0.5, np.float32))
     out = hair_io.object_to_strands(obj)
     assert np.array_equal(out.color, np.repeat(per_curve[:, :3], s.points_per_strand, axis=0))
-    obj.hair_preview.color_attribute = "bytes"
+    obj.hair_preview.color_attribute = "veil"
     assert np.allclose(hair_io.object_to_strands(obj).color, 0.5, atol=0.01)
     obj.hair_preview.color_attribute = "missing"
     with pytest.raises(hair_io.HairError, match="colour attribute 'missing' not found"):
@@ -152,3 +153,24 @@ def test_object_lod_override_reaches_the_strands(empty_scene):
     assert "lod" not in hair_io.object_to_strands(obj).meta
     obj.hair_preview.lod = "VOLUME"
     assert hair_io.object_to_strands(obj).meta["lod"] == "volume"
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 1000, 100_003])
+def test_rgb_in_place_packs_exactly_into_the_same_buffer(n):
+    rgba = np.random.default_rng(n).random(4 * n).astype(np.float32)
+    expected = rgba.reshape(n, 4)[:, :3].copy()
+    rgb = hair_io.rgb_in_place(rgba)
+    assert rgb.shape == (n, 3) and rgb.flags.c_contiguous and np.array_equal(rgb, expected)
+    assert n == 0 or np.shares_memory(rgb, rgba)
+
+
+def test_read_arrays_are_exact_after_in_place_conversion(empty_scene):
+    s = random_strands(5000, seed=12)
+    obj = _curves_object(s)
+    obj.scale = (3.0, 3.0, 3.0)
+    bpy.context.view_layer.update()
+    out = hair_io.object_to_strands(obj)
+    radius = (0.5 * s.thickness).astype(np.float32)
+    assert np.array_equal(out.thickness, (np.float32(2.0) * radius) * np.float32(3.0))
+    assert np.array_equal(out.transparency, np.float32(1.0) - (1.0 - s.transparency).astype(np.float32))
+    assert np.array_equal(out.color, s.color)

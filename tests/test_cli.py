@@ -94,7 +94,7 @@ def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, good_hair, damage
     (["export", "{tmp}/missing.blend", "{tmp}/x.hair"], "missing.blend: no such file"),
     (["demo-scene", "{tmp}/no/dir/x.blend"], "output folder does not exist"),
     (["convert", "{good}"], "required"),
-    (["convert", "{good}", "{tmp}/x.hair", "--follow", "-1"], "--follow must be 0 or more"),
+    (["convert", "{good}", "{tmp}/x.hair", "--follow", "-1"], "error: --follow: must be 0 or more"),
 ])
 def test_usage_and_io_errors(tmp_path, good_hair, args, message):
     fill = dict(tmp=tmp_path, good=good_hair)

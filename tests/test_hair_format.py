@@ -117,3 +117,27 @@ def test_interrupted_write_leaves_no_partial_file(tmp_path):
     with pytest.raises(HairError, match="output folder does not exist"):
         with atomic_open(str(tmp_path / "missing" / "x.hair")) as handle:
             handle.write(b"never written")
+
+
+@pytest.mark.parametrize("row", [1, 63, 64, 1087, 1088, 4999])
+def test_an_array_that_varies_in_one_row_is_written(row):
+    pts = np.random.default_rng(row).normal(size=(5000, 3))
+    thickness = np.full(5000, 0.25)
+    thickness[row] = 0.5
+    colour = np.tile([0.1, 0.2, 0.3], (5000, 1))
+    colour[row, 2] = 0.4
+    s = StrandSet.from_counts(pts, 5, thickness=thickness, color=colour)
+    back = hf.decode(hf.encode(s))
+    assert _bits(hf.encode(s)) & (hf.BIT_THICKNESS | hf.BIT_COLOR) == hf.BIT_THICKNESS | hf.BIT_COLOR
+    assert np.array_equal(back.strands.thickness, s.thickness) and np.array_equal(back.strands.color, s.color)
+
+
+def test_bbox_in_the_header_is_numpy_min_and_max(strands):
+    box = hf.decode(hf.encode(strands)).bbox
+    assert np.array_equal(box[0], strands.points.min(axis=0)) and np.array_equal(box[1], strands.points.max(axis=0))
+
+
+def test_empty_hair_round_trips():
+    empty = StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64))
+    back = hf.decode(hf.encode(empty))
+    assert back.strands.strand_count == 0 and back.strands.point_count == 0 and back.bbox[0].tolist() == [0, 0, 0]

@@ -55,7 +55,7 @@ def test_render_blend_uses_its_camera(tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["{tmp}/missing.hair", "--out", "{tmp}/x.exr"], "missing.hair: no such file"),
     (["{hair}", "--out", "{tmp}/no/dir/x.exr"], "output folder does not exist"),
-    (["{hair}", "--out", "{tmp}/x.exr", "--width", "0"], "--width must be positive"),
+    (["{hair}", "--out", "{tmp}/x.exr", "--width", "0"], "error: --width: must be 1 or more"),
     (["{hair}", "--out", "{tmp}/x.exr", "--camera", "Cam"], "--camera needs a .blend"),
 ])
 def test_render_errors(small_hair, tmp_path, args, message):

@@ -1,13 +1,15 @@
-"""CLI verbs that need Blender: build a demo scene, export a .blend's hair."""
+"""CLI verbs that need Blender: build a demo scene, export or render a .blend's hair.
+A .blend is opened with its scripts off (see hair_export.open_blend)."""
 from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 
 import bpy
 import numpy as np
 
+from ...exporters.atomic_write import replaced_on_success
+from ...exporters.safe_input import checked_values
 from ..strands import HairError
 from . import hair_export
 from .scene_builder import build_demo_scene
@@ -15,24 +17,14 @@ from .scene_builder import build_demo_scene
 
 def save_blend_atomic(path: str) -> None:
     """Save the current file to ``path`` through a temporary file and rename."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise HairError("output folder does not exist", path)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".~", suffix=".blend", dir=folder)
-    except OSError as exc:
-        raise HairError(f"cannot write here ({exc.strerror})", path) from None
-    os.close(fd)
-    try:
-        bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, check_existing=False)
-        os.replace(tmp, path)
-    except (RuntimeError, OSError) as exc:
-        raise HairError(f"cannot save ({str(exc).strip()})", path) from None
-    finally:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        with contextlib.suppress(OSError):
-            os.unlink(tmp + "1")
+    with replaced_on_success(path, ".blend", "OUT") as tmp:
+        try:
+            bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, check_existing=False)
+        except RuntimeError as exc:
+            raise HairError(f"cannot save ({str(exc).strip()})", path) from None
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp + "1")  # Blender's backup of the (empty) temporary it saved over
 
 
 def demo_scene(args) -> int:
@@ -42,7 +34,8 @@ def demo_scene(args) -> int:
 
 
 def export(args) -> int:
-    hair_export.export_scene_file(args.scene, args.output, args.object, extended=not args.plain, up=args.up)
+    hair_export.export_scene_file(args.scene, args.output, args.object, extended=not args.plain, up=args.up,
+                                  thickness=args.thickness)
     return 0
 
 
@@ -50,7 +43,7 @@ def render_blend(args) -> int:
     """Render a .blend's hair from its camera with its lights."""
     from .. import render_job
     from ..render.settings import Settings
-    from .hair_io import hair_objects, object_to_strands
+    from .hair_io import hair_objects
     from .png_output import write_png
     from .scene_view import camera_view, scene_lights
 
@@ -60,19 +53,27 @@ def render_blend(args) -> int:
     objects = hair_objects(scene)
     if not objects:
         raise HairError("the scene holds no hair objects", args.input)
-    sets = [object_to_strands(o, depsgraph) for o in objects]
+    sets = [checked_values(hair_export.object_strands(o, depsgraph), args.input) for o in objects]
     camera = scene.objects.get(args.camera) if args.camera else scene.camera
     if args.camera and camera is None:
         raise HairError(f"no object named {args.camera!r}", args.input)
     scale = scene.render.resolution_percentage / 100.0
     width = args.width or max(int(scene.render.resolution_x * scale), 1)
     height = args.height or max(int(scene.render.resolution_y * scale), 1)
+    labels = ("--width" if args.width else args.input, "--height" if args.height else args.input)
     try:
         view = camera_view(scene, camera, width, height, depsgraph)
     except HairError as exc:
         raise HairError(exc.message, args.input) from None
     boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
     lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
-    render_job.render_to_files(sets, view, lights, Settings(lod=args.lod), args.out, args.report,
-                               lambda path, rgba: write_png(path, rgba, scene), args.png, args.lod)
+    report = render_job.render_to_files(sets, view, lights, Settings(lod=args.lod), args.out, args.report,
+                                        lambda path, rgba: write_png(path, rgba, scene), args.png, args.lod,
+                                        source=args.input, size_labels=labels)
+    from ..cli import warn
+    for s in sets:
+        for message in s.meta.get("warnings", ()):
+            warn(f"object {s.name!r}: {message}", args.input)
+    for message in report.get("warnings", ()):
+        warn(message, args.out)
     return 0

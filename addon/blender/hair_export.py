@@ -8,11 +8,21 @@ import bpy
 import numpy as np
 
 from ...exporters import hair_format, tressfx
+from ...exporters.safe_input import regular_file
 from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
-from ..strands import HairError, concatenate
+from ..strands import HairError, StrandSet, concatenate
 from .hair_io import add_curves_object, hair_objects, object_to_strands
 
 UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
+
+
+def object_strands(obj, depsgraph, evaluated: bool = True) -> StrandSet:
+    """An object's hair as a world-space StrandSet; a Curves object with no curves
+    is valid, empty hair."""
+    source = obj.evaluated_get(depsgraph) if evaluated and obj.type == "CURVES" else obj
+    if obj.type == "CURVES" and not len(source.data.curves):
+        return StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64), name=obj.name)
+    return object_to_strands(obj, depsgraph, evaluated)
 
 
 def collect_strands(objects, evaluated: bool = True, progress=None):
@@ -20,7 +30,7 @@ def collect_strands(objects, evaluated: bool = True, progress=None):
     depsgraph = bpy.context.evaluated_depsgraph_get()
     sets = []
     for i, obj in enumerate(objects):
-        sets.append(object_to_strands(obj, depsgraph, evaluated))
+        sets.append(object_strands(obj, depsgraph, evaluated))
         if progress:
             progress(i + 1)
     if not sets:
@@ -29,8 +39,9 @@ def collect_strands(objects, evaluated: bool = True, progress=None):
 
 
 def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", extended: bool = True,
-                tangents: bool = False, window_manager=None) -> dict:
-    """Write the objects' hair to ``path``; returns counts for the report."""
+                tangents: bool = False, window_manager=None, thickness: float | None = None) -> dict:
+    """Write the objects' hair to ``path``; returns counts for the report.
+    ``thickness``: every strand's diameter instead of the curves' own."""
     if up not in UP_AXES:
         raise HairError(f"up axis must be Z or Y, not {up!r}")
     objects = list(objects)
@@ -41,15 +52,19 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
         strands = collect_strands(objects, evaluated, wm.progress_update if wm else None)
         if UP_AXES[up] is not None:
             strands = strands.transformed(UP_AXES[up])
+        options = {}
+        if thickness is not None:
+            strands.thickness, options["default_thickness"] = None, thickness
         size = hair_format.write(path, strands, extended=extended, tangents=tangents,
-                                 info=f"Hair Preview, {up} up")
+                                 info=f"Hair Preview, {up} up", **options)
     finally:
         if wm:
             wm.progress_end()
     return {"strands": strands.strand_count, "points": strands.point_count, "bytes": size}
 
 
-def export_scene_file(blend: str, out: str, object_name: str = "", extended: bool = True, up: str = "Z") -> dict:
+def export_scene_file(blend: str, out: str, object_name: str = "", extended: bool = True, up: str = "Z",
+                      thickness: float | None = None) -> dict:
     open_blend(blend)
     scene = bpy.context.scene
     if object_name:
@@ -61,16 +76,17 @@ def export_scene_file(blend: str, out: str, object_name: str = "", extended: boo
         objects = hair_objects(scene)
         if not objects:
             raise HairError("the scene holds no hair objects", blend)
-    return export_hair(out, objects, up=up, extended=extended)
+    return export_hair(out, objects, up=up, extended=extended, thickness=thickness)
 
 
 def open_blend(path: str) -> None:
-    if not os.path.isfile(path):
-        raise HairError("no such file", path)
+    """Open a .blend with its scripts off, whatever the auto-run preference: a scene
+    file from elsewhere must not run code (registered text blocks, driver expressions)."""
+    regular_file(path)
     if bpy.data.filepath and os.path.samefile(bpy.data.filepath, path):
         return
     try:
-        bpy.ops.wm.open_mainfile(filepath=path)
+        bpy.ops.wm.open_mainfile(filepath=path, use_scripts=False)
     except RuntimeError as exc:
         raise HairError(f"cannot open as a .blend file ({str(exc).strip().splitlines()[-1]})", path) from None
 

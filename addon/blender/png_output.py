@@ -1,11 +1,13 @@
 """PNG through Blender's image API with the sRGB view transform (no
-hand-written encoder)."""
+hand-written encoder), written to a temporary name and renamed like every
+other output (a render's files are renamed together: see render_job)."""
 from __future__ import annotations
 
 import bpy
 import numpy as np
 
-from ..frame_files import replaced_on_success
+from ...exporters.atomic_write import replaced_on_success
+from ..strands import HairError
 
 
 def write_png(path: str, rgba_premultiplied: np.ndarray, scene=None) -> None:
@@ -27,7 +29,10 @@ def write_png(path: str, rgba_premultiplied: np.ndarray, scene=None) -> None:
             scene.render.image_settings.file_format = "PNG"
             scene.render.image_settings.color_mode = "RGBA"
             with replaced_on_success(path, ".png") as tmp:
-                image.save_render(tmp, scene=scene)
+                try:
+                    image.save_render(tmp, scene=scene)
+                except RuntimeError as exc:
+                    raise HairError(f"cannot write the PNG ({str(exc).strip()})", path) from None
         finally:
             (view.view_transform, view.look, view.exposure, view.gamma,
              scene.display_settings.display_device, scene.render.image_settings.file_format,

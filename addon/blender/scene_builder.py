@@ -12,8 +12,9 @@ from .hair_io import add_curves_object
 
 
 def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy", seed: int = 1):
-    """Empties the current file and builds the demo; returns the hair object."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    """Empties the current file and builds the demo; returns the hair object. Only the
+    factory startup file: resetting the preferences too would disable this extension."""
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     scene = bpy.context.scene
     groom = scalp_groom(strands, points, style, seed)
     hair = add_curves_object(groom, "Hair")

@@ -226,6 +226,10 @@ class Renderer:
             notes.append(f"{len(lights) - MAX_LIGHTS} light(s) past the first {MAX_LIGHTS} ignored")
         if tier is not self.gpu.tier:
             notes.append(f"tier forced to {tier.name} (context has {self.gpu.tier.name})")
+        if self.gpu.tier.missing():
+            code = self.gpu.ctx.version_code
+            notes.append(f"OpenGL {code // 100}.{code // 10 % 10} (tier {self.gpu.tier.name}, macOS stops at 4.1): "
+                         f"no {', no '.join(self.gpu.tier.missing())}")
         shaded = lights[:MAX_LIGHTS]
         shadow_lights = [i for i, l in enumerate(shaded) if l.cast_shadow and l.intensity > 0] \
             if settings.shadows else []

@@ -3,8 +3,18 @@ measured in the same run:
 
 (a) Curves → StrandSet, 100k strands × 16 points, vs numpy copying the same bytes;
 (b) .hair export of the bear with 4 follow hairs per guide vs numpy writing the
-    same arrays raw;
-(c) our .hair export of a Curves object vs Blender's Alembic export of it.
+    same arrays raw, both through the same temporary file and rename
+    (``atomic_open``): replacing a file costs ext4 here about as much as
+    writing it (it frees the old file's blocks), and the peer pays it too;
+(c) our .hair export of a Curves object vs Blender's Alembic export of it
+    (which leaves the colour out: the sizes are printed).
+
+Ours and the peer run alternately, best of N each, so that drift on a shared
+machine hits both alike. Before each timed write both outputs are flushed to
+disk (untimed), so every timed call replaces a file already written out, as
+an export over an earlier export does: replacing a file still in the page
+cache is cheaper and varies with how far writeback got, which made (b) and
+(c) swing 2x between runs.
 
 Run: ``make bench`` (or ``.venv/bin/python tests/bench/bench_io.py``).
 """
@@ -19,17 +29,35 @@ import numpy as np
 from hair_preview.addon.blender import hair_export, hair_io
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.exporters import hair_format, tressfx
+from hair_preview.exporters.atomic_write import atomic_open
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
 
 
-def best_of(fn, repeat=5):
-    times = []
+def on_disk(*paths):
+    """Flush these files, where they exist, to disk."""
+    for path in paths:
+        if os.path.exists(path):
+            fd = os.open(path, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+
+def best_of_pair(ours, peer, repeat=9, settle=None):
+    """The best time of each, the two called alternately, ``settle()`` untimed before each
+    call; each is called once untimed first, so that every timed write replaces a file."""
+    ours(), peer()
+    times = ([], [])
     for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
+        for fn, spent in zip((ours, peer), times):
+            if settle:
+                settle()
+            t = time.perf_counter()
+            fn()
+            spent.append(time.perf_counter() - t)
+    return min(times[0]), min(times[1])
 
 
 def report(label, ours, peer, peer_name, aim):
@@ -43,10 +71,9 @@ def bench_curves_read(tmp):
     groom = scalp_groom(100_000, 16, "wavy", seed=1)
     obj = hair_io.add_curves_object(groom, "Hair")
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    hair_io.object_to_strands(obj, depsgraph)
-    ours = best_of(lambda: hair_io.object_to_strands(obj, depsgraph))
     same = [groom.points, groom.thickness, groom.color, groom.offsets]
-    peer = best_of(lambda: [np.copy(a) for a in same])
+    ours, peer = best_of_pair(lambda: hair_io.object_to_strands(obj, depsgraph),
+                              lambda: [np.copy(a) for a in same])
     report("(a) Curves -> StrandSet 100k x 16", ours, peer, "numpy copy of the same bytes", "<= 3x")
     return obj
 
@@ -59,15 +86,14 @@ def bench_bear_export(tmp):
     bear = tressfx.merged(path, follow=4)
     out = os.path.join(tmp, "bear.hair")
     raw = os.path.join(tmp, "bear.raw")
+    arrays = [a for a in (bear.points, bear.thickness, bear.transparency, bear.color) if a is not None]
 
     def numpy_raw():
-        with open(raw, "wb") as handle:
-            for a in (bear.points, bear.thickness):
-                if a is not None:
-                    a.tofile(handle)
+        with atomic_open(raw) as handle:
+            for a in arrays:
+                a.tofile(handle)
 
-    ours = best_of(lambda: hair_format.write(out, bear))
-    peer = best_of(numpy_raw)
+    ours, peer = best_of_pair(lambda: hair_format.write(out, bear), numpy_raw, settle=lambda: on_disk(out, raw))
     report(f"(b) bear .hair export, {bear.strand_count} strands / {bear.point_count} points",
            ours, peer, "numpy raw write", "<= 1.5x")
 
@@ -77,9 +103,14 @@ def bench_against_alembic(tmp, obj):
         o.select_set(o == obj)
     bpy.context.view_layer.objects.active = obj
     ours_path, abc_path = os.path.join(tmp, "ours.hair"), os.path.join(tmp, "peer.abc")
-    ours = best_of(lambda: hair_export.export_hair(ours_path, [obj]), 3)
-    peer = best_of(lambda: bpy.ops.wm.alembic_export(filepath=abc_path, selected=True, start=1, end=1), 3)
-    report("(c) Curves object export, 100k x 16", ours, peer, "Blender Alembic export", "< 1x")
+    ours, peer = best_of_pair(lambda: hair_export.export_hair(ours_path, [obj]),
+                              lambda: bpy.ops.wm.alembic_export(filepath=abc_path, selected=True, start=1, end=1), 5,
+                              settle=lambda: on_disk(ours_path, abc_path))
+    sizes = [os.path.getsize(p) for p in (ours_path, abc_path)]
+    if sizes[1] < 12 * len(obj.data.points):
+        raise RuntimeError("the Alembic peer wrote less than the positions: it exported no hair")
+    report(f"(c) Curves object export, 100k x 16 ({sizes[0] / 1e6:.1f} MB; Alembic {sizes[1] / 1e6:.1f} MB)",
+           ours, peer, "Blender Alembic export", "< 1x")
 
 
 def main():

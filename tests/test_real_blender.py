@@ -1,0 +1,145 @@
+"""A real Blender 4.3.2 (Debian trixie, Python 3.13, in the chroot `make blender-chroot`
+builds) takes the zip `make extension` builds: validates it, installs it, and runs every
+CLI verb through ``blender -b -c hair_preview`` — the EXR written by the child Python."""
+import glob
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+import pytest
+
+from hair_preview.addon.frame_files import read_exr
+from hair_preview.exporters import hair_format
+from helpers import REPO
+
+TOOL = os.path.join(REPO, "tools", "blender-chroot")
+STRANDS, POINTS = 500, 8
+
+
+@pytest.fixture(scope="module")
+def chroot():
+    if os.geteuid() != 0:
+        pytest.skip("the Blender 4.3.2 chroot needs root (chroot, mounts)")
+    found = subprocess.run([TOOL, "path"], capture_output=True, text=True)
+    if found.returncode != 0:
+        how = "`make blender-chroot` builds it" if shutil.which("debootstrap") or shutil.which("apt-get") \
+            else "building it needs debootstrap, and this machine has no apt-get to install it"
+        pytest.skip(f"{found.stderr.strip().removeprefix('error: ')}: {how}")
+    return found.stdout.strip()
+
+
+@pytest.fixture(scope="module")
+def work(chroot):
+    """A folder in the chroot's /tmp: (path here, path inside)."""
+    here = tempfile.mkdtemp(prefix="hair-preview-test-", dir=os.path.join(chroot, "tmp"))
+    yield here, "/tmp/" + os.path.basename(here)
+    shutil.rmtree(here, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def blender(work):
+    """Run the chroot's ``blender ARGS`` with a fresh user folder (HOME) of this module's own."""
+    inside = work[1]
+
+    def run(*args, timeout=300):
+        return subprocess.run([TOOL, "run", "--", "env", f"HOME={inside}/home", "blender", *map(str, args)],
+                              capture_output=True, text=True, timeout=timeout)
+    return run
+
+
+@pytest.fixture(scope="module")
+def installed(work, blender):
+    built = subprocess.run(["make", "--no-print-directory", "extension"], cwd=REPO,
+                           capture_output=True, text=True, timeout=900)
+    assert built.returncode == 0, built.stdout[-2000:] + built.stderr[-2000:]
+    zips = glob.glob(os.path.join(REPO, "dist", "hair_preview-*-linux_x64.zip"))
+    assert len(zips) == 1, zips
+    shutil.copy(zips[0], os.path.join(work[0], "hair_preview.zip"))
+    zip_inside = f"{work[1]}/hair_preview.zip"
+    return (blender("--command", "extension", "validate", zip_inside),
+            blender("--command", "extension", "install-file", "-r", "user_default", "-e", zip_inside))
+
+
+def test_the_zip_validates_and_installs_with_its_python_3_13_wheels(installed, work):
+    validate, install = installed
+    assert validate.returncode == 0, validate.stdout + validate.stderr
+    assert install.returncode == 0 and 'Installed "hair_preview"' in install.stdout, install.stdout + install.stderr
+    extensions = os.path.join(work[0], "home", ".config", "blender", "4.3", "extensions")
+    assert os.path.isfile(os.path.join(extensions, "user_default", "hair_preview", "blender_manifest.toml"))
+    site = os.path.join(extensions, ".local", "lib", "python3.13", "site-packages")
+    for module in ("OpenEXR", "moderngl/mgl", "glcontext/egl"):
+        assert glob.glob(os.path.join(site, module + ".cpython-313-*.so")), module
+
+
+def _ok(res):
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return res
+
+
+@pytest.fixture(scope="module")
+def demo(installed, work, blender):
+    """The demo groom built and exported by the real Blender: (.blend, .hair) paths here."""
+    here, inside = work
+    _ok(blender("-b", "-c", "hair_preview", "demo-scene", f"{inside}/demo.blend",
+                "--strands", STRANDS, "--points", POINTS, "--style", "wavy"))
+    _ok(blender("-b", "-c", "hair_preview", "export", f"{inside}/demo.blend", f"{inside}/demo.hair"))
+    return os.path.join(here, "demo.blend"), os.path.join(here, "demo.hair")
+
+
+def test_demo_scene_and_export_write_the_groom(demo):
+    blend, hair = demo
+    with open(blend, "rb") as handle:
+        assert handle.read(7) == b"BLENDER"
+    exported = hair_format.read(hair)
+    assert (exported.strands.strand_count, exported.strands.point_count) == (STRANDS, STRANDS * POINTS)
+    assert exported.format == "hair-extended"
+
+
+def test_info_and_convert_read_and_write_hair(demo, work, blender):
+    here, inside = work
+    out = _ok(blender("-b", "-c", "hair_preview", "info", f"{inside}/demo.hair")).stdout
+    info = json.loads(next(line for line in out.splitlines() if line.startswith("{")))  # and Blender's banner
+    assert (info["format"], info["strands"], info["points"]) == ("hair-extended", STRANDS, STRANDS * POINTS)
+    _ok(blender("-b", "-c", "hair_preview", "convert", f"{inside}/demo.hair", f"{inside}/plain.hair", "--plain"))
+    plain = hair_format.read(os.path.join(here, "plain.hair"))
+    assert plain.format == "hair" and plain.strands.point_count == STRANDS * POINTS
+    np.testing.assert_array_equal(plain.strands.points, hair_format.read(demo[1]).strands.points)
+
+
+def test_render_writes_the_exr_in_blender_4_3(demo, work, blender):
+    here, inside = work
+    _ok(blender("-b", "-c", "hair_preview", "render", f"{inside}/demo.blend", "--out", f"{inside}/f.exr",
+                "--png", f"{inside}/f.png", "--report", f"{inside}/f.json", "--width", 160, "--height", 90))
+    channels = read_exr(os.path.join(here, "f.exr"))
+    assert {"R", "G", "B", "A", "Z", "coverage", "shadow", "fragments"} <= set(channels)
+    for name, image in channels.items():
+        assert image.shape == (90, 160) and image.dtype == np.float32 and np.isfinite(image).all(), name
+    alpha = channels["A"]
+    assert alpha.max() > 0.5 and 0.01 < alpha.mean() < 0.9, "the demo groom should cover part of the frame"
+    assert (channels["R"][alpha == 0] == 0).all() and channels["Z"][alpha == 0].min() >= 1e9
+    assert channels["fragments"].max() >= 1
+    with open(os.path.join(here, "f.png"), "rb") as handle:
+        png = handle.read()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 1000
+    with open(os.path.join(here, "f.json")) as handle:
+        report = json.load(handle)
+    assert (report["width"], report["height"], report["strands"]) == (160, 90, STRANDS)
+    ran = {entry["name"] for entry in report["passes"] if entry["ran"]}
+    assert {"light_depth_maps", "strand_fragment_lists"} <= ran
+
+
+@pytest.mark.parametrize("verb, message", [
+    (["info", "{inside}/missing.hair"], "{inside}/missing.hair: no such file"),
+    (["render", "{inside}/demo.blend", "--out", "{inside}/no/dir/x.exr"], "output folder does not exist"),
+])
+def test_bad_input_exits_2_with_one_line(demo, work, blender, verb, message):
+    inside = work[1]
+    res = blender("-b", "-c", "hair_preview", *[a.format(inside=inside) for a in verb])
+    assert res.returncode == 2, res.stdout[-2000:] + res.stderr[-2000:]
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message.format(inside=inside) in lines[0], \
+        res.stderr
+    assert not os.path.exists(os.path.join(work[0], "no"))
