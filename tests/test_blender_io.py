@@ -1,5 +1,6 @@
 """Blender hair in and out, inside the real bpy module."""
 import os
+import shutil
 
 import bpy
 import numpy as np
@@ -135,6 +136,19 @@ def test_tressfx_import_makes_one_object_per_group(empty_scene, tressfx_dir):
     side = hair_io.object_to_strands(bpy.data.objects["side"])
     assert side.points[:, 2].max() > side.points[:, 1].max(), "Y-up asset was not turned Z-up"
     assert side.points[:, 2].max() == pytest.approx(1.24, abs=0.02)
+
+
+def test_tressfx_import_refuses_a_project_reaching_outside_unless_allowed(empty_scene, tressfx_dir, tmp_path):
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "project").mkdir()
+    shutil.copy(os.path.join(tressfx_dir, "ponytail", "tail.tfx"), tmp_path / "outside" / "guides.tfx")
+    proj = tmp_path / "project" / "p.tfxproj"
+    proj.write_text("../outside/guides.tfx 1 0.4 5.0\n")
+    with pytest.raises(RuntimeError, match="outside the project's folder"):   # the operator's ERROR report
+        bpy.ops.import_scene.tressfx(filepath=str(proj))
+    assert not [o for o in bpy.data.objects if o.type == "CURVES"]
+    assert bpy.ops.import_scene.tressfx(filepath=str(proj), allow_outside=True) == {"FINISHED"}
+    assert sum(len(o.data.curves) for o in bpy.data.objects if o.type == "CURVES") == 255 * 2
 
 
 def test_export_errors_are_reported_not_raised(empty_scene, tmp_path):

@@ -91,14 +91,16 @@ def open_blend(path: str) -> None:
         raise HairError(f"cannot open as a .blend file ({str(exc).strip().splitlines()[-1]})", path) from None
 
 
-def import_hair_file(path: str, scale: float = 1.0, up: str = "Z", collection=None) -> list:
+def import_hair_file(path: str, scale: float = 1.0, up: str = "Z", collection=None,
+                     allow_outside: bool = False) -> list:
     """A .hair, .tfx or .tfxproj file as new Curves objects (one per group).
 
-    TressFX assets are Y-up; .hair files follow ``up``.
+    TressFX assets are Y-up; .hair files follow ``up``. A .tfxproj naming files outside its
+    folder is refused unless ``allow_outside`` (project files travel between studios).
     """
     lower = path.lower()
     if lower.endswith((".tfx", ".tfxproj")):
-        sets, matrix = tressfx.read_any(path), Y_UP_TO_Z_UP
+        sets, matrix = tressfx.read_any(path, allow_outside=allow_outside), Y_UP_TO_Z_UP
     else:
         sets = [hair_format.read(path).strands]
         matrix = Y_UP_TO_Z_UP if up == "Y" else np.eye(4)

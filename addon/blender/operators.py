@@ -32,14 +32,18 @@ class HAIRPREVIEW_OT_import_tressfx(bpy.types.Operator, ImportHelper):
     filter_glob: bpy.props.StringProperty(default="*.tfx;*.tfxproj", options={"HIDDEN"})
     scale: bpy.props.FloatProperty(name="Scale", default=0.01, min=1e-6,
                                    description="TressFX assets are in centimetres")
+    allow_outside: bpy.props.BoolProperty(
+        name="Allow Files Outside the Project", default=False,
+        description="Read .tfx files a .tfxproj names outside its own folder (off: refused, "
+                    "since project files travel between studios)")
 
     def execute(self, context):
-        return _import(self, context, up="Y")
+        return _import(self, context, up="Y", allow_outside=self.allow_outside)
 
 
-def _import(op, context, up):
+def _import(op, context, up, allow_outside=False):
     try:
-        objects = hair_export.import_hair_file(op.filepath, op.scale, up, context.collection)
+        objects = hair_export.import_hair_file(op.filepath, op.scale, up, context.collection, allow_outside)
     except HairError as exc:
         op.report({"ERROR"}, str(exc))
         return {"CANCELLED"}
