@@ -13,6 +13,7 @@ import numpy as np
 
 PER_POINT_ARRAYS = ("thickness", "transparency", "color", "tangents")
 DEFAULT_HAIR_COLOR = (0.28, 0.17, 0.09)   # linear RGB of hair that says no colour (renderer, groom, demo)
+DEFAULT_STRAND_DIAMETER = 2e-4            # metres, of hair that says no thickness (renderer, .hair header)
 _WIDTHS = {"thickness": 1, "transparency": 1, "color": 3, "tangents": 3}
 
 

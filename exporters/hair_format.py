@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..addon.strands import HairError, StrandSet
+from ..addon.strands import DEFAULT_STRAND_DIAMETER, HairError, StrandSet
 from .atomic_write import atomic_open
 from .safe_input import check_point_count, checked_values, read_file
 
@@ -27,9 +27,9 @@ INFO_SIZE = 88
 EXTENDED_INFO_SIZE = 64
 MAX_SEGMENTS = 0xFFFF
 # The header's diameter for hair without thickness of its own: the one the preview draws such
-# hair with (Settings.default_thickness, metres), not the format's customary 1.0, which a
-# renderer honouring the header would draw as a 1-unit strand.
-DEFAULT_THICKNESS = 2e-4
+# hair with (metres), not the format's customary 1.0, which a renderer honouring the header
+# would draw as a 1-unit strand.
+DEFAULT_THICKNESS = DEFAULT_STRAND_DIAMETER
 
 BIT_SEGMENTS, BIT_POINTS, BIT_THICKNESS, BIT_TRANSPARENCY, BIT_COLOR = 1, 2, 4, 8, 16
 BIT_TANGENTS, BIT_INDICES, BIT_BBOX = 32, 64, 128

@@ -15,6 +15,7 @@ import pytest
 from hair_preview.addon.frame_files import read_exr
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.strands import HairError, StrandSet
+from hair_preview.addon.render.settings import Settings
 from hair_preview.exporters import hair_format as hf
 from hair_preview.exporters import safe_input, tressfx
 from helpers import one_error_line, random_strands, run_cli
@@ -265,11 +266,9 @@ def test_points_lost_counts_points_the_grid_left_empty():
 # --- item 8: what a file means elsewhere --------------------------------------------------------
 
 def test_header_default_thickness_is_the_previews_diameter(tmp_path, tressfx_dir):
-    from hair_preview.addon.render.settings import Settings
-    assert hf.DEFAULT_THICKNESS == Settings().default_thickness
     bare = random_strands(10, seed=3, attributes=False)
     _, _, _, bits, _, thick, *_ = hf.HEADER.unpack_from(hf.encode(bare))
-    assert not bits & hf.BIT_THICKNESS and thick == pytest.approx(2e-4)
+    assert not bits & hf.BIT_THICKNESS and thick == pytest.approx(Settings().default_thickness)
     out = tmp_path / "mohawk.hair"
     assert run_cli("convert", os.path.join(tressfx_dir, "ratboy", "Ratboy_mohawk.tfx"), out).returncode == 0
     _, _, _, bits, _, thick, *_ = hf.HEADER.unpack_from(out.read_bytes())

@@ -6,7 +6,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..strands import DEFAULT_HAIR_COLOR, HairError
+from ..strands import DEFAULT_HAIR_COLOR, DEFAULT_STRAND_DIAMETER, HairError
 from .gl_context import parse_tier
 from .shader_interface import FAR_DEPTH, MAX_LIGHTS  # noqa: F401 (MAX_LIGHTS: the frame's light cap)
 
@@ -32,7 +32,7 @@ class Settings:
     secondary_strength: float = 0.40       # secondary highlight in the hair colour
     ambient: tuple = (0.06, 0.06, 0.07)    # ambient light (times the hair colour)
     default_color: tuple = DEFAULT_HAIR_COLOR  # hair colour where the StrandSet has none
-    default_thickness: float = 2e-4        # strand diameter (m) where the StrandSet has none
+    default_thickness: float = DEFAULT_STRAND_DIAMETER  # strand diameter (m) where the StrandSet has none
 
     # --- approximated deep shadow maps ---------------------------------------------------
     shadows: bool = True
