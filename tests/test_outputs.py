@@ -220,8 +220,11 @@ _SLOW_WRITE = textwrap.dedent("""
 def test_an_interrupted_write_leaves_no_temporary(tmp_path, good, signum):
     out = tmp_path / "out.hair"
     out.write_bytes(b"old")
+    # A Ctrl-C reaches a CLI whose SIGINT is not ignored; a background job of a non-interactive
+    # shell (as CI may run us) inherits it ignored, so the child gets the default back.
     proc = subprocess.Popen([sys.executable, "-c", _SLOW_WRITE, "convert", str(good), str(out)], cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert proc.stdout.readline().strip() == "writing"
         assert not _no_temporaries(tmp_path), "the write should be under way in a temporary"
