@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 LINK := $(VENV)/links/hair_preview
 
-.PHONY: demo test bench venv clean wheels extension blender-chroot
+.PHONY: demo test bench venv clean wheels extension blender-chroot blender-3.4
 
 venv: $(STAMP)
 
@@ -50,10 +50,10 @@ LEG_PY_bpy-4.2 = $(PY_SYS)
 
 leg = if [ -n "$(LEG_PY_$(1))" ] && $(LEG_PY_$(1)) -c '' 2>/dev/null; then \
 	  $(MAKE) --no-print-directory .venvs/$(1)/.installed && \
-	  .venvs/$(1)/bin/python -m pytest -q tests --ignore=tests/test_real_blender.py; \
+	  .venvs/$(1)/bin/python -m pytest -q tests --ignore=tests/test_real_blender.py --ignore=tests/test_real_window.py; \
 	else echo "skipping the $(1) leg: $(or $(LEG_PY_$(1)),python3.13) does not run here"; fi
 
-test: $(STAMP) extension blender-chroot
+test: $(STAMP) extension blender-chroot blender-3.4
 	$(PY) -m pytest -q tests
 	@$(call leg,bpy-5.3)
 	@$(call leg,bpy-4.2)
@@ -62,6 +62,12 @@ test: $(STAMP) extension blender-chroot
 # for tests/test_real_blender.py; reused while complete.
 blender-chroot:
 	tools/blender-chroot
+
+# Debian's Blender 3.4.1 with Xvfb and xwd on this machine, for tests/test_real_window.py (the
+# legacy add-on in a real window); installed when missing (180 packages, 178 MB down, 627 MiB
+# on disk: 36 s here).
+blender-3.4:
+	tools/blender-window install
 
 bench: $(STAMP)
 	$(PY) tests/bench/bench_io.py

@@ -173,9 +173,9 @@ def cmd_render(args) -> int:
         png_writer = write_png
     # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
     # spacing are lengths in those units, not 2e-4 cm.
-    settings = Settings(lod=args.lod).in_scene_units(units_per_metre(kind))
+    settings = Settings(lod=args.lod or "raster").in_scene_units(units_per_metre(kind))
     report = render_job.render_to_files(loaded.strands, view, render_job.default_lights(view), settings, args.out,
-                                        args.report, png_writer, args.png, args.lod, source=args.input)
+                                        args.report, png_writer, args.png, settings.lod, source=args.input)
     for message in report.get("warnings", ()):
         warn(message, args.out)
     return 0
@@ -284,8 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png", default=None)
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
-    p.add_argument("--lod", choices=("raster", "volume", "auto"), default="raster",
-                   help="level of detail: strands, volume raymarch, or per object by screen size")
+    p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None,
+                   help="level of detail: strands, volume raymarch, or per object by screen size "
+                        "(default: raster for a hair file, the objects' own for a .blend)")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     _add_allow_outside(p)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..exporters.atomic_write import check_distinct, check_target, staged_outputs
 from .frame_files import write_exr, write_report
-from .render import render_frame
+from .render import HairObject, render_frame
 from .render.gl_context import as_gpu_context
 from .render.lights import Light
 from .render.view import View
@@ -90,11 +90,12 @@ def check_hair_scale(objects: list, source: str | None) -> None:
 def render_to_files(strands, view: View, lights: list, settings, exr_path: str,
                     report_path: str | None = None, png_writer=None, png_path: str | None = None,
                     lod: str = "raster", ctx=None, source: str | None = None,
-                    size_labels=("--width", "--height")) -> dict:
+                    size_labels=("--width", "--height"), looks=None) -> dict:
     """Render once and write what was asked, every file or none; returns the frame
     report (its ``warnings`` say when the frame shows no hair). ``strands``: one
-    StrandSet or one per hair object (each gets its own LoD); ``source``: the input
-    file errors name; ``size_labels``: what the view's width and height came from."""
+    StrandSet or one per hair object (each gets its own LoD); ``looks``: an ObjectLook per
+    object (None: the settings'); ``source``: the input file errors name; ``size_labels``:
+    what the view's width and height came from."""
     objects = [strands] if isinstance(strands, StrandSet) else list(strands)
     outputs = [(path, suffix, label) for path, suffix, label in
                ((exr_path, ".exr", "--out"), (png_path, ".png", "--png"), (report_path, ".json", "--report"))
@@ -109,7 +110,9 @@ def render_to_files(strands, view: View, lights: list, settings, exr_path: str,
     say = progress_printer(n_strands)
     say(f"{len(objects)} hair object(s), {n_strands} strands, {view.width}x{view.height}")
     start = time.perf_counter()
-    frame = render_frame(objects, view, lights, settings, ctx=gpu)
+    hair = objects if looks is None else [HairObject(o.name or f"hair {i}", o, look=look)
+                                          for i, (o, look) in enumerate(zip(objects, looks, strict=True))]
+    frame = render_frame(hair, view, lights, settings, ctx=gpu)
     say("frame rendered")
     report = dict(frame.report)
     report.setdefault("lod", lod)

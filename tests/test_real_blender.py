@@ -112,7 +112,8 @@ def test_info_and_convert_read_and_write_hair(demo, work, blender):
 def test_render_writes_the_exr_in_blender_4_3(demo, work, blender):
     here, inside = work
     _ok(blender("-b", "-c", "hair_preview", "render", f"{inside}/demo.blend", "--out", f"{inside}/f.exr",
-                "--png", f"{inside}/f.png", "--report", f"{inside}/f.json", "--width", 160, "--height", 90))
+                "--png", f"{inside}/f.png", "--report", f"{inside}/f.json", "--width", 160, "--height", 90,
+                "--lod", "raster"))   # this small a frame would draw the volume LoD: the strands' AOVs are checked
     channels = read_exr(os.path.join(here, "f.exr"))
     assert {"R", "G", "B", "A", "Z", "coverage", "shadow", "fragments"} <= set(channels)
     for name, image in channels.items():

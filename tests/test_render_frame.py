@@ -233,7 +233,7 @@ out vec4 o;
 void main() {
     int i = int(gl_FragCoord.x);
     vec3 N = any_perpendicular(safe_normalize(u_T[i], vec3(0, 0, 1)));
-    KajiyaKayParams k = KajiyaKayParams(1.0, 0.1, u_p[i], 1.0, 0.1, u_p[i], 1.0);
+    KajiyaKayParams k = KajiyaKayParams(1.0, 0.1, u_p[i], 1.0, 0.1, u_p[i], 1.0, vec3(1.0), vec3(1.0));
     o = vec4(kajiya_kay_diffuse(u_T[i], u_L[i]), kajiya_kay_specular(u_T[i], u_L[i], u_E[i], u_p[i]),
              tressfx_kajiya_kay(u_T[i], N, u_L[i], u_E[i], vec3(0.5), k).r, 0.0);
 }

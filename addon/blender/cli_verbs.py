@@ -40,19 +40,37 @@ def export(args) -> int:
 
 
 def render_blend(args) -> int:
-    """Render a .blend's hair from its camera with its lights."""
+    """Render a .blend's previewed hair from its camera with its lights, in the Settings and
+    looks its Hair Preview settings give (settings_map: the viewport's own); ``--lod`` given
+    sets the frame's level of detail, which an object's own Strands / Volume still overrides."""
+    from .properties import registered
+    with registered():
+        return _render_blend(args)
+
+
+def _render_blend(args) -> int:
     from .. import render_job
-    from ..render.settings import Settings
     from .hair_io import hair_objects
     from .png_output import write_png
     from .scene_view import camera_view, scene_lights
+    from .settings_map import frame_settings, object_look, previewed
 
     hair_export.open_blend(args.input)
     scene = bpy.context.scene
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    objects = hair_objects(scene)
-    if not objects:
+    every = hair_objects(scene)
+    if not every:
         raise HairError("the scene holds no hair objects", args.input)
+    objects = previewed(every)
+    if not objects:
+        raise HairError("no hair object has its preview on (Object > Hair Preview > Preview)", args.input)
+    try:
+        settings = frame_settings(scene, objects=objects)
+        looks = [object_look(o) for o in objects]
+    except HairError as exc:
+        raise HairError(exc.message, args.input) from None
+    if args.lod:
+        settings = settings.replace(lod=args.lod)
     sets = [checked_values(hair_export.object_strands(o, depsgraph), args.input) for o in objects]
     camera = scene.objects.get(args.camera) if args.camera else scene.camera
     if args.camera and camera is None:
@@ -67,9 +85,9 @@ def render_blend(args) -> int:
         raise HairError(exc.message, args.input) from None
     boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
     lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
-    report = render_job.render_to_files(sets, view, lights, Settings(lod=args.lod), args.out, args.report,
-                                        lambda path, rgba: write_png(path, rgba, scene), args.png, args.lod,
-                                        source=args.input, size_labels=labels)
+    report = render_job.render_to_files(sets, view, lights, settings, args.out, args.report,
+                                        lambda path, rgba: write_png(path, rgba, scene), args.png, settings.lod,
+                                        source=args.input, size_labels=labels, looks=looks)
     from ..cli import warn
     for s in sets:
         for message in s.meta.get("warnings", ()):

@@ -1,9 +1,9 @@
 """register()/unregister() for the whole add-on, in dependency order."""
 import bpy
 
-from . import operators, properties
+from . import live_updates, operators, panel, properties, viewport
 
-_modules = (properties, operators)
+_modules = (properties, operators, panel, live_updates, viewport)
 _cli_handle = None
 
 

@@ -8,6 +8,7 @@ from .frame_graph import DEFAULT_PASSES, Frame, FramePlan, PassSpec
 from .gl_context import (TIER_33, TIER_43, GpuContext, Tier, as_gpu_context, attach_current_context,
                          create_headless_context)
 from .lights import Light, LightCamera, light_camera
+from .object_look import ObjectLook
 from .renderer import HairObject, Renderer, render_frame
 from .settings import Settings
 from .strand_buffers import StrandBuffers
@@ -15,6 +16,6 @@ from .targets import HostTarget
 from .view import View
 
 __all__ = ["gl_state", "Renderer", "HairObject", "HostTarget", "render_frame", "Frame", "FramePlan", "PassSpec",
-           "DEFAULT_PASSES", "View", "Light", "LightCamera", "light_camera", "Settings", "GpuContext",
+           "DEFAULT_PASSES", "View", "Light", "LightCamera", "light_camera", "ObjectLook", "Settings", "GpuContext",
            "Tier", "TIER_33", "TIER_43", "create_headless_context", "attach_current_context",
            "as_gpu_context", "StrandBuffers"]

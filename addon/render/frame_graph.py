@@ -18,6 +18,7 @@ from .gl_context import GpuContext, Tier
 from .lod import LodChoice
 from .passes import (AmbientOcclusionPass, FragmentListBuildPass, FragmentListResolvePass, LightDepthPass,
                      LodCompositePass, OpaqueStrandPass, RaymarchPass, RenderPass, VoxelizePass)
+from .passes.light_depth import casters
 from .passes.voxelize import describe_voxelize
 from .settings import Settings
 from .view import View
@@ -53,6 +54,7 @@ class FrameObject:
     token: Optional[tuple]           # (version, positions_version); None: unversioned
     lod: LodChoice
     bbox: tuple
+    look: object = None              # object_look.ObjectLook: its own, or the frame's Settings'
     hair_color: tuple = (0.0, 0.0, 0.0)
     volume_resolution: int = 0
     volume_stride: int = 1
@@ -126,6 +128,8 @@ def _decide_light_depth(plan: FramePlan) -> Decision:
         return False, "shadows turned off in Settings"
     if not plan.shadow_lights:
         return False, "no light casts shadows"
+    if not casters(plan):
+        return False, "no raster object's look casts shadows"
     size = plan.settings.shadow_map_size
     kinds = ", ".join(plan.shaded_lights[i].kind for i in plan.shadow_lights)
     return True, f"ADSM depth map for {len(plan.shadow_lights)} light(s) ({kinds}), {size}x{size} each"

@@ -7,8 +7,9 @@ below ``volume_px`` the volume is raymarched; in between both are drawn and
 mixed with weight ``(size − volume_px) / (raster_px − volume_px)`` toward
 raster. Hysteresis: an object leaves its previous level only once the size
 passes the threshold by ``hysteresis`` (a fraction), so a camera resting on
-a threshold does not flicker. A per-object override (``StrandSet.meta['lod']``)
-or a frame-wide ``Settings.lod`` other than "auto" wins over the size.
+a threshold does not flicker. A per-object override (the object's ``ObjectLook.lod``, else
+``StrandSet.meta['lod']``) or a frame-wide ``Settings.lod`` other than "auto" wins over the
+size. The thresholds are the object's look's when it has one (hysteresis is the frame's).
 """
 from __future__ import annotations
 
@@ -52,14 +53,16 @@ def projected_size_px(strands: StrandSet, view: View, bbox=None) -> float:
     return 2.0 * radius * scale / math.sqrt(max(depth * depth - radius * radius, 1e-30))
 
 
-def choose_lod(name: str, size_px: float, settings, previous: str | None, override: str | None) -> LodChoice:
+def choose_lod(name: str, size_px: float, settings, previous: str | None, override: str | None,
+               look=None) -> LodChoice:
     forced = override if override in ("raster", "volume") else None
     if forced is None and settings.lod in ("raster", "volume"):
         forced = settings.lod
     if forced:
         why = "object override" if override in ("raster", "volume") else f"--lod {forced}"
         return LodChoice(name, forced, size_px, 1.0 if forced == "raster" else 0.0, why)
-    lo, hi, h = settings.lod_volume_px, settings.lod_raster_px, settings.lod_hysteresis
+    thresholds = settings if look is None else look
+    lo, hi, h = thresholds.lod_volume_px, thresholds.lod_raster_px, settings.lod_hysteresis
     if previous == "raster":
         hi *= 1.0 - h
     elif previous == "volume":

@@ -7,7 +7,10 @@ The caller says when hair changed: a HairObject's ``version`` (bump it when the 
 the attributes change: that object is rebuilt) and ``positions_version`` (bump it when only
 the points moved: positions and tangents are rewritten in place). Nothing is compared array
 by array; an unchanged object costs no upload. A plain StrandSet has no version and is
-rebuilt every frame.
+rebuilt every frame. A HairObject's ``look`` (object_look.ObjectLook) sets what may differ per
+object -- colours, highlights, width, LoD, grid size, shadows; None takes the frame's Settings.
+A new look re-sends nothing but, when its base colour, strand diameter or tier changed, that
+object's strand buffers (both are baked into them).
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ from .gl_context import GpuContext, as_gpu_context
 from .gpu_resources import FallbackTextures, TimerPool
 from .lights import Light
 from .lod import choose_lod, projected_size_px
+from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
 from .strand_buffers import StrandBuffers
@@ -41,6 +45,7 @@ class HairObject:
     strands: StrandSet
     version: Optional[int] = None     # None: unversioned, rebuilt every frame
     positions_version: int = 0
+    look: Optional[ObjectLook] = None  # None: the frame's Settings
 
     @property
     def token(self) -> Optional[tuple]:
@@ -71,6 +76,7 @@ class ObjectState:
         self.ao_stats: dict = {}
         self.volume = ObjectGrid(gpu, tangents=True)
         self.lod_previous: Optional[str] = None
+        self.volume_choice: Optional[tuple] = None  # (look's resolution, grid, stride) last used
         self._memo: dict = {}
 
     def memo(self, name: str, key: tuple, compute):
@@ -82,23 +88,24 @@ class ObjectState:
             hit = self._memo[name] = (key, compute())
         return hit[1]
 
-    def sync_buffers(self, hair: HairObject, change: str, tier, settings: Settings) -> int:
-        """Bring the strand buffers to this frame's hair; returns the bytes uploaded."""
-        build_for = (hair.version, tier.name, settings.default_thickness, settings.default_color)
+    def sync_buffers(self, hair: HairObject, change: str, tier, look: ObjectLook) -> tuple:
+        """Bring the strand buffers to this frame's hair and look; returns (bytes uploaded,
+        whether they were rebuilt)."""
+        defaults = (look.strand_diameter, look.base_color)
+        build_for = (hair.version, tier.name, *defaults)
         buffers = self.buffers
         if (buffers is None or change in ("built", "rebuilt") or build_for != self._buffers_for
-                or not buffers.matches(hair.strands, tier, settings.default_thickness, settings.default_color)):
+                or not buffers.matches(hair.strands, tier, *defaults)):
             if buffers is not None:
                 buffers.release()
-            self.buffers = StrandBuffers(self.gpu, hair.strands, tier, settings.default_thickness,
-                                         settings.default_color)
+            self.buffers = StrandBuffers(self.gpu, hair.strands, tier, *defaults)
             self._buffers_for = build_for
-            return self.buffers.uploaded_bytes
+            return self.buffers.uploaded_bytes, True
         if change == "positions updated":
             before = buffers.uploaded_bytes
             buffers.write_positions(hair.strands)
-            return buffers.uploaded_bytes - before
-        return 0
+            return buffers.uploaded_bytes - before, False
+        return 0, False
 
     def release(self):
         if self.buffers is not None:
@@ -204,6 +211,8 @@ class Renderer:
                 raise SettingsError(f"hair object {i}: expected a HairObject or StrandSet, got {type(obj).__name__}")
             if obj.key in keys:
                 raise SettingsError(f"two hair objects share the key {obj.key!r}")
+            if obj.look is not None and not isinstance(obj.look, ObjectLook):
+                raise SettingsError(f"hair object {obj.key!r}: expected an ObjectLook, got {type(obj.look).__name__}")
             keys.add(obj.key)
             out.append(obj)
         return out
@@ -234,8 +243,9 @@ class Renderer:
         shadow_lights = [i for i, l in enumerate(shaded) if l.cast_shadow and l.intensity > 0] \
             if settings.shadows else []
         frame_objects, changes, uploaded = [], {}, 0
+        frame_look = ObjectLook.of(settings)
         for obj in hair:
-            fo, change, sent = self._frame_object(obj, view, settings, tier)
+            fo, change, sent = self._frame_object(obj, obj.look or frame_look, view, settings, tier)
             frame_objects.append(fo)
             changes[obj.key] = change
             uploaded += sent
@@ -248,30 +258,38 @@ class Renderer:
                          raster, volume, frame_objects, _union_bbox(raster), target is not None, notes)
         return plan, changes, uploaded
 
-    def _frame_object(self, obj: HairObject, view: View, settings: Settings, tier) -> tuple:
+    def _frame_object(self, obj: HairObject, look: ObjectLook, view: View, settings: Settings, tier) -> tuple:
         first = obj.key not in self._states
         state = self._states.get(obj.key) or self._states.setdefault(obj.key, ObjectState(self.gpu))
         token = obj.token
         change = gpu_state_change(state.token, token, first)
         state.token = token
         strands = obj.strands
+        override = look.lod if look.lod != "auto" else strands.meta.get("lod")
         if not strands.strand_count:
-            lod = choose_lod(obj.key, 0.0, settings, state.lod_previous, strands.meta.get("lod"))
-            return FrameObject(obj.key, strands, state, token, lod, (np.zeros(3), np.zeros(3))), change, 0
+            lod = choose_lod(obj.key, 0.0, settings, state.lod_previous, override, look)
+            return FrameObject(obj.key, strands, state, token, lod, (np.zeros(3), np.zeros(3)), look), change, 0
         bbox = state.memo("bbox", (token,), strands.bbox)
         size = projected_size_px(strands, view, bbox)
-        lod = choose_lod(obj.key, size, settings, state.lod_previous, strands.meta.get("lod"))
+        lod = choose_lod(obj.key, size, settings, state.lod_previous, override, look)
         if lod.lod != "blend":
             state.lod_previous = lod.lod
-        fo = FrameObject(obj.key, strands, state, token, lod, bbox)
+        fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)
         sent = 0
         if lod.lod in ("raster", "blend"):
-            sent = state.sync_buffers(obj, change, tier, settings)
+            sent, rebuilt = state.sync_buffers(obj, change, tier, look)
+            if rebuilt and change in ("reused", "positions updated"):
+                change = "rebuilt (its base colour, strand diameter or tier changed)"
         if lod.lod in ("volume", "blend"):
-            fo.hair_color = state.memo("hair_color", (token, settings.default_color),
-                                       lambda: _hair_colour(strands, settings))
-            fo.volume_resolution = grid_resolution(settings, size)
-            fo.volume_stride = strand_stride(settings, strands, fo.volume_resolution, size)
+            fo.hair_color = state.memo("hair_color", (token, look.base_color),
+                                       lambda: _hair_colour(strands, look))
+            held = state.volume_choice
+            if settings.hold_volume_grids and held is not None and held[0] == look.volume_resolution:
+                fo.volume_resolution, fo.volume_stride = held[1:]
+            else:
+                fo.volume_resolution = grid_resolution(look, size)
+                fo.volume_stride = strand_stride(settings, strands, fo.volume_resolution, size)
+            state.volume_choice = (look.volume_resolution, fo.volume_resolution, fo.volume_stride)
         return fo, change, sent
 
     # -- layers and targets -----------------------------------------------------------------
@@ -377,10 +395,10 @@ class Renderer:
         self.fallbacks.release()
 
 
-def _hair_colour(strands: StrandSet, settings: Settings) -> tuple:
-    """The volume's one hair colour: the strands' mean, or the default."""
+def _hair_colour(strands: StrandSet, look: ObjectLook) -> tuple:
+    """The volume's one hair colour: the strands' mean, or the look's base colour."""
     if strands.color is None or not strands.point_count:
-        return tuple(settings.default_color)
+        return tuple(look.base_color)
     return tuple(float(c) for c in strands.color.mean(axis=0))
 
 

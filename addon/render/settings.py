@@ -1,4 +1,5 @@
-"""Every knob of the close-up raster renderer (no bpy; the Blender panel maps onto these)."""
+"""Every knob of the renderer (no bpy). The ones that may differ per hair object are also an
+ObjectLook's (object_look.py); the Blender settings map onto both in blender/settings_map.py."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -20,6 +21,17 @@ class SettingsError(HairError):
     """A Settings knob out of range (the CLI prints it as one line)."""
 
 
+def colour(value, name: str) -> tuple:
+    """Three finite floats (linear RGB), or a SettingsError naming the knob."""
+    try:
+        rgb = np.asarray(value, dtype=np.float64).reshape(3)
+    except (TypeError, ValueError):
+        raise SettingsError(f"{name} must be three numbers (linear RGB), got {value!r}") from None
+    if not np.isfinite(rgb).all():
+        raise SettingsError(f"{name} must be finite, got {tuple(rgb)}")
+    return tuple(float(c) for c in rgb)
+
+
 @dataclass
 class Settings:
     # --- shading: Kajiya-Kay with TressFX dual shifted highlights -------------------------
@@ -27,9 +39,11 @@ class Settings:
     primary_shift: float = 0.08            # primary highlight tangent shift toward the tip
     primary_exponent: float = 120.0
     primary_strength: float = 0.30         # primary highlight in the light's colour
+    primary_tint: tuple = (1.0, 1.0, 1.0)  # times the light's colour in the primary highlight
     secondary_shift: float = 0.10          # secondary highlight tangent shift toward the root
     secondary_exponent: float = 24.0
     secondary_strength: float = 0.40       # secondary highlight in the hair colour
+    secondary_tint: tuple = (1.0, 1.0, 1.0)  # times the hair colour in the secondary highlight
     ambient: tuple = (0.06, 0.06, 0.07)    # ambient light (times the hair colour)
     default_color: tuple = DEFAULT_HAIR_COLOR  # hair colour where the StrandSet has none
     default_thickness: float = DEFAULT_STRAND_DIAMETER  # strand diameter (m) where the StrandSet has none
@@ -73,6 +87,7 @@ class Settings:
     volume_density_threshold: float = 0.5  # isosurface level (strand counts per voxel, filtered)
     volume_shadow_step_voxels: float = 1.0 # light march step (at most one strand spacing, see raymarch)
     volume_empty_space_skipping: bool = True  # min/max mip hierarchy (GPU grids)
+    hold_volume_grids: bool = False        # keep each object's last grid size and stride (navigation)
 
     def __post_init__(self):
         for name in ("diffuse", "primary_shift", "primary_exponent", "primary_strength",
@@ -91,8 +106,8 @@ class Settings:
         if self.strand_spacing <= 0.0:
             raise SettingsError("Settings.strand_spacing must be > 0")
         self.shadow_opacity = min(max(self.shadow_opacity, 0.0), 1.0)
-        self.ambient = tuple(float(c) for c in np.asarray(self.ambient, dtype=np.float64).reshape(3))
-        self.default_color = tuple(float(c) for c in np.asarray(self.default_color, dtype=np.float64).reshape(3))
+        for name in ("ambient", "default_color", "primary_tint", "secondary_tint"):
+            setattr(self, name, colour(getattr(self, name), f"Settings.{name}"))
         self.shadow_map_size = int(min(max(int(self.shadow_map_size), 16), 4096))
         self.pcf_radius = int(min(max(int(self.pcf_radius), 0), 4))
         self.sorted_fragments = int(self.sorted_fragments)

@@ -176,10 +176,45 @@ class HostTarget:
     """The host's framebuffer (Blender's viewport, from ``ctx.detect_framebuffer()``): the
     frame's hair is composited "over" its colour, premultiplied, and depth-tested against its
     depth, so the host's meshes hide the hair behind them. ``viewport``: the region drawn
-    (x, y, w, h); None: the framebuffer's own viewport."""
+    (x, y, w, h); None: the framebuffer's own viewport.
+
+    The colour fields say what the host's image holds. ``display``: "linear" writes the
+    renderer's linear colour as it is; "srgb" encodes it as a display-space image does
+    (Blender's overlays, after the view transform): ``exposure`` (stops) and the sRGB OETF, then
+    ``gamma``, as Blender's "Standard" view transform. ``framebuffer_srgb``: the framebuffer
+    encodes writes to sRGB itself (GL_FRAMEBUFFER_SRGB on an sRGB attachment), so the display
+    value is written as the linear value it encodes from. ``depth_bias``: the fraction of its
+    camera depth the hair is pulled toward the camera before the depth test, so the host's own
+    drawing of the same strands does not hide it."""
 
     framebuffer: object
     viewport: Optional[tuple] = None
+    display: str = "linear"
+    exposure: float = 0.0
+    gamma: float = 1.0
+    framebuffer_srgb: bool = False
+    depth_bias: float = 0.0
+
+    def __post_init__(self):
+        if self.display not in ("linear", "srgb"):
+            raise ValueError(f"HostTarget.display must be linear or srgb, not {self.display!r}")
+        self.exposure, self.gamma, self.depth_bias = float(self.exposure), float(self.gamma), float(self.depth_bias)
+        if not (np.isfinite(self.exposure) and np.isfinite(self.gamma) and self.gamma > 0.0):
+            raise ValueError(f"HostTarget exposure {self.exposure} and gamma {self.gamma} must be finite, gamma > 0")
+        if not 0.0 <= self.depth_bias < 1.0:
+            raise ValueError(f"HostTarget.depth_bias must be in [0, 1), not {self.depth_bias}")
+
+    @property
+    def encodes(self) -> bool:
+        """Whether the colour needs encoding at all (else it is written as the renderer made it)."""
+        return (self.display != "linear" or self.exposure != 0.0 or self.gamma != 1.0
+                or bool(self.framebuffer_srgb))
+
+    @property
+    def display_uniform(self) -> tuple:
+        """(2^exposure, 1 / gamma, sRGB OETF, framebuffer encodes): common/host_over.glsl's."""
+        return (2.0 ** self.exposure, 1.0 / self.gamma, float(self.display == "srgb"),
+                float(bool(self.framebuffer_srgb)))
 
     @property
     def size(self) -> tuple:

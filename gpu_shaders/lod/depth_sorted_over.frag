@@ -2,7 +2,8 @@
 // volume layer goes "over" the farther (premultiplied; on a tie the strands are in front). The
 // result goes to the renderer's own target (colour, camera depth) or "over" the host's
 // framebuffer, depth-tested against the host's depth (HP_HOST_DEPTH: gl_FragDepth from the
-// hair's camera depth), so the host's meshes hide the hair behind them.
+// hair's camera depth), so the host's meshes hide the hair behind them; HP_HOST_DISPLAY encodes
+// the colour for a host whose image is in display space (Blender's overlays).
 uniform sampler2D hp_raster_color;   // premultiplied rgba
 uniform sampler2D hp_raster_aux;     // camera depth in x (above zero where a strand is)
 uniform sampler2D hp_volume_color;   // premultiplied rgba
@@ -16,13 +17,12 @@ layout(location = 0) out vec4 o_color;
 layout(location = 1) out vec4 o_depth;   // camera depth in x (the renderer's own target)
 
 #ifdef HP_HOST_DEPTH
+#include "common/host_over.glsl"
 uniform vec4 hp_depth_projection;    // projection rows 2 and 3, z and w columns: z_ndc from depth
-float window_depth(float camera_depth) {
-    float z = hp_depth_projection.x * -camera_depth + hp_depth_projection.y;
-    float w = hp_depth_projection.z * -camera_depth + hp_depth_projection.w;
-    float ndc = abs(w) > 1e-20 ? z / w : 1.0;
-    return clamp(ndc * 0.5 + 0.5, 0.0, 1.0);
-}
+uniform float hp_depth_bias;         // fraction of the depth the hair is pulled toward the camera
+#ifdef HP_HOST_DISPLAY
+uniform vec4 hp_display;             // exposure scale, 1 / gamma, sRGB OETF, framebuffer encodes sRGB
+#endif
 #endif
 
 void main() {
@@ -50,6 +50,9 @@ void main() {
     o_depth = vec4(depth, 0.0, 0.0, 1.0);
 #ifdef HP_HOST_DEPTH
     if (!(o_color.a > 0.0)) discard;
-    gl_FragDepth = window_depth(depth);
+    gl_FragDepth = host_window_depth(depth, hp_depth_projection, hp_depth_bias);
+#ifdef HP_HOST_DISPLAY
+    o_color = host_display_encode(o_color, hp_display);
+#endif
 #endif
 }

@@ -34,17 +34,19 @@ struct KajiyaKayParams {
     float secondary_shift;    // toward the root (hair colour)
     float secondary_exponent;
     float secondary_strength;
+    vec3 primary_tint;        // times the light colour (1: the light's own)
+    vec3 secondary_tint;      // times the hair colour (1: the hair's own)
 };
 
-// One light: (diffuse + hair-coloured secondary) * hair colour + light-coloured primary.
-// The caller multiplies by the light's radiance and shadow.
+// One light: (diffuse + hair-coloured secondary) * hair colour + light-coloured primary, each
+// highlight times its tint. The caller multiplies by the light's radiance and shadow.
 vec3 tressfx_kajiya_kay(vec3 T, vec3 N, vec3 L, vec3 E, vec3 hair_color, KajiyaKayParams k) {
     vec3 t_primary = shift_tangent(T, N, k.primary_shift);
     vec3 t_secondary = shift_tangent(T, N, -k.secondary_shift);
     float diffuse = k.diffuse * kajiya_kay_diffuse(T, L);
     float primary = k.primary_strength * kajiya_kay_specular(t_primary, L, E, k.primary_exponent);
     float secondary = k.secondary_strength * kajiya_kay_specular(t_secondary, L, E, k.secondary_exponent);
-    return (diffuse + secondary) * hair_color + vec3(primary);
+    return (vec3(diffuse) + secondary * k.secondary_tint) * hair_color + primary * k.primary_tint;
 }
 
 #endif

@@ -18,6 +18,8 @@ uniform vec3 hp_ambient;
 uniform float hp_kk_diffuse;
 uniform vec3 hp_kk_primary;    // shift, exponent, strength
 uniform vec3 hp_kk_secondary;  // shift, exponent, strength
+uniform vec3 hp_kk_primary_tint;
+uniform vec3 hp_kk_secondary_tint;
 
 struct StrandShading {
     vec3 color;      // linear, not premultiplied
@@ -30,7 +32,8 @@ struct StrandShading {
 StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_color, float cross_coord) {
     KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse,
         hp_kk_primary.x, max(hp_kk_primary.y, 0.0), hp_kk_primary.z,
-        hp_kk_secondary.x, max(hp_kk_secondary.y, 0.0), hp_kk_secondary.z);
+        hp_kk_secondary.x, max(hp_kk_secondary.y, 0.0), hp_kk_secondary.z,
+        hp_kk_primary_tint, hp_kk_secondary_tint);
     vec3 T = safe_normalize(tangent, vec3(0.0, 0.0, 1.0));
     vec3 E = view_vector(world);
     // Cylinder normal at this point of the cross-section: toward the eye at the centre line.

@@ -31,6 +31,8 @@ uniform vec3 hp_ambient;
 uniform float hp_kk_diffuse;
 uniform vec3 hp_kk_primary;    // shift, exponent, strength (as the raster path)
 uniform vec3 hp_kk_secondary;  // shift, exponent, strength
+uniform vec3 hp_kk_primary_tint;
+uniform vec3 hp_kk_secondary_tint;
 uniform int hp_shadows;
 uniform float hp_shadow_opacity;        // one strand's opacity for the light (as the raster path)
 uniform float hp_inv_strand_spacing;    // 1 / the raster path's strand spacing along a light ray
@@ -203,7 +205,8 @@ void main() {
     vec3 primary = prefiltered_lobe(hp_kk_primary, axis.w);
     vec3 secondary = prefiltered_lobe(hp_kk_secondary, axis.w);
     KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse, primary.x, primary.y, primary.z,
-                                        secondary.x, secondary.y, secondary.z);
+                                        secondary.x, secondary.y, secondary.z,
+                                        hp_kk_primary_tint, hp_kk_secondary_tint);
     float n = float(hp_grid_n);
     // AO from strand layers, as on the strands (a count is one strand without strand layers).
     float ao_per_count = hp_ao_strength * (hp_strand_layers > 0.0 ? hp_strand_layers : 1.0);

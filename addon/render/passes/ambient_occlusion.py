@@ -53,7 +53,7 @@ def _key(frame, obj) -> tuple:
     s = frame.plan.settings
     token = obj.token
     return None if token is None else (token, frame.plan.tier.name, s.ao_resolution, s.ao_strength,
-                                       s.ao_radius_voxels, s.default_thickness)
+                                       s.ao_radius_voxels, obj.look.strand_diameter)
 
 
 class AmbientOcclusionPass(RenderPass):
@@ -75,7 +75,7 @@ class AmbientOcclusionPass(RenderPass):
         grid = state.ao.build(obj.strands, _key(frame, obj), on_gpu, n, AO_METHOD, AO_FILTER, mip=False,
                               bbox=obj.bbox, buffers=state.buffers if on_gpu else None)
         frame.uploaded_bytes += state.ao.uploaded_bytes
-        scale = layers_per_count(obj.strands, grid.voxel_size, s.default_thickness, AO_METHOD)
+        scale = layers_per_count(obj.strands, grid.voxel_size, obj.look.strand_diameter, AO_METHOD)
         inv = tuple(float(np.float32(1.0) / np.float32(v)) for v in grid.voxel_size)
         source = "gpu" if on_gpu else "cpu"
         state.ao_grid = obj.ambient_occlusion = AmbientOcclusionGrid(

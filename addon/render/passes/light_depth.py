@@ -1,7 +1,7 @@
 """ADSM light-space depth maps: for each shadowed light, the linear depth of the strand
 nearest to the light, in one tile of a shared atlas (tiles side by side). Every raster
-object draws into the same atlas (objects shadow one another), from its own buffers. The
-atlas is kept while no raster object and no shadowed light changed."""
+object whose look casts shadows draws into the same atlas (objects shadow one another), from
+its own buffers. The atlas is kept while no raster object and no shadowed light changed."""
 from __future__ import annotations
 
 from dataclasses import astuple, dataclass
@@ -22,14 +22,20 @@ class ShadowAtlas:
     tiles: dict              # light index -> (u offset, v offset, u size, v size)
 
 
+def casters(plan) -> list:
+    """The raster objects that draw into the atlas."""
+    return [obj for obj in plan.raster if obj.look.shadows]
+
+
 def shadow_key(plan) -> Optional[tuple]:
-    """What the atlas depends on; None when a raster object has no version (it may have
-    changed without saying so)."""
+    """What the atlas depends on (every raster object's version: together they fit the light
+    cameras); None when a raster object has no version (it may have changed without saying so)."""
     tokens = tuple(obj.token for obj in plan.raster)
     if any(t is None for t in tokens):
         return None
     lights = tuple(astuple(plan.shaded_lights[i]) for i in plan.shadow_lights)
-    return tokens, lights, plan.settings.shadow_map_size, plan.tier.name
+    cast = tuple(obj.name for obj in casters(plan))
+    return tokens, cast, lights, plan.settings.shadow_map_size, plan.tier.name
 
 
 class LightDepthPass(RenderPass):
@@ -85,7 +91,7 @@ class LightDepthPass(RenderPass):
             fbo.viewport = (tile * size, 0, size, size)
             set_uniforms(self.program, {"hp_light_view_projection": mat4_bytes(cam.view_projection),
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
-            for hair in plan.raster:
+            for hair in casters(plan):
                 hair.state.buffers.bind(self.program)
                 self.vao.render(moderngl.LINES, vertices=2 * hair.state.buffers.segment_count)
             cameras[index] = cam

@@ -1,7 +1,8 @@
 """The frame's last pass: the strand layer and the volume layer composited by depth on the
 GPU (lod/depth_sorted_over.frag) into the frame's target -- the renderer's own (colour and
 camera depth, for readback) or the host's framebuffer, "over" its image and depth-tested
-against its depth. Only the rect the hair can cover is drawn."""
+against its depth, the colour encoded as the host's image holds it (HostTarget's display
+fields). Only the rect the hair can cover is drawn."""
 from __future__ import annotations
 
 import moderngl
@@ -29,7 +30,11 @@ class LodCompositePass(RenderPass):
         ctx = self.gpu.ctx
         plan = frame.plan
         host = isinstance(frame.target, HostTarget)
-        program, vao = self.programs.get(HP_HOST_DEPTH=1) if host else self.programs.get()
+        if host:
+            encode = {"HP_HOST_DISPLAY": 1} if frame.target.encodes else {}
+            program, vao = self.programs.get(HP_HOST_DEPTH=1, **encode)
+        else:
+            program, vao = self.programs.get()
         units = {"hp_raster_color": TEXTURE["LAYER_COLOR"], "hp_raster_aux": TEXTURE["LAYER_AUX"],
                  "hp_volume_color": TEXTURE["VOLUME_COLOR"], "hp_volume_depth": TEXTURE["VOLUME_DEPTH"]}
         raster, volume = frame.raster_layer if plan.raster else None, frame.volume_layer if plan.volume else None
@@ -44,6 +49,9 @@ class LodCompositePass(RenderPass):
                                "hp_has_volume": int(volume is not None), "hp_layer_offset": (x0, y0),
                                "hp_background_depth": plan.settings.background_depth,
                                "hp_depth_projection": depth_projection(plan.view.projection)})
+        if host:
+            set_uniforms(program, {"hp_depth_bias": frame.target.depth_bias,
+                                   "hp_display": frame.target.display_uniform})
         fbo = frame.target.framebuffer if host else frame.target.fbo
         fbo.use()
         rect = frame.volume_rect if not plan.raster and frame.volume_rect else frame.composite_rect

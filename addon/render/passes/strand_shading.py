@@ -1,4 +1,5 @@
-"""Uniforms of the strand expansion + Kajiya-Kay + ADSM programs (opaque and list build)."""
+"""Uniforms of the strand expansion + Kajiya-Kay + ADSM programs (opaque and list build): the
+frame's (camera, lights, shadow atlas, ambient) once, each object's look per object."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,6 +10,13 @@ from .ambient_occlusion import bind_ambient_occlusion
 from .base import mat4_bytes, set_uniforms
 
 EXPANSION_VERTEX = "raster/strand_quad.vert"
+
+
+def look_uniforms(look) -> dict:
+    """One object's highlights (strands and volume alike); ObjectLook or Settings' look."""
+    return {"hp_kk_primary": (look.primary_shift, look.primary_exponent, look.primary_strength),
+            "hp_kk_secondary": (look.secondary_shift, look.secondary_exponent, look.secondary_strength),
+            "hp_kk_primary_tint": look.primary_tint, "hp_kk_secondary_tint": look.secondary_tint}
 
 
 def strand_uniforms(frame, aa: bool) -> dict:
@@ -22,13 +30,10 @@ def strand_uniforms(frame, aa: bool) -> dict:
         "hp_eye_forward": tuple(float(x) for x in view.forward),
         "hp_orthographic": 1 if view.is_orthographic else 0,
         "hp_viewport": (float(view.width), float(view.height)),
-        "hp_min_half_width_px": 0.5 * s.min_width_px,
         "hp_aa_pad_px": s.aa_pad_px if aa else 0.0,
         "hp_coverage_aa": 1 if aa else 0,
         "hp_ambient": s.ambient,
         "hp_kk_diffuse": s.diffuse,
-        "hp_kk_primary": (s.primary_shift, s.primary_exponent, s.primary_strength),
-        "hp_kk_secondary": (s.secondary_shift, s.secondary_exponent, s.secondary_strength),
         "hp_inv_strand_spacing": 1.0 / s.strand_spacing,
         "hp_shadow_opacity": s.shadow_opacity,
         "hp_shadow_epsilon": s.shadow_epsilon,
@@ -55,12 +60,17 @@ def strand_uniforms(frame, aa: bool) -> dict:
 
 
 def bind_strand_program(frame, obj, program, values: dict):
-    """One hair object's buffers, its AO grid and LoD weight, the shadow atlas (or the far
-    fallback) and the frame's ``values`` for a strand-drawing program."""
+    """One hair object's buffers, look, AO grid and LoD weight, the shadow atlas (or the far
+    fallback) and the frame's ``values`` for a strand-drawing program. An object whose look has
+    shadows off reads no light's map."""
     unit = TEXTURE["SHADOW_ATLAS"]
     obj.state.buffers.bind(program)
     atlas = frame.shadow.texture if frame.shadow is not None else frame.fallbacks.far_depth_map()
     atlas.use(unit)
-    set_uniforms(program, {**values, "hp_shadow_atlas": unit, "hp_lod_raster_weight": obj.lod.raster_weight})
+    own = {**look_uniforms(obj.look), "hp_min_half_width_px": 0.5 * obj.look.min_width_px,
+           "hp_shadow_atlas": unit, "hp_lod_raster_weight": obj.lod.raster_weight}
+    if not obj.look.shadows:
+        own["hp_light_shadowed"] = np.zeros(MAX_LIGHTS, np.int32).tobytes()
+    set_uniforms(program, {**values, **own})
     if obj.ambient_occlusion is not None:
         bind_ambient_occlusion(obj.ambient_occlusion, program)

@@ -1,7 +1,7 @@
 """The far LoD's raymarch pass (vkhr's minified path): each volume object's grid box drawn
 as a proxy, the ray marched to the density isosurface (with min/max-mip empty-space
-skipping), shaded like the strands (the same Kajiya-Kay lobes, deep shadows and AO knobs of
-the one Settings). Volume objects blend "over" far to near into one volume layer:
+skipping), shaded like the strands (the object's look: its Kajiya-Kay lobes, tints and base
+colour; the frame's deep shadow and AO knobs). Volume objects blend "over" far to near into one volume layer:
 premultiplied colour, and the camera depth replaced by the nearer object's. A band object
 keeps only the pixels its strands leave (the Bayer dither, HP_LOD_DITHER).
 
@@ -16,11 +16,13 @@ import moderngl
 import numpy as np
 
 from ..lights import light_uniforms
+from ..object_look import ObjectLook
 from ..shader_interface import MAX_LIGHTS, MAX_MIP_LEVELS, SSBO, TEXTURE
 from ..targets import union
 from ..volume.coverage import layers_per_count
 from ..volume.grid import VolumeError, VoxelGrid
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
+from .strand_shading import look_uniforms
 
 DENSITY_UNIT, TANGENT_UNIT = TEXTURE["VOLUME_DENSITY"], TEXTURE["VOLUME_TANGENT"]
 MIP_BINDING = SSBO["VOLUME_MIP"]
@@ -91,9 +93,11 @@ def _mip_uniforms(grid: VoxelGrid, use_mip: bool) -> dict:
 
 
 def raymarch_uniforms(grid: VoxelGrid, view, lights, settings, hair_color, strand_layers: float,
-                      use_mip: bool) -> dict:
-    """Camera, grid, march and shading uniforms of volume/raymarch.frag."""
+                      use_mip: bool, look: Optional[ObjectLook] = None) -> dict:
+    """Camera, grid, march and shading uniforms of volume/raymarch.frag (``look``: the object's;
+    None, the one ``settings`` give)."""
     s = settings
+    look = look if look is not None else ObjectLook.of(settings)
     vm = np.asarray(view.view_matrix, np.float64)
     cam = np.linalg.inv(vm)
     n = grid.resolution
@@ -117,9 +121,8 @@ def raymarch_uniforms(grid: VoxelGrid, view, lights, settings, hair_color, stran
         "hp_step_voxels": s.volume_step_voxels, "hp_threshold": s.volume_density_threshold,
         "hp_hair_color": tuple(float(c) for c in np.asarray(hair_color, np.float64).reshape(3)),
         "hp_ambient": s.ambient, "hp_kk_diffuse": s.diffuse,
-        "hp_kk_primary": (s.primary_shift, s.primary_exponent, s.primary_strength),
-        "hp_kk_secondary": (s.secondary_shift, s.secondary_exponent, s.secondary_strength),
-        "hp_shadows": 1 if s.shadows else 0,
+        **look_uniforms(look),
+        "hp_shadows": 1 if s.shadows and look.shadows else 0,
         "hp_shadow_opacity": min(max(s.shadow_opacity, 0.0), 1.0),
         "hp_inv_strand_spacing": 1.0 / s.strand_spacing,
         "hp_shadow_epsilon": max(s.shadow_epsilon, 0.0), "hp_shadow_step_voxels": shadow_step,
@@ -141,9 +144,10 @@ class RaymarchPass(RenderPass):
         self.programs.get()
 
     def draw(self, grid: VoxelGrid, view, lights, settings, hair_color, strand_layers: float,
-             fallbacks, raster_weight: Optional[float] = None) -> dict:
+             fallbacks, raster_weight: Optional[float] = None, look: Optional[ObjectLook] = None) -> dict:
         """Draw ``grid`` into the bound framebuffer, "over" what it holds. ``raster_weight``
-        (a band object): keep only the pixels the strands leave. Returns what it chose."""
+        (a band object): keep only the pixels the strands leave; ``look``: the object's (None:
+        the one ``settings`` give). Returns what it chose."""
         if grid.filtered_texture is None:
             raise VolumeError("the grid has no GPU textures: upload a CPU grid first (upload_grid)")
         ctx = self.gpu.ctx
@@ -152,7 +156,7 @@ class RaymarchPass(RenderPass):
         use_mip = bool(settings.volume_empty_space_skipping and grid.mip_buffer is not None
                        and self.tier.storage_buffers and grid.mip_levels)
         program, vao = self.programs.get(HP_LOD_DITHER=1) if raster_weight is not None else self.programs.get()
-        values = raymarch_uniforms(grid, view, lights, settings, hair_color, strand_layers, use_mip)
+        values = raymarch_uniforms(grid, view, lights, settings, hair_color, strand_layers, use_mip, look)
         values["hp_lod_raster_weight"] = float(raster_weight or 0.0)
         set_uniforms(program, values)
         grid.filtered_texture.use(DENSITY_UNIT)
@@ -180,12 +184,13 @@ class RaymarchPass(RenderPass):
             frame.volume_rect = rect if rect is not None else (0, 0, *layer.size)
         layer.fbo.use()
         grid = obj.volume_grid
-        layers = obj.state.memo("strand_layers", (obj.token, tuple(map(float, grid.voxel_size)), grid.method),
-                                lambda: layers_per_count(obj.strands, grid.voxel_size,
-                                                         plan.settings.default_thickness, grid.method))
+        diameter = obj.look.strand_diameter
+        layers = obj.state.memo("strand_layers", (obj.token, tuple(map(float, grid.voxel_size)), grid.method,
+                                                  diameter),
+                                lambda: layers_per_count(obj.strands, grid.voxel_size, diameter, grid.method))
         weight = obj.lod.raster_weight if obj.lod.lod == "blend" else None
         chose = self.draw(grid, plan.view, plan.shaded_lights, plan.settings, obj.hair_color, layers,
-                          frame.fallbacks, weight)
+                          frame.fallbacks, weight, obj.look)
         obj.volume_report = chose
 
     def release(self):

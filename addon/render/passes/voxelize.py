@@ -11,15 +11,16 @@ from ...strands import StrandSet
 from .base import RenderPass
 
 
-def grid_resolution(settings, projected_px: float) -> int:
-    """The fixed Settings.volume_resolution, or (0) about one voxel per two pixels of the
-    object's projected size: the nearest power of two to half of it, 64..256. A far object
-    then rebuilds a small grid each frame instead of a 256³ one it cannot show. Measured
+def grid_resolution(look, projected_px: float) -> int:
+    """The object's fixed ``volume_resolution`` (its ObjectLook's, or a Settings'), or (0)
+    about one voxel per two pixels of the object's projected size: the nearest power of two
+    to half of it, 64..256. A far object then rebuilds a small grid each frame instead of a
+    256³ one it cannot show. Measured
     (tests/bench/bench_lod.py, block tone error against the strands): at 165 px 64³ is
     within 0.006 of 128³ for 1.6x less rebuild; at 334 px 64³, 128³ and 256³ agree; 32³ is
     up to 0.017 worse, hence the floor."""
-    if settings.volume_resolution:
-        return settings.volume_resolution
+    if look.volume_resolution:
+        return look.volume_resolution
     if not math.isfinite(projected_px):
         return 256
     return int(min(max(2 ** round(math.log2(max(projected_px / 2.0, 1.0))), 64), 256))

@@ -1,0 +1,178 @@
+"""The offscreen path, for a Blender that draws with Vulkan or Metal (or whose OpenGL context
+we could not attach to): the hair is rendered in a standalone EGL context with a Renderer of
+its own, both living on a thread of their own -- glcontext makes its EGL context current when
+it is created and never restores the previous one, so it is never created or used on Blender's
+main thread. The frame's colour and camera depth come back as numpy, go up as gpu textures
+(float data) and a gpu shader draws them "over" the viewport, depth-tested against the scene
+depth and encoded for its display space. A frame whose inputs did not change is composited
+again from the textures it left, without rendering."""
+from __future__ import annotations
+
+import queue
+import threading
+from concurrent.futures import Future
+
+import gpu
+import numpy as np
+from gpu_extras.batch import batch_for_shader
+
+from ..render import gl_context, shader_source
+from ..render.passes.lod_composite import depth_projection
+from ..render.renderer import Renderer
+
+RENDER_TIMEOUT_S = 120.0     # a frame longer than this (software GL at full quality) is a failure
+START_TIMEOUT_S = 30.0
+READ = ("color", "depth")
+
+
+class RenderThread:
+    """A standalone EGL context and its Renderer, made, used and released on one thread.
+    ``call(fn)`` runs ``fn(renderer)`` there and returns its result (or raises its error);
+    ``submit(fn)`` queues it without waiting."""
+
+    def __init__(self):
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        ready: Future = Future()
+        self._thread = threading.Thread(target=self._run, args=(ready,), name="Hair Preview offscreen",
+                                        daemon=True)
+        self._thread.start()
+        self.info = ready.result(START_TIMEOUT_S)
+
+    def _run(self, ready: Future) -> None:
+        try:
+            context = gl_context.create_headless_context()
+        except BaseException as exc:  # noqa: BLE001 - handed to the thread that waits for it
+            ready.set_exception(exc)
+            return
+        try:
+            renderer = Renderer(context)
+        except BaseException as exc:  # noqa: BLE001
+            context.release()
+            ready.set_exception(exc)
+            return
+        code = context.ctx.version_code
+        ready.set_result({"gl": f"{code // 100}.{code // 10 % 10}", "renderer": context.renderer,
+                          "tier": context.tier.name})
+        try:
+            while True:
+                job = self._jobs.get()
+                if job is None:
+                    break
+                fn, future = job
+                try:
+                    future.set_result(fn(renderer))
+                except BaseException as exc:  # noqa: BLE001 - raised again in the caller
+                    future.set_exception(exc)
+        finally:
+            renderer.release()
+            context.release()
+
+    def submit(self, fn) -> Future:
+        future: Future = Future()
+        self._jobs.put((fn, future))
+        return future
+
+    def call(self, fn, timeout: float = RENDER_TIMEOUT_S):
+        return self.submit(fn).result(timeout)
+
+    def release(self, timeout: float = 10.0) -> None:
+        """Release the renderer and the context on their thread, and end it."""
+        if self._thread.is_alive():
+            self._jobs.put(None)
+            self._thread.join(timeout)
+
+
+def _shader():
+    info = gpu.types.GPUShaderCreateInfo()
+    info.vertex_in(0, "VEC2", "pos")
+    info.sampler(0, "FLOAT_2D", "hp_color")
+    info.sampler(1, "FLOAT_2D", "hp_depth")
+    info.push_constant("VEC4", "hp_depth_projection")
+    info.push_constant("VEC4", "hp_display")
+    info.push_constant("FLOAT", "hp_depth_bias")
+    info.push_constant("IVEC2", "hp_offset")
+    info.push_constant("BOOL", "srgbTarget")   # set by Blender: its framebuffer encodes sRGB
+    info.fragment_out(0, "VEC4", "fragColor")
+    info.vertex_source(shader_source.expand("viewport/offscreen_over.vert"))
+    info.fragment_source(shader_source.expand("viewport/offscreen_over.frag"))
+    return gpu.shader.create_from_info(info)
+
+
+def _texture(image: np.ndarray, format_: str):
+    """A float32 (H, W[, C]) image, row 0 at the top, as a GPUTexture of that layout."""
+    image = np.ascontiguousarray(image, np.float32)
+    height, width = image.shape[:2]
+    return gpu.types.GPUTexture((width, height), format=format_,
+                                data=gpu.types.Buffer("FLOAT", image.size, image.reshape(-1)))
+
+
+class Compositor:
+    """The gpu shader and its triangle; ``draw`` blends one frame's textures."""
+
+    def __init__(self):
+        self.shader = _shader()
+        self.batch = batch_for_shader(self.shader, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
+
+    def draw(self, textures: tuple, depth_projection: tuple, display, offset: tuple) -> None:
+        """Blend (colour, depth) textures over the bound framebuffer (premultiplied, depth
+        test <=, no depth writes), the gpu state set back as found."""
+        saved = gpu.state.blend_get(), gpu.state.depth_test_get(), gpu.state.depth_mask_get()
+        gpu.state.blend_set("ALPHA_PREMULT")
+        gpu.state.depth_test_set("LESS_EQUAL")
+        gpu.state.depth_mask_set(False)
+        try:
+            shader = self.shader
+            shader.bind()
+            shader.uniform_sampler("hp_color", textures[0])
+            shader.uniform_sampler("hp_depth", textures[1])
+            shader.uniform_float("hp_depth_projection", depth_projection)
+            shader.uniform_float("hp_display", display.uniform[:3] + (0.0,))
+            shader.uniform_float("hp_depth_bias", display.depth_bias)
+            shader.uniform_int("hp_offset", tuple(int(v) for v in offset))
+            self.batch.draw(shader)
+        finally:
+            gpu.state.blend_set(saved[0])
+            gpu.state.depth_test_set(saved[1])
+            gpu.state.depth_mask_set(saved[2])
+
+
+class OffscreenPath:
+    """The viewport session's offscreen renderer: ``draw(...)`` renders on the thread and
+    composites over the viewport; per region it keeps the last frame's textures and reuses
+    them while that region's frame ``key`` is unchanged."""
+
+    name = "offscreen"
+
+    def __init__(self, reason: str):
+        self.reason = reason
+        self.thread = RenderThread()
+        self.compositor = None
+        self._frames: dict = {}      # region -> (key, (colour, depth) textures, report)
+
+    def describe(self) -> str:
+        info = self.thread.info
+        return f"offscreen ({self.reason}; EGL OpenGL {info['gl']}, {info['renderer']})"
+
+    def draw(self, hair, view, lights, settings, display, key, viewport, region=0) -> dict:
+        if self.compositor is None:
+            self.compositor = Compositor()
+        kept = self._frames.get(region)
+        reused = kept is not None and kept[0] == key
+        if not reused:
+            self._frames.pop(region, None)
+            frame = self.thread.call(lambda renderer: renderer.render(hair, view, lights, settings, read=READ))
+            kept = self._frames[region] = (key, (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")),
+                                           frame.report)
+        self.compositor.draw(kept[1], depth_projection(view.projection), display, viewport[:2])
+        return dict(kept[2], offscreen_reused=reused)
+
+    def forget(self, key: str) -> None:
+        self._frames.clear()
+        self.thread.submit(lambda renderer: renderer.forget(key))
+
+    def release(self, gl: bool = True) -> None:
+        """End the thread (its context is its own: ``gl``, whether Blender's window context is
+        still there, does not matter here)."""
+        self.thread.release()
+        self.compositor = None
+        self._frames.clear()

@@ -1,0 +1,135 @@
+"""The 3D View Sidebar tab "Hair Preview": the overlay's status line, the scene's settings, then
+the active hair object's in sub-panels (Shading, Shadows & AO, Level of Detail, Transparency).
+What each knob does is its property's tooltip (properties.py)."""
+import importlib
+import importlib.util
+
+import bpy
+
+from .hair_io import hair_particle_systems
+
+CATEGORY = "Hair Preview"
+
+
+def overlay_drawer(name: str):
+    """The viewport overlay module's ``name`` (draw_status, draw_stats), or None while the add-on
+    has no overlay module or it has no such function."""
+    if importlib.util.find_spec(".viewport", __package__) is None:
+        return None
+    return getattr(importlib.import_module(".viewport", __package__), name, None)
+
+
+def active_hair_object(context):
+    """The active object when it carries hair (a Curves object or particle hair), else None."""
+    obj = getattr(context, "active_object", None)
+    if obj is not None and (obj.type == "CURVES" or hair_particle_systems(obj)):
+        return obj
+    return None
+
+
+class _Sidebar:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+
+
+class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
+    bl_label = "Hair Preview"
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.hair_preview, "enabled", text="")
+
+    def draw(self, context):
+        layout = self.layout
+        scene = context.scene.hair_preview
+        status = overlay_drawer("draw_status")
+        if status is not None:
+            status(layout, context)
+        col = layout.column()
+        col.use_property_split = True
+        col.use_property_decorate = False
+        col.active = scene.enabled
+        col.prop(scene, "quality")
+        col.prop(scene, "navigation_mode")
+        col.prop(scene, "show_stats")
+        stats = overlay_drawer("draw_stats") if scene.show_stats else None
+        if stats is not None:
+            stats(layout, context)
+        obj = active_hair_object(context)
+        if obj is not None:
+            layout.prop(obj.hair_preview, "enabled", text=f"Preview {obj.name}")
+
+
+class _ObjectPanel(_Sidebar):
+    """A sub-panel of the active hair object's settings, greyed while its preview is off."""
+    bl_parent_id = "HAIRPREVIEW_PT_main"
+
+    @classmethod
+    def poll(cls, context):
+        return active_hair_object(context) is not None
+
+    def draw(self, context):
+        obj = active_hair_object(context)
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.active = obj.hair_preview.enabled
+        self.draw_settings(layout, obj, obj.hair_preview)
+
+
+class HAIRPREVIEW_PT_shading(_ObjectPanel, bpy.types.Panel):
+    bl_label = "Shading"
+
+    def draw_settings(self, layout, obj, settings):
+        if obj.type == "CURVES":
+            layout.prop_search(settings, "color_attribute", obj.data, "attributes")
+        layout.prop(settings, "base_color")
+        layout.prop(settings, "min_width_px")
+        for lobe in ("primary", "secondary"):
+            col = layout.column(heading=lobe.title(), align=True)
+            for knob in ("tint", "shift", "exponent", "strength"):
+                col.prop(settings, f"{lobe}_{knob}")
+
+
+class HAIRPREVIEW_PT_shadows(_ObjectPanel, bpy.types.Panel):
+    bl_label = "Shadows & AO"
+
+    def draw_settings(self, layout, obj, settings):
+        layout.prop(settings, "shadows")
+        row = layout.row()
+        row.active = settings.shadows
+        row.prop(settings, "shadow_map_size")
+        layout.prop(settings, "ambient_occlusion")
+
+
+class HAIRPREVIEW_PT_lod(_ObjectPanel, bpy.types.Panel):
+    bl_label = "Level of Detail"
+
+    def draw_settings(self, layout, obj, settings):
+        layout.prop(settings, "lod")
+        col = layout.column(align=True)
+        col.active = settings.lod == "AUTO"
+        col.prop(settings, "lod_raster_px")
+        col.prop(settings, "lod_volume_px")
+        layout.prop(settings, "volume_resolution")
+
+
+class HAIRPREVIEW_PT_transparency(_ObjectPanel, bpy.types.Panel):
+    bl_label = "Transparency"
+
+    def draw_settings(self, layout, obj, settings):
+        layout.prop(settings, "transparency")
+
+
+classes = (HAIRPREVIEW_PT_main, HAIRPREVIEW_PT_shading, HAIRPREVIEW_PT_shadows, HAIRPREVIEW_PT_lod,
+           HAIRPREVIEW_PT_transparency)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,510 @@
+"""The 3D viewport overlay: a POST_VIEW draw handler that draws every visible hair object whose
+preview is on, from the region's own camera, through one kept Renderer per window (a
+``Session``). Two paths, chosen once per session:
+
+- attached (Blender on OpenGL; attached.py): moderngl attaches to Blender's context inside
+  the handler and the renderer draws straight into the bound framebuffer, depth-tested
+  against the scene depth, with the GL state left as found;
+- offscreen (Vulkan, Metal, or when attaching fails; ``HAIR_PREVIEW_OFFSCREEN=1`` forces it;
+  offscreen.py): rendered on a thread of its own, composited through the gpu module.
+
+Either way the colour is encoded for Blender's display-space overlays (its view transform
+approximated by Standard). While the view moves, an edit runs or the timeline plays, frames use
+the navigation settings; once all has rested ``REST_SECONDS`` a timer redraws at full quality.
+A failure (no moderngl, GL below 3.3, a context that cannot be made) is caught once, said in
+``status()`` and remembered until the settings change or a file loads; nothing raises per
+redraw. The renderer is imported on first use, so the add-on loads without moderngl."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from dataclasses import dataclass, replace
+from typing import Optional
+
+import bpy
+import gpu
+import numpy as np
+from bpy.app.handlers import persistent
+
+from ..strands import HairError
+from . import live_updates
+from .live_updates import TRACKER, is_hair, object_key
+
+REST_SECONDS = 0.3           # rest before the full-quality frame
+DEPTH_BIAS = 1e-3            # hair pulled toward the camera by this fraction: Blender draws the curves too
+OFFSCREEN_ENV = "HAIR_PREVIEW_OFFSCREEN"
+DEFAULT_SUN = ((0.3, 0.6, -1.0), (1.0, 0.98, 0.95), 2.5)   # direction, colour, strength: a scene without lights
+
+
+class PreviewUnavailable(RuntimeError):
+    """Why nothing can draw (said in one line in the status)."""
+
+
+def _render_api():
+    """The renderer package, imported on first use."""
+    try:
+        import moderngl  # noqa: F401 - the renderer's GL binding; its absence is the message
+        from .. import render
+    except ImportError as exc:
+        raise PreviewUnavailable(f"moderngl is not installed ({exc}): the preview is off") from None
+    return render
+
+
+def _settings_map():
+    """settings_map.py (the scene's and objects' settings) when it is there: the one place
+    that asks."""
+    try:
+        from . import settings_map
+    except ImportError:
+        return None
+    return settings_map if hasattr(settings_map, "frame_settings") and hasattr(settings_map, "object_look") \
+        else None
+
+
+def frame_settings(scene, navigating: bool):
+    """The frame's Settings (navigating: the navigation mode's)."""
+    mapping = _settings_map()
+    if mapping is not None:
+        return mapping.frame_settings(scene, navigating=navigating)
+    settings = _render_api().Settings
+    return settings(opaque=True, coverage_aa=False) if navigating else settings()
+
+
+def object_look(obj):
+    """The object's ObjectLook, or None (the frame's Settings) without settings_map."""
+    mapping = _settings_map()
+    return mapping.object_look(obj) if mapping is not None else None
+
+
+# ---- what a frame draws ----------------------------------------------------------------------
+
+def _preview_on(settings) -> bool:
+    return bool(getattr(settings, "enabled", True))
+
+
+def visible_hair_objects(scene, view_layer, space=None) -> list:
+    """The scene's hair objects this viewport shows with their preview on: in the view layer
+    (collections excluded there are left out), object and collection visibility, hide in
+    viewport, local view (``space``), the viewport's object type filter, and for particle hair
+    a particle system shown in the viewport."""
+    show_curves = getattr(space, "show_object_viewport_curves", True) if space is not None else True
+    found = []
+    for obj in scene.objects:
+        if not is_hair(obj) or not _preview_on(getattr(obj, "hair_preview", None)):
+            continue
+        if obj.type == "CURVES" and not show_curves:
+            continue
+        if obj.type != "CURVES" and not any(m.show_viewport for m in live_updates.hair_particle_systems(obj)):
+            continue
+        shown = obj.visible_get(view_layer=view_layer, viewport=space) if space is not None \
+            else obj.visible_get(view_layer=view_layer)
+        if shown:
+            found.append(obj)
+    return found
+
+
+@dataclass(frozen=True)
+class Display:
+    """How the viewport shows colour: the renderer's linear colour is encoded to it."""
+
+    display: str            # "srgb" (the sRGB OETF) or "linear" (Raw, or no display device)
+    exposure: float
+    gamma: float
+    note: str               # which view transform is approximated, for the status
+    depth_bias: float = DEPTH_BIAS
+
+    @property
+    def uniform(self) -> tuple:
+        return (2.0 ** self.exposure, 1.0 / max(self.gamma, 1e-6), float(self.display == "srgb"), 0.0)
+
+
+def display_of(scene) -> Display:
+    """The scene's view transform as the overlay encodes it: Standard exactly (exposure, the
+    sRGB OETF, gamma); Raw or no display as linear; any other (AgX, Filmic, ...) approximated
+    by Standard, and looks left out -- the status says which."""
+    view, device = scene.view_settings, scene.display_settings.display_device
+    transform = view.view_transform
+    if device == "None" or transform == "Raw":
+        return Display("linear", view.exposure, view.gamma, f"{transform}: linear, not encoded")
+    note = "Standard (sRGB)" if transform == "Standard" else f"{transform} approximated by Standard (sRGB)"
+    if device != "sRGB":
+        note += f", the {device} display by sRGB"
+    if view.look not in ("None", ""):
+        note += f", look {view.look!r} left out"
+    return Display("srgb", view.exposure, view.gamma, note)
+
+
+def scene_lights(scene, depsgraph, records: list) -> list:
+    """The scene's lights as the renders take them; one default sun when it has none."""
+    render = _render_api()
+    from .scene_view import scene_lights as lights_of
+    boxes = [r.bbox for r in records if r.bbox is not None]
+    centre = (np.min([b[0] for b in boxes], axis=0) + np.max([b[1] for b in boxes], axis=0)) / 2.0 \
+        if boxes else np.zeros(3)
+    lights = lights_of(scene, depsgraph, centre)
+    if not lights:
+        direction, colour, strength = DEFAULT_SUN
+        lights = [render.Light.sun(direction, colour, strength)]
+    return lights
+
+
+def region_view(render, view_matrix: np.ndarray, projection: np.ndarray, width: int, height: int) -> tuple:
+    """The region's View and the depth bias its hair gets (a fraction of the camera depth).
+
+    An orthographic viewport's eye sits at its pivot, inside its clip range, so hair in front
+    of the pivot would have a negative camera depth, which the renderer reads as no hair. The
+    eye moves back behind the near plane and the projection forward by as much (every point
+    keeps its window depth), and the bias becomes that fraction of the view's height: depth
+    precision is even along an orthographic view."""
+    if abs(projection[3, 2]) > 1e-12 or abs(projection[3, 3] - 1.0) > 1e-12 or projection[2, 2] == 0.0:
+        return render.View(view_matrix, projection, width, height), DEPTH_BIAS
+    near = (-1.0 - projection[2, 3]) / projection[2, 2]     # the near plane's camera-space z
+    back = max(float(near), 0.0) + 1.0
+    behind, ahead = np.eye(4), np.eye(4)
+    behind[2, 3], ahead[2, 3] = -back, back
+    view = render.View(behind @ view_matrix, projection @ ahead, width, height)
+    return view, DEPTH_BIAS * 2.0 / abs(float(projection[1, 1])) / back
+
+
+@dataclass
+class FrameInputs:
+    """What one redraw of one region needs, read from the draw handler's context."""
+
+    scene: object
+    view_layer: object
+    space: object
+    depsgraph: object
+    view_matrix: np.ndarray
+    projection: np.ndarray
+    viewport: tuple          # (x, y, w, h) of the region in the bound framebuffer
+    playing: bool = False
+    region: int = 0          # the region's pointer: each 3D view of a window paces on its own
+
+    @property
+    def view_key(self) -> tuple:
+        return self.view_matrix.tobytes(), self.projection.tobytes(), tuple(self.viewport)
+
+
+def frame_inputs(context) -> Optional[FrameInputs]:
+    viewport = tuple(int(v) for v in gpu.state.viewport_get())
+    rv3d = context.region_data
+    if rv3d is None or viewport[2] < 1 or viewport[3] < 1:
+        return None
+    screen = context.screen
+    return FrameInputs(context.scene, context.view_layer, context.space_data, context.evaluated_depsgraph_get(),
+                       np.array(rv3d.view_matrix, np.float64), np.array(rv3d.window_matrix, np.float64),
+                       viewport, bool(screen is not None and screen.is_animation_playing),
+                       context.region.as_pointer())
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 240 else text[:237] + "..."
+
+
+def backend_type() -> str:
+    get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)
+    return get() if get is not None else "OPENGL"
+
+
+def open_path():
+    """The session's path: attached on OpenGL, else (or when attaching fails) offscreen."""
+    _render_api()
+    from .attached import AttachedPath
+    from .offscreen import OffscreenPath
+    if os.environ.get(OFFSCREEN_ENV) == "1":
+        return OffscreenPath(f"{OFFSCREEN_ENV}=1")
+    backend = backend_type()
+    if backend != "OPENGL":
+        return OffscreenPath(f"Blender draws with {backend.title()}")
+    try:
+        return AttachedPath()
+    except Exception as exc:  # noqa: BLE001 - any attach failure falls back to offscreen
+        attach_error = _one_line(exc)
+    try:
+        return OffscreenPath(f"attaching to Blender's OpenGL failed: {attach_error}")
+    except Exception as exc:  # noqa: BLE001
+        raise PreviewUnavailable(f"attaching to Blender's OpenGL failed ({attach_error}) and so did a "
+                                 f"standalone EGL context ({_one_line(exc)})") from None
+
+
+# ---- the session -----------------------------------------------------------------------------
+
+class Pacer:
+    """Navigation mode while the view, the hair or the lights move (or playback runs); full
+    quality once everything rested ``rest`` seconds. The first frame is full."""
+
+    def __init__(self, rest: float = REST_SECONDS):
+        self.rest = rest
+        self.view = self.tokens = None
+        self.moved_at = float("-inf")
+        self.owes_full = False
+
+    def navigating(self, view_key, tokens, busy: bool, changed_at: float, now: float) -> bool:
+        first = self.view is None
+        if not first and (view_key != self.view or tokens != self.tokens or busy):
+            self.moved_at = now
+        self.view, self.tokens = view_key, tokens
+        self.owes_full = not first and self.remaining(now, changed_at) > 0.0
+        return self.owes_full
+
+    def remaining(self, now: float, changed_at: float) -> float:
+        return self.rest - (now - max(self.moved_at, changed_at))
+
+
+class Session:
+    """One window's overlay: its path (one Renderer), the keys it drew, each 3D view's pacing,
+    the last report and status, and the failure it remembers."""
+
+    def __init__(self, opener=open_path):
+        self.opener = opener
+        self.path = None
+        self.keys: set = set()
+        self.pacers: dict = {}       # region -> Pacer
+        self.report: Optional[dict] = None
+        self.status = "not drawn yet"
+        self.failure: Optional[str] = None
+        self.failure_for: Optional[str] = None
+
+    def draw(self, inputs: FrameInputs) -> None:
+        scene = inputs.scene
+        if not _preview_on(getattr(scene, "hair_preview", None)):
+            self.status = "off: Hair Preview is off in this scene"
+            self.report = None
+            return
+        self._forget_gone()
+        try:
+            render = _render_api()
+            full = frame_settings(scene, navigating=False)
+        except (PreviewUnavailable, HairError) as exc:
+            self.status = f"off: {_one_line(exc)}"
+            return
+        signature = repr(full)
+        if self.failure is not None:
+            if self.failure_for == signature:
+                return
+            self.failure = None
+        hair, records, skipped = self._hair(inputs, render)
+        if not hair:
+            self.status = "nothing to draw: " + (skipped[0] if skipped else
+                                                 "no visible hair object has its preview on")
+            self.report = None
+            return
+        now = time.monotonic()
+        tokens = tuple((h.key, h.token) for h in hair)
+        pacer = self.pacers.setdefault(inputs.region, Pacer())
+        navigating = pacer.navigating(inputs.view_key, tokens, inputs.playing, TRACKER.changed_at, now)
+        try:
+            settings = frame_settings(scene, navigating=True) if navigating else full
+            view, bias = region_view(render, inputs.view_matrix, inputs.projection, inputs.viewport[2],
+                                     inputs.viewport[3])
+            lights = scene_lights(scene, inputs.depsgraph, records)
+            display = replace(display_of(scene), depth_bias=bias)
+            key = (inputs.view_key, tokens, tuple(h.look for h in hair), repr(settings), repr(lights), display)
+            if self.path is None:
+                self.path = self.opener()
+            start = time.perf_counter()
+            report = self.path.draw(hair, view, lights, settings, display, key, inputs.viewport, inputs.region)
+            draw_ms = (time.perf_counter() - start) * 1000.0
+        except Exception as exc:  # noqa: BLE001 - remembered, said once, not retried per redraw
+            self._fail(exc, signature)
+            return
+        self.keys.update(h.key for h in hair)
+        quality = "navigation" if navigating else "full quality"
+        self.report = dict(report, path=self.path.name, quality=quality, draw_ms=round(draw_ms, 3),
+                           colour=display.note, skipped=skipped)
+        self.status = (f"{self.path.describe()} · tier {report['tier']} · {quality}, {report['mode']} · "
+                       f"colour: {display.note}" + (f" · skipped: {skipped[0]}" if skipped else ""))
+        if navigating:
+            _schedule_settle(pacer.rest)
+
+    def _hair(self, inputs: FrameInputs, render) -> tuple:
+        hair, records, skipped = [], [], []
+        for obj in visible_hair_objects(inputs.scene, inputs.view_layer, inputs.space):
+            record = TRACKER.strands(obj, inputs.depsgraph, convert_now=False)
+            if record.error is not None:
+                skipped.append(record.error)
+                continue
+            if record.strands is None:
+                continue
+            try:
+                look = object_look(obj)
+            except HairError as exc:
+                skipped.append(_one_line(exc))
+                continue
+            extra = {} if look is None else {"look": look}
+            hair.append(render.HairObject(object_key(obj), record.strands, record.version, record.positions_version,
+                                          **extra))
+            records.append(record)
+        live_updates.request_pending_conversion()
+        return hair, records, skipped
+
+    def _forget_gone(self) -> None:
+        gone = self.keys - TRACKER.records.keys()
+        if gone and self.path is not None:
+            for key in gone:
+                self.path.forget(key)
+        self.keys -= gone
+
+    def _fail(self, exc: BaseException, signature: str) -> None:
+        where = "opening the preview" if self.path is None else f"the {self.path.name} path"
+        self.failure = f"{where} failed: {_one_line(exc)}"
+        self.failure_for = signature
+        self.status = f"off: {self.failure} (retried when the settings change or a file loads)"
+        self.report = None
+        print(f"Hair Preview: {self.failure}", file=sys.stderr)
+        self.release()
+
+    def release(self, gl: bool = True) -> None:
+        """Release the path (``gl=False``: the window and its GL context are gone)."""
+        if self.path is not None:
+            self.path.release(gl)
+        self.path = None
+        self.keys.clear()
+
+
+# ---- the handler and its module state --------------------------------------------------------
+
+_SESSIONS: dict = {}         # window pointer -> Session
+_LATEST = {"session": None}
+_HANDLE = None
+
+
+def session_for(window, opener=open_path) -> Session:
+    key = window.as_pointer() if window is not None else 0
+    session = _SESSIONS.get(key)
+    if session is None:
+        session = _SESSIONS[key] = Session(opener)
+    return session
+
+
+def _release_closed_windows(wm) -> None:
+    alive = {w.as_pointer() for w in wm.windows}
+    for key in [k for k in _SESSIONS if k and k not in alive]:
+        _SESSIONS.pop(key).release(gl=False)
+
+
+def draw_overlay(context) -> None:
+    """The POST_VIEW handler's work for one region redraw; never raises."""
+    try:
+        inputs = frame_inputs(context)
+        if inputs is None:
+            return
+        _release_closed_windows(context.window_manager)
+        session = session_for(context.window)
+        _LATEST["session"] = session
+        session.draw(inputs)
+    except Exception as exc:  # noqa: BLE001 - a bug must not raise on every redraw
+        session = _LATEST["session"]
+        message = f"the overlay failed: {_one_line(exc)}"
+        if session is not None and session.failure != message:
+            session.failure, session.failure_for = message, "unexpected"
+            session.status = f"off: {message}"
+            print(f"Hair Preview: {message}", file=sys.stderr)
+
+
+def _draw_handler():
+    draw_overlay(bpy.context)
+
+
+def _settle():
+    """After the last move: redraw at full quality once every session has rested."""
+    now = time.monotonic()
+    waits = [p.remaining(now, TRACKER.changed_at) for s in _SESSIONS.values() for p in s.pacers.values()
+             if p.owes_full]
+    if not waits:
+        return None
+    wait = max(waits)
+    if wait > 0.0:
+        return wait
+    live_updates.redraw_3d_views()
+    return None
+
+
+def _schedule_settle(seconds: float) -> None:
+    if not bpy.app.timers.is_registered(_settle):
+        bpy.app.timers.register(_settle, first_interval=seconds)
+
+
+def release_all() -> None:
+    """Release every session (file load, add-on disable)."""
+    for session in _SESSIONS.values():
+        session.release()
+    _SESSIONS.clear()
+    _LATEST["session"] = None
+
+
+@persistent
+def _release_on_load(*_args):
+    release_all()
+
+
+# ---- what the panel and the tests read -------------------------------------------------------
+
+def _session_of(context) -> Optional[Session]:
+    window = getattr(context, "window", None) if context is not None else None
+    if window is not None and window.as_pointer() in _SESSIONS:
+        return _SESSIONS[window.as_pointer()]
+    return _LATEST["session"]
+
+
+def status(context=None) -> str:
+    """One line: the path, tier, quality and colour transform of the last frame, or why
+    nothing draws."""
+    if _HANDLE is None:
+        return "off: the overlay is not registered"
+    session = _session_of(context)
+    return session.status if session is not None else "not drawn yet: no 3D view has redrawn"
+
+
+def last_report(context=None) -> Optional[dict]:
+    """The last frame's report (the renderer's, plus path, quality, draw_ms, colour, skipped)."""
+    session = _session_of(context)
+    return session.report if session is not None else None
+
+
+def draw_status(layout, context) -> None:
+    text = status(context)
+    layout.label(text=text, icon="ERROR" if text.startswith("off:") else "INFO")
+
+
+def stats_lines(report: Optional[dict]) -> list:
+    """The stats panel's lines from a frame report."""
+    if not report:
+        return ["no frame drawn yet"]
+    lines = [f"{report['path']}, tier {report['tier']}: {report['quality']} ({report['mode']})",
+             f"{report['strands']:,} strands, {report['segments']:,} segments, {report['width']}x{report['height']}"]
+    lines += [f"{o['name']}: {o['lod']}, {o['projected_px']:.0f} px, {o['gpu_state']}" for o in report["objects"]]
+    lines += [f"{p['name']}{' ' + p['object'] if 'object' in p else ''}: {p['gpu_ms']:.2f} ms"
+              for p in report["passes"] if p["ran"]]
+    reused = " (composited again, not rendered)" if report.get("offscreen_reused") else ""
+    lines.append(f"GPU {report['total_gpu_ms']:.2f} ms, redraw {report['draw_ms']:.1f} ms{reused}")
+    lines.append(f"uploaded {report['uploaded_bytes']:,} B, read back {report['read_back_bytes']:,} B")
+    return lines
+
+
+def draw_stats(layout, context) -> None:
+    column = layout.column(align=True)
+    for line in stats_lines(last_report(context)):
+        column.label(text=line)
+
+
+def register():
+    global _HANDLE
+    if _HANDLE is None:
+        _HANDLE = bpy.types.SpaceView3D.draw_handler_add(_draw_handler, (), "WINDOW", "POST_VIEW")
+    if _release_on_load not in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.append(_release_on_load)
+
+
+def unregister():
+    global _HANDLE
+    if _HANDLE is not None:
+        bpy.types.SpaceView3D.draw_handler_remove(_HANDLE, "WINDOW")
+        _HANDLE = None
+    while _release_on_load in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(_release_on_load)
+    if bpy.app.timers.is_registered(_settle):
+        bpy.app.timers.unregister(_settle)
+    release_all()

@@ -1,0 +1,95 @@
+"""The overlay's redraw in a real window against Blender's own, in one run per window:
+tests/window/viewport_bench.py times ``bpy.ops.wm.redraw_timer(type='DRAW_WIN')`` on the same
+legacy particle hair (20k strands × 17 points and 137k by default), window and view, in
+Blender's Solid and Material Preview and in the overlay's navigation and full modes, near (the
+hair fills the view) and far (small: the volume LoD where auto picks it). Blender draws the
+particle hair under the overlay too, so each overlay mode has two figures: the window's redraw
+and the overlay's own draw (its report's draw_ms).
+
+Aims (issue 11): navigation redraw ≤ Blender's Solid at 20k and ≤ 0.5× Solid at 137k (volume
+LoD where auto picks it); the full mode's time reported. Software GL (llvmpipe) on a shared
+CPU: compare the ratios of one run, not the milliseconds.
+
+Run by hand (not part of ``make test``; ``make blender-3.4`` / ``make blender-chroot`` set the
+windows up): ``.venv/bin/python tests/bench/bench_viewport.py [--windows 3.4,4.3-opengl]
+[--counts 20000,137000] [--redraws 3] [--size 1280x720]``
+"""
+import argparse
+import glob
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # tests/: window.launch
+from window import launch  # noqa: E402
+
+AIMS = {20000: 1.0, 137000: 0.5}   # navigation / Solid, at most
+
+
+def table(window: str, result: dict) -> str:
+    lines = [f"{window}: Blender {result['blender']}, {result['gpu']}, {result['window'][0]}x"
+             f"{result['window'][1]}, {result['redraws']} redraws each, ms per DRAW_WIN redraw "
+             "(navigation and full: the window / the overlay's own draw)",
+             f"{'strands':>8} {'view':>4} {'px':>5} {'Solid':>7} {'Material':>8} {'navigation':>13} "
+             f"{'full':>15} {'nav/Solid':>10} {'full/Solid':>11}  LoD (mode) nav / full, aim"]
+    for row in result["rows"]:
+        solid = row["solid_ms"]
+        aim = AIMS.get(row["strands"])
+        verdict = "" if aim is None else \
+            f"nav/Solid <= {aim}: {'met' if row['navigation_ms'] / solid <= aim else 'missed'}"
+        lod = f"{'+'.join(row['navigation_lod'])} ({row['navigation_mode']}) / {'+'.join(row['full_lod'])} " \
+              f"({row['full_mode']})"
+        nav = f"{row['navigation_ms']:.0f}/{row['navigation_draw_ms']:.0f}"
+        full = f"{row['full_ms']:.0f}/{row['full_draw_ms']:.0f}"
+        ratios = (f"{row['navigation_ms'] / solid:.2f}/{row['navigation_draw_ms'] / solid:.2f}",
+                  f"{row['full_ms'] / solid:.2f}/{row['full_draw_ms'] / solid:.2f}")
+        lines.append(f"{row['strands']:>8} {row['view']:>4} {max(row['projected_px']):>5.0f} {solid:>7.0f} "
+                     f"{row['material_ms']:>8.0f} {nav:>13} {full:>15} {ratios[0]:>10} {ratios[1]:>11}  "
+                     f"{lod}, {verdict}")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--windows", default="3.4,4.3-opengl")
+    parser.add_argument("--counts", default="20000,137000")
+    parser.add_argument("--redraws", type=int, default=3)
+    parser.add_argument("--size", default="1280x720")
+    parser.add_argument("--timeout", type=int, default=3600, help="seconds per window")
+    args = parser.parse_args()
+    status = 0
+    for window in args.windows.split(","):
+        why = launch.missing(window)
+        if why:
+            print(f"{window}: skipped: {why}")
+            continue
+        session = launch.Session(window, os.path.join(launch.REPO, "out", "windows", f"bench-{window}"))
+        try:
+            if window != "3.4":
+                built = subprocess.run(["make", "--no-print-directory", "extension"], cwd=launch.REPO,
+                                       capture_output=True, text=True)
+                zips = glob.glob(os.path.join(launch.REPO, "dist", "hair_preview-*-linux_x64.zip"))
+                if built.returncode != 0 or len(zips) != 1:
+                    print(f"{window}: `make extension` failed: {built.stderr[-2000:]}")
+                    status = 1
+                    continue
+                installed = session.install_zip(zips[0])
+                if installed.returncode != 0:
+                    print(f"{window}: installing the zip failed: {installed.stdout[-2000:]}{installed.stderr[-2000:]}")
+                    status = 1
+                    continue
+            output, folder, result = session.run("viewport_bench.py", "run", ["--counts", args.counts, "--redraws",
+                                                                           args.redraws], size=args.size,
+                                               timeout=args.timeout)
+        finally:
+            session.close()
+        if result is None or "error" in result:
+            print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
+            status = 1
+        if result is not None and result.get("rows"):
+            print(table(window, result))
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
