@@ -1,5 +1,6 @@
 """Shared fixtures: the shared TressFX assets, a small random StrandSet."""
 import os
+import sys
 
 import moderngl
 import pytest
@@ -47,3 +48,19 @@ def attached(gpu):
     ctx = moderngl.create_context(context=DefaultLoader(), require=430)
     yield ctx
     ctx.release()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config.hair_preview_exit_status = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """The bpy 4.2 module can crash in its static destructors after Python has shut down (with
+    add-on property classes registered: exit 139 after every test passed). There, end the
+    process with pytest's own status once the summary is printed, before those destructors."""
+    import bpy
+    if bpy.app.version < (4, 3, 0) and hasattr(config, "hair_preview_exit_status"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config.hair_preview_exit_status)
