@@ -25,6 +25,7 @@ import mathutils
 
 STEP_DELAY = 0.3   # seconds given to the event loop between steps (depsgraph, notifiers, redraw)
 FULL_WAIT_S = 60.0  # the overlay's full-quality frame must come within this (software GL)
+POLL_S = 0.3       # 3.4 did not redraw in 60 s while this timer asked again every 0.1 s
 MOVE = (0.25, 0.0, 0.0)
 
 
@@ -231,6 +232,7 @@ class Run:
         self.shot("off_after", **overlay.facts())
 
         overlay.switch(True)
+        scene.hair_preview.navigation_mode = False  # one redraw after the move, no settling one after it
         yield from self.full_frame(overlay)
         hair_scene.move_points(hair, MOVE)
         self.facts["move"] = MOVE
@@ -238,7 +240,7 @@ class Run:
         while counter.count == drawn:  # the event loop evaluates the depsgraph and redraws: no forced draw
             if time.monotonic() - moved_at > FULL_WAIT_S:
                 raise RuntimeError(f"the moved points brought no redraw in {FULL_WAIT_S} s")
-            yield 0.01
+            yield POLL_S
         self.shot("moved", redraws=counter.count - drawn, **overlay.facts())
         overlay.switch(False)
         hair_scene.redraw()
