@@ -32,6 +32,22 @@ def strands():
     return random_strands()
 
 
+@pytest.fixture(scope="module")
+def addon():
+    """The add-on registered for one test module (modules that use it say so in pytestmark)."""
+    import hair_preview
+    hair_preview.register()
+    yield
+    hair_preview.unregister()
+
+
+@pytest.fixture
+def empty_scene():
+    import bpy
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy.context.scene
+
+
 @pytest.fixture
 def attached(gpu):
     """A second moderngl context attached to the standalone EGL context current on this thread,

@@ -6,23 +6,12 @@ import bpy
 import numpy as np
 import pytest
 
-import hair_preview
 from hair_preview.addon.blender import hair_io
 from hair_preview.exporters import hair_format
 from helpers import random_strands
 
 
-@pytest.fixture(scope="module", autouse=True)
-def addon():
-    hair_preview.register()
-    yield
-    hair_preview.unregister()
-
-
-@pytest.fixture
-def empty_scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy.context.scene
+pytestmark = pytest.mark.usefixtures("addon")
 
 
 def _curves_object(strands, name="Hair"):

@@ -34,17 +34,12 @@ def settings_of(group) -> list:
 VIEWPORT = "hair_preview.addon.blender.viewport"
 
 
-@pytest.fixture(scope="module", autouse=True)
-def addon():
-    hair_preview.register()
-    yield
-    hair_preview.unregister()
+pytestmark = pytest.mark.usefixtures("addon")
 
 
 @pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy.context.scene
+def scene(empty_scene):
+    return empty_scene
 
 
 def hair_object(name="Hair", dx=0.0, colour=False):

@@ -27,18 +27,13 @@ OPAQUE = Settings(opaque=True, coverage_aa=False, shadow_map_size=128)
 TRACKER = live_updates.TRACKER
 
 
-@pytest.fixture(scope="module", autouse=True)
-def addon():
-    hair_preview.register()
-    yield
-    hair_preview.unregister()
+pytestmark = pytest.mark.usefixtures("addon")
 
 
 @pytest.fixture
-def scene():
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+def scene(empty_scene):
     TRACKER.clear()
-    yield bpy.context.scene
+    yield empty_scene
     TRACKER.clear()
 
 
