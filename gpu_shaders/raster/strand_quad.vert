@@ -9,6 +9,7 @@ out float v_depth;
 noperspective out float v_side;
 noperspective out float v_quad_half_px;
 noperspective out float v_true_half_px;
+invariant gl_Position;   // the depth pre-pass and the shaded draw rasterize the same depths
 
 void main() {
     StrandVertex v;

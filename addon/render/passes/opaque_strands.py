@@ -1,4 +1,5 @@
-"""Opaque strands: strand expansion + Kajiya-Kay + ADSM, depth-tested, no lists, no blending.
+"""Opaque strands: strand expansion + Kajiya-Kay + ADSM, depth-tested, no lists, no blending;
+with shadows read through PCF, a depth pre-pass first so that each pixel is shaded once.
 Used when the hair is fully opaque and coverage AA is off (and as the GL 3.3 fallback). Each
 raster object draws from its own buffers; with its AO grid an HP_AO variant also writes the
 AO AOV (FrameTargets.ao)."""
@@ -17,6 +18,7 @@ class OpaqueStrandPass(RenderPass):
         super().__init__(gpu, tier)
         self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "raster/strand_opaque.frag")
         self.programs.get()
+        self.depth_programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "raster/strand_depth.frag")
 
     def run(self, frame, obj=None) -> None:
         ctx = self.gpu.ctx
@@ -29,10 +31,29 @@ class OpaqueStrandPass(RenderPass):
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
         ctx.depth_func = "<"
         values = strand_uniforms(frame, aa=False)
+        prepass = frame.shadow is not None and frame.plan.settings.pcf_radius > 0
+        frame.stats["opaque_depth_prepass"] = prepass
+        if prepass:
+            self._draw_depth(frame, fbo, values)
+            ctx.depth_func = "<="
         for hair in frame.plan.raster:
             program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
             bind_strand_program(frame, hair, program, values)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
 
+    def _draw_depth(self, frame, fbo, values) -> None:
+        """The nearest strand's depth per pixel, colour writes off: with a PCF shadow lookup per
+        fragment the shaded draw costs more than a second rasterization (measured on llvmpipe,
+        20k strands filling 1280x720: 1104 -> 813 ms at PCF radius 2; 614 -> 639 ms at radius
+        0, hence only then)."""
+        mask = fbo.color_mask
+        fbo.color_mask = tuple((False,) * 4 for _ in mask)
+        for hair in frame.plan.raster:
+            program, vao = self.depth_programs.for_object(hair)
+            bind_strand_program(frame, hair, program, values)
+            vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+        fbo.color_mask = mask
+
     def release(self):
         self.programs.release()
+        self.depth_programs.release()
