@@ -16,6 +16,7 @@ from hair_preview.addon.strands import StrandSet
 from hair_preview.addon.render import (DEFAULT_PASSES, Frame, HairObject, HostTarget, Light, PassSpec, Renderer,
                                        Settings, View, gl_state, render_frame)
 from hair_preview.addon.render.passes import RenderPass
+from hair_preview.addon.render.passes.fragment_lists import plan_tiles
 from hair_preview.addon.strands import HairError, concatenate
 from hair_preview.addon.render import shader_source
 
@@ -145,24 +146,61 @@ def test_order_independence(gpu):
     np.testing.assert_allclose(a.depth, b.depth, rtol=1e-5)
 
 
-def test_tiny_node_budget_degrades_gracefully(gpu):
-    hair = sphere_hair(seed=5)
+def test_small_node_pool_draws_in_tiles_and_loses_nothing(gpu):
+    hair = sphere_hair(seed=5, transparency=0.3)
     view = framed(hair)
     full = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
-    for budget in (0, 16 * 300):
+    whole = full.report["fragment_lists"]
+    assert whole["tiles"] == 1 and whole["dropped"] == 0
+    for budget in (0, 16 * 300, 16 * (whole["fragments"] // 3)):
         tiny = render_frame(hair, view, [sun()], Settings(node_budget_bytes=budget, **FAST), ctx=gpu)
         assert_finite(tiny)
         stats = tiny.report["fragment_lists"]
-        assert stats["node_capacity"] == budget // 16
-        assert stats["stored"] <= stats["node_capacity"]
-        assert stats["dropped"] == stats["fragments"] - stats["stored"] > 0
-        assert np.all(tiny.coverage <= full.coverage + 1e-5)
-        assert tiny.coverage.sum() < full.coverage.sum()
-        assert int((tiny.aovs["fragments"]).sum()) == stats["stored"]
-    assert full.report["fragment_lists"]["dropped"] == 0
+        assert stats["dropped"] == 0 and stats["fragments"] == stats["stored"] == whole["fragments"]
+        assert stats["tiles"] > 1 and stats["whole_frame_build_overflowed"]
+        assert stats["node_capacity"] >= stats["budget_nodes"] == budget // 16
+        assert int(tiny.aovs["fragments"].sum()) == whole["fragments"]
+        np.testing.assert_allclose(tiny.color, full.color, atol=1e-6)
+        np.testing.assert_array_equal(tiny.depth, full.depth)
     # the graph still works with a normal budget afterwards
     again = render_frame(hair, view, [sun()], Settings(**FAST), ctx=gpu)
-    assert image_error(again.color, full.color)[0] < 0.003
+    assert again.report["fragment_lists"]["tiles"] == 1
+    np.testing.assert_array_equal(again.color, full.color)
+
+
+def test_tiled_renderer_counts_first_after_an_overflow(gpu):
+    hair = sphere_hair(seed=5)
+    view = framed(hair)
+    renderer = Renderer(gpu)
+    try:
+        settings = Settings(node_budget_bytes=16 * 500, **FAST)
+        first = renderer.render(hair, view, [sun()], settings, read=("color",))
+        second = renderer.render(hair, view, [sun()], settings, read=("color",))
+        assert first.report["fragment_lists"]["whole_frame_build_overflowed"]
+        assert not second.report["fragment_lists"]["whole_frame_build_overflowed"]
+        assert second.report["fragment_lists"]["tiles"] == first.report["fragment_lists"]["tiles"] > 1
+        np.testing.assert_array_equal(first.color, second.color)
+    finally:
+        renderer.release()
+
+
+def test_plan_tiles_fits_the_pool_and_covers_every_fragment():
+    rng = np.random.default_rng(3)
+    counts = rng.poisson(3.0, size=(40, 30)).astype(np.uint32)
+    counts[7, :] = 50            # a row deeper than the pool: split into column runs
+    counts[9:12, :] = 0          # empty rows: in no tile
+    tiles, capacity = plan_tiles(counts, 200)
+    assert capacity == 200
+    covered = np.zeros(counts.shape, np.int32)
+    for x, y, w, h in tiles:
+        assert counts[y:y + h, x:x + w].sum() <= capacity
+        covered[y:y + h, x:x + w] += 1
+    assert covered.max() == 1 and np.all(covered[counts > 0] == 1)
+    assert any(h == 1 and w < 30 for x, y, w, h in tiles)
+    _, deep = plan_tiles(np.array([[5, 900]], np.uint32), 100)
+    assert deep == 900                      # one pixel deeper than the pool: the pool grows
+    many, grown = plan_tiles(np.full((100, 100), 10, np.uint32), 10, max_tiles=8)
+    assert len(many) <= 8 and 100 * 100 * 10 // 8 <= grown <= 100 * 100 * 10 // 6
 
 
 def test_sorted_fragment_count_setting(gpu):

@@ -1,5 +1,6 @@
 // Fragment-list build: shade every strand fragment with its coverage alpha and append it to
-// its pixel's list. Overflow drops the fragment: no write at or past the node capacity.
+// its pixel's list; no write at or past the node capacity (the pass then counts and tiles).
+// HP_COUNT_ONLY: count the fragments each pixel would get (the head image holds counts).
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
 #include "transparency/fragment_list.glsl"
@@ -27,6 +28,10 @@ void main() {
         ? strand_coverage(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px) : 1.0;
     float alpha = coverage * saturate(1.0 - v_color.a);
     if (!(alpha >= 0.5 / 255.0)) discard;
+#ifdef HP_COUNT_ONLY
+    imageAtomicAdd(hp_fragment_heads, ivec2(gl_FragCoord.xy), 1u);
+    return;
+#endif
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
     StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     uint index = atomicAdd(hp_fragment_counter, 1u);

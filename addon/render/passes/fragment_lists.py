@@ -1,7 +1,8 @@
 """Per-pixel linked lists (GL 4.3 tier): build (append shaded strand fragments of every
 raster object, each from its own buffers) and resolve (K nearest sorted, the rest blended in
 list order; premultiplied RGBA out). The storage (head image, node pool, counter) belongs to
-the build pass; the resolve reads the build's.
+the build pass; the resolve reads the build's. A frame whose fragments do not fit the pool is
+drawn in screen tiles that each fit (built and resolved one after the other): none is lost.
 
 With the ambient occlusion pass, HP_AO variants shade with AO (build) and write the AO AOV of
 the nearest fragment (resolve: sampled again at the point its depth reconstructs, since a
@@ -21,11 +22,14 @@ from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_unifor
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
 HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
 EMPTY_HEADS_GROUP = 8          # transparency/fragment_list_clear.comp's local size
+LIST_END = 0xFFFFFFFF          # HP_LIST_END: an empty list's head
+MAX_TILES = 64                 # more would redraw the geometry too often: the pool grows instead
 
 
 class FragmentListStorage:
     """Head-pointer image (r32ui), node pool SSBO and atomic counter, shared by build and
-    resolve. The pool holds min(budget // 16, GL max block size // 16) nodes."""
+    resolve. The pool holds min(budget // 16, GL max block size // 16) nodes, more when one
+    pixel alone needs more (``grow``)."""
 
     def __init__(self, gpu, tier):
         self.gpu = gpu
@@ -35,28 +39,32 @@ class FragmentListStorage:
         self._head_size = None
         self._clear = gpu.programs.compute("transparency/fragment_list_clear.comp", tier)
 
-    def prepare(self, width: int, height: int, budget_bytes: int) -> int:
-        ctx = self.gpu.ctx
-        capacity = int(budget_bytes) // NODE_BYTES
-        limit = max(self.gpu.max_storage_block_bytes // NODE_BYTES, 1)
-        capacity = min(capacity, limit, 2 ** 31)
+    @property
+    def limit(self) -> int:
+        return min(max(self.gpu.max_storage_block_bytes // NODE_BYTES, 1), 2 ** 31)
+
+    def reserve(self, capacity: int) -> int:
+        capacity = min(int(capacity), self.limit)
         if self.nodes is None or capacity != self.capacity:
             if self.nodes is not None:
                 self.nodes.release()
-            self.nodes = ctx.buffer(reserve=max(capacity, 1) * NODE_BYTES)
+            self.nodes = self.gpu.ctx.buffer(reserve=max(capacity, 1) * NODE_BYTES)
             self.capacity = capacity
+        return capacity
+
+    def prepare(self, width: int, height: int, head_clear: int = LIST_END) -> None:
+        """Empty lists (or zeroed counts: ``head_clear=0``) for a ``width`` x ``height`` frame."""
         if self._head_size != (width, height):
             if self.heads is not None:
                 self.heads.release()
-            self.heads = ctx.texture((width, height), 1, dtype="u4")
+            self.heads = self.gpu.ctx.texture((width, height), 1, dtype="u4")
             self.heads.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self._head_size = (width, height)
         self.heads.bind_to_image(HEAD_IMAGE_UNIT, read=False, write=True)
         self.counter.bind_to_storage_buffer(COUNTER_BINDING)
-        set_uniforms(self._clear, {"hp_head_size": (width, height)})
+        set_uniforms(self._clear, {"hp_head_size": (width, height), "hp_head_clear": int(head_clear)})
         self._clear.run(-(-width // EMPTY_HEADS_GROUP), -(-height // EMPTY_HEADS_GROUP), 1)
         self.gpu.ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT | moderngl.SHADER_STORAGE_BARRIER_BIT)
-        return capacity
 
     def bind(self, program):
         self.heads.bind_to_image(HEAD_IMAGE_UNIT, read=True, write=True)
@@ -67,47 +75,141 @@ class FragmentListStorage:
     def fragments_offered(self) -> int:
         return int(np.frombuffer(self.counter.read(), np.uint32)[0])
 
+    def counts(self) -> np.ndarray:
+        """Fragments per pixel after a count pass, (H, W), row 0 at the bottom (GL's)."""
+        width, height = self._head_size
+        return np.frombuffer(self.heads.read(), np.uint32).reshape(height, width)
+
     def release(self):
         for res in (self.heads, self.nodes, self.counter):
             if res is not None:
                 res.release()
 
 
+def plan_tiles(counts: np.ndarray, capacity: int, max_tiles: int = MAX_TILES) -> tuple:
+    """Screen rectangles (x, y, w, h), GL rows, that each hold at most ``capacity`` fragments,
+    and the capacity that makes that possible: bands of whole rows, a row too deep for the pool
+    split into runs of columns; when more than ``max_tiles`` would be needed, or one pixel alone
+    is deeper than the pool, the capacity grows (to total / max_tiles, to the deepest pixel).
+    Empty bands are left out (the layer is cleared)."""
+    counts = np.asarray(counts, np.int64)
+    capacity = max(int(capacity), int(counts.max(initial=0)), -(-int(counts.sum()) // max_tiles), 1)
+    while True:
+        tiles = _tiles_within(counts, capacity)
+        if len(tiles) <= max_tiles:
+            return tiles, capacity
+        capacity = -(-capacity * len(tiles) // max_tiles)
+
+
+def _tiles_within(counts: np.ndarray, capacity: int) -> list:
+    height, width = counts.shape
+    rows = np.concatenate(([0], np.cumsum(counts.sum(axis=1))))
+    tiles = []
+    y = 0
+    while y < height:
+        end = int(np.searchsorted(rows, rows[y] + capacity, side="right")) - 1
+        if end > y:
+            if rows[end] > rows[y]:
+                tiles.append((0, y, width, end - y))
+            y = end
+            continue
+        columns = np.concatenate(([0], np.cumsum(counts[y])))
+        x = 0
+        while x < width:
+            stop = max(int(np.searchsorted(columns, columns[x] + capacity, side="right")) - 1, x + 1)
+            tiles.append((x, y, stop - x, 1))
+            x = stop
+        y += 1
+    return tiles
+
+
+class TiledFragmentLists:
+    """What the build leaves for the resolve: the storage, the tiles the frame needs and which
+    one the storage holds now; ``build(tile)`` fills it with that tile's lists."""
+
+    def __init__(self, storage: FragmentListStorage, tiles: list, held, build):
+        self.storage, self.tiles, self.held, self._build = storage, tiles, held, build
+
+    def hold(self, tile) -> None:
+        if self.held != tile:
+            self._build(tile)
+            self.held = tile
+
+    def bind(self, program):
+        self.storage.bind(program)
+
+
 class FragmentListBuildPass(RenderPass):
+    """Builds the lists of the whole frame when they fit the pool; when they do not, counts each
+    pixel's fragments and splits the frame into tiles that each fit (plan_tiles), built one at a
+    time by the resolve. No fragment is dropped. After a frame that needed tiles, the next one
+    of that size counts first instead of building in vain."""
+
     name = "strand_fragment_lists"
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
         self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag")
+        self.counting = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
+                                        {"HP_COUNT_ONLY": 1})
         self.programs.get()
         self.storage = FragmentListStorage(gpu, tier)
+        self._tiled_size = None
 
     def run(self, frame, obj=None) -> None:
+        plan = frame.plan
+        size = frame.raster_layer.size
+        budget = self.storage.reserve(plan.settings.node_budget_bytes // NODE_BYTES)
+        offered, rebuilt = 0, False
+        if self._tiled_size != size:
+            offered = self._draw(frame, self.programs, None)
+            if offered <= self.storage.capacity:
+                self._tiled_size = None
+                self._publish(frame, [None], None, offered, budget, rebuilt)
+                return
+            rebuilt = True
+        self._draw(frame, self.counting, None, head_clear=0)
+        counts = self.storage.counts()
+        tiles, capacity = plan_tiles(counts, self.storage.capacity)
+        self.storage.reserve(capacity)
+        self._tiled_size = size if len(tiles) > 1 else None
+        self._publish(frame, tiles, "counted", int(counts.sum()), budget, rebuilt)
+
+    def _draw(self, frame, programs, tile, head_clear: int = LIST_END) -> int:
+        """One build (or count) over the frame or a tile of it; the fragments offered."""
         ctx = self.gpu.ctx
         plan = frame.plan
         targets = frame.raster_layer
-        capacity = self.storage.prepare(*targets.size, plan.settings.node_budget_bytes)
-        targets.fbo_no_depth.use()
-        targets.fbo_no_depth.viewport = (0, 0, *targets.size)
-        targets.fbo_no_depth.color_mask = ((False,) * 4, (False,) * 4)
+        self.storage.prepare(*targets.size, head_clear)
+        fbo = targets.fbo_no_depth
+        fbo.use()
+        fbo.viewport = (0, 0, *targets.size)
+        fbo.color_mask = ((False,) * 4, (False,) * 4)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        ctx.scissor = tile
         values = strand_uniforms(frame, aa=plan.settings.coverage_aa)
         for hair in plan.raster:
-            program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius)
+            program, vao = programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius)
             bind_strand_program(frame, hair, program, values)
             self.storage.bind(program)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+        ctx.scissor = None
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
-        targets.fbo_no_depth.color_mask = ((True,) * 4, (True,) * 4)
-        frame.fragment_lists = self.storage
-        offered = self.storage.fragments_offered()
+        fbo.color_mask = ((True,) * 4, (True,) * 4)
+        return self.storage.fragments_offered()
+
+    def _publish(self, frame, tiles, held, fragments: int, budget: int, rebuilt: bool) -> None:
+        frame.fragment_lists = TiledFragmentLists(self.storage, tiles, held,
+                                                  lambda tile: self._draw(frame, self.programs, tile))
         frame.stats["fragment_lists"] = {
-            "node_capacity": capacity, "budget_bytes": int(plan.settings.node_budget_bytes),
-            "fragments": offered, "stored": min(offered, capacity),
-            "dropped": max(offered - capacity, 0)}
+            "node_capacity": self.storage.capacity, "budget_nodes": budget,
+            "budget_bytes": int(frame.plan.settings.node_budget_bytes), "fragments": int(fragments),
+            "stored": int(fragments), "dropped": 0, "tiles": len(tiles),
+            "whole_frame_build_overflowed": rebuilt}
 
     def release(self):
         self.programs.release()
+        self.counting.release()
         self.storage.release()
 
 
@@ -131,7 +233,7 @@ class FragmentListResolvePass(RenderPass):
         fbo.use()
         fbo.viewport = (0, 0, *targets.size)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        frame.fragment_lists.bind(program)
+        lists = frame.fragment_lists
         set_uniforms(program, {"hp_background_depth": frame.plan.settings.background_depth})
         if ao is not None:
             view = frame.plan.view
@@ -140,7 +242,16 @@ class FragmentListResolvePass(RenderPass):
                                    "hp_view": mat4_bytes(view.view_matrix),
                                    "hp_viewport": (float(view.width), float(view.height))})
             bind_ambient_occlusion(ao, program)
-        vao.render(moderngl.TRIANGLES, vertices=3)
+        for tile in lists.tiles:
+            lists.hold(tile)
+            fbo.use()
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+            ctx.scissor = tile
+            lists.bind(program)
+            if ao is not None:
+                bind_ambient_occlusion(ao, program)
+            vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.scissor = None
 
     def release(self):
         self.programs.release()
