@@ -158,7 +158,7 @@ def test_small_node_pool_draws_in_tiles_and_loses_nothing(gpu):
         stats = tiny.report["fragment_lists"]
         assert stats["dropped"] == 0 and stats["fragments"] == stats["stored"] == whole["fragments"]
         assert stats["tiles"] > 1 and stats["whole_frame_build_overflowed"]
-        assert stats["node_capacity"] >= stats["budget_nodes"] == budget // 16
+        assert stats["node_capacity"] >= stats["budget_nodes"] == budget // stats["node_bytes"]
         assert int(tiny.aovs["fragments"].sum()) == whole["fragments"]
         np.testing.assert_allclose(tiny.color, full.color, atol=1e-6)
         np.testing.assert_array_equal(tiny.depth, full.depth)

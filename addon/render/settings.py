@@ -13,7 +13,8 @@ from .shader_interface import FAR_DEPTH, MAX_LIGHTS  # noqa: F401 (MAX_LIGHTS: t
 
 LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in metres
 MAX_SORTED_FRAGMENTS = 32
-NODE_BYTES = 16          # one fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
+NODE_BYTES = 16          # one shaded fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
+DEFERRED_NODE_BYTES = 20  # one deferred node: depth, next, tangent + object, colour + alpha, offsets
 
 
 
@@ -63,6 +64,7 @@ class Settings:
     coverage_aa: bool = True
     node_budget_bytes: int = 128 << 20     # fragment-list node pool (16 B per node)
     sorted_fragments: int = 8              # K nearest fragments kept sorted per pixel
+    deferred_shading: bool = True          # lists: the resolve shades the K nearest (PCF), the rest one tap
     min_width_px: float = 1.0              # strands are drawn at least this wide
     aa_pad_px: float = 1.0                 # quad extends this far past the edge for coverage AA
 
@@ -157,4 +159,6 @@ class Settings:
 
     @property
     def node_capacity(self) -> int:
+        """Nodes the budget holds when every fragment is shaded at build (the larger deferred
+        node holds fewer: DEFERRED_NODE_BYTES)."""
         return self.node_budget_bytes // NODE_BYTES

@@ -27,13 +27,16 @@ struct StrandShading {
     float ao;        // local ambient occlusion at the strand centre (1 without HP_AO)
 };
 
+KajiyaKayParams look_params(vec3 primary, vec3 secondary, vec3 primary_tint, vec3 secondary_tint) {
+    return KajiyaKayParams(hp_kk_diffuse, primary.x, max(primary.y, 0.0), primary.z,
+                           secondary.x, max(secondary.y, 0.0), secondary.z, primary_tint, secondary_tint);
+}
+
 // world: the fragment on the camera-facing quad; center: the strand's centre line there (the
 // quad is widened to >= 1 pixel, so its edge can sit past the ADSM epsilon in light depth).
-StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_color, float cross_coord) {
-    KajiyaKayParams k = KajiyaKayParams(hp_kk_diffuse,
-        hp_kk_primary.x, max(hp_kk_primary.y, 0.0), hp_kk_primary.z,
-        hp_kk_secondary.x, max(hp_kk_secondary.y, 0.0), hp_kk_secondary.z,
-        hp_kk_primary_tint, hp_kk_secondary_tint);
+// k: the object's look; shadowed: it reads the light maps; filtered: PCF (else one tap).
+StrandShading shade_strand_with(vec3 world, vec3 center, vec3 tangent, vec3 base_color, float cross_coord,
+                                KajiyaKayParams k, bool shadowed, bool filtered) {
     vec3 T = safe_normalize(tangent, vec3(0.0, 0.0, 1.0));
     vec3 E = view_vector(world);
     // Cylinder normal at this point of the cross-section: toward the eye at the centre line.
@@ -58,7 +61,7 @@ StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_colo
             float inner = max(hp_light_radiance[i].w, outer + 1e-4);
             cone = smoothstep(outer, inner, c);
         }
-        float vis = light_visibility(i, center);
+        float vis = shadowed ? light_visibility_taps(i, center, filtered) : 1.0;
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone;
         vec3 lit = tressfx_kajiya_kay(T, N, L, E, base_color, k);
 #ifdef HP_AO
@@ -75,6 +78,12 @@ StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_colo
     s.shadow = weight_sum > 0.0 ? saturate(finite_or(shadow_sum / weight_sum, 1.0)) : 1.0;
     s.ao = saturate(finite_or(ao, 1.0));
     return s;
+}
+
+// With the look the program's uniforms hold (one object per draw).
+StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_color, float cross_coord) {
+    KajiyaKayParams k = look_params(hp_kk_primary, hp_kk_secondary, hp_kk_primary_tint, hp_kk_secondary_tint);
+    return shade_strand_with(world, center, tangent, base_color, cross_coord, k, true, true);
 }
 
 #endif

@@ -19,6 +19,15 @@ float approximate_deep_shadow(float fragment_depth, float map_depth, float inv_s
     return safe_pow(1.0 - saturate(strand_opacity), strands);
 }
 
+// ADSM from the one texel under the point: no filtering.
+float adsm_one_tap(sampler2D atlas, vec4 tile, float tile_texels, vec2 uv, float fragment_depth,
+                   float inv_strand_spacing, float strand_opacity, float epsilon) {
+    float texel = 1.0 / max(tile_texels, 1.0);
+    vec2 tap = clamp(uv, vec2(0.5 * texel), vec2(1.0 - 0.5 * texel));
+    float map_depth = texture(atlas, tile.xy + tap * tile.zw).r;
+    return approximate_deep_shadow(fragment_depth, map_depth, inv_strand_spacing, strand_opacity, epsilon);
+}
+
 // Gaussian-weighted ADSM over (2r+1)^2 taps, taps `stride` texels apart, inside one atlas tile.
 // tile: xy offset, zw size, in atlas uv; tile_texels: the tile's size in texels.
 float adsm_pcf(sampler2D atlas, vec4 tile, float tile_texels, vec2 uv, float fragment_depth,

@@ -16,17 +16,22 @@ uniform float hp_inv_strand_spacing;
 uniform float hp_shadow_opacity;
 uniform float hp_shadow_epsilon;
 
-float light_visibility(int i, vec3 world) {
+// filtered: the (2r+1)^2 PCF kernel (HP_PCF_RADIUS); else one tap (the deferred tail's term).
+float light_visibility_taps(int i, vec3 world, bool filtered) {
     if (hp_light_shadowed[i] == 0) return 1.0;
     vec4 c = hp_light_shadow_matrix[i] * vec4(world, 1.0);
     if (!(c.w > 1e-8)) return 1.0;
     vec2 uv = c.xy / c.w * 0.5 + 0.5;
     if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) return 1.0;
     float depth = -(hp_light_shadow_view[i] * vec4(world, 1.0)).z;
-    float v = adsm_pcf(hp_shadow_atlas, hp_light_shadow_tile[i], hp_shadow_tile_texels, uv, depth,
-                       hp_pcf_stride, hp_inv_strand_spacing, hp_shadow_opacity,
-                       hp_shadow_epsilon);
+    float v = filtered
+        ? adsm_pcf(hp_shadow_atlas, hp_light_shadow_tile[i], hp_shadow_tile_texels, uv, depth,
+                   hp_pcf_stride, hp_inv_strand_spacing, hp_shadow_opacity, hp_shadow_epsilon)
+        : adsm_one_tap(hp_shadow_atlas, hp_light_shadow_tile[i], hp_shadow_tile_texels, uv, depth,
+                       hp_inv_strand_spacing, hp_shadow_opacity, hp_shadow_epsilon);
     return saturate(finite_or(v, 1.0));
 }
+
+float light_visibility(int i, vec3 world) { return light_visibility_taps(i, world, true); }
 
 #endif

@@ -1,7 +1,8 @@
 // Per-pixel linked lists (Yang et al., "Real-Time Concurrent Linked List Construction on the
 // GPU", EGSR 2010) as in TressFX: head-pointer image, node pool, atomic counter.
-// Node (16 bytes): packHalf2x16(r, g); half(b) | alpha unorm8 << 16 | shadow unorm8 << 24;
-// camera depth (float bits); next node index.
+// Shaded node (16 bytes): packHalf2x16(r, g); half(b) | alpha unorm8 << 16 | shadow unorm8 << 24;
+// camera depth (float bits); next node index. HP_DEFERRED: what shading needs instead
+// (transparency/deferred_node.glsl).
 #ifndef HP_TRANSPARENCY_FRAGMENT_LIST_GLSL
 #define HP_TRANSPARENCY_FRAGMENT_LIST_GLSL
 
@@ -10,7 +11,9 @@
 #define HP_LIST_END 0xFFFFFFFFu
 
 layout(r32ui, binding = HP_IMAGE_FRAGMENT_HEADS) uniform coherent uimage2D hp_fragment_heads;
+#ifndef HP_DEFERRED
 layout(std430, binding = HP_SSBO_FRAGMENT_NODES) coherent buffer FragmentNodes { uvec4 hp_fragment_nodes[]; };
+#endif
 layout(std430, binding = HP_SSBO_FRAGMENT_COUNTER) coherent buffer FragmentCounter { uint hp_fragment_counter; };
 uniform uint hp_node_capacity;
 

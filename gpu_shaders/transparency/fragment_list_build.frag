@@ -1,9 +1,14 @@
 // Fragment-list build: shade every strand fragment with its coverage alpha and append it to
 // its pixel's list; no write at or past the node capacity (the pass then counts and tiles).
 // HP_COUNT_ONLY: count the fragments each pixel would get (the head image holds counts).
+// HP_DEFERRED: store what shading needs, unshaded (the resolve shades the nearest).
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
 #include "transparency/fragment_list.glsl"
+#ifdef HP_DEFERRED
+#include "transparency/deferred_node.glsl"
+uniform uint hp_object_index;
+#endif
 #ifdef HP_LOD_DITHER
 #include "lod/bayer_dither.glsl"
 #endif
@@ -30,13 +35,23 @@ void main() {
     if (!(alpha >= 0.5 / 255.0)) discard;
 #ifdef HP_COUNT_ONLY
     imageAtomicAdd(hp_fragment_heads, ivec2(gl_FragCoord.xy), 1u);
-    return;
-#endif
+#else
     float u = strand_cross_coordinate(v_side, v_quad_half_px, v_true_half_px, hp_min_half_width_px);
+#ifdef HP_DEFERRED
+    uint index = atomicAdd(hp_fragment_counter, 1u);
+    if (index < hp_node_capacity) {
+        uint next = imageAtomicExchange(hp_fragment_heads, ivec2(gl_FragCoord.xy), index);
+        float offset = (v_side < 0.0 ? -1.0 : 1.0) * length(v_world - v_center);
+        store_deferred(index, DeferredFragment(v_depth, next, v_tangent, hp_object_index, v_color.rgb, alpha,
+                                               u, offset));
+    }
+#else
     StrandShading s = shade_strand(v_world, v_center, v_tangent, v_color.rgb, u);
     uint index = atomicAdd(hp_fragment_counter, 1u);
     if (index < hp_node_capacity) {
         uint next = imageAtomicExchange(hp_fragment_heads, ivec2(gl_FragCoord.xy), index);
         hp_fragment_nodes[index] = pack_fragment(s.color, alpha, s.shadow, v_depth, next);
     }
+#endif
+#endif
 }

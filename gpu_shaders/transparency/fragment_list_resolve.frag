@@ -14,24 +14,12 @@ layout(location = 1) out vec4 o_aux;    // nearest camera depth, 1 - its shadow,
 #ifdef HP_AO
 // The nodes have no room for the AO (16 bytes, all used), so the AO AOV of the nearest fragment
 // is sampled again here at the point its camera depth reconstructs on this pixel's ray.
-#include "common/camera.glsl"
+#include "transparency/pixel_ray.glsl"
 #include "raster/strand_ao.glsl"
-uniform mat4 hp_inv_view_projection;
 layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion of the nearest fragment
 
-vec3 unproject(vec2 ndc, float z) {
-    vec4 p = hp_inv_view_projection * vec4(ndc, z, 1.0);
-    return p.xyz / p.w;
-}
-
 float nearest_ambient_occlusion(float depth) {
-    vec2 ndc = gl_FragCoord.xy / max(hp_viewport, vec2(1.0)) * 2.0 - 1.0;
-    vec3 p0 = unproject(ndc, -1.0);
-    vec3 p1 = unproject(ndc, 1.0);
-    float d0 = camera_depth(p0);
-    float d1 = camera_depth(p1);
-    float t = abs(d1 - d0) > 1e-20 ? (depth - d0) / (d1 - d0) : 0.0;
-    return saturate(finite_or(strand_ambient_occlusion(mix(p0, p1, t)), 1.0));
+    return saturate(finite_or(strand_ambient_occlusion(pixel_point_at_depth(depth)), 1.0));
 }
 #endif
 

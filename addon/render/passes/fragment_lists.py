@@ -13,17 +13,18 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..settings import NODE_BYTES
+from ..settings import DEFERRED_NODE_BYTES, NODE_BYTES
 from ..shader_interface import IMAGE, SSBO
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_shadow_atlas, bind_strand_program, look_arrays, strand_uniforms
 
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
 HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
 EMPTY_HEADS_GROUP = 8          # transparency/fragment_list_clear.comp's local size
 LIST_END = 0xFFFFFFFF          # HP_LIST_END: an empty list's head
 MAX_TILES = 64                 # more would redraw the geometry too often: the pool grows instead
+DEFERRED_OBJECTS = 16          # raster objects whose looks the deferred resolve holds (more: shaded at build)
 
 
 class FragmentListStorage:
@@ -36,20 +37,19 @@ class FragmentListStorage:
         self.heads = self.nodes = None
         self.counter = gpu.ctx.buffer(reserve=4)
         self.capacity = 0
+        self.node_bytes = NODE_BYTES
         self._head_size = None
         self._clear = gpu.programs.compute("transparency/fragment_list_clear.comp", tier)
 
-    @property
-    def limit(self) -> int:
-        return min(max(self.gpu.max_storage_block_bytes // NODE_BYTES, 1), 2 ** 31)
-
-    def reserve(self, capacity: int) -> int:
-        capacity = min(int(capacity), self.limit)
-        if self.nodes is None or capacity != self.capacity:
+    def reserve(self, capacity: int, node_bytes: int) -> int:
+        """A pool of ``capacity`` nodes of ``node_bytes`` (at most the GL block size)."""
+        limit = min(max(self.gpu.max_storage_block_bytes // node_bytes, 1), 2 ** 31)
+        capacity = min(int(capacity), limit)
+        if self.nodes is None or (capacity, node_bytes) != (self.capacity, self.node_bytes):
             if self.nodes is not None:
                 self.nodes.release()
-            self.nodes = self.gpu.ctx.buffer(reserve=max(capacity, 1) * NODE_BYTES)
-            self.capacity = capacity
+            self.nodes = self.gpu.ctx.buffer(reserve=max(capacity, 1) * node_bytes)
+            self.capacity, self.node_bytes = capacity, node_bytes
         return capacity
 
     def prepare(self, width: int, height: int, head_clear: int = LIST_END) -> None:
@@ -127,8 +127,9 @@ class TiledFragmentLists:
     """What the build leaves for the resolve: the storage, the tiles the frame needs and which
     one the storage holds now; ``build(tile)`` fills it with that tile's lists."""
 
-    def __init__(self, storage: FragmentListStorage, tiles: list, held, build):
+    def __init__(self, storage: FragmentListStorage, tiles: list, held, build, deferred: bool):
         self.storage, self.tiles, self.held, self._build = storage, tiles, held, build
+        self.deferred = deferred
 
     def hold(self, tile) -> None:
         if self.held != tile:
@@ -137,6 +138,18 @@ class TiledFragmentLists:
 
     def bind(self, program):
         self.storage.bind(program)
+
+
+def deferred_shading(plan) -> tuple:
+    """Whether the build stores fragments unshaded for the resolve, and the report's line."""
+    k = plan.settings.sorted_fragments
+    if not plan.settings.deferred_shading:
+        return False, "every fragment shaded at build (PCF): deferred shading off in Settings"
+    if len(plan.raster) > DEFERRED_OBJECTS:
+        return False, f"every fragment shaded at build (PCF): more than {DEFERRED_OBJECTS} raster objects"
+    if sum(o.ambient_occlusion is not None for o in plan.raster) > 1:
+        return False, "every fragment shaded at build (PCF): several objects' AO grids"
+    return True, f"deferred: the {k} nearest per pixel shaded in the resolve with PCF, the rest with one shadow tap"
 
 
 class FragmentListBuildPass(RenderPass):
@@ -155,11 +168,15 @@ class FragmentListBuildPass(RenderPass):
         self.programs.get()
         self.storage = FragmentListStorage(gpu, tier)
         self._tiled_size = None
+        self.deferred = False
 
     def run(self, frame, obj=None) -> None:
         plan = frame.plan
         size = frame.raster_layer.size
-        budget = self.storage.reserve(plan.settings.node_budget_bytes // NODE_BYTES)
+        self.deferred, why = deferred_shading(plan)
+        node_bytes = DEFERRED_NODE_BYTES if self.deferred else NODE_BYTES
+        budget = self.storage.reserve(plan.settings.node_budget_bytes // node_bytes, node_bytes)
+        frame.stats["fragment_shading"] = why
         offered, rebuilt = 0, False
         if self._tiled_size != size:
             offered = self._draw(frame, self.programs, None)
@@ -171,7 +188,7 @@ class FragmentListBuildPass(RenderPass):
         self._draw(frame, self.counting, None, head_clear=0)
         counts = self.storage.counts()
         tiles, capacity = plan_tiles(counts, self.storage.capacity)
-        self.storage.reserve(capacity)
+        self.storage.reserve(capacity, node_bytes)
         self._tiled_size = size if len(tiles) > 1 else None
         self._publish(frame, tiles, "counted", int(counts.sum()), budget, rebuilt)
 
@@ -188,9 +205,11 @@ class FragmentListBuildPass(RenderPass):
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
         ctx.scissor = tile
         values = strand_uniforms(frame, aa=plan.settings.coverage_aa)
-        for hair in plan.raster:
-            program, vao = programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius)
+        extra = {"HP_DEFERRED": 1} if self.deferred and programs is self.programs else {}
+        for index, hair in enumerate(plan.raster):
+            program, vao = programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
             bind_strand_program(frame, hair, program, values)
+            set_uniforms(program, {"hp_object_index": index})
             self.storage.bind(program)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
         ctx.scissor = None
@@ -200,12 +219,12 @@ class FragmentListBuildPass(RenderPass):
 
     def _publish(self, frame, tiles, held, fragments: int, budget: int, rebuilt: bool) -> None:
         frame.fragment_lists = TiledFragmentLists(self.storage, tiles, held,
-                                                  lambda tile: self._draw(frame, self.programs, tile))
+                                                  lambda tile: self._draw(frame, self.programs, tile), self.deferred)
         frame.stats["fragment_lists"] = {
             "node_capacity": self.storage.capacity, "budget_nodes": budget,
             "budget_bytes": int(frame.plan.settings.node_budget_bytes), "fragments": int(fragments),
             "stored": int(fragments), "dropped": 0, "tiles": len(tiles),
-            "whole_frame_build_overflowed": rebuilt}
+            "whole_frame_build_overflowed": rebuilt, "node_bytes": self.storage.node_bytes}
 
     def release(self):
         self.programs.release()
@@ -222,36 +241,45 @@ class FragmentListResolvePass(RenderPass):
         self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert",
                                         "transparency/fragment_list_resolve.frag",
                                         {"HP_SORTED_FRAGMENTS": self.sorted_fragments})
+        self.deferred = ProgramVariants(gpu, tier, "common/fullscreen.vert", "transparency/deferred_resolve.frag",
+                                        {"HP_SORTED_FRAGMENTS": self.sorted_fragments, "HP_DEFERRED": 1,
+                                         "HP_DEFERRED_OBJECTS": DEFERRED_OBJECTS})
         self.programs.get()
 
     def run(self, frame, obj=None) -> None:
         ctx = self.gpu.ctx
+        plan = frame.plan
         targets = frame.raster_layer
-        ao = next((o.ambient_occlusion for o in frame.plan.raster if o.ambient_occlusion is not None), None)
-        program, vao = self.programs.get(HP_AO=1) if ao is not None else self.programs.get()
-        fbo = targets.ao_framebuffer(depth=False) if ao is not None else targets.fbo_no_depth
-        fbo.use()
-        fbo.viewport = (0, 0, *targets.size)
-        ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
         lists = frame.fragment_lists
-        set_uniforms(program, {"hp_background_depth": frame.plan.settings.background_depth})
-        if ao is not None:
-            view = frame.plan.view
-            inv = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
-            set_uniforms(program, {"hp_inv_view_projection": mat4_bytes(inv),
-                                   "hp_view": mat4_bytes(view.view_matrix),
-                                   "hp_viewport": (float(view.width), float(view.height))})
-            bind_ambient_occlusion(ao, program)
+        ao = next((o.ambient_occlusion for o in plan.raster if o.ambient_occlusion is not None), None)
+        extra = {"HP_AO": 1} if ao is not None else {}
+        view = plan.view
+        inv = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
+        values = {"hp_background_depth": plan.settings.background_depth, "hp_inv_view_projection": mat4_bytes(inv)}
+        if lists.deferred:
+            program, vao = self.deferred.get(HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
+            values.update(strand_uniforms(frame, aa=plan.settings.coverage_aa))
+            values.update(look_arrays(plan.raster, DEFERRED_OBJECTS))
+        else:
+            program, vao = self.programs.get(**extra)
+            values.update({"hp_view": mat4_bytes(view.view_matrix),
+                           "hp_viewport": (float(view.width), float(view.height))})
+        fbo = targets.ao_framebuffer(depth=False) if ao is not None else targets.fbo_no_depth
         for tile in lists.tiles:
             lists.hold(tile)
             fbo.use()
+            fbo.viewport = (0, 0, *targets.size)
             ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
             ctx.scissor = tile
-            lists.bind(program)
+            set_uniforms(program, values)
+            if lists.deferred:
+                bind_shadow_atlas(frame, program)
             if ao is not None:
                 bind_ambient_occlusion(ao, program)
+            lists.bind(program)
             vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.scissor = None
 
     def release(self):
         self.programs.release()
+        self.deferred.release()

@@ -59,16 +59,38 @@ def strand_uniforms(frame, aa: bool) -> dict:
     return values
 
 
+def bind_shadow_atlas(frame, program) -> None:
+    """The shadow atlas (or the far fallback: no shadow) on its unit for ``program``."""
+    unit = TEXTURE["SHADOW_ATLAS"]
+    atlas = frame.shadow.texture if frame.shadow is not None else frame.fallbacks.far_depth_map()
+    atlas.use(unit)
+    set_uniforms(program, {"hp_shadow_atlas": unit})
+
+
+def look_arrays(objects, length: int) -> dict:
+    """The looks of ``objects`` as uniform arrays indexed by object (the deferred resolve
+    shades fragments of every raster object in one draw); unused entries are zero."""
+    rows = [(o.look.primary_shift, o.look.primary_exponent, o.look.primary_strength,
+             o.look.secondary_shift, o.look.secondary_exponent, o.look.secondary_strength,
+             *o.look.primary_tint, *o.look.secondary_tint) for o in objects][:length]
+    table = np.zeros((length, 12), np.float32)
+    if rows:
+        table[:len(rows)] = rows
+    shadowed = np.zeros(length, np.int32)
+    shadowed[:len(rows)] = [1 if o.look.shadows else 0 for o in objects[:length]]
+    return {"hp_object_primary": table[:, 0:3].tobytes(), "hp_object_secondary": table[:, 3:6].tobytes(),
+            "hp_object_primary_tint": table[:, 6:9].tobytes(), "hp_object_secondary_tint": table[:, 9:12].tobytes(),
+            "hp_object_shadowed": shadowed.tobytes()}
+
+
 def bind_strand_program(frame, obj, program, values: dict):
     """One hair object's buffers, look, AO grid and LoD weight, the shadow atlas (or the far
     fallback) and the frame's ``values`` for a strand-drawing program. An object whose look has
     shadows off reads no light's map."""
-    unit = TEXTURE["SHADOW_ATLAS"]
     obj.state.buffers.bind(program)
-    atlas = frame.shadow.texture if frame.shadow is not None else frame.fallbacks.far_depth_map()
-    atlas.use(unit)
+    bind_shadow_atlas(frame, program)
     own = {**look_uniforms(obj.look), "hp_min_half_width_px": 0.5 * obj.look.min_width_px,
-           "hp_shadow_atlas": unit, "hp_lod_raster_weight": obj.lod.raster_weight}
+           "hp_lod_raster_weight": obj.lod.raster_weight}
     if not obj.look.shadows:
         own["hp_light_shadowed"] = np.zeros(MAX_LIGHTS, np.int32).tobytes()
     set_uniforms(program, {**values, **own})

@@ -1,0 +1,72 @@
+// Deferred fragment-list node (20 bytes, five words; TressFX's deferred OIT): what the resolve
+// needs to shade the fragment, stored by the build without shading it.
+//   0 camera depth (float bits)     1 next node index
+//   2 tangent, octahedral 12+12 bits, and the object's index (8 bits: its look in the resolve)
+//   3 sqrt(rgb) and coverage alpha, unorm8 each (sqrt: the dark end keeps its precision)
+//   4 half(cross-section coordinate -1..1), half(signed distance from the centre line, world units)
+// The world point is rebuilt in the resolve from the pixel and the depth, the centre line from
+// it, the tangent and that distance.
+#ifndef HP_TRANSPARENCY_DEFERRED_NODE_GLSL
+#define HP_TRANSPARENCY_DEFERRED_NODE_GLSL
+
+#include "common/math.glsl"
+
+#define HP_NODE_WORDS 5u
+
+layout(std430, binding = HP_SSBO_FRAGMENT_NODES) coherent buffer FragmentWords { uint hp_fragment_words[]; };
+
+vec2 octahedral_encode(vec3 n) {
+    n /= max(abs(n.x) + abs(n.y) + abs(n.z), 1e-20);
+    vec2 e = n.xy;
+    if (n.z < 0.0) e = (1.0 - abs(n.yx)) * vec2(n.x >= 0.0 ? 1.0 : -1.0, n.y >= 0.0 ? 1.0 : -1.0);
+    return clamp(e, -1.0, 1.0);
+}
+
+vec3 octahedral_decode(vec2 e) {
+    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
+    float t = saturate(-n.z);
+    n.xy += vec2(n.x >= 0.0 ? -t : t, n.y >= 0.0 ? -t : t);
+    return safe_normalize(n, vec3(0.0, 0.0, 1.0));
+}
+
+struct DeferredFragment {
+    float depth;
+    uint next;
+    vec3 tangent;
+    uint object;
+    vec3 color;       // linear, not premultiplied
+    float alpha;
+    float cross_coord;
+    float center_offset;
+};
+
+void store_deferred(uint index, DeferredFragment f) {
+    vec2 oct = octahedral_encode(safe_normalize(f.tangent, vec3(0.0, 0.0, 1.0))) * 0.5 + 0.5;
+    uvec2 q = uvec2(oct * 4095.0 + 0.5);
+    uint base = index * HP_NODE_WORDS;
+    hp_fragment_words[base] = floatBitsToUint(max(f.depth, 0.0));
+    hp_fragment_words[base + 1u] = f.next;
+    hp_fragment_words[base + 2u] = q.x | (q.y << 12) | (min(f.object, 255u) << 24);
+    hp_fragment_words[base + 3u] = packUnorm4x8(vec4(sqrt(clamp(f.color, vec3(0.0), vec3(1.0))), saturate(f.alpha)));
+    hp_fragment_words[base + 4u] = packHalf2x16(vec2(clamp(f.cross_coord, -1.0, 1.0),
+                                                     clamp(f.center_offset, -65000.0, 65000.0)));
+}
+
+DeferredFragment load_deferred(uint index) {
+    uint base = index * HP_NODE_WORDS;
+    DeferredFragment f;
+    f.depth = uintBitsToFloat(hp_fragment_words[base]);
+    f.next = hp_fragment_words[base + 1u];
+    uint t = hp_fragment_words[base + 2u];
+    f.tangent = octahedral_decode(vec2(float(t & 4095u), float((t >> 12) & 4095u)) / 4095.0 * 2.0 - 1.0);
+    f.object = t >> 24;
+    vec4 c = unpackUnorm4x8(hp_fragment_words[base + 3u]);
+    f.color = c.rgb * c.rgb;
+    f.alpha = c.a;
+    vec2 h = unpackHalf2x16(hp_fragment_words[base + 4u]);
+    f.cross_coord = finite_or(h.x, 0.0);
+    f.center_offset = finite_or(h.y, 0.0);
+    return f;
+}
+
+#endif
