@@ -675,3 +675,28 @@ def test_degenerate_strand_data_stays_finite(gpu):
         frame = render_frame(hair, view, lights, settings, ctx=gpu)
         assert_finite(frame)
         assert frame.coverage.max() > 0.0
+
+
+def test_a_moved_light_redraws_only_its_own_depth_map(gpu):
+    hair = sphere_hair(strands=600, seed=21, transparency=0.2)
+    view = framed(hair)
+    still = Light.sun((0.3, 0.6, -1.0), (1.0, 0.97, 0.92), 1.5)
+    moving = Light.sun((-0.5, 0.2, -1.0), (0.6, 0.7, 1.0), 1.0)
+    moved = Light.sun((-0.2, 0.7, -0.6), (0.6, 0.7, 1.0), 1.0)
+    renderer = Renderer(gpu)
+    try:
+        obj = HairObject("hair", hair, version=1)
+        first = renderer.render([obj], view, [still, moving], Settings(**FAST))
+        assert first.report["shadow_map"]["rebuilt"] == [0, 1]
+        again = renderer.render([obj], view, [still, moving], Settings(**FAST))
+        assert not passes(again)["light_depth_maps"]["ran"]
+        assert again.report["shadow_map"]["reused"] == [0, 1] and again.report["shadow_map"]["rebuilt"] == []
+        after = renderer.render([obj], view, [still, moved], Settings(**FAST), read=("color", "shadow"))
+        assert after.report["shadow_map"]["rebuilt"] == [1] and after.report["shadow_map"]["reused"] == [0]
+        fresh = render_frame(hair, view, [still, moved], Settings(**FAST), ctx=gpu)
+        np.testing.assert_array_equal(after.color, fresh.color)
+        np.testing.assert_array_equal(after.aovs["shadow"], fresh.aovs["shadow"])
+        grown = renderer.render([HairObject("hair", hair, version=2)], view, [still, moved], Settings(**FAST))
+        assert grown.report["shadow_map"]["rebuilt"] == [0, 1]
+    finally:
+        renderer.release()

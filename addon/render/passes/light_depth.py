@@ -1,7 +1,8 @@
 """ADSM light-space depth maps: for each shadowed light, the linear depth of the strand
 nearest to the light, in one tile of a shared atlas (tiles side by side). Every raster
 object whose look casts shadows draws into the same atlas (objects shadow one another), from
-its own buffers. The atlas is kept while no raster object and no shadowed light changed."""
+its own buffers. A light's tile is redrawn only when that light, or a raster object (the
+light cameras fit them all), changed; when none did, the whole pass is left out."""
 from __future__ import annotations
 
 from dataclasses import astuple, dataclass
@@ -27,15 +28,16 @@ def casters(plan) -> list:
     return [obj for obj in plan.raster if obj.look.shadows]
 
 
-def shadow_key(plan) -> Optional[tuple]:
-    """What the atlas depends on (every raster object's version: together they fit the light
-    cameras); None when a raster object has no version (it may have changed without saying so)."""
+def tile_keys(plan) -> Optional[tuple]:
+    """What each shadowed light's tile depends on, in tile order: the light, every raster
+    object's version (together they fit the light cameras), which of them cast, the map size and
+    the tier. None when a raster object has no version (it may have changed without saying so)."""
     tokens = tuple(obj.token for obj in plan.raster)
     if any(t is None for t in tokens):
         return None
-    lights = tuple(astuple(plan.shaded_lights[i]) for i in plan.shadow_lights)
     cast = tuple(obj.name for obj in casters(plan))
-    return tokens, cast, lights, plan.settings.shadow_map_size, plan.tier.name
+    return tuple((astuple(plan.shaded_lights[i]), tokens, cast, plan.settings.shadow_map_size, plan.tier.name)
+                 for i in plan.shadow_lights)
 
 
 class LightDepthPass(RenderPass):
@@ -65,42 +67,47 @@ class LightDepthPass(RenderPass):
         return self.fbo
 
     def kept(self, frame, obj=None) -> Optional[str]:
-        key = shadow_key(frame.plan)
-        if key is None or key != self._kept_for or self._atlas is None:
+        keys = tile_keys(frame.plan)
+        if keys is None or keys != self._kept_for or self._atlas is None:
             return None
         frame.shadow = self._atlas
-        frame.stats["shadow_map"] = self._stats
+        frame.stats["shadow_map"] = dict(self._stats, rebuilt=[], reused=list(self._stats["lights"]))
         return "left out: no raster object and no shadowed light changed, last frame's depth maps hold"
 
     def run(self, frame, obj=None) -> None:
         plan = frame.plan
         n = len(plan.shadow_lights)
         size = min(plan.settings.shadow_map_size, self.gpu.max_texture_size // max(n, 1))
+        before = self._kept_for if self._atlas_key == (size, n) and self._atlas is not None else None
         fbo = self._target(size, n)
+        keys = tile_keys(plan)
         ctx = self.gpu.ctx
         fbo.use()
-        fbo.viewport = (0, 0, size * n, size)
-        fbo.clear(FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
         ctx.depth_func = "<"
         lo, hi = plan.bbox
-        cameras, tiles = {}, {}
+        cameras, tiles, rebuilt, reused = {}, {}, [], []
         for tile, index in enumerate(plan.shadow_lights):
             cam = light_camera(plan.shaded_lights[index], lo, hi)
+            cameras[index] = cam
+            tiles[index] = (tile / n, 0.0, 1.0 / n, 1.0)
+            if before is not None and keys is not None and before[tile] == keys[tile]:
+                reused.append(int(index))
+                continue
+            rebuilt.append(int(index))
             fbo.viewport = (tile * size, 0, size, size)
+            fbo.clear(FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, depth=1.0, viewport=(tile * size, 0, size, size))
             set_uniforms(self.program, {"hp_light_view_projection": mat4_bytes(cam.view_projection),
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
             for hair in casters(plan):
                 hair.state.buffers.bind(self.program)
                 self.vao.render(moderngl.LINES, vertices=2 * hair.state.buffers.segment_count)
-            cameras[index] = cam
-            tiles[index] = (tile / n, 0.0, 1.0 / n, 1.0)
         self._atlas = frame.shadow = ShadowAtlas(self.texture, size, cameras, tiles)
-        self._stats = frame.stats["shadow_map"] = {
-            "tile_texels": size, "lights": [int(i) for i in plan.shadow_lights],
-            "projections": [cameras[i].note for i in plan.shadow_lights]}
-        self._kept_for = shadow_key(plan)
+        self._stats = {"tile_texels": size, "lights": [int(i) for i in plan.shadow_lights],
+                       "projections": [cameras[i].note for i in plan.shadow_lights]}
+        frame.stats["shadow_map"] = dict(self._stats, rebuilt=rebuilt, reused=reused)
+        self._kept_for = keys
 
     def release_targets(self):
         for res in (self.fbo, self.depth, self.texture):
