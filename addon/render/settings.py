@@ -66,7 +66,7 @@ class Settings:
     sorted_fragments: int = 8              # K nearest fragments kept sorted per pixel
     deferred_shading: bool = True          # lists: the resolve shades the K nearest (PCF), the rest one tap
     min_width_px: float = 1.0              # strands are drawn at least this wide
-    aa_pad_px: float = 1.0                 # quad extends this far past the edge for coverage AA
+    aa_pad_px: float = 0.5                 # quad extends this far past the edge for coverage AA (alpha is 0 beyond 0.5)
 
     # --- frame graph ----------------------------------------------------------------------
     force_tier: Optional[str] = None       # "3.3" runs the 3.3 path on a 4.3 context
