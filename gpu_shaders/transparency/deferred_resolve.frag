@@ -25,9 +25,9 @@ layout(location = 1) out vec4 o_aux;    // nearest camera depth, 1 - its shadow,
 layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion of the nearest fragment
 #endif
 
-StrandShading shade_fragment(DeferredFragment f, bool filtered) {
+StrandShading shade_fragment(DeferredFragment f, PixelRay ray, bool filtered) {
     uint o = min(f.object, uint(HP_DEFERRED_OBJECTS - 1));
-    vec3 world = pixel_point_at_depth(f.depth);
+    vec3 world = point_at_depth(ray, f.depth);
     vec3 side = safe_normalize(cross(f.tangent, view_vector(world)), any_perpendicular(f.tangent));
     vec3 center = world - side * f.center_offset;
     KajiyaKayParams k = look_params(hp_object_primary[o], hp_object_secondary[o], hp_object_primary_tint[o],
@@ -44,6 +44,7 @@ void main() {
     int kept = 0;
     vec4 tail = vec4(0.0);
     int count = 0;
+    PixelRay ray = pixel_ray();
 
     uint index = imageLoad(hp_fragment_heads, ivec2(gl_FragCoord.xy)).r;
     while (index != HP_LIST_END && index < hp_node_capacity) {
@@ -60,7 +61,7 @@ void main() {
                 entering = HP_LIST_END;
             }
             DeferredFragment b = behind == index ? f : load_deferred(behind);
-            vec4 rgba = premultiplied(b, shade_fragment(b, false));
+            vec4 rgba = premultiplied(b, shade_fragment(b, ray, false));
             tail = rgba + (1.0 - rgba.a) * tail;
         }
         if (entering != HP_LIST_END) {
@@ -83,7 +84,7 @@ void main() {
     float nearest_shadow = 1.0;
     for (int i = kept - 1; i >= 0; --i) {
         DeferredFragment f = load_deferred(near_index[i]);
-        StrandShading s = shade_fragment(f, true);
+        StrandShading s = shade_fragment(f, ray, true);
         vec4 rgba = premultiplied(f, s);
         result = rgba + (1.0 - rgba.a) * result;
         nearest_shadow = s.shadow;
@@ -93,7 +94,7 @@ void main() {
     float nearest = kept > 0 ? near_depth[0] : hp_background_depth;
     o_aux = count > 0 ? vec4(max(nearest, 1e-20), 1.0 - nearest_shadow, float(count), 1.0) : vec4(0.0);
 #ifdef HP_AO
-    o_ao = count > 0 ? vec4(1.0 - saturate(finite_or(strand_ambient_occlusion(pixel_point_at_depth(nearest)), 1.0)),
+    o_ao = count > 0 ? vec4(1.0 - saturate(finite_or(strand_ambient_occlusion(point_at_depth(ray, nearest)), 1.0)),
                             0.0, 0.0, 1.0) : vec4(0.0);
 #endif
 }

@@ -12,14 +12,30 @@ vec3 unproject(vec2 ndc, float z) {
     return p.xyz / (abs(p.w) > 1e-20 ? p.w : 1e-20);
 }
 
-vec3 pixel_point_at_depth(float depth) {
+// This pixel's ray from the near to the far plane, with the camera depths of its ends.
+struct PixelRay {
+    vec3 near_point;
+    vec3 far_point;
+    float near_depth;
+    float far_depth;
+};
+
+PixelRay pixel_ray() {
     vec2 ndc = gl_FragCoord.xy / max(hp_viewport, vec2(1.0)) * 2.0 - 1.0;
-    vec3 p0 = unproject(ndc, -1.0);
-    vec3 p1 = unproject(ndc, 1.0);
-    float d0 = camera_depth(p0);
-    float d1 = camera_depth(p1);
-    float t = abs(d1 - d0) > 1e-20 ? (depth - d0) / (d1 - d0) : 0.0;
-    return mix(p0, p1, t);
+    PixelRay r;
+    r.near_point = unproject(ndc, -1.0);
+    r.far_point = unproject(ndc, 1.0);
+    r.near_depth = camera_depth(r.near_point);
+    r.far_depth = camera_depth(r.far_point);
+    return r;
 }
+
+vec3 point_at_depth(PixelRay r, float depth) {
+    float span = r.far_depth - r.near_depth;
+    float t = abs(span) > 1e-20 ? (depth - r.near_depth) / span : 0.0;
+    return mix(r.near_point, r.far_point, t);
+}
+
+vec3 pixel_point_at_depth(float depth) { return point_at_depth(pixel_ray(), depth); }
 
 #endif
