@@ -173,7 +173,8 @@ def cmd_render(args) -> int:
         png_writer = write_png
     # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
     # spacing are lengths in those units, not 2e-4 cm.
-    settings = Settings(lod=args.lod or "raster").in_scene_units(units_per_metre(kind))
+    settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
+    settings = settings.in_scene_units(units_per_metre(kind))
     report = render_job.render_to_files(loaded.strands, view, render_job.default_lights(view), settings, args.out,
                                         args.report, png_writer, args.png, settings.lod, source=args.input)
     for message in report.get("warnings", ()):
@@ -287,6 +288,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None,
                    help="level of detail: strands, volume raymarch, or per object by screen size "
                         "(default: raster for a hair file, the objects' own for a .blend)")
+    p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None,
+                   help="order-independent transparency: per-pixel linked lists, ShortCut (bounded "
+                        "memory) or opaque strands (default: lists for a hair file, the scene's for a .blend)")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     _add_allow_outside(p)

@@ -603,6 +603,60 @@ def test_host_target_composites_over_and_is_hidden_by_its_depth(gpu):
         res.release()
 
 
+def test_host_passepartout_dims_the_hair_outside_the_camera_frame_only(gpu):
+    hair = sphere_hair(strands=300, seed=24)
+    view = framed(hair, 48)
+    s = Settings(**FAST)
+    renderer = Renderer(gpu)
+    black = (0.0, 0.0, 0.0, 1.0)
+    plain, plain_parts = _host(gpu.ctx, (48, 48), black, 1.0)
+    dimmed, dimmed_parts = _host(gpu.ctx, (48, 48), black, 1.0)
+    try:
+        renderer.render(hair, view, [sun()], s, target=HostTarget(plain))
+        renderer.render(hair, view, [sun()], s, target=HostTarget(dimmed, passepartout=(0.0, 0.0, 23.9, 47.9, 0.75)))
+        a = np.frombuffer(plain.read(components=4, dtype="f4"), np.float32).reshape(48, 48, 4)
+        b = np.frombuffer(dimmed.read(components=4, dtype="f4"), np.float32).reshape(48, 48, 4)
+        assert a[:, 24:, :3].max() > 0.05 and a[:, :24, :3].max() > 0.05
+        np.testing.assert_array_equal(b[:, :24], a[:, :24])                     # inside the frame
+        np.testing.assert_allclose(b[:, 24:, :3], a[:, 24:, :3] * 0.25, atol=1e-6)  # outside: dimmed
+    finally:
+        renderer.release()
+        for res in (plain, dimmed, *plain_parts, *dimmed_parts):
+            res.release()
+    for bad in [(0, 0, 1, 1), (0, 0, 1, 1, 1.5), (0, 0, float("nan"), 1, 0.5)]:
+        with pytest.raises(ValueError, match="passepartout"):
+            HostTarget(plain, passepartout=bad)
+
+
+@pytest.mark.parametrize("lod", ["raster", "volume"])
+def test_composite_again_puts_the_last_frame_on_a_new_host_image_without_drawing(gpu, lod):
+    hair = sphere_hair(strands=300, seed=23)
+    view = framed(hair, 48)
+    s = Settings(lod=lod, volume_resolution=32, **FAST)
+    renderer = Renderer(gpu)
+    blue = (0.0, 0.0, 1.0, 1.0)
+    first, first_parts = _host(gpu.ctx, (48, 48), blue, 1.0)
+    again, again_parts = _host(gpu.ctx, (48, 48), blue, 1.0)
+    small, small_parts = _host(gpu.ctx, (40, 40), blue, 1.0)
+    try:
+        assert renderer.composite_again(HostTarget(again)) is None          # nothing drawn yet
+        drawn = renderer.render(HairObject("h", hair, 1), view, [sun()], s, target=HostTarget(first))
+        report = renderer.composite_again(HostTarget(again))
+        assert report["composited_again"] and report["passes"] == drawn.report["passes"]
+        assert np.array_equal(np.frombuffer(again.read(components=4, dtype="f4"), np.float32),
+                              np.frombuffer(first.read(components=4, dtype="f4"), np.float32))
+        assert renderer.composite_again(HostTarget(small)) is None          # another size
+        renderer.render(HairObject("h", hair, 1), view, [sun()], s)          # its own target: no host frame
+        assert renderer.composite_again(HostTarget(again)) is None
+        renderer.render(HairObject("h", hair, 1), view, [sun()], s, target=HostTarget(first))
+        renderer.forget("h")
+        assert renderer.composite_again(HostTarget(again)) is None
+    finally:
+        renderer.release()
+        for res in (first, again, small, *first_parts, *again_parts, *small_parts):
+            res.release()
+
+
 @pytest.mark.parametrize("settings", [Settings(**FAST), Settings(lod="volume", volume_resolution=32,
                                                                   ambient_occlusion=True, ao_resolution=32, **FAST)],
                          ids=["raster", "volume with AO"])

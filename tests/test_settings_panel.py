@@ -173,7 +173,8 @@ def test_a_blend_renders_headless_in_its_own_settings(scene, tmp_path):
     assert np.array_equal(rendered, direct.color)
     lit = rendered[..., 3] > 0.2
     assert lit.sum() > 50
-    assert np.allclose(rendered[..., 1][lit] / rendered[..., 0][lit], base[1] / base[0], rtol=1e-3), \
+    # deferred fragment-list nodes hold the colour as sqrt in 11 bits: the ratio of (0.1, 0.6) to 2.2e-3
+    assert np.allclose(rendered[..., 1][lit] / rendered[..., 0][lit], base[1] / base[0], rtol=3e-3), \
         "no highlight: every pixel is the base colour times (white) light"
     shiny = render_frame([HairObject("Hair", strands, look=ObjectLook(base_color=base, lod="raster"))],
                          view, lights, Settings(lod="auto"))

@@ -558,3 +558,31 @@ def test_a_context_made_current_for_a_moment_puts_the_previous_one_back(gpu):
     finally:
         other.release()
         gpu.make_current()
+
+
+def test_the_passepartout_is_the_camera_frame_in_camera_view_only(scene):
+    from types import SimpleNamespace
+    from hair_preview.addon.blender.scene_view import camera_view
+    camera = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    camera.location = (0.0, -3.0, 0.5)
+    camera.rotation_euler = (1.4, 0.0, 0.1)
+    scene.render.resolution_x, scene.render.resolution_y = 160, 90
+    camera.data.show_passepartout, camera.data.passepartout_alpha = True, 0.6
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    view = camera_view(scene, camera, 160, 90, depsgraph)
+    in_camera = SimpleNamespace(view_perspective="CAMERA")
+    box = viewport.passepartout_of(scene, in_camera, depsgraph, view.view_matrix, view.projection, 160, 90)
+    np.testing.assert_allclose(box[:4], (0.0, 0.0, 160.0, 90.0), atol=1e-3)   # the camera's own view: all of it
+    assert box[4] == pytest.approx(0.6)
+    wider = view.projection.copy()
+    wider[0, 0] *= 0.5
+    wider[1, 1] *= 0.5                                                          # zoomed out: a centred frame
+    box = viewport.passepartout_of(scene, in_camera, depsgraph, view.view_matrix, wider, 160, 90)
+    np.testing.assert_allclose(box[:4], (40.0, 22.5, 120.0, 67.5), atol=1e-3)
+    assert viewport.passepartout_of(scene, SimpleNamespace(view_perspective="PERSP"), depsgraph,
+                                    view.view_matrix, view.projection, 160, 90) == ()
+    camera.data.show_passepartout = False
+    assert viewport.passepartout_of(scene, in_camera, depsgraph, view.view_matrix, view.projection, 160, 90) == ()
+    assert viewport.camera_frame_rect([(0.0, -6.0, 0.5)] * 4, view.view_matrix, view.projection, 160, 90) == ()

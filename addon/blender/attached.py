@@ -109,19 +109,29 @@ class AttachedPath:
             self.ctx = moderngl.create_context(context=DefaultLoader(), require=330)
             self.renderer = Renderer(self.ctx)
         self.gl_context = CurrentContext.capture()
+        self._last = None            # (region, key) of the frame the renderer's layers hold
 
     def describe(self) -> str:
         code = self.ctx.version_code
         return f"attached (Blender's OpenGL {code // 100}.{code // 10 % 10}, {self.renderer.gpu.renderer})"
 
     def draw(self, hair, view, lights, settings, display, key, viewport, region=0) -> dict:
+        """Render the frame into Blender's framebuffer; when the region's frame ``key`` is the
+        last one drawn, composite the kept layers again instead (Blender redraws a view for
+        many reasons that change nothing of ours)."""
         with gl_state.preserved() as found:
             target = HostTarget(self.ctx.detect_framebuffer(), viewport, display.display, display.exposure,
-                                display.gamma, found["framebuffer_srgb"], display.depth_bias)
-            frame = self.renderer.render(hair, view, lights, settings, target=target)
-        return frame.report
+                                display.gamma, found["framebuffer_srgb"], display.depth_bias, display.passepartout)
+            again = self.renderer.composite_again(target) if self._last == (region, key) else None
+            if again is not None:
+                return again
+            self._last = None
+            report = self.renderer.render(hair, view, lights, settings, target=target).report
+        self._last = (region, key)
+        return dict(report, composited_again=False)
 
     def forget(self, key: str) -> None:
+        self._last = None
         with gl_state.preserved():
             self.renderer.forget(key)
 

@@ -42,7 +42,8 @@ def export(args) -> int:
 def render_blend(args) -> int:
     """Render a .blend's previewed hair from its camera with its lights, in the Settings and
     looks its Hair Preview settings give (settings_map: the viewport's own); ``--lod`` given
-    sets the frame's level of detail, which an object's own Strands / Volume still overrides."""
+    sets the frame's level of detail, which an object's own Strands / Volume still overrides;
+    ``--transparency`` the frame's technique over the scene's."""
     from .properties import registered
     with registered():
         return _render_blend(args)
@@ -71,6 +72,8 @@ def _render_blend(args) -> int:
         raise HairError(exc.message, args.input) from None
     if args.lod:
         settings = settings.replace(lod=args.lod)
+    if args.transparency:
+        settings = settings.replace(transparency=args.transparency)
     sets = [checked_values(hair_export.object_strands(o, depsgraph), args.input) for o in objects]
     camera = scene.objects.get(args.camera) if args.camera else scene.camera
     if args.camera and camera is None:

@@ -91,6 +91,8 @@ def _shader():
     info.push_constant("VEC4", "hp_display")
     info.push_constant("FLOAT", "hp_depth_bias")
     info.push_constant("IVEC2", "hp_offset")
+    info.push_constant("VEC4", "hp_passepartout")
+    info.push_constant("FLOAT", "hp_passepartout_alpha")
     info.push_constant("BOOL", "srgbTarget")   # set by Blender: its framebuffer encodes sRGB
     info.fragment_out(0, "VEC4", "fragColor")
     info.vertex_source(shader_source.expand("viewport/offscreen_over.vert"))
@@ -129,6 +131,9 @@ class Compositor:
             shader.uniform_float("hp_display", display.uniform[:3] + (0.0,))
             shader.uniform_float("hp_depth_bias", display.depth_bias)
             shader.uniform_int("hp_offset", tuple(int(v) for v in offset))
+            frame, alpha = display.passepartout_uniforms
+            shader.uniform_float("hp_passepartout", frame)
+            shader.uniform_float("hp_passepartout_alpha", alpha)
             self.batch.draw(shader)
         finally:
             gpu.state.blend_set(saved[0])
@@ -164,7 +169,7 @@ class OffscreenPath:
             kept = self._frames[region] = (key, (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")),
                                            frame.report)
         self.compositor.draw(kept[1], depth_projection(view.projection), display, viewport[:2])
-        return dict(kept[2], offscreen_reused=reused)
+        return dict(kept[2], composited_again=reused)
 
     def forget(self, key: str) -> None:
         self._frames.clear()

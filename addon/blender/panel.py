@@ -50,6 +50,10 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
         col.use_property_decorate = False
         col.active = scene.enabled
         col.prop(scene, "quality")
+        col.prop(scene, "oit_technique")
+        row = col.row()
+        row.active = scene.oit_technique == "SHORTCUT"
+        row.prop(scene, "shortcut_layers")
         col.prop(scene, "navigation_mode")
         col.prop(scene, "show_stats")
         stats = overlay_drawer("draw_stats") if scene.show_stats else None

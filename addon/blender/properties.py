@@ -12,7 +12,7 @@ import contextlib
 import bpy
 
 from ..render.object_look import ObjectLook
-from ..render.settings import Settings
+from ..render.settings import MAX_SHORTCUT_LAYERS, Settings
 
 LOOK = ObjectLook()
 FRAME = Settings()
@@ -48,6 +48,19 @@ class HairPreviewSceneSettings(bpy.types.PropertyGroup):
         ("FINAL", "Final", "Twice the sorted fragments per pixel and the fragment memory, double-size "
                            "shadow maps, a wider shadow filter: the slowest")),
         "BALANCED", "Speed against quality for the whole frame")
+    oit_technique: _enum("Transparency Technique", (
+        ("LISTS", "Linked Lists", "Per-pixel linked lists: every fragment kept, the nearest sorted; memory "
+                                  "grows with how many strands overlap (drawn in tiles past the node budget)"),
+        ("SHORTCUT", "ShortCut (bounded memory)", "TressFX 3's ShortCut: the nearest layers of each pixel "
+                                                  "in order, the rest averaged beneath them; fixed memory "
+                                                  "(width x height x layers), a small error where many "
+                                                  "strands overlap")),
+        "LISTS", "How transparent frames (and coverage anti-aliasing) blend the strands; objects set to "
+                 "Opaque are drawn opaque either way")
+    shortcut_layers: bpy.props.IntProperty(
+        name="ShortCut Layers", default=FRAME.shortcut_layers, min=1, max=MAX_SHORTCUT_LAYERS,
+        description="ShortCut: nearest fragments per pixel composited in order (the rest are averaged); "
+                    "4 bytes a pixel each")
     navigation_mode: _bool("Navigation Mode", True, "While the view moves, draw opaque strands without "
                            "coverage anti-aliasing and keep the shadow maps and volume grids as they are")
     show_stats: _bool("Statistics", False, "Show the last frame's passes, timings and uploads in the "

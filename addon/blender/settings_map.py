@@ -6,7 +6,8 @@ viewport shows it.
 The renderer draws every object into one shadow atlas, one set of fragment lists and with one
 AO setting, so the per-object knobs for those combine over the frame's objects: shadows when
 any object casts them, the largest shadow map a shadowed object asks, AO when any object asks,
-and the most transparent mode asked (Transparent, then Automatic, then Opaque). The quality
+and the most transparent mode asked (Transparent, then Automatic, then Opaque), drawn with the
+scene's order-independent transparency technique (linked lists or ShortCut). The quality
 preset then scales the map and sets its own knobs over that; navigation over both.
 """
 from __future__ import annotations
@@ -29,6 +30,7 @@ SHADOW_MAP_SCALE = {"DRAFT": 0.5, "BALANCED": 1.0, "FINAL": 2.0}
 NAVIGATION = {"opaque": True, "coverage_aa": False, "hold_volume_grids": True}
 TRANSPARENCY = {"OPAQUE": {"opaque": True, "coverage_aa": False}, "AUTO": {}, "TRANSPARENT": {"opaque": False}}
 TRANSPARENCY_ORDER = ("OPAQUE", "AUTO", "TRANSPARENT")    # the frame takes the latest asked
+OIT_TECHNIQUES = {"LISTS": "lists", "SHORTCUT": "shortcut"}   # the scene's, as Settings.transparency
 LOD_MODES = {"AUTO": "auto", "RASTER": "raster", "VOLUME": "volume"}
 # ObjectLook fields read from the property of the same name, through a converter where the
 # property is an enum or a vector. Blender hair always carries its radius: no strand diameter.
@@ -54,6 +56,7 @@ def frame_settings(scene, navigating: bool = False, objects=None) -> Settings:
     knobs = {"lod": "auto", "shadows": bool(shadowed) or not asked,
              "shadow_map_size": int(size * SHADOW_MAP_SCALE[preview.quality]),
              "ambient_occlusion": any(a.ambient_occlusion for a in asked),
+             "transparency": OIT_TECHNIQUES[preview.oit_technique], "shortcut_layers": preview.shortcut_layers,
              **TRANSPARENCY[mode], **QUALITY[preview.quality]}
     if navigating and preview.navigation_mode:
         knobs.update(NAVIGATION)

@@ -113,10 +113,46 @@ class Display:
     gamma: float
     note: str               # which view transform is approximated, for the status
     depth_bias: float = DEPTH_BIAS
+    passepartout: tuple = ()  # camera view: (x0, y0, x1, y1, alpha) of the camera frame in the region
 
     @property
     def uniform(self) -> tuple:
         return (2.0 ** self.exposure, 1.0 / max(self.gamma, 1e-6), float(self.display == "srgb"), 0.0)
+
+    @property
+    def passepartout_uniforms(self) -> tuple:
+        from ..render.targets import passepartout_uniforms
+        return passepartout_uniforms(self.passepartout)
+
+
+def camera_frame_rect(corners, view_matrix: np.ndarray, projection: np.ndarray, width: int, height: int) -> tuple:
+    """The camera frame's corners (world) as (x0, y0, x1, y1) in the region's pixels (origin
+    bottom left, as GL's); () when a corner is behind the eye (not a camera view)."""
+    points = np.c_[np.asarray(corners, np.float64).reshape(-1, 3), np.ones(len(corners))]
+    clip = points @ (np.asarray(projection, np.float64) @ np.asarray(view_matrix, np.float64)).T
+    if not np.all(clip[:, 3] > 1e-9):
+        return ()
+    px = (clip[:, :2] / clip[:, 3:4] * 0.5 + 0.5) * (float(width), float(height))
+    if not np.all(np.isfinite(px)):
+        return ()
+    return (*(float(v) for v in px.min(axis=0)), *(float(v) for v in px.max(axis=0)))
+
+
+def passepartout_of(scene, rv3d, depsgraph, view_matrix, projection, width, height) -> tuple:
+    """A camera view's passepartout as the overlay dims by it: the scene camera's frame in the
+    region and its alpha; () outside camera view or with the passepartout off."""
+    camera = scene.camera
+    if rv3d.view_perspective != "CAMERA" or camera is None or camera.type != "CAMERA":
+        return ()
+    data = camera.data
+    if not data.show_passepartout or data.passepartout_alpha <= 0.0:
+        return ()
+    evaluated = camera.evaluated_get(depsgraph)
+    matrix = np.array(evaluated.matrix_world, np.float64)
+    local = np.array([tuple(v) for v in evaluated.data.view_frame(scene=scene)], np.float64)
+    world = local @ matrix[:3, :3].T + matrix[:3, 3]
+    box = camera_frame_rect(world, view_matrix, projection, width, height)
+    return (*box, float(data.passepartout_alpha)) if box else ()
 
 
 def display_of(scene) -> Display:
@@ -180,6 +216,7 @@ class FrameInputs:
     viewport: tuple          # (x, y, w, h) of the region in the bound framebuffer
     playing: bool = False
     region: int = 0          # the region's pointer: each 3D view of a window paces on its own
+    passepartout: tuple = ()  # camera view: the camera frame in the region and its dimming
 
     @property
     def view_key(self) -> tuple:
@@ -192,10 +229,12 @@ def frame_inputs(context) -> Optional[FrameInputs]:
     if rv3d is None or viewport[2] < 1 or viewport[3] < 1:
         return None
     screen = context.screen
-    return FrameInputs(context.scene, context.view_layer, context.space_data, context.evaluated_depsgraph_get(),
-                       np.array(rv3d.view_matrix, np.float64), np.array(rv3d.window_matrix, np.float64),
+    depsgraph = context.evaluated_depsgraph_get()
+    view_matrix, projection = np.array(rv3d.view_matrix, np.float64), np.array(rv3d.window_matrix, np.float64)
+    passepartout = passepartout_of(context.scene, rv3d, depsgraph, view_matrix, projection, viewport[2], viewport[3])
+    return FrameInputs(context.scene, context.view_layer, context.space_data, depsgraph, view_matrix, projection,
                        viewport, bool(screen is not None and screen.is_animation_playing),
-                       context.region.as_pointer())
+                       context.region.as_pointer(), passepartout)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -300,7 +339,7 @@ class Session:
             view, bias = region_view(render, inputs.view_matrix, inputs.projection, inputs.viewport[2],
                                      inputs.viewport[3])
             lights = scene_lights(scene, inputs.depsgraph, records)
-            display = replace(display_of(scene), depth_bias=bias)
+            display = replace(display_of(scene), depth_bias=bias, passepartout=inputs.passepartout)
             key = (inputs.view_key, tokens, tuple(h.look for h in hair), repr(settings), repr(lights), display)
             if self.path is None:
                 self.path = self.opener()
@@ -478,7 +517,7 @@ def stats_lines(report: Optional[dict]) -> list:
     lines += [f"{o['name']}: {o['lod']}, {o['projected_px']:.0f} px, {o['gpu_state']}" for o in report["objects"]]
     lines += [f"{p['name']}{' ' + p['object'] if 'object' in p else ''}: {p['gpu_ms']:.2f} ms"
               for p in report["passes"] if p["ran"]]
-    reused = " (composited again, not rendered)" if report.get("offscreen_reused") else ""
+    reused = " (composited again, not rendered)" if report.get("composited_again") else ""
     lines.append(f"GPU {report['total_gpu_ms']:.2f} ms, redraw {report['draw_ms']:.1f} ms{reused}")
     lines.append(f"uploaded {report['uploaded_bytes']:,} B, read back {report['read_back_bytes']:,} B")
     return lines

@@ -17,9 +17,10 @@ import numpy as np
 from .gl_context import GpuContext, Tier
 from .lod import LodChoice
 from .passes import (AmbientOcclusionPass, FragmentListBuildPass, FragmentListResolvePass, LightDepthPass,
-                     LodCompositePass, OpaqueStrandPass, RaymarchPass, RenderPass, VoxelizePass)
+                     LodCompositePass, OpaqueStrandPass, RaymarchPass, RenderPass, ShortCutAccumulationPass,
+                     ShortCutNearestDepthsPass, ShortCutResolvePass, VoxelizePass)
 from .passes.light_depth import casters
-from .passes.voxelize import describe_voxelize
+from .passes.voxelize import describe_voxelize, ordinal
 from .settings import Settings
 from .view import View
 
@@ -74,7 +75,7 @@ class FramePlan:
     settings: Settings
     tier: Tier
     context_tier: Tier
-    mode: str                    # "fragment_lists" | "opaque" | "none"
+    mode: str                    # "fragment_lists" | "shortcut" | "opaque" | "none"
     mode_reason: str
     raster: list                 # FrameObjects drawn as strands (band objects included)
     volume: list                 # FrameObjects raymarched, far to near (band objects included)
@@ -100,6 +101,7 @@ class FrameState:
     composite_rect: tuple = ()
     shadow: Optional[object] = None  # light_depth.ShadowAtlas once the depth maps ran or were kept
     fragment_lists: Optional[object] = None
+    shortcut: Optional[object] = None  # passes.shortcut.ShortCutStorage once its depth pass ran
     uploaded_bytes: int = 0
     stats: dict = field(default_factory=dict)
 
@@ -146,12 +148,15 @@ def _decide_ambient_occlusion(plan: FramePlan, obj) -> Decision:
     return True, reason
 
 
+DRAWN_BY = {"fragment_lists": "fragment lists draw the strands", "shortcut": "ShortCut draws the strands"}
+
+
 def _decide_opaque(plan: FramePlan) -> Decision:
     if plan.mode == "opaque":
         return True, plan.mode_reason
     if plan.mode == "none":
         return False, "no strands"
-    return False, "fragment lists draw the strands: " + plan.mode_reason
+    return False, f"{DRAWN_BY[plan.mode]}: {plan.mode_reason}"
 
 
 def _decide_list_build(plan: FramePlan) -> Decision:
@@ -159,6 +164,8 @@ def _decide_list_build(plan: FramePlan) -> Decision:
         return True, plan.mode_reason
     if plan.mode == "none":
         return False, "no strands"
+    if plan.mode == "shortcut":
+        return False, f"left out: {DRAWN_BY['shortcut']} (Settings.transparency is shortcut)"
     return False, "no linked lists: " + plan.mode_reason
 
 
@@ -167,6 +174,24 @@ def _decide_list_resolve(plan: FramePlan) -> Decision:
     if ran:
         return True, f"sort the {plan.settings.sorted_fragments} nearest fragments per pixel, blend the rest"
     return False, reason
+
+
+def _shortcut_left_out(plan: FramePlan) -> str:
+    if plan.mode == "none":
+        return "no strands"
+    if plan.mode == "fragment_lists":
+        return f"left out: transparency is lists ({DRAWN_BY['fragment_lists']})"
+    return "left out: opaque strands: " + plan.mode_reason
+
+
+def _decide_shortcut(what: str):
+    """A ShortCut pass's decision: ``what`` it computes, once the plan is ShortCut's."""
+    def decide(plan: FramePlan) -> Decision:
+        if plan.mode != "shortcut":
+            return False, _shortcut_left_out(plan)
+        k = plan.settings.shortcut_layers
+        return True, what.format(k=k, kth=ordinal(k))
+    return decide
 
 
 def _no_volume_reason(plan: FramePlan) -> str:
@@ -216,6 +241,23 @@ DEFAULT_PASSES: tuple = (
              lambda g, t, p: FragmentListResolvePass(g, t, p.settings.sorted_fragments),
              cache_key=lambda p: (p.settings.sorted_fragments,),
              description="K nearest fragments sorted, the rest blended; premultiplied RGBA"),
+    PassSpec("shortcut_nearest_depths",
+             _decide_shortcut("the {k} nearest depths per pixel by atomic min into an r32ui image, the "
+                              "farthest by atomic max, and the product of 1 - alpha"),
+             lambda g, t, p: ShortCutNearestDepthsPass(g, t, p.settings.shortcut_layers),
+             cache_key=lambda p: (p.settings.shortcut_layers,),
+             description="ShortCut (TressFX 3) pass 1: K nearest fragment keys per pixel, transmittance"),
+    PassSpec("shortcut_shaded_accumulation",
+             _decide_shortcut("fragments at or in front of the {kth} depth shaded (PCF) and summed front to "
+                              "back; those behind shaded with one shadow tap into a depth-weighted tail"),
+             lambda g, t, p: ShortCutAccumulationPass(g, t, p.settings.shortcut_layers),
+             cache_key=lambda p: (p.settings.shortcut_layers,),
+             description="ShortCut pass 2: additive near and tail colour"),
+    PassSpec("shortcut_resolve",
+             _decide_shortcut("the {k} near layers over the averaged tail; premultiplied RGBA"),
+             lambda g, t, p: ShortCutResolvePass(g, t, p.settings.shortcut_layers),
+             cache_key=lambda p: (p.settings.shortcut_layers,),
+             description="ShortCut pass 3: near layers, tail beneath, into the strand layer"),
     PassSpec("voxelize", _decide_voxelize, lambda g, t, p: VoxelizePass(g, t), over="volume",
              description="strand density and tangents per volume object (far level of detail)"),
     PassSpec("volume_raymarch", _decide_raymarch, lambda g, t, p: RaymarchPass(g, t), over="volume",

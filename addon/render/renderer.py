@@ -14,7 +14,7 @@ object's strand buffers (both are baked into them).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
 import numpy as np
@@ -123,17 +123,30 @@ def _is_opaque(strands: StrandSet, settings: Settings) -> bool:
 
 
 def _mode(raster: list, tier, settings: Settings, notes: list) -> tuple:
+    """The frame's strand mode and why: "fragment_lists" or "shortcut" (Settings.transparency,
+    both need GL 4.3 image atomics: without them the opaque strands, with a note), "opaque" or
+    "none"."""
     if not raster:
         return "none", "no strands"
+    if settings.transparency == "opaque":
+        return "opaque", "Settings.transparency is opaque: depth test, no blending, no coverage AA"
     opaque = all(o.state.memo("opaque", (o.token, settings.opaque, settings.opaque_threshold),
                               lambda o=o: _is_opaque(o.strands, settings)) for o in raster)
     if opaque and not settings.coverage_aa:
         return "opaque", "hair fully opaque and coverage AA off: depth test, no linked lists"
     why = "coverage AA" if opaque else "transparent hair"
+    shortcut = settings.transparency == "shortcut"
     if tier.linked_lists:
+        if shortcut:
+            return "shortcut", (f"{why} by ShortCut: the {settings.shortcut_layers} nearest layers per pixel "
+                                f"in order, the rest averaged, in fixed memory")
         return "fragment_lists", f"{why} needs per-pixel linked lists"
-    reason = (f"tier {tier.name} has no linked lists (needs GL 4.3 image atomics and SSBOs): "
-              f"{why} dropped, strands drawn opaque")
+    if shortcut:
+        reason = (f"tier {tier.name} has no image atomics (ShortCut needs GL 4.3): "
+                  f"{why} dropped, strands drawn opaque")
+    else:
+        reason = (f"tier {tier.name} has no linked lists (needs GL 4.3 image atomics and SSBOs): "
+                  f"{why} dropped, strands drawn opaque")
     notes.append(reason)
     return "opaque", reason
 
@@ -163,6 +176,7 @@ class Renderer:
         self._pass_objects: dict = {}
         self._layers: dict = {}
         self._last_rects: dict = {}
+        self._last_host: Optional[tuple] = None   # (FrameState, report) of the last frame drawn into a HostTarget
 
     def insert_pass(self, spec: PassSpec, before: Optional[str] = None, after: Optional[str] = None):
         self.passes = with_pass(self.passes, spec, before, after)
@@ -170,6 +184,7 @@ class Renderer:
     def forget(self, key: str) -> None:
         """Release the state of a hair object that is gone (deleted in the scene)."""
         state = self._states.pop(key, None)
+        self._last_host = None
         if state is not None:
             state.release()
 
@@ -194,11 +209,32 @@ class Renderer:
             raise SettingsError("a frame drawn into a HostTarget is the host's: read nothing back")
         hair = self._hair_objects(objects)
         self.gpu.make_current()
+        self._last_host = None
         with gl_state.preserved():
             frame, records, changes = self._draw(hair, view, list(lights or []), settings, target, read)
             readback = Readback()
             images = self._read(frame, read, readback)
-        return self._frame(frame, records, changes, images, readback.bytes, target)
+        result = self._frame(frame, records, changes, images, readback.bytes, target)
+        if target is not None:
+            self._last_host = (frame, result.report)
+        return result
+
+    def composite_again(self, target: HostTarget) -> Optional[dict]:
+        """The last frame's layers composited again onto ``target``, nothing drawn: for a host
+        that redraws while nothing changed (the caller knows; the renderer compares nothing).
+        Its report, with ``composited_again`` and that pass's time; None when the last frame was
+        not drawn into a host target of this size (or an object was forgotten since)."""
+        if self._last_host is None:
+            return None
+        frame, report = self._last_host
+        if target.size != (frame.plan.view.width, frame.plan.view.height):
+            return None
+        spec = next(s for s in self.passes if s.name == "lod_composite")
+        again = replace(frame, target=target, target_viewport=tuple(target.viewport or target.framebuffer.viewport))
+        self.gpu.make_current()
+        with gl_state.preserved():
+            ms = self.timers.measure(spec.name, lambda: self._pass(spec, frame.plan).run(again))
+        return dict(report, composited_again=True, composite_again_gpu_ms=float(round(ms, 4)))
 
     def _hair_objects(self, objects) -> list:
         if isinstance(objects, (StrandSet, HairObject)):
@@ -392,6 +428,7 @@ class Renderer:
             layer.release()
         self._layers.clear()
         self._last_rects.clear()
+        self._last_host = None
         self.fallbacks.release()
 
 

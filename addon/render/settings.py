@@ -15,6 +15,8 @@ LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in
 MAX_SORTED_FRAGMENTS = 32
 NODE_BYTES = 16          # one shaded fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
 DEFERRED_NODE_BYTES = 20  # one deferred node: depth, next, tangent + object, colour + alpha, offsets
+TRANSPARENCY_MODES = ("lists", "shortcut", "opaque")
+MAX_SHORTCUT_LAYERS = 8  # ShortCut composites at most this many nearest layers in order (4 bytes a pixel each)
 
 
 
@@ -58,7 +60,9 @@ class Settings:
     pcf_radius: int = 2                    # Gaussian PCF kernel (2r+1)^2
     pcf_stride: float = 1.0                # texels between PCF taps
 
-    # --- transparency (per-pixel linked lists) and coverage AA ----------------------------
+    # --- transparency (per-pixel linked lists or ShortCut) and coverage AA -----------------
+    transparency: str = "lists"            # "lists" | "shortcut" (bounded memory) | "opaque" (forced)
+    shortcut_layers: int = 4               # ShortCut: K nearest layers per pixel composited in order
     opaque: Optional[bool] = None          # None: opaque when every point's transparency ~ 0
     opaque_threshold: float = 1e-3         # transparency below this counts as opaque
     coverage_aa: bool = True
@@ -116,6 +120,12 @@ class Settings:
         if not 1 <= self.sorted_fragments <= MAX_SORTED_FRAGMENTS:
             raise SettingsError(f"Settings.sorted_fragments must be 1..{MAX_SORTED_FRAGMENTS}")
         self.node_budget_bytes = max(int(self.node_budget_bytes), 0)
+        if self.transparency not in TRANSPARENCY_MODES:
+            raise SettingsError(f"Settings.transparency must be lists, shortcut or opaque, not {self.transparency!r}")
+        self.shortcut_layers = int(self.shortcut_layers)
+        if not 1 <= self.shortcut_layers <= MAX_SHORTCUT_LAYERS:
+            raise SettingsError(f"Settings.shortcut_layers must be 1..{MAX_SHORTCUT_LAYERS}, "
+                                f"got {self.shortcut_layers}")
         try:
             parse_tier(self.force_tier)
         except ValueError as exc:

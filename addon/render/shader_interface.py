@@ -17,12 +17,13 @@ SSBO = {
     "VOLUME_MIP": 8, "VOXEL_LIST": 9, "POINT_ENDS": 10, "ACCUMULATORS": 11,
 }
 # Image units.
-IMAGE = {"FRAGMENT_HEADS": 0, "VOLUME_TANGENT": 6, "VOLUME_FILTERED": 7}
+IMAGE = {"FRAGMENT_HEADS": 0, "SHORTCUT_DEPTHS": 1, "VOLUME_TANGENT": 6, "VOLUME_FILTERED": 7}
 # Texture units (set as sampler uniforms from Python; listed so no two users collide).
 TEXTURE = {
     "VOLUME_DENSITY": 0, "VOLUME_TANGENT": 1,
     "LAYER_COLOR": 0, "LAYER_AUX": 1, "VOLUME_COLOR": 2, "VOLUME_DEPTH": 3,
     "SHADOW_ATLAS": 4, "AO_DENSITY": 5, "STRAND_DATA": 8,   # strand data: 8..11 (tier 3.3)
+    "SHORTCUT_NEAR": 12, "SHORTCUT_TAIL": 13, "SHORTCUT_NEAREST": 14, "SHORTCUT_TRANSMITTANCE": 15,
 }
 
 

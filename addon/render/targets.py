@@ -171,6 +171,19 @@ class ColorDepthTarget:
             res.release()
 
 
+def checked_passepartout(value) -> tuple:
+    """() or five finite floats (x0, y0, x1, y1, alpha) with alpha in [0, 1]."""
+    value = tuple(float(v) for v in value)
+    if value and (len(value) != 5 or not all(np.isfinite(value)) or not 0.0 <= value[4] <= 1.0):
+        raise ValueError(f"a passepartout is (x0, y0, x1, y1, alpha in [0, 1]), not {value}")
+    return value
+
+
+def passepartout_uniforms(value: tuple) -> tuple:
+    """(frame, alpha) for common/host_over.glsl's host_passepartout; alpha 0 without one."""
+    return (tuple(value[:4]), value[4]) if value else ((0.0, 0.0, 0.0, 0.0), 0.0)
+
+
 @dataclass
 class HostTarget:
     """The host's framebuffer (Blender's viewport, from ``ctx.detect_framebuffer()``): the
@@ -194,6 +207,7 @@ class HostTarget:
     gamma: float = 1.0
     framebuffer_srgb: bool = False
     depth_bias: float = 0.0
+    passepartout: tuple = ()
 
     def __post_init__(self):
         if self.display not in ("linear", "srgb"):
@@ -203,6 +217,7 @@ class HostTarget:
             raise ValueError(f"HostTarget exposure {self.exposure} and gamma {self.gamma} must be finite, gamma > 0")
         if not 0.0 <= self.depth_bias < 1.0:
             raise ValueError(f"HostTarget.depth_bias must be in [0, 1), not {self.depth_bias}")
+        self.passepartout = checked_passepartout(self.passepartout)
 
     @property
     def encodes(self) -> bool:
@@ -215,6 +230,10 @@ class HostTarget:
         """(2^exposure, 1 / gamma, sRGB OETF, framebuffer encodes): common/host_over.glsl's."""
         return (2.0 ** self.exposure, 1.0 / self.gamma, float(self.display == "srgb"),
                 float(bool(self.framebuffer_srgb)))
+
+    @property
+    def passepartout_uniforms(self) -> tuple:
+        return passepartout_uniforms(self.passepartout)
 
     @property
     def size(self) -> tuple:

@@ -38,4 +38,14 @@ vec4 host_display_encode(vec4 premultiplied, vec4 display) {
     return vec4(shown * a, a);
 }
 
+// A camera view's passepartout: Blender dims the viewport outside the camera frame by its alpha
+// before the hair is drawn, so the hair there is dimmed as much. region_px: this pixel in the
+// region; frame: the camera frame there (x0, y0, x1, y1); alpha 0: no passepartout. Only the
+// colour is scaled: "over" the dimmed viewport that gives the dimmed composite.
+vec4 host_passepartout(vec4 written, vec2 region_px, vec4 frame, float alpha) {
+    bool inside = all(greaterThanEqual(region_px, frame.xy)) && all(lessThanEqual(region_px, frame.zw));
+    float a = clamp(alpha, 0.0, 1.0);
+    return inside || !(a > 0.0) ? written : vec4(written.rgb * (1.0 - a), written.a);
+}
+
 #endif

@@ -20,6 +20,8 @@ layout(location = 1) out vec4 o_depth;   // camera depth in x (the renderer's ow
 #include "common/host_over.glsl"
 uniform vec4 hp_depth_projection;    // projection rows 2 and 3, z and w columns: z_ndc from depth
 uniform float hp_depth_bias;         // fraction of the depth the hair is pulled toward the camera
+uniform vec4 hp_passepartout;        // the camera frame in the target's region (x0, y0, x1, y1)
+uniform float hp_passepartout_alpha; // 0: no passepartout
 #ifdef HP_HOST_DISPLAY
 uniform vec4 hp_display;             // exposure scale, 1 / gamma, sRGB OETF, framebuffer encodes sRGB
 #endif
@@ -54,5 +56,7 @@ void main() {
 #ifdef HP_HOST_DISPLAY
     o_color = host_display_encode(o_color, hp_display);
 #endif
+    o_color = host_passepartout(o_color, gl_FragCoord.xy - vec2(hp_layer_offset), hp_passepartout,
+                                hp_passepartout_alpha);
 #endif
 }

@@ -2,8 +2,9 @@
 // needs to shade the fragment, stored by the build without shading it.
 //   0 camera depth (float bits)     1 next node index
 //   2 tangent, octahedral 12+12 bits, and the object's index (8 bits: its look in the resolve)
-//   3 sqrt(rgb) and coverage alpha, unorm8 each (sqrt: the dark end keeps its precision)
-//   4 half(cross-section coordinate -1..1), half(signed distance from the centre line, world units)
+//   3 sqrt(rgb) as unorm 11, 11, 10 bits (sqrt: the dark end keeps its precision)
+//   4 half(signed distance from the centre line, world units), the cross-section coordinate
+//     (-1..1) as snorm8 and the coverage alpha as unorm8
 // The world point is rebuilt in the resolve from the pixel and the depth, the centre line from
 // it, the tangent and that distance.
 #ifndef HP_TRANSPARENCY_DEFERRED_NODE_GLSL
@@ -47,9 +48,12 @@ void store_deferred(uint index, DeferredFragment f) {
     hp_fragment_words[base] = floatBitsToUint(max(f.depth, 0.0));
     hp_fragment_words[base + 1u] = f.next;
     hp_fragment_words[base + 2u] = q.x | (q.y << 12) | (min(f.object, 255u) << 24);
-    hp_fragment_words[base + 3u] = packUnorm4x8(vec4(sqrt(clamp(f.color, vec3(0.0), vec3(1.0))), saturate(f.alpha)));
-    hp_fragment_words[base + 4u] = packHalf2x16(vec2(clamp(f.cross_coord, -1.0, 1.0),
-                                                     clamp(f.center_offset, -65000.0, 65000.0)));
+    uvec3 c = uvec3(sqrt(clamp(f.color, vec3(0.0), vec3(1.0))) * vec3(2047.0, 2047.0, 1023.0) + 0.5);
+    hp_fragment_words[base + 3u] = c.r | (c.g << 11) | (c.b << 22);
+    uint u = uint(int(round(clamp(f.cross_coord, -1.0, 1.0) * 127.0)) & 0xFF);
+    uint a = uint(saturate(f.alpha) * 255.0 + 0.5);
+    hp_fragment_words[base + 4u] = (packHalf2x16(vec2(clamp(f.center_offset, -65000.0, 65000.0), 0.0)) & 0xFFFFu)
+                                   | (u << 16) | (a << 24);
 }
 
 DeferredFragment load_deferred(uint index) {
@@ -60,12 +64,14 @@ DeferredFragment load_deferred(uint index) {
     uint t = hp_fragment_words[base + 2u];
     f.tangent = octahedral_decode(vec2(float(t & 4095u), float((t >> 12) & 4095u)) / 4095.0 * 2.0 - 1.0);
     f.object = t >> 24;
-    vec4 c = unpackUnorm4x8(hp_fragment_words[base + 3u]);
-    f.color = c.rgb * c.rgb;
-    f.alpha = c.a;
-    vec2 h = unpackHalf2x16(hp_fragment_words[base + 4u]);
-    f.cross_coord = finite_or(h.x, 0.0);
-    f.center_offset = finite_or(h.y, 0.0);
+    uint c = hp_fragment_words[base + 3u];
+    vec3 root = vec3(float(c & 2047u), float((c >> 11) & 2047u), float(c >> 22)) / vec3(2047.0, 2047.0, 1023.0);
+    f.color = root * root;
+    uint w = hp_fragment_words[base + 4u];
+    f.center_offset = finite_or(unpackHalf2x16(w & 0xFFFFu).x, 0.0);
+    int u = int(w << 8) >> 24;                       // the snorm8 in bits 16..23, sign-extended
+    f.cross_coord = clamp(float(u) / 127.0, -1.0, 1.0);
+    f.alpha = float(w >> 24) / 255.0;
     return f;
 }
 

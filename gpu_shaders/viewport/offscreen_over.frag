@@ -13,5 +13,6 @@ void main() {
     vec4 color = texelFetch(hp_color, p, 0);
     if (!(color.a > 0.0)) discard;
     gl_FragDepth = host_window_depth(texelFetch(hp_depth, p, 0).x, hp_depth_projection, hp_depth_bias);
-    fragColor = host_display_encode(color, vec4(hp_display.xyz, srgbTarget ? 1.0 : 0.0));
+    fragColor = host_passepartout(host_display_encode(color, vec4(hp_display.xyz, srgbTarget ? 1.0 : 0.0)),
+                                  gl_FragCoord.xy - vec2(hp_offset), hp_passepartout, hp_passepartout_alpha);
 }

@@ -1,51 +1,103 @@
-"""Raster-path frame time against Blender's own engines (issue 3).
+"""Raster frame time by transparency mode against Blender's engines and the rasterizer's floor
+(issue 12), with each shortcut's image error.
 
-Scenes: the demo groom (20k strands × 16 points) and the TressFX ponytail
-with 28 follow hairs per guide (~137k strands, the thesis scale), both at
-1280×720 from the same camera. Peers in the same run, each after a warm-up
-frame: EEVEE (1 render sample: one real-time frame) and Workbench (AA off).
-Printed as ratios ours / peer (< 1 means we are faster).
+Scenes at 1280x720: the demo groom (20k strands x 16 points, the demo's camera) and the TressFX
+ponytail at 28 follow hairs per guide (~137k strands). Modes: full quality (``lists``:
+per-pixel linked lists, deferred shading, coverage AA, shadows), ``shortcut`` (ShortCut, K
+layers) and ``opaque``; each timed on a kept Renderer after a warm-up frame (the viewport's
+case: buffers and programs kept), best of ``--repeat``. Peers in the same process, each after
+a warm-up: EEVEE's one-sample F12, Workbench (AA off), and the floor -- an instanced one-pixel
+quad per segment with Kajiya-Kay from one light and nothing else (shaders/floor_quad.*).
+Errors: shortcut against lists, and deferred lists against every fragment shaded at build, as
+mean FLIP and max |difference| (image_error.py). The bear at 19 follow hairs, auto-framed, is
+rendered once to show no fragment is dropped.
 
-Run: ``make bench`` (or ``.venv/bin/python tests/bench/bench_raster.py [--quick]``).
+Aims: lists >= 10x faster than EEVEE and >= 3x faster than Workbench on the demo; shortcut
+>= 2x faster than lists at mean FLIP <= 0.02 against it; opaque <= 2x the floor.
+
+Run: ``make bench`` or ``.venv/bin/python tests/bench/bench_raster.py [--repeat N] [--json F]``.
 """
+import argparse
+import json
 import math
 import os
 import sys
 import time
 
 import bpy
+import moderngl
 import numpy as np
 
-from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
-from hair_preview.addon.blender import hair_io
-from hair_preview.addon.blender.scene_builder import build_demo_scene
-from hair_preview.addon.blender.scene_view import camera_view, scene_lights
-from hair_preview.addon.render import render_frame
-from hair_preview.addon.render.gl_context import create_headless_context
-from hair_preview.addon.render.settings import Settings
-from hair_preview.exporters import tressfx
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from image_error import image_error  # noqa: E402
+
+from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled  # noqa: E402
+from hair_preview.addon.blender import hair_io  # noqa: E402
+from hair_preview.addon.blender.scene_builder import build_demo_scene  # noqa: E402
+from hair_preview.addon.blender.scene_view import camera_view, scene_lights  # noqa: E402
+from hair_preview.addon.render import HairObject, Renderer, View  # noqa: E402
+from hair_preview.addon.render.gl_context import create_headless_context  # noqa: E402
+from hair_preview.addon.render.settings import Settings  # noqa: E402
+from hair_preview.addon.strands import concatenate  # noqa: E402
+from hair_preview.exporters import tressfx  # noqa: E402
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
+SHADERS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
 WIDTH, HEIGHT = 1280, 720
+MODES = {"lists": Settings(), "shortcut": Settings(transparency="shortcut"), "opaque": Settings(transparency="opaque")}
+SHADED_AT_BUILD = Settings(deferred_shading=False)
 
 
-def timed(fn, repeat):
-    fn()  # warm-up frame
+def best_of(fn, repeat: int) -> float:
+    fn()
     best = math.inf
     for _ in range(repeat):
-        t = time.perf_counter()
+        start = time.perf_counter()
         fn()
-        best = min(best, time.perf_counter() - t)
+        best = min(best, time.perf_counter() - start)
     return best
 
 
-def blender_engine_time(scene, engine, repeat):
+def blender_engine_time(scene, engine: str, repeat: int) -> float:
     scene.render.engine = engine
-    if engine == "BLENDER_EEVEE":
+    if engine == "BLENDER_EEVEE" or engine == "BLENDER_EEVEE_NEXT":
         scene.eevee.taa_render_samples = 1
     else:
         scene.display.render_aa = "OFF"
-    return timed(lambda: bpy.ops.render.render(write_still=False), repeat)
+    return best_of(lambda: bpy.ops.render.render(write_still=False), repeat)
+
+
+class FloorQuads:
+    """One instanced quad per segment, one pixel wide, depth-tested, shaded by one light."""
+
+    def __init__(self, ctx, strands, view: View):
+        self.ctx = ctx
+        with open(os.path.join(SHADERS, "floor_quad.vert")) as v, open(os.path.join(SHADERS, "floor_quad.frag")) as f:
+            self.program = ctx.program(vertex_shader=v.read(), fragment_shader=f.read())
+        starts = np.delete(np.arange(strands.point_count - 1), strands.offsets[1:-1] - 1)
+        pairs = np.concatenate([strands.points[starts], strands.points[starts + 1]], axis=1).astype("f4")
+        self.segments = len(pairs)
+        self.buffer = ctx.buffer(pairs.tobytes())
+        self.vao = ctx.vertex_array(self.program, [(self.buffer, "3f 3f/i", "a", "b")])
+        self.color = ctx.texture((view.width, view.height), 4, dtype="f1")
+        self.depth = ctx.depth_renderbuffer((view.width, view.height))
+        self.fbo = ctx.framebuffer([self.color], self.depth)
+        self.program["view_projection"].write(np.asarray(view.view_projection, "f4").T.tobytes())
+        self.program["eye"].value = tuple(float(x) for x in view.camera_position)
+        self.program["viewport"].value = (float(view.width), float(view.height))
+        self.program["light"].value = (0.27, 0.53, 0.8)
+        self.program["color"].value = (0.35, 0.22, 0.12)
+
+    def draw(self):
+        self.fbo.use()
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.vao.render(moderngl.TRIANGLES, vertices=6, instances=self.segments)
+        self.ctx.finish()
+
+    def release(self):
+        for res in (self.vao, self.buffer, self.fbo, self.color, self.depth, self.program):
+            res.release()
 
 
 def ponytail_scene():
@@ -54,10 +106,7 @@ def ponytail_scene():
     for obj in list(bpy.data.objects):
         if obj.type in ("CURVES", "MESH"):
             bpy.data.objects.remove(obj)
-    groups = tressfx.read_tfxproj(os.path.join(DATA, "ponytail", "ponytail.tfxproj"), follow=28)
-    from hair_preview.addon.strands import concatenate
-    strands = concatenate(groups).transformed(scaled(Y_UP_TO_Z_UP, 0.01))
-    strands.thickness = np.full(strands.point_count, 2e-4, np.float32)
+    strands = tressfx_strands("ponytail", "ponytail.tfxproj", 28)
     hair_io.add_curves_object(strands, "Ponytail")
     lo, hi = strands.bbox()
     center, radius = (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0
@@ -68,43 +117,111 @@ def ponytail_scene():
     camera.rotation_euler = (math.radians(90.0), 0.0, 0.0)
 
 
-def bench_scene(label, ctx, repeat):
+def tressfx_strands(folder: str, project: str, follow: int):
+    groups = tressfx.read_tfxproj(os.path.join(DATA, folder, project), follow=follow)
+    strands = concatenate(groups).transformed(scaled(Y_UP_TO_Z_UP, 0.01))
+    strands.thickness = np.full(strands.point_count, 2e-4, np.float32)
+    return strands
+
+
+def bench_scene(label: str, ctx, repeat: int) -> dict:
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = WIDTH, HEIGHT, 100
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    objects = hair_io.hair_objects(scene)
-    strands = hair_io.object_to_strands(objects[0], depsgraph)
+    strands = hair_io.object_to_strands(hair_io.hair_objects(scene)[0], depsgraph)
     view = camera_view(scene, scene.camera, WIDTH, HEIGHT, depsgraph)
     lo, hi = strands.bbox()
     lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
-    settings = Settings()
-    frame = {}
+    hair = HairObject(label, strands, version=1)
+    row = {"scene": label, "strands": strands.strand_count, "segments": strands.segment_count, "modes": {}}
+    images = {}
+    for mode, settings in [*MODES.items(), ("lists, shaded at build", SHADED_AT_BUILD)]:
+        renderer = Renderer(ctx)
+        seconds = best_of(lambda: renderer.render([hair], view, lights, settings), repeat)
+        frame = renderer.render([hair], view, lights, settings, read=("color",))
+        report = frame.report
+        images[mode] = frame.color
+        row["modes"][mode] = {"ms": round(seconds * 1e3, 1), "passes": {p["name"]: round(p.get("gpu_ms", 0.0), 1)
+                                                                         for p in report["passes"] if p["ran"]},
+                              "fragment_lists": report.get("fragment_lists"), "shortcut": report.get("shortcut"),
+                              "shading": report.get("fragment_shading")}
+        renderer.release()
+    floor = FloorQuads(ctx, strands, view)
+    row["floor_ms"] = round(best_of(floor.draw, repeat) * 1e3, 1)
+    floor.release()
+    row["eevee_ms"] = round(blender_engine_time(scene, engine_name("EEVEE"), repeat) * 1e3, 1)
+    row["workbench_ms"] = round(blender_engine_time(scene, "BLENDER_WORKBENCH", repeat) * 1e3, 1)
+    row["errors"] = {"shortcut vs lists": image_error(images["lists"], images["shortcut"]),
+                     "deferred lists vs shaded at build": image_error(images["lists, shaded at build"],
+                                                                      images["lists"])}
+    return row
 
-    def ours():
-        frame["f"] = render_frame(strands, view, lights, settings, ctx=ctx)
-    t_ours = timed(ours, repeat)
-    t_eevee = blender_engine_time(scene, "BLENDER_EEVEE", repeat)
-    t_workbench = blender_engine_time(scene, "BLENDER_WORKBENCH", repeat)
-    report = frame["f"].report
-    gpu = report.get("total_gpu_ms", float("nan"))
-    lists = report.get("fragment_lists", {})
-    print(f"{label}: {strands.strand_count} strands / {strands.segment_count} segments at {WIDTH}x{HEIGHT}")
-    print(f"  ours {t_ours * 1e3:.0f} ms wall (GPU timer sum {gpu:.0f} ms), EEVEE {t_eevee * 1e3:.0f} ms, "
-          f"Workbench {t_workbench * 1e3:.0f} ms")
-    print(f"  hair coverage {frame['f'].coverage.mean():.3f} of the frame; fragment lists: {lists}")
-    print(f"  ratio ours/EEVEE {t_ours / t_eevee:.2f}x, ours/Workbench {t_ours / t_workbench:.2f}x")
+
+def engine_name(kind: str) -> str:
+    items = {e.identifier for e in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
+    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in items else "BLENDER_EEVEE"
 
 
-def main(argv):
-    repeat = 1 if "--quick" in argv else 3
+def dropped_check(ctx) -> dict:
+    strands = tressfx_strands("bear", "bear.tfxproj", 19)
+    lo, hi = strands.bbox()
+    view = View.frame_bbox(lo, hi, WIDTH, HEIGHT)
+    renderer = Renderer(ctx)
+    frame = renderer.render([HairObject("bear", strands, 1)], view, [], Settings())
+    renderer.release()
+    return {"scene": "bear, 19 follow hairs", "strands": strands.strand_count,
+            "fragment_lists": frame.report.get("fragment_lists")}
+
+
+def verdicts(row: dict) -> list:
+    m = row["modes"]
+    lists, shortcut, opaque = m["lists"]["ms"], m["shortcut"]["ms"], m["opaque"]["ms"]
+    flip = row["errors"]["shortcut vs lists"]["mean_flip"]
+    checks = [(f"lists {row['eevee_ms'] / lists:.2f}x faster than EEVEE (aim >= 10)", row["eevee_ms"] / lists >= 10),
+              (f"lists {row['workbench_ms'] / lists:.2f}x faster than Workbench (aim >= 3)",
+               row["workbench_ms"] / lists >= 3),
+              (f"shortcut {lists / shortcut:.2f}x faster than lists at mean FLIP {flip} (aim >= 2 at <= 0.02)",
+               lists / shortcut >= 2 and flip <= 0.02),
+              (f"opaque {opaque / row['floor_ms']:.2f}x the floor (aim <= 2)", opaque / row["floor_ms"] <= 2)]
+    return [f"  {text}: {'met' if ok else 'missed'}" for text, ok in checks]
+
+
+def print_row(row: dict) -> None:
+    print(f"{row['scene']}: {row['strands']} strands / {row['segments']} segments at {WIDTH}x{HEIGHT}")
+    print(f"  EEVEE 1 sample {row['eevee_ms']:.0f} ms, Workbench {row['workbench_ms']:.0f} ms, "
+          f"floor (1-px instanced quads) {row['floor_ms']:.0f} ms")
+    for mode, r in row["modes"].items():
+        extra = r["fragment_lists"] or r["shortcut"] or {}
+        keep = {k: extra[k] for k in ("fragments", "dropped", "tiles", "layers", "bytes") if k in extra}
+        print(f"  {mode:>24}: {r['ms']:8.0f} ms  {r['passes']}  {keep}")
+    for name, error in row["errors"].items():
+        print(f"  error, {name}: mean FLIP {error['mean_flip']}, max |diff| {error['max_abs']}")
+
+
+def main(argv) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--json", help="write the rows here too")
+    args = parser.parse_args(argv)
     ctx = create_headless_context()
+    rows = []
     build_demo_scene(20000, 16, "wavy", 1)
-    bench_scene("demo groom", ctx, repeat)
+    rows.append(bench_scene("demo groom", ctx, args.repeat))
+    print_row(rows[-1])
+    print("\n".join(verdicts(rows[-1])))
     if os.path.isdir(DATA):
         ponytail_scene()
-        bench_scene("ponytail, 28 follow hairs per guide", ctx, repeat)
+        rows.append(bench_scene("ponytail, 28 follow hairs per guide", ctx, args.repeat))
+        print_row(rows[-1])
+        print("\n".join(verdicts(rows[-1])))
+        bear = dropped_check(ctx)
+        print(f"{bear['scene']}: {bear['strands']} strands, fragment lists {bear['fragment_lists']}")
+        rows.append(bear)
     else:
-        print("ponytail skipped: shared TressFX data not found")
+        print("ponytail and bear skipped: shared TressFX data not found")
+    if args.json:
+        with open(args.json, "w") as out:
+            json.dump(rows, out, indent=1)
     return 0
 
 

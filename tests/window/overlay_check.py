@@ -86,7 +86,7 @@ class Check:
             report = session.report or {}
             self.frames.append((report.get("quality"), [o["gpu_state"] for o in report.get("objects", ())]))
             if report:
-                self.draws.append((report["quality"], report["draw_ms"], bool(report.get("offscreen_reused"))))
+                self.draws.append((report["quality"], report["draw_ms"], bool(report.get("composited_again"))))
         self.viewport.Session.draw = recording
 
     # -- helpers ---------------------------------------------------------------------------

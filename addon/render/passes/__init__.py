@@ -5,9 +5,11 @@ from .fragment_lists import FragmentListBuildPass, FragmentListResolvePass
 from .light_depth import LightDepthPass, ShadowAtlas
 from .lod_composite import LodCompositePass
 from .opaque_strands import OpaqueStrandPass
+from .shortcut import ShortCutAccumulationPass, ShortCutNearestDepthsPass, ShortCutResolvePass
 from .volume_raymarch import RaymarchPass
 from .voxelize import VoxelizePass
 
 __all__ = ["RenderPass", "LightDepthPass", "ShadowAtlas", "OpaqueStrandPass", "FragmentListBuildPass",
            "FragmentListResolvePass", "AmbientOcclusionPass", "AmbientOcclusionGrid", "VoxelizePass",
-           "RaymarchPass", "LodCompositePass"]
+           "RaymarchPass", "LodCompositePass", "ShortCutNearestDepthsPass", "ShortCutAccumulationPass",
+           "ShortCutResolvePass"]

@@ -50,8 +50,10 @@ class LodCompositePass(RenderPass):
                                "hp_background_depth": plan.settings.background_depth,
                                "hp_depth_projection": depth_projection(plan.view.projection)})
         if host:
+            box, alpha = frame.target.passepartout_uniforms
             set_uniforms(program, {"hp_depth_bias": frame.target.depth_bias,
-                                   "hp_display": frame.target.display_uniform})
+                                   "hp_display": frame.target.display_uniform,
+                                   "hp_passepartout": box, "hp_passepartout_alpha": alpha})
         fbo = frame.target.framebuffer if host else frame.target.fbo
         fbo.use()
         rect = frame.volume_rect if not plan.raster and frame.volume_rect else frame.composite_rect

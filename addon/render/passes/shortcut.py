@@ -1,0 +1,200 @@
+"""ShortCut transparency (TressFX 3's bounded-memory order-independent transparency; GL 4.3
+tier): fixed memory, W x H x (4 (K + 1) + 52) bytes whatever the hair, no node pool, nothing
+to overflow. Three passes over every raster object:
+
+1. nearest depths: the K nearest fragment keys per pixel (camera depth bits with the alpha in
+   the low byte) by an atomic-min chain into a (K + 1)-layer r32ui image, the farthest key in
+   its last layer, and the product of (1 - alpha) over all fragments by multiplicative blending;
+2. shaded accumulation: the fragments at or in front of the K-th key, shaded with the frame's
+   PCF, summed front to back "over" by additive blending (each knows the alphas in front of it
+   from the keys); the ones behind, shaded with one shadow tap, summed into a tail weighted by
+   alpha and by how deep they sit in it (shortcut/shaded_accumulation.frag);
+3. resolve: the near sum, then the averaged tail beneath it (shortcut/resolve.frag has the
+   formula), into the raster layer's colour and aux as the linked-list resolve writes them.
+
+With at most K fragments in a pixel the image is the linked lists' sorted one; the tail's
+error grows with the fragments behind the K-th (measured: tests/bench/bench_shortcut.py). The
+storage belongs to the depth pass; the other two read it from ``frame.shortcut``."""
+from __future__ import annotations
+
+import moderngl
+
+from ..shader_interface import IMAGE, TEXTURE
+from .base import ProgramVariants, RenderPass, set_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_uniforms
+
+DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
+CLEAR_GROUP = 8                 # shortcut/nearest_depths_clear.comp's local size
+ACCUMULATION_TARGETS = ("near", "tail", "nearest")   # RGBA32F each, pass 2's attachments
+TARGET_BYTES_PER_PIXEL = 4 + 16 * len(ACCUMULATION_TARGETS)   # transmittance R32F + those
+
+
+def shortcut_bytes(width: int, height: int, layers: int) -> dict:
+    """What ShortCut holds for a frame: the key image (K nearest and the farthest) and the
+    accumulation targets."""
+    pixels = int(width) * int(height)
+    key_bytes = pixels * (int(layers) + 1) * 4
+    return {"layers": int(layers), "layer_bytes": key_bytes, "bytes": key_bytes + pixels * TARGET_BYTES_PER_PIXEL}
+
+
+class ShortCutStorage:
+    """The key image (K nearest, then the farthest), the transmittance target (pass 1) and the
+    near, tail and nearest accumulation targets (pass 2), made for one size and layer count and
+    kept across frames."""
+
+    def __init__(self, gpu, tier, layers: int):
+        self.gpu = gpu
+        self.layers = int(layers)
+        self.size = None
+        self.depths = self.transmittance = self.transmittance_fbo = self.accumulation_fbo = None
+        self.targets: dict = {}
+        self._clear = gpu.programs.compute("shortcut/nearest_depths_clear.comp", tier,
+                                           {"HP_SHORTCUT_LAYERS": self.layers})
+
+    def prepare(self, width: int, height: int) -> None:
+        """Size the storage to the frame, empty the key layers (compute) and clear the targets."""
+        if self.size != (width, height):
+            self._release_targets()
+            ctx = self.gpu.ctx
+            self.depths = ctx.texture_array((width, height, self.layers + 1), 1, dtype="u4")
+            self.depths.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.transmittance = ctx.texture((width, height), 1, dtype="f4")
+            self.targets = {name: ctx.texture((width, height), 4, dtype="f4") for name in ACCUMULATION_TARGETS}
+            for tex in (self.transmittance, *self.targets.values()):
+                tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.transmittance_fbo = ctx.framebuffer(color_attachments=[self.transmittance])
+            self.accumulation_fbo = ctx.framebuffer(
+                color_attachments=[self.targets[name] for name in ACCUMULATION_TARGETS])
+            self.size = (width, height)
+        self.depths.bind_to_image(DEPTH_IMAGE_UNIT, read=False, write=True)
+        set_uniforms(self._clear, {"hp_layer_size": (width, height)})
+        self._clear.run(-(-width // CLEAR_GROUP), -(-height // CLEAR_GROUP), 1)
+        self.transmittance_fbo.clear(1.0, 1.0, 1.0, 1.0)
+        self.accumulation_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self.gpu.ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+
+    def bind_depths(self, write: bool) -> None:
+        self.depths.bind_to_image(DEPTH_IMAGE_UNIT, read=True, write=write)
+
+    def bind_transmittance(self, program) -> None:
+        """Pass 1's product of (1 - alpha), a sampler of pass 2 and the resolve."""
+        self.transmittance.use(TEXTURE["SHORTCUT_TRANSMITTANCE"])
+        set_uniforms(program, {"hp_shortcut_transmittance": TEXTURE["SHORTCUT_TRANSMITTANCE"]})
+
+    def bind_targets(self, program) -> None:
+        """The resolve's samplers: the accumulation targets and the transmittance."""
+        units = {"near": TEXTURE["SHORTCUT_NEAR"], "tail": TEXTURE["SHORTCUT_TAIL"],
+                 "nearest": TEXTURE["SHORTCUT_NEAREST"]}
+        for name, unit in units.items():
+            self.targets[name].use(unit)
+        set_uniforms(program, {f"hp_shortcut_{name}": unit for name, unit in units.items()})
+        self.bind_transmittance(program)
+
+    @property
+    def stats(self) -> dict:
+        return shortcut_bytes(*self.size, self.layers)
+
+    def _release_targets(self) -> None:
+        for res in (self.transmittance_fbo, self.accumulation_fbo, self.depths, self.transmittance,
+                    *self.targets.values()):
+            if res is not None:
+                res.release()
+        self.targets = {}
+
+    def release(self) -> None:
+        self._release_targets()
+
+
+def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, **defines) -> None:
+    """Every raster object with its variant of ``programs``; ``bind(program)`` adds the pass's own."""
+    for hair in frame.plan.raster:
+        program, vao = programs.for_object(hair, **defines)
+        bind_strand_program(frame, hair, program, values)
+        if bind is not None:
+            bind(program)
+        vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+
+
+class ShortCutNearestDepthsPass(RenderPass):
+    name = "shortcut_nearest_depths"
+
+    def __init__(self, gpu, tier, layers: int):
+        super().__init__(gpu, tier)
+        defines = {"HP_SHORTCUT_LAYERS": int(layers)}
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "shortcut/nearest_depths.frag", defines)
+        self.programs.get()
+        self.storage = ShortCutStorage(gpu, tier, layers)
+
+    def run(self, frame, obj=None) -> None:
+        ctx = self.gpu.ctx
+        size = frame.raster_layer.size
+        self.storage.prepare(*size)
+        fbo = self.storage.transmittance_fbo
+        fbo.use()
+        fbo.viewport = (0, 0, *size)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.enable(moderngl.BLEND)
+        ctx.blend_func = moderngl.ZERO, moderngl.SRC_COLOR      # transmittance *= 1 - alpha
+        self.storage.bind_depths(write=True)
+        _draw_strands(frame, self.programs, strand_uniforms(frame, aa=frame.plan.settings.coverage_aa))
+        ctx.disable(moderngl.BLEND)
+        ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+        frame.shortcut = self.storage
+        frame.stats["shortcut"] = self.storage.stats
+
+    def release(self):
+        self.programs.release()
+        self.storage.release()
+
+
+class ShortCutAccumulationPass(RenderPass):
+    name = "shortcut_shaded_accumulation"
+
+    def __init__(self, gpu, tier, layers: int):
+        super().__init__(gpu, tier)
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "shortcut/shaded_accumulation.frag",
+                                        {"HP_SHORTCUT_LAYERS": int(layers)})
+
+    def run(self, frame, obj=None) -> None:
+        ctx = self.gpu.ctx
+        storage = frame.shortcut
+        fbo = storage.accumulation_fbo
+        fbo.use()
+        fbo.viewport = (0, 0, *storage.size)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.enable(moderngl.BLEND)
+        ctx.blend_func = moderngl.ONE, moderngl.ONE
+        storage.bind_depths(write=False)
+        values = strand_uniforms(frame, aa=frame.plan.settings.coverage_aa)
+        _draw_strands(frame, self.programs, values, storage.bind_transmittance,
+                      HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
+        ctx.disable(moderngl.BLEND)
+
+    def release(self):
+        self.programs.release()
+
+
+class ShortCutResolvePass(RenderPass):
+    name = "shortcut_resolve"
+
+    def __init__(self, gpu, tier, layers: int):
+        super().__init__(gpu, tier)
+        self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert", "shortcut/resolve.frag",
+                                        {"HP_SHORTCUT_LAYERS": int(layers)})
+        self.programs.get()
+
+    def run(self, frame, obj=None) -> None:
+        ctx = self.gpu.ctx
+        targets = frame.raster_layer
+        with_ao = any(o.ambient_occlusion is not None for o in frame.plan.raster)
+        program, vao = self.programs.get(HP_AO=1) if with_ao else self.programs.get()
+        fbo = targets.ao_framebuffer(depth=False) if with_ao else targets.fbo_no_depth
+        fbo.use()
+        fbo.viewport = (0, 0, *targets.size)
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        frame.shortcut.bind_depths(write=False)
+        frame.shortcut.bind_targets(program)
+        vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def release(self):
+        self.programs.release()

@@ -1,0 +1,17 @@
+// Empty every layer of the ShortCut depth image before the depth pass: on the GPU, so a frame
+// uploads nothing.
+#define HP_SHORTCUT_BUILD
+#include "shortcut/shortcut.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+uniform ivec2 hp_layer_size;
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (any(greaterThanEqual(p, hp_layer_size))) return;
+    for (int k = 0; k < HP_SHORTCUT_LAYERS; ++k) {
+        imageStore(hp_shortcut_depths, ivec3(p, k), uvec4(HP_SHORTCUT_EMPTY));
+    }
+    imageStore(hp_shortcut_depths, ivec3(p, HP_SHORTCUT_FARTHEST), uvec4(0u));
+}
