@@ -67,7 +67,7 @@ def test_report_names_the_shortcut_passes_and_leaves_the_lists_out(renderer):
     assert not p["opaque_strands"]["ran"] and "ShortCut" in p["opaque_strands"]["reason"]
     assert "4 nearest" in p["shortcut_nearest_depths"]["reason"]
     assert f.report["shortcut"] == shortcut_bytes(64, 64, 4) and "fragment_lists" not in f.report
-    assert f.report["shortcut"]["bytes"] == 64 * 64 * (4 * (4 + 1) + 52)
+    assert f.report["shortcut"]["bytes"] == 64 * 64 * (4 * (4 + 2) + 56)
 
     f = draw(renderer, hair, view, Settings(**FAST))
     p = passes(f)
@@ -94,7 +94,7 @@ def test_memory_is_fixed_whatever_the_hair(renderer):
     assert few.report["shortcut"] == many.report["shortcut"] == shortcut_bytes(96, 96, 4)
     assert many.aovs["fragments"].sum() > 20 * few.aovs["fragments"].sum()
     eight = draw(renderer, dense, view, Settings(**{**SHORTCUT, "shortcut_layers": 8}))
-    assert eight.report["shortcut"]["layer_bytes"] == 96 * 96 * (8 + 1) * 4
+    assert eight.report["shortcut"]["layer_bytes"] == 96 * 96 * (8 + 2) * 4
     for f in (few, many, eight):
         assert_finite(f)
 
@@ -105,8 +105,8 @@ def test_memory_is_fixed_whatever_the_hair(renderer):
 def test_few_fragments_per_pixel_give_the_lists_image(renderer, layers):
     """At most K fragments: the near layers are the lists' sorted "over" with the same unorm8
     alphas (the lists round colour to half floats: ~3e-4 here). K = 1 with 2-deep crossings puts
-    one fragment in the tail, exact too, but shaded with one shadow tap: shadows off compares
-    the formula alone."""
+    one fragment in the tail, which ShortCut never shades: it takes the near layer's colour, so
+    only its coverage is exact (shadows off: the formula alone; measured mean 8e-4)."""
     hair = crossing_strands()
     view = crossing_view(hair)
     settings = Settings(**FAST) if layers > 1 else Settings(shadows=False, **FAST)
@@ -116,7 +116,10 @@ def test_few_fragments_per_pixel_give_the_lists_image(renderer, layers):
     shortcut = draw(renderer, hair, view, settings.replace(transparency="shortcut", shortcut_layers=layers))
     assert_finite(shortcut)
     diff = np.abs(shortcut.color - lists.color)
-    assert diff.max() < 0.01 and diff.mean() < 1e-4, (diff.max(), diff.mean())
+    if layers > 1:
+        assert diff.max() < 0.01 and diff.mean() < 1e-4, (diff.max(), diff.mean())
+    else:
+        assert diff.mean() < 2e-3, diff.mean()
     np.testing.assert_array_equal(shortcut.depth, lists.depth)
     np.testing.assert_array_equal(shortcut.aovs["fragments"], fragments)
     np.testing.assert_allclose(shortcut.coverage, lists.coverage, atol=1e-5)
@@ -125,9 +128,10 @@ def test_few_fragments_per_pixel_give_the_lists_image(renderer, layers):
 
 def test_dense_hair_is_close_to_the_lists_and_nearer_with_more_layers(renderer):
     """Measured (llvmpipe, 3000 strands, up to ~200 fragments a pixel), mean |difference| of the
-    image and on hair pixels: against the lists (8 sorted, the rest in list order) 0.0009 and
-    0.005 at K = 4; against lists sorting 32 (nearer the exact order) 0.00084, 0.00067 and
-    0.00047 at K = 1, 4, 8. Alpha is the lists' (the same product of 1 - alpha)."""
+    image and on hair pixels: against the lists (8 sorted, the rest in list order) 0.0047 and
+    0.026 at K = 4 (the tail is not shaded: the near layers' colour, darkened by the shadow maps);
+    against lists sorting 32 (nearer the exact order) 0.0077, 0.0055 and 0.0036 at K = 1, 4, 8.
+    Alpha is the lists' (the same product of 1 - alpha)."""
     hair = scalp_groom(3000, 12)
     view = framed(hair, 128)
     lists = draw(renderer, hair, view, Settings(**FAST))
@@ -142,8 +146,8 @@ def test_dense_hair_is_close_to_the_lists_and_nearer_with_more_layers(renderer):
         np.testing.assert_allclose(f.coverage, lists.coverage, atol=2e-4)
         if k == 4:
             diff = np.abs(f.color - lists.color)
-            assert diff.mean() < 0.0018 and diff[hair_px].mean() < 0.01, (diff.mean(), diff[hair_px].mean())
-    assert errors[8] < 0.75 * errors[1] and errors[4] < 0.0014, errors
+            assert diff.mean() < 0.006 and diff[hair_px].mean() < 0.032, (diff.mean(), diff[hair_px].mean())
+    assert errors[8] < 0.75 * errors[1] and errors[4] < 0.0065, errors
 
 
 def test_lod_band_and_ambient_occlusion_variants(renderer):

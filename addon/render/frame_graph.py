@@ -243,18 +243,19 @@ DEFAULT_PASSES: tuple = (
              description="K nearest fragments sorted, the rest blended; premultiplied RGBA"),
     PassSpec("shortcut_nearest_depths",
              _decide_shortcut("the {k} nearest depths per pixel by atomic min into an r32ui image, the "
-                              "farthest by atomic max, and the product of 1 - alpha"),
+                              "farthest by atomic max, the count, and the product of 1 - alpha"),
              lambda g, t, p: ShortCutNearestDepthsPass(g, t, p.settings.shortcut_layers),
              cache_key=lambda p: (p.settings.shortcut_layers,),
              description="ShortCut (TressFX 3) pass 1: K nearest fragment keys per pixel, transmittance"),
     PassSpec("shortcut_shaded_accumulation",
-             _decide_shortcut("fragments at or in front of the {kth} depth shaded (PCF) and summed front to "
-                              "back; those behind shaded with one shadow tap into a depth-weighted tail"),
+             _decide_shortcut("the {kth} depth as a depth-test gate, then only fragments at or in front of it "
+                              "shaded (PCF) and summed front to back; those behind never shaded"),
              lambda g, t, p: ShortCutAccumulationPass(g, t, p.settings.shortcut_layers),
              cache_key=lambda p: (p.settings.shortcut_layers,),
-             description="ShortCut pass 2: additive near and tail colour"),
+             description="ShortCut pass 2: K-th depth gate, additive near colour"),
     PassSpec("shortcut_resolve",
-             _decide_shortcut("the {k} near layers over the averaged tail; premultiplied RGBA"),
+             _decide_shortcut("the {k} near layers over the tail in their colour, darkened by the shadow maps "
+                              "at its middle; premultiplied RGBA"),
              lambda g, t, p: ShortCutResolvePass(g, t, p.settings.shortcut_layers),
              cache_key=lambda p: (p.settings.shortcut_layers,),
              description="ShortCut pass 3: near layers, tail beneath, into the strand layer"),

@@ -80,6 +80,20 @@ StrandShading shade_strand_with(vec3 world, vec3 center, vec3 tangent, vec3 base
     return s;
 }
 
+// The lights' visibility at a point, one shadow tap each, weighted by radiance as
+// StrandShading.shadow is.
+float lights_visibility(vec3 point) {
+    float sum = 0.0;
+    float weights = 0.0;
+    for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
+        if (i >= hp_light_count) break;
+        float w = max(dot(max(hp_light_radiance[i].rgb, vec3(0.0)), vec3(0.2126, 0.7152, 0.0722)), 1e-6);
+        sum += w * light_visibility_taps(i, point, false);
+        weights += w;
+    }
+    return weights > 0.0 ? saturate(finite_or(sum / weights, 1.0)) : 1.0;
+}
+
 // With the look the program's uniforms hold (one object per draw).
 StrandShading shade_strand(vec3 world, vec3 center, vec3 tangent, vec3 base_color, float cross_coord) {
     KajiyaKayParams k = look_params(hp_kk_primary, hp_kk_secondary, hp_kk_primary_tint, hp_kk_secondary_tint);

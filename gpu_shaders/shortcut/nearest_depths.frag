@@ -1,6 +1,6 @@
 // ShortCut pass 1: insert the fragment's key into its pixel's K nearest (the atomic-min chain:
 // each layer keeps the smaller key and passes the larger one down, so the layers stay sorted
-// whatever the arrival order), keep the farthest key, and multiply the pixel's transmittance by
+// whatever the arrival order), count the fragment, keep the farthest key, and multiply the pixel's transmittance by
 // 1 - alpha (the target blends ZERO, SRC_COLOR and clears to 1). No shading here.
 #define HP_SHORTCUT_BUILD
 #include "shortcut/strand_fragment.glsl"
@@ -12,8 +12,10 @@ void main() {
     if (alpha8 == 0u) discard;
     ivec2 pixel = ivec2(gl_FragCoord.xy);
     uint key = shortcut_key(v_depth, alpha8);
-    if (key > shortcut_layer(pixel, HP_SHORTCUT_FARTHEST)) imageAtomicMax(hp_shortcut_depths,
-                                                                          ivec3(pixel, HP_SHORTCUT_FARTHEST), key);
+    imageAtomicAdd(hp_shortcut_depths, ivec3(pixel, HP_SHORTCUT_COUNT), 1u);
+    if (key > shortcut_layer(pixel, HP_SHORTCUT_FARTHEST)) {
+        imageAtomicMax(hp_shortcut_depths, ivec3(pixel, HP_SHORTCUT_FARTHEST), key);
+    }
     // A key at or past the K-th can never enter (the layers only ever get nearer): no atomics.
     bool enters = key < shortcut_layer(pixel, HP_SHORTCUT_LAYERS - 1);
     for (int k = 0; enters && k < HP_SHORTCUT_LAYERS; ++k) {

@@ -13,5 +13,6 @@ void main() {
     for (int k = 0; k < HP_SHORTCUT_LAYERS; ++k) {
         imageStore(hp_shortcut_depths, ivec3(p, k), uvec4(HP_SHORTCUT_EMPTY));
     }
+    imageStore(hp_shortcut_depths, ivec3(p, HP_SHORTCUT_COUNT), uvec4(0u));
     imageStore(hp_shortcut_depths, ivec3(p, HP_SHORTCUT_FARTHEST), uvec4(0u));
 }

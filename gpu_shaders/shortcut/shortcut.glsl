@@ -1,6 +1,6 @@
 // ShortCut order-independent transparency (TressFX 3, AMD 2016; after Bavoil & Myers' K-buffer):
 // the K nearest fragment keys of each pixel in layers 0..K-1 of an r32ui image, kept by atomic
-// min, and the farthest key in layer K (atomic max), which spans the tail behind the K nearest.
+// min, the pixel's fragment count in layer K and its farthest key in layer K + 1 (atomic max).
 // Key: the camera depth's float bits with their low 8 mantissa bits replaced by the fragment's
 // alpha (unorm8). Positive floats order as their bits, so the min keeps the nearest (to 2^-15
 // of the depth), and the alpha rides along: a later pass composites the near layers in order.
@@ -14,7 +14,8 @@
 #endif
 
 #define HP_SHORTCUT_EMPTY 0xFFFFFFFFu   // a cleared near layer; no key reaches it (its sign bit is 0)
-#define HP_SHORTCUT_FARTHEST HP_SHORTCUT_LAYERS   // the farthest key's layer (cleared to 0)
+#define HP_SHORTCUT_COUNT HP_SHORTCUT_LAYERS   // the pixel's fragment count (cleared to 0)
+#define HP_SHORTCUT_FARTHEST (HP_SHORTCUT_LAYERS + 1)  // the farthest key (cleared to 0)
 
 // Read-only but in the passes that build it (HP_SHORTCUT_BUILD): loads may then be cached.
 #ifdef HP_SHORTCUT_BUILD

@@ -1,16 +1,19 @@
 """ShortCut transparency (TressFX 3's bounded-memory order-independent transparency; GL 4.3
-tier): fixed memory, W x H x (4 (K + 1) + 52) bytes whatever the hair, no node pool, nothing
+tier): fixed memory, W x H x (4 (K + 2) + 56) bytes whatever the hair, no node pool, nothing
 to overflow. Three passes over every raster object:
 
 1. nearest depths: the K nearest fragment keys per pixel (camera depth bits with the alpha in
-   the low byte) by an atomic-min chain into a (K + 1)-layer r32ui image, the farthest key in
-   its last layer, and the product of (1 - alpha) over all fragments by multiplicative blending;
-2. shaded accumulation: the fragments at or in front of the K-th key, shaded with the frame's
-   PCF, summed front to back "over" by additive blending (each knows the alphas in front of it
-   from the keys); the ones behind, shaded with one shadow tap, summed into a tail weighted by
-   alpha and by how deep they sit in it (shortcut/shaded_accumulation.frag);
-3. resolve: the near sum, then the averaged tail beneath it (shortcut/resolve.frag has the
-   formula), into the raster layer's colour and aux as the linked-list resolve writes them.
+   the low byte) by an atomic-min chain into a (K + 2)-layer r32ui image, the pixel's fragment
+   count and farthest key in its last two, and the product of (1 - alpha) over all fragments by multiplicative
+   blending; no shading;
+2. shaded accumulation: a fullscreen gate writes each pixel's K-th depth into a depth buffer,
+   so the strands drawn against it (LEQUAL, no depth writes) reach the shader only at or in
+   front of the K-th depth: those are shaded with the frame's PCF and summed front to back
+   "over" by additive blending (each knows the alphas in front of it from the keys); the tail
+   behind is never shaded;
+3. resolve: the near layers' sum, the tail beneath it in the K-th layer's colour darkened by
+   the shadow maps down to the tail's middle (shortcut/resolve.frag has the formula), into the raster layer's colour and aux as
+   the linked-list resolve writes them.
 
 With at most K fragments in a pixel the image is the linked lists' sorted one; the tail's
 error grows with the fragments behind the K-th (measured: tests/bench/bench_shortcut.py). The
@@ -18,22 +21,25 @@ storage belongs to the depth pass; the other two read it from ``frame.shortcut``
 from __future__ import annotations
 
 import moderngl
+import numpy as np
 
 from ..shader_interface import IMAGE, TEXTURE
-from .base import ProgramVariants, RenderPass, set_uniforms
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_uniforms
+from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
+from .lod_composite import depth_projection
+from .strand_shading import EXPANSION_VERTEX, bind_shadow_atlas, bind_strand_program, strand_uniforms
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
 CLEAR_GROUP = 8                 # shortcut/nearest_depths_clear.comp's local size
-ACCUMULATION_TARGETS = ("near", "tail", "nearest")   # RGBA32F each, pass 2's attachments
-TARGET_BYTES_PER_PIXEL = 4 + 16 * len(ACCUMULATION_TARGETS)   # transmittance R32F + those
+ACCUMULATION_TARGETS = ("near", "nearest", "deepest")   # RGBA32F each, pass 2's attachments
+TARGET_BYTES_PER_PIXEL = 4 + 16 * len(ACCUMULATION_TARGETS) + 4   # transmittance R32F, those, the gate's depth
+EXTRA_LAYERS = 2                # after the K nearest: the fragment count and the farthest key
 
 
 def shortcut_bytes(width: int, height: int, layers: int) -> dict:
     """What ShortCut holds for a frame: the key image (K nearest and the farthest) and the
     accumulation targets."""
     pixels = int(width) * int(height)
-    key_bytes = pixels * (int(layers) + 1) * 4
+    key_bytes = pixels * (int(layers) + EXTRA_LAYERS) * 4
     return {"layers": int(layers), "layer_bytes": key_bytes, "bytes": key_bytes + pixels * TARGET_BYTES_PER_PIXEL}
 
 
@@ -46,7 +52,7 @@ class ShortCutStorage:
         self.gpu = gpu
         self.layers = int(layers)
         self.size = None
-        self.depths = self.transmittance = self.transmittance_fbo = self.accumulation_fbo = None
+        self.depths = self.transmittance = self.transmittance_fbo = self.accumulation_fbo = self.gate = None
         self.targets: dict = {}
         self._clear = gpu.programs.compute("shortcut/nearest_depths_clear.comp", tier,
                                            {"HP_SHORTCUT_LAYERS": self.layers})
@@ -56,15 +62,16 @@ class ShortCutStorage:
         if self.size != (width, height):
             self._release_targets()
             ctx = self.gpu.ctx
-            self.depths = ctx.texture_array((width, height, self.layers + 1), 1, dtype="u4")
+            self.depths = ctx.texture_array((width, height, self.layers + EXTRA_LAYERS), 1, dtype="u4")
             self.depths.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.transmittance = ctx.texture((width, height), 1, dtype="f4")
             self.targets = {name: ctx.texture((width, height), 4, dtype="f4") for name in ACCUMULATION_TARGETS}
             for tex in (self.transmittance, *self.targets.values()):
                 tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             self.transmittance_fbo = ctx.framebuffer(color_attachments=[self.transmittance])
+            self.gate = ctx.depth_renderbuffer((width, height))
             self.accumulation_fbo = ctx.framebuffer(
-                color_attachments=[self.targets[name] for name in ACCUMULATION_TARGETS])
+                color_attachments=[self.targets[name] for name in ACCUMULATION_TARGETS], depth_attachment=self.gate)
             self.size = (width, height)
         self.depths.bind_to_image(DEPTH_IMAGE_UNIT, read=False, write=True)
         set_uniforms(self._clear, {"hp_layer_size": (width, height)})
@@ -83,8 +90,8 @@ class ShortCutStorage:
 
     def bind_targets(self, program) -> None:
         """The resolve's samplers: the accumulation targets and the transmittance."""
-        units = {"near": TEXTURE["SHORTCUT_NEAR"], "tail": TEXTURE["SHORTCUT_TAIL"],
-                 "nearest": TEXTURE["SHORTCUT_NEAREST"]}
+        units = {"near": TEXTURE["SHORTCUT_NEAR"], "nearest": TEXTURE["SHORTCUT_NEAREST"],
+                 "deepest": TEXTURE["SHORTCUT_DEEPEST"]}
         for name, unit in units.items():
             self.targets[name].use(unit)
         set_uniforms(program, {f"hp_shortcut_{name}": unit for name, unit in units.items()})
@@ -95,7 +102,7 @@ class ShortCutStorage:
         return shortcut_bytes(*self.size, self.layers)
 
     def _release_targets(self) -> None:
-        for res in (self.transmittance_fbo, self.accumulation_fbo, self.depths, self.transmittance,
+        for res in (self.transmittance_fbo, self.accumulation_fbo, self.gate, self.depths, self.transmittance,
                     *self.targets.values()):
             if res is not None:
                 res.release()
@@ -152,26 +159,39 @@ class ShortCutAccumulationPass(RenderPass):
 
     def __init__(self, gpu, tier, layers: int):
         super().__init__(gpu, tier)
-        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "shortcut/shaded_accumulation.frag",
-                                        {"HP_SHORTCUT_LAYERS": int(layers)})
+        defines = {"HP_SHORTCUT_LAYERS": int(layers)}
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "shortcut/shaded_accumulation.frag", defines)
+        self.gate = ProgramVariants(gpu, tier, "common/fullscreen.vert", "shortcut/kth_depth_gate.frag", defines)
 
     def run(self, frame, obj=None) -> None:
+        """The gate (each pixel's K-th depth into the depth buffer), then the strands against it."""
         ctx = self.gpu.ctx
         storage = frame.shortcut
         fbo = storage.accumulation_fbo
         fbo.use()
         fbo.viewport = (0, 0, *storage.size)
-        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        storage.bind_depths(write=False)
+        ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "1"                                    # always: every pixel gets its gate
+        mask = fbo.color_mask
+        fbo.color_mask = tuple((False,) * 4 for _ in mask)
+        program, vao = self.gate.get()
+        set_uniforms(program, {"hp_depth_projection": depth_projection(frame.plan.view.projection)})
+        vao.render(moderngl.TRIANGLES, vertices=3)
+        fbo.color_mask = mask
+        fbo.depth_mask = False
+        ctx.depth_func = "<="
         ctx.enable(moderngl.BLEND)
         ctx.blend_func = moderngl.ONE, moderngl.ONE
-        storage.bind_depths(write=False)
         values = strand_uniforms(frame, aa=frame.plan.settings.coverage_aa)
-        _draw_strands(frame, self.programs, values, storage.bind_transmittance,
-                      HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
-        ctx.disable(moderngl.BLEND)
+        _draw_strands(frame, self.programs, values, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
+        fbo.depth_mask = True
+        ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
 
     def release(self):
         self.programs.release()
+        self.gate.release()
 
 
 class ShortCutResolvePass(RenderPass):
@@ -194,6 +214,11 @@ class ShortCutResolvePass(RenderPass):
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
         frame.shortcut.bind_depths(write=False)
         frame.shortcut.bind_targets(program)
+        view = frame.plan.view
+        inverse = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
+        set_uniforms(program, {**strand_uniforms(frame, aa=frame.plan.settings.coverage_aa),
+                               "hp_inv_view_projection": mat4_bytes(inverse)})
+        bind_shadow_atlas(frame, program)
         vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self):
