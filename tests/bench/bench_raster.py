@@ -146,7 +146,7 @@ def bench_scene(label: str, ctx, repeat: int) -> dict:
                               "fragment_lists": report.get("fragment_lists"), "shortcut": report.get("shortcut"),
                               "shading": report.get("fragment_shading")}
         renderer.release()
-    floor = FloorQuads(ctx, strands, view)
+    floor = FloorQuads(ctx.ctx, strands, view)
     row["floor_ms"] = round(best_of(floor.draw, repeat) * 1e3, 1)
     floor.release()
     row["eevee_ms"] = round(blender_engine_time(scene, engine_name("EEVEE"), repeat) * 1e3, 1)
