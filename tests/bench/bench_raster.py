@@ -15,7 +15,10 @@ rendered once to show no fragment is dropped.
 Aims: lists >= 10x faster than EEVEE and >= 3x faster than Workbench on the demo; shortcut
 >= 2x faster than lists at mean FLIP <= 0.02 against it; opaque <= 2x the floor.
 
-Run: ``make bench`` or ``.venv/bin/python tests/bench/bench_raster.py [--repeat N] [--json F]``.
+``--aa`` adds the coverage AA variants (the half-pixel pad, the analytic quad as wide as the
+strand, none) against the demo frame supersampled 2x2.
+
+Run: ``make bench`` or ``.venv/bin/python tests/bench/bench_raster.py [--repeat N] [--json F] [--aa]``.
 """
 import argparse
 import json
@@ -157,6 +160,40 @@ def bench_scene(label: str, ctx, repeat: int) -> dict:
     return row
 
 
+AA_VARIANTS = {"pad 1 px": Settings(aa_pad_px=1.0), "pad 0.5 px (default)": Settings(),
+               "pad 0 (analytic coverage on a max(width, 1 px) quad)": Settings(aa_pad_px=0.0),
+               "no coverage AA": Settings(coverage_aa=False)}
+
+
+def coverage_aa_sweep(ctx, repeat: int) -> list:
+    """The demo frame's coverage AA variants against the 2x2-supersampled pad-1 frame: time,
+    fragments, mean FLIP and max |difference| (the choice of Settings.aa_pad_px)."""
+    scene = bpy.context.scene
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    strands = hair_io.object_to_strands(hair_io.hair_objects(scene)[0], depsgraph)
+    lo, hi = strands.bbox()
+    lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
+    hair = HairObject("demo", strands, version=1)
+
+    def frame(width, height, settings):
+        view = camera_view(scene, scene.camera, width, height, depsgraph)
+        renderer = Renderer(ctx)
+        seconds = best_of(lambda: renderer.render([hair], view, lights, settings), repeat)
+        drawn = renderer.render([hair], view, lights, settings, read=("color",))
+        renderer.release()
+        return drawn, seconds
+
+    reference, _ = frame(2 * WIDTH, 2 * HEIGHT, Settings(aa_pad_px=1.0))
+    reference = reference.color.reshape(HEIGHT, 2, WIDTH, 2, 4).mean(axis=(1, 3))
+    rows = []
+    for name, settings in AA_VARIANTS.items():
+        drawn, seconds = frame(WIDTH, HEIGHT, settings)
+        rows.append({"variant": name, "ms": round(seconds * 1e3, 1),
+                     "fragments": (drawn.report.get("fragment_lists") or {}).get("fragments"),
+                     **image_error(reference, drawn.color)})
+    return rows
+
+
 def engine_name(kind: str) -> str:
     items = {e.identifier for e in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
     return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in items else "BLENDER_EEVEE"
@@ -202,6 +239,7 @@ def main(argv) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--json", help="write the rows here too")
+    parser.add_argument("--aa", action="store_true", help="also sweep the coverage AA variants on the demo")
     args = parser.parse_args(argv)
     ctx = create_headless_context()
     rows = []
@@ -209,6 +247,12 @@ def main(argv) -> int:
     rows.append(bench_scene("demo groom", ctx, args.repeat))
     print_row(rows[-1])
     print("\n".join(verdicts(rows[-1])))
+    if args.aa:
+        print("coverage AA on the demo frame against its 2x2-supersampled pad-1 frame:")
+        for row in coverage_aa_sweep(ctx, args.repeat):
+            print(f"  {row['variant']:>52}: {row['ms']:7.0f} ms, {row['fragments']} fragments, "
+                  f"mean FLIP {row['mean_flip']}, max |diff| {row['max_abs']}")
+            rows.append(row)
     if os.path.isdir(DATA):
         ponytail_scene()
         rows.append(bench_scene("ponytail, 28 follow hairs per guide", ctx, args.repeat))
