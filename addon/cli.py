@@ -25,6 +25,8 @@ from .strands import HairError, StrandSet, concatenate
 
 
 DEFAULT_SIZE = (1280, 720)  # render size for hair files (a .blend brings its own)
+REPORT_SIZE = (640, 360)    # a report renders every configuration and a supersampled reference of each
+MAX_REPORT_SIZE = 2048
 TRESSFX_UNITS_PER_METRE = 100.0  # TressFX assets are in centimetres (the importer scales them by 0.01)
 KIND_NAMES = {"hair": ".hair", "tfx": ".tfx", "tfxproj": ".tfxproj", "blend": ".blend"}
 _warnings: list = []  # printed after a run that succeeds
@@ -182,6 +184,47 @@ def cmd_render(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from . import render_job
+    from .report_page import check_report_folder
+    from .render.settings import Settings
+    for name in ("width", "height"):
+        _at_least(args, name, 1)
+        value = getattr(args, name)
+        if value is not None and value > MAX_REPORT_SIZE:
+            raise HairError(f"{value} pixels is more than a report's cap of {MAX_REPORT_SIZE} (the reference "
+                            f"renders {MAX_REPORT_SIZE * 4} per side)", f"--{name}")
+    check_report_folder(args.out)
+    kind = detect_format(args.input)
+    if kind == "blend":
+        from .blender import cli_verbs
+        return cli_verbs.report_blend(args)
+    if args.camera:
+        raise HairError("--camera needs a .blend input", args.input)
+    from .quality_report import ReportScene
+    loaded = load_strands(args.input, allow_outside=args.allow_outside)
+    view = render_job.auto_view(loaded.strands, args.width or REPORT_SIZE[0], args.height or REPORT_SIZE[1],
+                                y_up=kind in ("tfx", "tfxproj"))
+    settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
+    settings = settings.in_scene_units(units_per_metre(kind))
+    scene = ReportScene(os.path.basename(args.input), [loaded.strands], view, render_job.default_lights(view),
+                        settings)
+    return write_quality_report(args, scene)
+
+
+def write_quality_report(args, scene) -> int:
+    """Run the sweep with progress lines on stderr and write the report folder."""
+    from .quality_report import run_report
+    from .report_page import write_report_folder
+
+    def progress(line: str) -> None:
+        print(f"report: {line}", file=sys.stderr, flush=True)
+    report, images = run_report(scene, quick=args.quick, progress=progress)
+    write_report_folder(args.out, report, images)
+    progress(f"wrote {os.path.join(args.out, 'index.html')}")
+    return 0
+
+
 def cmd_voxelize(args) -> int:
     from .render.volume import VolumeError, voxelize
     if not 32 <= args.res <= 512:
@@ -295,6 +338,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_render)
+    p = sub.add_parser("report", help="error against time of every quality knob: report.json, a plot, a page")
+    p.add_argument("input")
+    p.add_argument("--out", required=True, help="DIR (made, or an earlier report replaced)")
+    p.add_argument("--quick", action="store_true", help="a small sweep (2x2 reference, fewer values)")
+    p.add_argument("--width", type=int, default=None)
+    p.add_argument("--height", type=int, default=None)
+    p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
+    p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None)
+    p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    _add_allow_outside(p)
+    p.set_defaults(run=cmd_report)
     p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")
     p.add_argument("input")
     p.add_argument("--res", type=int, default=256, help="voxels per side, 32..512")

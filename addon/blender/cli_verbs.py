@@ -49,10 +49,10 @@ def render_blend(args) -> int:
         return _render_blend(args)
 
 
-def _render_blend(args) -> int:
-    from .. import render_job
+def _blend_frame(args) -> tuple:
+    """The opened .blend's previewed hair (StrandSets and looks), camera view, lights and frame
+    Settings, as its viewport shows them; ``--lod`` and ``--transparency`` over the scene's."""
     from .hair_io import hair_objects
-    from .png_output import write_png
     from .scene_view import camera_view, scene_lights
     from .settings_map import frame_settings, object_look, previewed
 
@@ -81,13 +81,21 @@ def _render_blend(args) -> int:
     scale = scene.render.resolution_percentage / 100.0
     width = args.width or max(int(scene.render.resolution_x * scale), 1)
     height = args.height or max(int(scene.render.resolution_y * scale), 1)
-    labels = ("--width" if args.width else args.input, "--height" if args.height else args.input)
     try:
         view = camera_view(scene, camera, width, height, depsgraph)
     except HairError as exc:
         raise HairError(exc.message, args.input) from None
     boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
     lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
+    return sets, looks, view, lights, settings, scene
+
+
+def _render_blend(args) -> int:
+    from .. import render_job
+    from .png_output import write_png
+
+    sets, looks, view, lights, settings, scene = _blend_frame(args)
+    labels = ("--width" if args.width else args.input, "--height" if args.height else args.input)
     report = render_job.render_to_files(sets, view, lights, settings, args.out, args.report,
                                         lambda path, rgba: write_png(path, rgba, scene), args.png, settings.lod,
                                         source=args.input, size_labels=labels, looks=looks)
@@ -98,3 +106,15 @@ def _render_blend(args) -> int:
     for message in report.get("warnings", ()):
         warn(message, args.out)
     return 0
+
+
+def report_blend(args) -> int:
+    """The quality report of a .blend's previewed hair from its camera (quality_report)."""
+    from .properties import registered
+    from ..quality_report import ReportScene
+    from ..render import HairObject
+    with registered():
+        sets, looks, view, lights, settings, _scene = _blend_frame(args)
+    hair = [HairObject(s.name or f"hair {i}", s, version=1, look=look) for i, (s, look) in enumerate(zip(sets, looks))]
+    from ..cli import write_quality_report
+    return write_quality_report(args, ReportScene(os.path.basename(args.input), hair, view, lights, settings))

@@ -1,4 +1,5 @@
-"""Image metrics for comparing renders (numpy only)."""
+"""Image metrics for comparing renders (numpy; FLIP through the optional flip-evaluator)."""
+from .image_error import ImageError, composite, downsample, flip_map, image_error
 from .tone import block_tone_error, srgb_encode
 
-__all__ = ["block_tone_error", "srgb_encode"]
+__all__ = ["ImageError", "block_tone_error", "composite", "downsample", "flip_map", "image_error", "srgb_encode"]

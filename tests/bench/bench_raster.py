@@ -9,7 +9,7 @@ case: buffers and programs kept), best of ``--repeat``. Peers in the same proces
 a warm-up: EEVEE's one-sample F12, Workbench (AA off), and the floor -- an instanced one-pixel
 quad per segment with Kajiya-Kay from one light and nothing else (shaders/floor_quad.*).
 Errors: shortcut against lists, and deferred lists against every fragment shaded at build, as
-mean FLIP and max |difference| (image_error.py). The bear at 19 follow hairs, auto-framed, is
+mean FLIP over black and max |difference| (addon.metrics). The bear at 19 follow hairs, auto-framed, is
 rendered once to show no fragment is dropped.
 
 Aims: lists >= 10x faster than EEVEE and >= 3x faster than Workbench on the demo; shortcut
@@ -31,13 +31,11 @@ import bpy
 import moderngl
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from image_error import image_error  # noqa: E402
-
 from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled  # noqa: E402
 from hair_preview.addon.blender import hair_io  # noqa: E402
 from hair_preview.addon.blender.scene_builder import build_demo_scene  # noqa: E402
 from hair_preview.addon.blender.scene_view import camera_view, scene_lights  # noqa: E402
+from hair_preview.addon.metrics import image_error as measured_error  # noqa: E402
 from hair_preview.addon.render import HairObject, Renderer, View  # noqa: E402
 from hair_preview.addon.render.gl_context import create_headless_context  # noqa: E402
 from hair_preview.addon.render.settings import Settings  # noqa: E402
@@ -47,6 +45,14 @@ from hair_preview.exporters import tressfx  # noqa: E402
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
 SHADERS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")
 WIDTH, HEIGHT = 1280, 720
+BLACK = (0.0, 0.0, 0.0)         # the errors' background (the closing notes' figures)
+
+
+def image_error(reference, test) -> dict:
+    """Mean FLIP over black and the largest |difference| of a premultiplied channel."""
+    error, _ = measured_error(reference, test, background=BLACK)
+    return {"mean_flip": round(error.mean_flip, 4),
+            "max_abs": round(float(np.max(np.abs(np.asarray(reference, np.float64) - test))), 4)}
 MODES = {"lists": Settings(), "shortcut": Settings(transparency="shortcut"), "opaque": Settings(transparency="opaque")}
 SHADED_AT_BUILD = Settings(deferred_shading=False)
 

@@ -1,0 +1,214 @@
+"""Error against run time for one scene (``hair_preview report``): a reference frame, every
+quality knob swept alone from the scene's settings, and the level of detail over camera
+distances, each configuration timed and compared with the reference (addon.metrics).
+
+The reference is this renderer at its most exact: supersampled S x S, linked lists sorting
+MAX_SORTED_FRAGMENTS with every fragment shaded at build (no deferred tail) and none lost, a
+4096 shadow map with the widest PCF kernel, strands always (no volume), AO (when the scene has
+it) from a 512^3 grid. How converged it is: the FLIP between it and the frame one step short on
+each of those knobs (half the supersampling, half the sorted fragments, half the map, a
+narrower kernel), reported beside it. Writes ``report.json``; page.py draws the plot and the
+page from it. No bpy: the CLI and the Blender verb hand it the hair, view, lights and settings."""
+from __future__ import annotations
+
+import math
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from typing import Callable, Optional
+
+import numpy as np
+
+from .metrics import downsample, image_error
+from .render import HairObject, Renderer, View
+from .render.gl_context import as_gpu_context
+from .render.settings import MAX_SORTED_FRAGMENTS, Settings
+
+DISTANCES = (1.5, 3.0, 6.0, 12.0, 24.0)       # camera distance in bounding radii (the LoD sweep)
+QUICK_DISTANCES = (3.0, 12.0)
+SUPERSAMPLE, QUICK_SUPERSAMPLE = 4, 2
+
+
+@dataclass
+class ReportScene:
+    """What a report renders: the hair (HairObjects), the camera, the lights, the settings the
+    scene's frames use, and a name for the page."""
+
+    name: str
+    hair: list
+    view: View
+    lights: list
+    settings: Settings
+
+
+@dataclass(frozen=True)
+class Config:
+    knob: str                 # the knob swept ("default", "lod", a Settings field ...)
+    label: str                # its value as the table shows it
+    changes: dict = field(default_factory=dict)
+    distance: Optional[float] = None    # radii, the LoD sweep only
+
+
+def knob_sweep(settings: Settings, quick: bool) -> list:
+    """Each knob alone from ``settings``: the transparency techniques and their sizes, coverage
+    AA, the shadow map and its kernel, deferred shading, the volume grid and stride, and the
+    viewport's navigation mode."""
+    def each(knob, values, fmt=str):
+        return [Config(knob, fmt(v), {knob: v}) for v in values if v != getattr(settings, knob)]
+    configs = [Config("default", "scene settings")]
+    configs += [Config("transparency", t, {"transparency": t}) for t in ("lists", "shortcut", "opaque")
+                if t != settings.transparency]
+    configs += each("sorted_fragments", (2, 4) if quick else (1, 2, 4, 16))
+    configs += [Config("shortcut_layers", f"shortcut K={k}", {"transparency": "shortcut", "shortcut_layers": k})
+                for k in ((2, 8) if quick else (1, 2, 8))]
+    configs += [Config("coverage_aa", "off", {"coverage_aa": False})] + each("aa_pad_px", (0.0, 1.0))
+    configs += each("shadow_map_size", (256,) if quick else (256, 512, 2048))
+    configs += each("pcf_radius", (0,) if quick else (0, 1, 3))
+    configs += [Config("deferred_shading", "shaded at build", {"deferred_shading": False})]
+    configs += [Config("volume_resolution", f"volume {r}³", {"lod": "volume", "volume_resolution": r})
+                for r in ((64,) if quick else (32, 64, 128, 256))]
+    configs += [Config("volume_strand_stride", f"volume, every {k}th strand", {"lod": "volume", "volume_strand_stride": k})
+                for k in ((4,) if quick else (1, 4, 16))]
+    configs += [Config("navigation", "navigation mode", {"opaque": True, "coverage_aa": False,
+                                                         "hold_volume_grids": True})]
+    return configs
+
+
+def lod_sweep(quick: bool) -> list:
+    return [Config("lod", lod, {"lod": lod}, distance)
+            for distance in (QUICK_DISTANCES if quick else DISTANCES) for lod in ("raster", "volume", "auto")]
+
+
+def reference_settings(settings: Settings, gpu) -> Settings:
+    return settings.replace(lod="raster", transparency="lists", sorted_fragments=MAX_SORTED_FRAGMENTS,
+                            deferred_shading=False, shadow_map_size=min(4096, gpu.max_texture_size),
+                            pcf_radius=4, ao_resolution=512 if settings.ambient_occlusion else settings.ao_resolution)
+
+
+def at_distance(view: View, hair: list, radii: float) -> View:
+    """The same camera direction and lens, its eye ``radii`` bounding radii from the hair's
+    centre (the near and far planes around the hair)."""
+    boxes = np.array([h.strands.bbox() for h in hair], np.float64)
+    lo, hi = boxes[:, 0].min(axis=0), boxes[:, 1].max(axis=0)
+    centre, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-9)
+    fov = math.degrees(2.0 * math.atan(1.0 / max(abs(float(view.projection[1, 1])), 1e-9)))
+    distance = radii * radius
+    up = view.camera_to_world[:3, 1]
+    return View.look_at(centre - view.forward * distance, centre, up, fov, view.width, view.height,
+                        near=max(distance - 1.5 * radius, distance * 1e-3), far=distance + 1.5 * radius)
+
+
+def scaled(view: View, factor: int) -> View:
+    """The view with ``factor`` times the pixels per side (same camera)."""
+    return View(view.view_matrix, view.projection, view.width * factor, view.height * factor)
+
+
+class Measurer:
+    """One renderer per configuration (its warm-up frame builds what a kept renderer keeps),
+    then the best of ``repeat`` timed frames: wall clock and the GPU timer sum."""
+
+    def __init__(self, gpu, repeat: int):
+        self.gpu, self.repeat = gpu, max(int(repeat), 1)
+
+    def frame(self, hair, view, lights, settings):
+        renderer = Renderer(self.gpu)
+        try:
+            renderer.render(hair, view, lights, settings)
+            wall, gpu_ms = math.inf, math.inf
+            for _ in range(self.repeat):
+                start = time.perf_counter()
+                drawn = renderer.render(hair, view, lights, settings)
+                wall = min(wall, (time.perf_counter() - start) * 1e3)
+                gpu_ms = min(gpu_ms, float(drawn.report["total_gpu_ms"]))
+            final = renderer.render(hair, view, lights, settings, read=("color",))
+        finally:
+            renderer.release()
+        return final, wall, gpu_ms
+
+
+def machine() -> dict:
+    return {"system": platform.system(), "machine": platform.machine(), "python": sys.version.split()[0],
+            "processor": platform.processor() or platform.machine()}
+
+
+def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 2,
+               progress: Callable[[str], None] = lambda line: None) -> tuple:
+    """(report dict, images): the images are the reference frame and each row's frame and FLIP
+    map by row id, for page.py."""
+    gpu = as_gpu_context(ctx)
+    hair = [h if isinstance(h, HairObject) else HairObject(h.name or f"hair {i}", h, version=1)
+            for i, h in enumerate(scene.hair)]
+    measure = Measurer(gpu, 1 if quick else repeat)
+    factor = QUICK_SUPERSAMPLE if quick else SUPERSAMPLE
+    exact = reference_settings(scene.settings, gpu)
+    references, images, rows = {}, {}, []
+
+    def reference_for(view, distance):
+        key = distance
+        if key not in references:
+            progress(f"reference {view.width}x{view.height} at {factor}x{factor}"
+                     + (f", {distance:g} radii" if distance else ""))
+            drawn, wall, _ = measure.frame(hair, scaled(view, factor), scene.lights, exact)
+            references[key] = (downsample(drawn.color, factor), wall)
+        return references[key][0]
+
+    base = reference_for(scene.view, None)
+    images["reference"] = base
+    convergence = converged(measure, hair, scene, exact, factor, base)
+    configs = knob_sweep(scene.settings, quick) + lod_sweep(quick)
+    for index, config in enumerate(configs):
+        view = at_distance(scene.view, hair, config.distance) if config.distance else scene.view
+        reference = reference_for(view, config.distance) if config.distance else base
+        drawn, wall, gpu_ms = measure.frame(hair, view, scene.lights, scene.settings.replace(**config.changes))
+        error, errors = image_error(reference, drawn.color)
+        row_id = f"r{index:03d}"
+        rows.append({"id": row_id, "knob": config.knob, "label": config.label, "config": dict(config.changes),
+                     "lod": [o["lod"] for o in drawn.report["objects"]], "distance": config.distance,
+                     "gpu_ms": round(gpu_ms, 3), "wall_ms": round(wall, 3), "flip": round(error.mean_flip, 5),
+                     "rmse": round(error.rmse, 6), "psnr": round(error.psnr, 3),
+                     "flip_above": round(error.share_above, 5), "mode": drawn.report["mode"],
+                     "left_out": [p["name"] for p in drawn.report["passes"] if not p["ran"]]})
+        images[row_id] = (drawn.color, errors, reference if config.distance else None)
+        progress(f"[{index + 1}/{len(configs)}] {config.knob} = {config.label}"
+                 + (f" at {config.distance:g} radii" if config.distance else "")
+                 + f": {wall:.0f} ms, FLIP {error.mean_flip:.4f}")
+    report = {"scene": scene.name, "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+              "machine": machine(), "renderer": gpu.renderer, "size": [scene.view.width, scene.view.height],
+              "reference": {"description": describe_reference(exact, factor), "convergence": convergence,
+                            "wall_ms": round(references[None][1], 1)},
+              "metric": "mean FLIP (LDR) of the sRGB composites over white; RMSE and PSNR of their linear RGB",
+              "rows": rows}
+    return report, images
+
+
+def describe_reference(exact: Settings, factor: int) -> str:
+    ao = f", AO from a {exact.ao_resolution}³ grid" if exact.ambient_occlusion else ", no AO (the scene has none)"
+    return (f"{factor}x{factor} supersampled, linked lists sorting {exact.sorted_fragments} with every fragment "
+            f"shaded at build, none dropped (tiles), {exact.shadow_map_size}² shadow maps, PCF radius "
+            f"{exact.pcf_radius}, strands only{ao}")
+
+
+def converged(measure: Measurer, hair, scene: ReportScene, exact: Settings, factor: int, base) -> dict:
+    """The FLIP from the reference to the frame one step short on each of its knobs."""
+    steps = {"supersampling": (max(factor // 2, 1), {}),
+             "sorted_fragments": (factor, {"sorted_fragments": exact.sorted_fragments // 2}),
+             "shadow_map_size": (factor, {"shadow_map_size": exact.shadow_map_size // 2}),
+             "pcf_radius": (factor, {"pcf_radius": exact.pcf_radius - 1})}
+    out = {}
+    for name, (f, changes) in steps.items():
+        drawn, _, _ = measure.frame(hair, scaled(scene.view, f), scene.lights, exact.replace(**changes))
+        error, _ = image_error(base, downsample(drawn.color, f))
+        out[name] = {"step": changes or {"supersample": f}, "flip": round(error.mean_flip, 5)}
+    return out
+
+
+def pareto(rows: list) -> list:
+    """The ids of the rows no other row beats on both wall time and FLIP."""
+    front, best = [], math.inf
+    for row in sorted(rows, key=lambda r: (r["wall_ms"], r["flip"])):
+        if row["flip"] < best:
+            front.append(row["id"])
+            best = row["flip"]
+    return front

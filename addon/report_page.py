@@ -1,0 +1,150 @@
+"""The quality report's files: ``report.json``, ``error_vs_time.png`` (error against wall time,
+log time axis, one series per knob, the Pareto front drawn) and ``index.html`` (the table,
+sortable by any column, each row's thumbnail beside the reference and its FLIP map). The plot
+and the images need matplotlib, a report dependency (not part of the extension). Everything is
+written into a staging folder and renamed into ``DIR`` at the end: a failed report leaves no
+half page."""
+from __future__ import annotations
+
+import html
+import json
+import os
+import shutil
+import tempfile
+
+import numpy as np
+
+from .metrics import composite, srgb_encode
+from .quality_report import pareto
+from .strands import HairError
+
+THUMB_WIDTH = 320
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise HairError("the report's plot and images need matplotlib (pip install matplotlib)") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _thumbnail(rgb: np.ndarray) -> np.ndarray:
+    step = max(int(np.ceil(rgb.shape[1] / THUMB_WIDTH)), 1)
+    return np.ascontiguousarray(rgb[::step, ::step])
+
+
+def _save_frame(plt, path: str, frame: np.ndarray) -> None:
+    rgb = srgb_encode(composite(frame)).astype(np.float32)
+    plt.imsave(path, np.clip(_thumbnail(rgb), 0.0, 1.0))
+
+
+def _save_flip(plt, path: str, errors: np.ndarray) -> None:
+    plt.imsave(path, np.clip(_thumbnail(errors), 0.0, 1.0), cmap="magma", vmin=0.0, vmax=1.0)
+
+
+def plot(plt, rows: list, path: str) -> None:
+    figure, axes = plt.subplots(figsize=(9, 6), dpi=110)
+    for knob in dict.fromkeys(r["knob"] for r in rows):
+        series = [r for r in rows if r["knob"] == knob]
+        axes.scatter([max(r["wall_ms"], 1e-3) for r in series], [r["flip"] for r in series], label=knob, s=22)
+    front = {i: True for i in pareto(rows)}
+    best = sorted((r for r in rows if r["id"] in front), key=lambda r: r["wall_ms"])
+    axes.plot([max(r["wall_ms"], 1e-3) for r in best], [r["flip"] for r in best], "k--", lw=1, label="Pareto front")
+    axes.set_xscale("log")
+    axes.set_xlabel("wall time per frame (ms, log)")
+    axes.set_ylabel("mean FLIP against the reference")
+    axes.grid(True, which="both", alpha=0.3)
+    axes.legend(fontsize=7, ncol=2)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+
+
+COLUMNS = (("knob", "knob"), ("label", "value"), ("distance", "radii"), ("lod", "LoD"), ("mode", "mode"),
+           ("wall_ms", "wall ms"), ("gpu_ms", "GPU ms"), ("flip", "mean FLIP"), ("flip_above", "FLIP > 0.1"),
+           ("rmse", "RMSE"), ("psnr", "PSNR dB"))
+
+SORTER = """<script>
+document.querySelectorAll('th').forEach((th, col) => th.addEventListener('click', () => {
+  const body = th.closest('table').tBodies[0], rows = Array.from(body.rows);
+  const dir = th.dataset.dir = th.dataset.dir === 'asc' ? 'desc' : 'asc';
+  const key = r => { const t = r.cells[col].textContent, n = parseFloat(t); return isNaN(n) ? t : n; };
+  rows.sort((a, b) => (key(a) > key(b) ? 1 : key(a) < key(b) ? -1 : 0) * (dir === 'asc' ? 1 : -1));
+  rows.forEach(r => body.appendChild(r));
+}));
+</script>"""
+
+
+def page(report: dict) -> str:
+    front = set(pareto(report["rows"]))
+    head = "".join(f"<th>{html.escape(title)}</th>" for _, title in COLUMNS) + "<th>frame</th><th>FLIP map</th>"
+    body = []
+    for row in report["rows"]:
+        cells = "".join(f"<td>{html.escape(str(row[key] if not isinstance(row[key], list) else '+'.join(row[key])))}"
+                        f"</td>" for key, _ in COLUMNS)
+        mark = ' class="front"' if row["id"] in front else ""
+        body.append(f"<tr{mark}>{cells}<td><img src=\"img/{row['id']}.png\"></td>"
+                    f"<td><img src=\"img/{row['id']}_flip.png\"></td></tr>")
+    ref = report["reference"]
+    convergence = ", ".join(f"{k} {v['flip']}" for k, v in ref["convergence"].items())
+    return f"""<!doctype html><html><head><meta charset="utf-8"><title>Hair Preview report: {html.escape(report['scene'])}</title>
+<style>body{{font:14px sans-serif;margin:1.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:2px 6px}}
+th{{cursor:pointer;background:#eee}} tr.front td{{background:#eef8ee}} img{{width:160px}}</style></head><body>
+<h1>{html.escape(report['scene'])}: error against time</h1>
+<p>{html.escape(report['renderer'])} · {html.escape(report['machine']['system'])} {html.escape(report['machine']['machine'])} · {html.escape(report['date'])} · {report['size'][0]}x{report['size'][1]}</p>
+<p>Reference: {html.escape(ref['description'])} ({ref['wall_ms']} ms). One step short on each knob, mean FLIP: {html.escape(convergence)}.</p>
+<p>{html.escape(report['metric'])}. Rows on the Pareto front are green; click a heading to sort.</p>
+<p><img src="img/reference.png" style="width:320px"> <img src="error_vs_time.png" style="width:640px"></p>
+<table><thead><tr>{head}</tr></thead><tbody>
+{chr(10).join(body)}
+</tbody></table>{SORTER}</body></html>
+"""
+
+
+def check_report_folder(folder: str) -> None:
+    """``folder`` may be made, or replaced when it holds an earlier report; anything else there
+    (a file, a folder of other things) is refused, before any work."""
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise HairError("exists and is not a folder", folder)
+    if os.path.isdir(folder) and os.listdir(folder) and not os.path.isfile(os.path.join(folder, "report.json")):
+        raise HairError("exists and holds no earlier report (report.json): choose an empty or new folder", folder)
+    parent = os.path.dirname(os.path.abspath(folder)) or "."
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise HairError("its parent folder is not writable", folder)
+
+
+def write_report_folder(folder: str, report: dict, images: dict) -> None:
+    """report.json, error_vs_time.png, index.html and img/ into ``folder`` (made, or an earlier
+    report replaced)."""
+    check_report_folder(folder)
+    plt = _pyplot()
+    parent = os.path.dirname(os.path.abspath(folder)) or "."
+    staging = tempfile.mkdtemp(prefix=".report-", dir=parent)
+    try:
+        os.makedirs(os.path.join(staging, "img"))
+        _save_frame(plt, os.path.join(staging, "img", "reference.png"), images["reference"])
+        for row in report["rows"]:
+            frame, errors, _reference = images[row["id"]]
+            _save_frame(plt, os.path.join(staging, "img", f"{row['id']}.png"), frame)
+            _save_flip(plt, os.path.join(staging, "img", f"{row['id']}_flip.png"), errors)
+        plot(plt, report["rows"], os.path.join(staging, "error_vs_time.png"))
+        with open(os.path.join(staging, "report.json"), "w") as handle:
+            json.dump(report, handle, indent=1, allow_nan=False)
+        with open(os.path.join(staging, "index.html"), "w") as handle:
+            handle.write(page(report))
+        os.chmod(staging, 0o777 & ~_umask())     # mkdtemp's 0700 -> what a plain mkdir gives
+        if os.path.isdir(folder):
+            shutil.rmtree(folder)
+        os.replace(staging, folder)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0o22)
+    os.umask(mask)
+    return mask

@@ -1,0 +1,130 @@
+"""The quality report (``hair_preview report``) and the image metrics it stands on."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hair_preview.addon.groom import scalp_groom
+from hair_preview.addon.metrics import composite, downsample, image_error
+from hair_preview.addon.quality_report import knob_sweep, pareto
+from hair_preview.addon.render.settings import Settings
+from hair_preview.exporters import hair_format
+from helpers import one_error_line, run_cli
+
+ROW_KEYS = {"config", "lod", "distance", "gpu_ms", "wall_ms", "flip", "rmse", "psnr", "knob", "label", "id"}
+
+
+@pytest.fixture(scope="module")
+def small_hair(tmp_path_factory):
+    path = tmp_path_factory.mktemp("report") / "groom.hair"
+    hair_format.write(str(path), scalp_groom(300, 6, "wavy", seed=3))
+    return path
+
+
+@pytest.fixture(scope="module")
+def quick_report(small_hair, tmp_path_factory):
+    out = tmp_path_factory.mktemp("quick") / "rep"
+    res = run_cli("report", small_hair, "--out", out, "--quick", "--width", 48, "--height", 32, timeout=600)
+    assert res.returncode == 0, res.stderr
+    return out, res
+
+
+def _finite_numbers(value):
+    if isinstance(value, dict):
+        return all(_finite_numbers(v) for v in value.values())
+    if isinstance(value, list):
+        return all(_finite_numbers(v) for v in value)
+    return not isinstance(value, float) or math.isfinite(value)
+
+
+def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
+    out, res = quick_report
+    report = json.loads((out / "report.json").read_text())
+    assert {"machine", "renderer", "date", "reference", "rows", "scene"} <= set(report)
+    assert "supersampled" in report["reference"]["description"]
+    assert set(report["reference"]["convergence"]) == {"supersampling", "sorted_fragments", "shadow_map_size",
+                                                       "pcf_radius"}
+    rows = report["rows"]
+    assert len(rows) == len(knob_sweep(Settings(), quick=True)) + 6        # + the LoD at two distances
+    for row in rows:
+        assert ROW_KEYS <= set(row), row
+        assert 0.0 <= row["flip"] <= 1.0 and row["wall_ms"] > 0.0 and row["psnr"] > 0.0
+        assert (out / "img" / f"{row['id']}.png").stat().st_size > 0
+        assert (out / "img" / f"{row['id']}_flip.png").stat().st_size > 0
+    assert _finite_numbers(report)
+    assert {r["knob"] for r in rows} >= {"default", "transparency", "shadow_map_size", "lod", "navigation"}
+    volume = [r for r in rows if r["knob"] == "lod" and r["label"] == "volume"]
+    assert {r["distance"] for r in volume} == {3.0, 12.0} and all(r["lod"] == ["volume"] for r in volume)
+    assert (out / "error_vs_time.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = (out / "index.html").read_text()
+    assert page.count("<tr") == len(rows) + 1 and "img/reference.png" in page
+    assert sum(line.startswith("report: [") for line in res.stderr.splitlines()) == len(rows)
+
+
+def test_the_reference_scores_better_than_every_shortcut_on_its_own_frame(quick_report):
+    out, _ = quick_report
+    rows = json.loads((out / "report.json").read_text())["rows"]
+    default = next(r for r in rows if r["knob"] == "default")
+    no_aa = next(r for r in rows if r["knob"] == "coverage_aa")
+    assert default["flip"] < no_aa["flip"]          # coverage AA is nearer the supersampled reference
+
+
+def test_report_refuses_a_folder_of_other_things_and_a_file(small_hair, tmp_path):
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    (busy / "notes.txt").write_text("keep me")
+    one_error_line(run_cli("report", small_hair, "--out", busy, "--quick"), str(busy), "no earlier report")
+    assert (busy / "notes.txt").read_text() == "keep me"
+    a_file = tmp_path / "plain"
+    a_file.write_text("x")
+    one_error_line(run_cli("report", small_hair, "--out", a_file, "--quick"), str(a_file), "not a folder")
+    one_error_line(run_cli("report", small_hair, "--out", tmp_path / "r", "--width", 99999), "--width")
+
+
+def test_metrics_of_equal_and_different_frames():
+    frame = np.zeros((64, 64, 4), np.float32)
+    frame[16:48, 16:48] = (0.3, 0.2, 0.1, 1.0)
+    same, errors = image_error(frame, frame.copy())
+    assert same.mean_flip == 0.0 and same.rmse == 0.0 and same.psnr == 100.0 and same.share_above == 0.0
+    assert errors.shape == (64, 64)
+    other = frame.copy()
+    other[16:32, 16:48] = 0.0                                # half the square gone: white shows
+    error, errors = image_error(frame, other)
+    assert 0.0 < error.mean_flip < 1.0 and 0.1 < error.share_above < 0.5
+    assert error.rmse == pytest.approx(math.sqrt(np.mean((composite(frame) - composite(other)) ** 2)))
+    assert error.psnr == pytest.approx(-10.0 * math.log10(error.rmse ** 2))
+    assert errors[20:28, 20:44].min() > errors[56:, :].max()
+    with pytest.raises(ValueError, match="shape"):
+        image_error(frame, frame[:8])
+    nan = frame.copy()
+    nan[0, 0] = np.nan
+    assert math.isfinite(image_error(frame, nan)[0].mean_flip)
+
+
+def test_downsample_averages_the_premultiplied_colour():
+    big = np.zeros((4, 6, 4), np.float32)
+    big[:2, :2] = (1.0, 0.5, 0.0, 1.0)
+    small = downsample(big, 2)
+    assert small.shape == (2, 3, 4)
+    np.testing.assert_allclose(small[0, 0], (1.0, 0.5, 0.0, 1.0))
+    assert small[1:, :].sum() == 0.0 and small[0, 1:].sum() == 0.0
+
+
+def test_pareto_front_keeps_what_nothing_beats_on_both():
+    rows = [{"id": "a", "wall_ms": 10.0, "flip": 0.5}, {"id": "b", "wall_ms": 20.0, "flip": 0.2},
+            {"id": "c", "wall_ms": 30.0, "flip": 0.3}, {"id": "d", "wall_ms": 5.0, "flip": 0.9},
+            {"id": "e", "wall_ms": 40.0, "flip": 0.1}]
+    assert pareto(rows) == ["d", "a", "b", "e"]
+
+
+def test_report_of_a_blend_uses_its_camera_and_settings(tmp_path):
+    blend = tmp_path / "small.blend"
+    res = run_cli("demo-scene", blend, "--strands", 200, "--points", 6)
+    assert res.returncode == 0, res.stderr
+    out = tmp_path / "rep"
+    res = run_cli("report", blend, "--out", out, "--quick", "--width", 40, "--height", 24, timeout=600)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["scene"] == "small.blend" and report["size"] == [40, 24]
+    assert all(r["lod"] for r in report["rows"]) and _finite_numbers(report)
