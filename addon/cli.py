@@ -186,7 +186,7 @@ def cmd_render(args) -> int:
 
 def cmd_report(args) -> int:
     from . import render_job
-    from .report_page import check_report_folder
+    from .report_page import check_report_folder, require_dependencies
     from .render.settings import Settings
     for name in ("width", "height"):
         _at_least(args, name, 1)
@@ -195,6 +195,7 @@ def cmd_report(args) -> int:
             raise HairError(f"{value} pixels is more than a report's cap of {MAX_REPORT_SIZE} (the reference "
                             f"renders {MAX_REPORT_SIZE * 4} per side)", f"--{name}")
     check_report_folder(args.out)
+    require_dependencies()
     kind = detect_format(args.input)
     if kind == "blend":
         from .blender import cli_verbs

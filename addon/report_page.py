@@ -10,6 +10,7 @@ import html
 import json
 import os
 import shutil
+import sys
 import tempfile
 
 import numpy as np
@@ -19,6 +20,17 @@ from .quality_report import pareto
 from .strands import HairError
 
 THUMB_WIDTH = 320
+
+
+def require_dependencies() -> None:
+    """The report's two dependencies, checked before any work (Blender's own Python has
+    neither unless installed into it)."""
+    for module, package in (("flip_evaluator", "flip-evaluator"), ("matplotlib", "matplotlib")):
+        try:
+            __import__(module)
+        except ImportError:
+            raise HairError(f"a report needs the {package} package in this Python ({sys.executable}): "
+                            f"pip install {package}") from None
 
 
 def _pyplot():
