@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
@@ -175,7 +176,8 @@ def cmd_render(args) -> int:
         png_writer = write_png
     # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
     # spacing are lengths in those units, not 2e-4 cm.
-    settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
+    settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists",
+                        **lod_thresholds(args.lod_thresholds))
     settings = settings.in_scene_units(units_per_metre(kind))
     report = render_job.render_to_files(loaded.strands, view, render_job.default_lights(view), settings, args.out,
                                         args.report, png_writer, args.png, settings.lod, source=args.input)
@@ -214,16 +216,41 @@ def cmd_report(args) -> int:
 
 
 def write_quality_report(args, scene) -> int:
-    """Run the sweep with progress lines on stderr and write the report folder."""
+    """Run the sweep with progress lines on stderr and write the report folder (with
+    ``--calibrate``, its LoD thresholds as ``calibration.json`` too, for ``render
+    --lod-thresholds``)."""
     from .quality_report import run_report
     from .report_page import write_report_folder
 
     def progress(line: str) -> None:
         print(f"report: {line}", file=sys.stderr, flush=True)
     report, images = run_report(scene, quick=args.quick, progress=progress)
-    write_report_folder(args.out, report, images)
+    write_report_folder(args.out, report, images, calibration=args.calibrate)
+    found = report["calibration"]
+    progress(f"LoD thresholds within mean FLIP {found['flip_budget']}: volume at or below "
+             f"{found['lod_volume_px']} px, strands from {found['lod_raster_px']} px (defaults "
+             f"{found['defaults']['lod_volume_px']:g} / {found['defaults']['lod_raster_px']:g})")
     progress(f"wrote {os.path.join(args.out, 'index.html')}")
     return 0
+
+
+def lod_thresholds(path: str | None) -> dict:
+    """``lod_raster_px`` and ``lod_volume_px`` from a report's calibration.json (those it found)."""
+    if path is None:
+        return {}
+    try:
+        found = json.loads(safe_input.read_file(path, max_bytes=1 << 20))
+    except ValueError as exc:
+        raise HairError(f"not a report's calibration.json ({exc})", path) from None
+    if not isinstance(found, dict):
+        raise HairError("expected a report's calibration.json (an object)", path)
+    values = {k: found.get(k) for k in ("lod_raster_px", "lod_volume_px") if found.get(k) is not None}
+    for key, value in values.items():
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            raise HairError(f"{key} must be a finite size in pixels, not {value!r}", path)
+    if len(values) == 2 and values["lod_volume_px"] > values["lod_raster_px"]:
+        raise HairError("lod_volume_px is above lod_raster_px", path)
+    return values
 
 
 def cmd_voxelize(args) -> int:
@@ -337,6 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "memory) or opaque strands (default: lists for a hair file, the scene's for a .blend)")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    p.add_argument("--lod-thresholds", default=None, metavar="CALIBRATION.json",
+                   help="lod_raster_px and lod_volume_px from a report's --calibrate (hair files)")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_render)
     p = sub.add_parser("report", help="error against time of every quality knob: report.json, a plot, a page")
@@ -348,6 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
     p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None)
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    p.add_argument("--calibrate", action="store_true",
+                   help="also write calibration.json: the LoD thresholds the distance sweep supports")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_report)
     p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")

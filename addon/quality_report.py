@@ -166,6 +166,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
         row_id = f"r{index:03d}"
         rows.append({"id": row_id, "knob": config.knob, "label": config.label, "config": dict(config.changes),
                      "lod": [o["lod"] for o in drawn.report["objects"]], "distance": config.distance,
+                     "projected_px": max((o["projected_px"] for o in drawn.report["objects"]), default=0.0),
                      "gpu_ms": round(gpu_ms, 3), "wall_ms": round(wall, 3), "flip": round(error.mean_flip, 5),
                      "rmse": round(error.rmse, 6), "psnr": round(error.psnr, 3),
                      "flip_above": round(error.share_above, 5), "mode": drawn.report["mode"],
@@ -179,7 +180,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
               "reference": {"description": describe_reference(exact, factor), "convergence": convergence,
                             "wall_ms": round(references[None][1], 1)},
               "metric": "mean FLIP (LDR) of the sRGB composites over white; RMSE and PSNR of their linear RGB",
-              "rows": rows}
+              "rows": rows, "calibration": calibrate(rows)}
     return report, images
 
 
@@ -202,6 +203,31 @@ def converged(measure: Measurer, hair, scene: ReportScene, exact: Settings, fact
         error, _ = image_error(base, downsample(drawn.color, f))
         out[name] = {"step": changes or {"supersample": f}, "flip": round(error.mean_flip, 5)}
     return out
+
+
+FLIP_BUDGET = 0.1     # the volume may replace the strands where it is this close to the reference
+
+
+def calibrate(rows: list, budget: float = FLIP_BUDGET) -> dict:
+    """The LoD thresholds the distance sweep supports: the volume takes over at the largest
+    projected size where it is within ``budget`` mean FLIP of the reference and cheaper than the
+    strands, and keeps them from the smallest size past that where it is not (a band between);
+    None when the sweep shows no such size."""
+    by_distance = {}
+    for row in rows:
+        if row["knob"] == "lod" and row["label"] in ("raster", "volume"):
+            by_distance.setdefault(row["distance"], {})[row["label"]] = row
+    sizes = sorted(((d["volume"]["projected_px"], d) for d in by_distance.values() if len(d) == 2),
+                   key=lambda pair: pair[0])
+    good = [px for px, d in sizes if d["volume"]["flip"] <= budget and d["volume"]["wall_ms"] < d["raster"]["wall_ms"]]
+    volume_px = max(good) if good else None
+    worse = [px for px, d in sizes if volume_px is not None and px > volume_px]
+    raster_px = min(worse) if worse else None
+    return {"flip_budget": budget, "lod_volume_px": volume_px, "lod_raster_px": raster_px,
+            "measured": [{"projected_px": px, "volume_flip": d["volume"]["flip"], "raster_flip": d["raster"]["flip"],
+                          "volume_ms": d["volume"]["wall_ms"], "raster_ms": d["raster"]["wall_ms"]}
+                         for px, d in sizes],
+            "defaults": {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px}}
 
 
 def pareto(rows: list) -> list:

@@ -128,9 +128,9 @@ def check_report_folder(folder: str) -> None:
         raise HairError("its parent folder is not writable", folder)
 
 
-def write_report_folder(folder: str, report: dict, images: dict) -> None:
+def write_report_folder(folder: str, report: dict, images: dict, calibration: bool = False) -> None:
     """report.json, error_vs_time.png, index.html and img/ into ``folder`` (made, or an earlier
-    report replaced)."""
+    report replaced); ``calibration``: calibration.json too (the LoD thresholds found)."""
     check_report_folder(folder)
     plt = _pyplot()
     parent = os.path.dirname(os.path.abspath(folder)) or "."
@@ -147,6 +147,9 @@ def write_report_folder(folder: str, report: dict, images: dict) -> None:
             json.dump(report, handle, indent=1, allow_nan=False)
         with open(os.path.join(staging, "index.html"), "w") as handle:
             handle.write(page(report))
+        if calibration:
+            with open(os.path.join(staging, "calibration.json"), "w") as handle:
+                json.dump(report["calibration"], handle, indent=1, allow_nan=False)
         os.chmod(staging, 0o777 & ~_umask())     # mkdtemp's 0700 -> what a plain mkdir gives
         if os.path.isdir(folder):
             shutil.rmtree(folder)

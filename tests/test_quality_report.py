@@ -25,7 +25,8 @@ def small_hair(tmp_path_factory):
 @pytest.fixture(scope="module")
 def quick_report(small_hair, tmp_path_factory):
     out = tmp_path_factory.mktemp("quick") / "rep"
-    res = run_cli("report", small_hair, "--out", out, "--quick", "--width", 48, "--height", 32, timeout=600)
+    res = run_cli("report", small_hair, "--out", out, "--quick", "--calibrate", "--width", 48, "--height", 32,
+                  timeout=600)
     assert res.returncode == 0, res.stderr
     return out, res
 
@@ -128,3 +129,41 @@ def test_report_of_a_blend_uses_its_camera_and_settings(tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert report["scene"] == "small.blend" and report["size"] == [40, 24]
     assert all(r["lod"] for r in report["rows"]) and _finite_numbers(report)
+
+
+def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report, tmp_path):
+    out, _ = quick_report
+    report = json.loads((out / "report.json").read_text())
+    found = report["calibration"]
+    assert json.loads((out / "calibration.json").read_text()) == found
+    assert len(found["measured"]) == 2 and found["flip_budget"] == 0.1
+    assert found["defaults"] == {"lod_volume_px": 250.0, "lod_raster_px": 600.0}
+    thresholds = tmp_path / "calibration.json"
+    thresholds.write_text(json.dumps({"lod_raster_px": 5000.0, "lod_volume_px": 4000.0}))
+    rep = tmp_path / "r.json"
+    res = run_cli("render", small_hair, "--out", tmp_path / "f.exr", "--report", rep, "--lod", "auto",
+                  "--width", 48, "--height", 32, "--lod-thresholds", thresholds)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(rep.read_text())["objects"][0]["lod"] == "volume"     # under 4000 px: the volume
+    thresholds.write_text(json.dumps({"lod_raster_px": 10.0, "lod_volume_px": 20.0}))
+    one_error_line(run_cli("render", small_hair, "--out", tmp_path / "g.exr", "--lod-thresholds", thresholds),
+                   str(thresholds), "above")
+    (tmp_path / "bad.json").write_text("[1, 2")
+    one_error_line(run_cli("render", small_hair, "--out", tmp_path / "g.exr", "--lod-thresholds",
+                           tmp_path / "bad.json"), "bad.json")
+
+
+def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
+    from hair_preview.addon.quality_report import calibrate
+
+    def pair(distance, px, volume_flip, volume_ms=10.0, raster_ms=100.0):
+        return [{"knob": "lod", "label": "volume", "distance": distance, "projected_px": px, "flip": volume_flip,
+                 "wall_ms": volume_ms},
+                {"knob": "lod", "label": "raster", "distance": distance, "projected_px": px, "flip": 0.01,
+                 "wall_ms": raster_ms}]
+    rows = pair(3, 900.0, 0.3) + pair(6, 450.0, 0.15) + pair(12, 225.0, 0.08) + pair(24, 110.0, 0.05)
+    found = calibrate(rows)
+    assert found["lod_volume_px"] == 225.0 and found["lod_raster_px"] == 450.0
+    assert calibrate(pair(3, 900.0, 0.3))["lod_volume_px"] is None
+    slow = pair(12, 225.0, 0.05, volume_ms=200.0)
+    assert calibrate(slow)["lod_volume_px"] is None                 # within budget but not cheaper
