@@ -73,7 +73,26 @@ def knob_sweep(settings: Settings, quick: bool) -> list:
                 for k in ((4,) if quick else (1, 4, 16))]
     configs += [Config("navigation", "navigation mode", {"opaque": True, "coverage_aa": False,
                                                          "hold_volume_grids": True})]
+    if not settings.ambient_occlusion:
+        configs += [Config("ambient_occlusion", "on", {"ambient_occlusion": True})]
+    configs += [Config("keep_outputs", "kept outputs redrawn", {"keep_outputs": False})]
     return configs
+
+
+def left_out(rows: list) -> dict:
+    """The leave-out rule, measured: the passes the scene's frame left out, with the graph's
+    reasons, and the time that saved against forcing them: the kept ones (shadow maps, grids)
+    against ``keep_outputs=False``, AO against turning it on."""
+    default = next(r for r in rows if r["knob"] == "default")
+    saved = {}
+    for knob in ("keep_outputs", "ambient_occlusion"):
+        forced = next((r for r in rows if r["knob"] == knob), None)
+        if forced is not None:
+            saved[knob] = {"forced_wall_ms": forced["wall_ms"], "saved_wall_ms": round(forced["wall_ms"] -
+                                                                                      default["wall_ms"], 3),
+                           "forced_gpu_ms": forced["gpu_ms"], "saved_gpu_ms": round(forced["gpu_ms"] -
+                                                                                    default["gpu_ms"], 3)}
+    return {"passes": default["left_out"], "saved": saved}
 
 
 def lod_sweep(quick: bool) -> list:
@@ -170,7 +189,8 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
                      "gpu_ms": round(gpu_ms, 3), "wall_ms": round(wall, 3), "flip": round(error.mean_flip, 5),
                      "rmse": round(error.rmse, 6), "psnr": round(error.psnr, 3),
                      "flip_above": round(error.share_above, 5), "mode": drawn.report["mode"],
-                     "left_out": [p["name"] for p in drawn.report["passes"] if not p["ran"]]})
+                     "left_out": [{"pass": p["name"], "reason": p["reason"]} for p in drawn.report["passes"]
+                                  if not p["ran"]]})
         images[row_id] = (drawn.color, errors, reference if config.distance else None)
         progress(f"[{index + 1}/{len(configs)}] {config.knob} = {config.label}"
                  + (f" at {config.distance:g} radii" if config.distance else "")
@@ -180,7 +200,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
               "reference": {"description": describe_reference(exact, factor), "convergence": convergence,
                             "wall_ms": round(references[None][1], 1)},
               "metric": "mean FLIP (LDR) of the sRGB composites over white; RMSE and PSNR of their linear RGB",
-              "rows": rows, "calibration": calibrate(rows)}
+              "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows)}
     return report, images
 
 

@@ -100,6 +100,10 @@ def page(report: dict) -> str:
         mark = ' class="front"' if row["id"] in front else ""
         body.append(f"<tr{mark}>{cells}<td><img src=\"img/{row['id']}.png\"></td>"
                     f"<td><img src=\"img/{row['id']}_flip.png\"></td></tr>")
+    rule = report["left_out"]
+    left = "".join(f"<li>{html.escape(p['pass'])}: {html.escape(p['reason'])}</li>" for p in rule["passes"])
+    saved = "; ".join(f"{html.escape(k)} forced: +{v['saved_wall_ms']} ms wall, +{v['saved_gpu_ms']} ms GPU"
+                      for k, v in rule["saved"].items())
     ref = report["reference"]
     convergence = ", ".join(f"{k} {v['flip']}" for k, v in ref["convergence"].items())
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Hair Preview report: {html.escape(report['scene'])}</title>
@@ -109,6 +113,7 @@ th{{cursor:pointer;background:#eee}} tr.front td{{background:#eef8ee}} img{{widt
 <p>{html.escape(report['renderer'])} · {html.escape(report['machine']['system'])} {html.escape(report['machine']['machine'])} · {html.escape(report['date'])} · {report['size'][0]}x{report['size'][1]}</p>
 <p>Reference: {html.escape(ref['description'])} ({ref['wall_ms']} ms). One step short on each knob, mean FLIP: {html.escape(convergence)}.</p>
 <p>{html.escape(report['metric'])}. Rows on the Pareto front are green; click a heading to sort.</p>
+<h2>Left out by the frame graph (scene settings)</h2><ul>{left}</ul><p>Time that saved against forcing them: {saved}.</p>
 <p><img src="img/reference.png" style="width:320px"> <img src="error_vs_time.png" style="width:640px"></p>
 <table><thead><tr>{head}</tr></thead><tbody>
 {chr(10).join(body)}

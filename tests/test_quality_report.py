@@ -136,6 +136,10 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
     report = json.loads((out / "report.json").read_text())
     found = report["calibration"]
     assert json.loads((out / "calibration.json").read_text()) == found
+    rule = report["left_out"]
+    assert set(rule["saved"]) == {"keep_outputs", "ambient_occlusion"}
+    assert {p["pass"] for p in rule["passes"]} >= {"ambient_occlusion", "voxelize", "light_depth_maps"}
+    assert all(p["reason"] for p in rule["passes"])
     assert len(found["measured"]) == 2 and found["flip_budget"] == 0.1
     assert found["defaults"] == {"lod_volume_px": 250.0, "lod_raster_px": 600.0}
     thresholds = tmp_path / "calibration.json"

@@ -752,5 +752,9 @@ def test_a_moved_light_redraws_only_its_own_depth_map(gpu):
         np.testing.assert_array_equal(after.aovs["shadow"], fresh.aovs["shadow"])
         grown = renderer.render([HairObject("hair", hair, version=2)], view, [still, moved], Settings(**FAST))
         assert grown.report["shadow_map"]["rebuilt"] == [0, 1]
+        forced = renderer.render([HairObject("hair", hair, version=2)], view, [still, moved],
+                                 Settings(keep_outputs=False, **FAST), read=("color",))
+        assert passes(forced)["light_depth_maps"]["ran"] and forced.report["shadow_map"]["rebuilt"] == [0, 1]
+        np.testing.assert_array_equal(forced.color, fresh.color)
     finally:
         renderer.release()

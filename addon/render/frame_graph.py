@@ -62,6 +62,7 @@ class FrameObject:
     ambient_occlusion: object = None  # AmbientOcclusionGrid, once the AO pass ran or kept it
     volume_grid: object = None        # VoxelGrid, once the voxelize pass ran or kept it
     volume_report: Optional[dict] = None
+    invisible: bool = False           # every point fully transparent: left out of every pass
 
 
 @dataclass
@@ -296,7 +297,7 @@ def run_passes(passes: tuple, plan: FramePlan, frame: FrameState, pass_object, t
             gpu_ms = 0.0
             if ran:
                 runner = pass_object(spec, plan)
-                kept = runner.kept(frame, obj)
+                kept = runner.kept(frame, obj) if plan.settings.keep_outputs else None
                 if kept is not None:
                     ran, reason = False, kept
                 else:

@@ -80,6 +80,7 @@ class Settings:
     ao_radius_voxels: float = 1.5          # AO tap distance from the point, in voxels
     background_depth: float = FAR_DEPTH    # depth where no hair is (finite, like Blender's Z)
     timing: bool = True                    # GPU timer queries, one per pass run
+    keep_outputs: bool = True              # passes may keep last frame's shadow maps and grids (False: redrawn)
 
     # --- level of detail (see lod.py) -----------------------------------------------------
     lod: str = "raster"                    # "raster" | "volume" | "auto" (per object by screen size)

@@ -78,7 +78,8 @@ class LightDepthPass(RenderPass):
         plan = frame.plan
         n = len(plan.shadow_lights)
         size = min(plan.settings.shadow_map_size, self.gpu.max_texture_size // max(n, 1))
-        before = self._kept_for if self._atlas_key == (size, n) and self._atlas is not None else None
+        held = self._atlas_key == (size, n) and self._atlas is not None and plan.settings.keep_outputs
+        before = self._kept_for if held else None
         fbo = self._target(size, n)
         keys = tile_keys(plan)
         ctx = self.gpu.ctx
