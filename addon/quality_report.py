@@ -181,7 +181,8 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
         view = at_distance(scene.view, hair, config.distance) if config.distance else scene.view
         reference = reference_for(view, config.distance) if config.distance else base
         drawn, wall, gpu_ms = measure.frame(hair, view, scene.lights, scene.settings.replace(**config.changes))
-        error, errors = image_error(reference, drawn.color)
+        crop = hair_crop(reference, drawn.color)
+        error, errors = image_error(reference[crop], drawn.color[crop])
         row_id = f"r{index:03d}"
         rows.append({"id": row_id, "knob": config.knob, "label": config.label, "config": dict(config.changes),
                      "lod": [o["lod"] for o in drawn.report["objects"]], "distance": config.distance,
@@ -191,7 +192,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
                      "flip_above": round(error.share_above, 5), "mode": drawn.report["mode"],
                      "left_out": [{"pass": p["name"], "reason": p["reason"]} for p in drawn.report["passes"]
                                   if not p["ran"]]})
-        images[row_id] = (drawn.color, errors, reference if config.distance else None)
+        images[row_id] = (drawn.color[crop], errors, reference[crop] if config.distance else None)
         progress(f"[{index + 1}/{len(configs)}] {config.knob} = {config.label}"
                  + (f" at {config.distance:g} radii" if config.distance else "")
                  + f": {wall:.0f} ms, FLIP {error.mean_flip:.4f}")
@@ -199,9 +200,26 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
               "machine": machine(), "renderer": gpu.renderer, "size": [scene.view.width, scene.view.height],
               "reference": {"description": describe_reference(exact, factor), "convergence": convergence,
                             "wall_ms": round(references[None][1], 1)},
-              "metric": "mean FLIP (LDR) of the sRGB composites over white; RMSE and PSNR of their linear RGB",
+              "metric": "on the hair's crop (where either frame has hair, 4 px around): mean FLIP (LDR) of the "
+                        "sRGB composites over white; RMSE and PSNR of their linear RGB",
               "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows)}
     return report, images
+
+
+CROP_MARGIN = 4   # pixels around the hair that the errors count
+
+
+def hair_crop(reference: np.ndarray, test: np.ndarray, floor: float = 1e-3) -> tuple:
+    """The slices of the rectangle where either frame has hair, CROP_MARGIN around it: the
+    errors of a small object are not diluted by the empty frame around it (the whole frame
+    when neither has any)."""
+    hair = (reference[..., 3] > floor) | (test[..., 3] > floor)
+    if not hair.any():
+        return slice(None), slice(None)
+    rows, cols = np.flatnonzero(hair.any(axis=1)), np.flatnonzero(hair.any(axis=0))
+    h, w = hair.shape
+    return (slice(max(rows[0] - CROP_MARGIN, 0), min(rows[-1] + CROP_MARGIN + 1, h)),
+            slice(max(cols[0] - CROP_MARGIN, 0), min(cols[-1] + CROP_MARGIN + 1, w)))
 
 
 def describe_reference(exact: Settings, factor: int) -> str:
@@ -220,7 +238,9 @@ def converged(measure: Measurer, hair, scene: ReportScene, exact: Settings, fact
     out = {}
     for name, (f, changes) in steps.items():
         drawn, _, _ = measure.frame(hair, scaled(scene.view, f), scene.lights, exact.replace(**changes))
-        error, _ = image_error(base, downsample(drawn.color, f))
+        step = downsample(drawn.color, f)
+        crop = hair_crop(base, step)
+        error, _ = image_error(base[crop], step[crop])
         out[name] = {"step": changes or {"supersample": f}, "flip": round(error.mean_flip, 5)}
     return out
 

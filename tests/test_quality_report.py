@@ -171,3 +171,12 @@ def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
     assert calibrate(pair(3, 900.0, 0.3))["lod_volume_px"] is None
     slow = pair(12, 225.0, 0.05, volume_ms=200.0)
     assert calibrate(slow)["lod_volume_px"] is None                 # within budget but not cheaper
+
+
+def test_errors_count_the_hairs_crop_not_the_empty_frame():
+    from hair_preview.addon.quality_report import hair_crop
+    frame = np.zeros((100, 200, 4), np.float32)
+    frame[40:50, 60:70, 3] = 1.0
+    rows, cols = hair_crop(frame, np.zeros_like(frame))
+    assert (rows.start, rows.stop, cols.start, cols.stop) == (36, 54, 56, 74)
+    assert hair_crop(np.zeros_like(frame), np.zeros_like(frame)) == (slice(None), slice(None))
