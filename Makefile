@@ -70,11 +70,7 @@ blender-3.4:
 	tools/blender-window install
 
 bench: $(STAMP)
-	$(PY) tests/bench/bench_io.py
-	$(PY) tests/bench/bench_raster.py
-	$(PY) tests/bench/bench_volume.py
-	$(PY) tests/bench/bench_lod.py
-	$(PY) tests/bench/bench_renderer.py
+	$(PY) tests/bench/book.py
 
 clean:
 	rm -rf $(VENV) .venvs out dist
