@@ -250,16 +250,18 @@ FLIP_BUDGET = 0.1     # the volume may replace the strands where it is this clos
 
 def calibrate(rows: list, budget: float = FLIP_BUDGET) -> dict:
     """The LoD thresholds the distance sweep supports: the volume takes over at the largest
-    projected size where it is within ``budget`` mean FLIP of the reference and cheaper than the
-    strands, and keeps them from the smallest size past that where it is not (a band between);
-    None when the sweep shows no such size."""
+    projected size where its mean FLIP against the reference is within ``budget`` of the
+    strands' own (a single-sample frame is itself some way from the supersampled reference) and
+    it is cheaper, and the strands keep the smallest size past that (a band between); None when
+    the sweep shows no such size."""
     by_distance = {}
     for row in rows:
         if row["knob"] == "lod" and row["label"] in ("raster", "volume"):
             by_distance.setdefault(row["distance"], {})[row["label"]] = row
     sizes = sorted(((d["volume"]["projected_px"], d) for d in by_distance.values() if len(d) == 2),
                    key=lambda pair: pair[0])
-    good = [px for px, d in sizes if d["volume"]["flip"] <= budget and d["volume"]["wall_ms"] < d["raster"]["wall_ms"]]
+    good = [px for px, d in sizes if d["volume"]["flip"] - d["raster"]["flip"] <= budget
+            and d["volume"]["wall_ms"] < d["raster"]["wall_ms"]]
     volume_px = max(good) if good else None
     worse = [px for px, d in sizes if volume_px is not None and px > volume_px]
     raster_px = min(worse) if worse else None

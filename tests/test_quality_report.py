@@ -165,7 +165,7 @@ def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
                  "wall_ms": volume_ms},
                 {"knob": "lod", "label": "raster", "distance": distance, "projected_px": px, "flip": 0.01,
                  "wall_ms": raster_ms}]
-    rows = pair(3, 900.0, 0.3) + pair(6, 450.0, 0.15) + pair(12, 225.0, 0.08) + pair(24, 110.0, 0.05)
+    rows = pair(3, 900.0, 0.3) + pair(6, 450.0, 0.15) + pair(12, 225.0, 0.1) + pair(24, 110.0, 0.05)
     found = calibrate(rows)
     assert found["lod_volume_px"] == 225.0 and found["lod_raster_px"] == 450.0
     assert calibrate(pair(3, 900.0, 0.3))["lod_volume_px"] is None
