@@ -69,8 +69,8 @@ def knob_sweep(settings: Settings, quick: bool) -> list:
     configs += [Config("deferred_shading", "shaded at build", {"deferred_shading": False})]
     configs += [Config("volume_resolution", f"volume {r}³", {"lod": "volume", "volume_resolution": r})
                 for r in ((64,) if quick else (32, 64, 128, 256))]
-    configs += [Config("volume_strand_stride", f"volume, every {k}th strand", {"lod": "volume", "volume_strand_stride": k})
-                for k in ((4,) if quick else (1, 4, 16))]
+    configs += [Config("volume_strand_stride", f"volume, every {k}th strand",
+                       {"lod": "volume", "volume_strand_stride": k}) for k in ((4,) if quick else (1, 4, 16))]
     configs += [Config("navigation", "navigation mode", {"opaque": True, "coverage_aa": False,
                                                          "hold_volume_grids": True})]
     if not settings.ambient_occlusion:

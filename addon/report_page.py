@@ -106,11 +106,13 @@ def page(report: dict) -> str:
                       for k, v in rule["saved"].items())
     ref = report["reference"]
     convergence = ", ".join(f"{k} {v['flip']}" for k, v in ref["convergence"].items())
+    where = html.escape(f"{report['renderer']} · {report['machine']['system']} {report['machine']['machine']} · "
+                        f"{report['date']} · {report['size'][0]}x{report['size'][1]}")
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Hair Preview report: {html.escape(report['scene'])}</title>
 <style>body{{font:14px sans-serif;margin:1.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:2px 6px}}
 th{{cursor:pointer;background:#eee}} tr.front td{{background:#eef8ee}} img{{width:160px}}</style></head><body>
 <h1>{html.escape(report['scene'])}: error against time</h1>
-<p>{html.escape(report['renderer'])} · {html.escape(report['machine']['system'])} {html.escape(report['machine']['machine'])} · {html.escape(report['date'])} · {report['size'][0]}x{report['size'][1]}</p>
+<p>{where}</p>
 <p>Reference: {html.escape(ref['description'])} ({ref['wall_ms']} ms). One step short on each knob, mean FLIP: {html.escape(convergence)}.</p>
 <p>{html.escape(report['metric'])}. Rows on the Pareto front are green; click a heading to sort.</p>
 <h2>Left out by the frame graph (scene settings)</h2><ul>{left}</ul><p>Time that saved against forcing them: {saved}.</p>
