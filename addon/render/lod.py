@@ -22,6 +22,7 @@ from ..strands import StrandSet
 from .view import View
 
 LODS = ("raster", "volume", "auto")
+INSIDE_PX = 1e9   # the projected size a report gives hair the camera is inside (infinite here)
 
 
 @dataclass
@@ -33,7 +34,10 @@ class LodChoice:
     reason: str
 
     def as_report(self) -> dict:
-        return {"name": self.name, "lod": self.lod, "projected_px": round(self.projected_px, 2),
+        # A camera inside the hair's bounding sphere makes the size infinite, which JSON (and the
+        # report file, written with allow_nan=False) cannot hold: INSIDE_PX, above any threshold.
+        px = self.projected_px if math.isfinite(self.projected_px) else INSIDE_PX
+        return {"name": self.name, "lod": self.lod, "projected_px": round(px, 2),
                 "raster_weight": round(self.raster_weight, 4), "reason": self.reason}
 
 

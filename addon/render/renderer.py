@@ -33,6 +33,7 @@ from .strand_buffers import StrandBuffers
 from .targets import ColorDepthTarget, FrameTargets, HostTarget, Readback, union
 from .view import View, ViewError
 from .volume.object_grid import ObjectGrid
+from .volume.voxelize import accumulator_bytes, largest_resolution
 
 READABLE = ("color", "depth", "coverage", "shadow", "fragments", "ao")
 
@@ -122,6 +123,12 @@ def _is_opaque(strands: StrandSet, settings: Settings) -> bool:
     return t is None or len(t) == 0 or float(np.max(t)) <= settings.opaque_threshold
 
 
+def _is_invisible(strands: StrandSet, settings: Settings) -> bool:
+    """Every point fully transparent: within Settings.opaque_threshold of transparency 1."""
+    t = strands.transparency
+    return t is not None and len(t) > 0 and float(np.min(t)) >= 1.0 - settings.opaque_threshold
+
+
 def _mode(raster: list, tier, settings: Settings, notes: list) -> tuple:
     """The frame's strand mode and why: "fragment_lists" or "shortcut" (Settings.transparency,
     both need GL 4.3 image atomics: without them the opaque strands, with a note), "opaque" or
@@ -201,6 +208,12 @@ class Renderer:
             raise SettingsError(f"expected Settings, got {type(settings).__name__}")
         if not isinstance(view, View):
             raise ViewError(f"expected a View, got {type(view).__name__}")
+        limit = self.gpu.max_texture_size
+        if max(view.width, view.height) > limit:
+            # Every layer is a texture of the view's size: past the limit GL makes an incomplete
+            # framebuffer, and moderngl's "framebuffer is not complete" names neither the size nor why.
+            raise ViewError(f"view size {view.width}x{view.height} is larger than this GPU draws: "
+                            f"at most {limit} pixels a side (GL_MAX_TEXTURE_SIZE)")
         read = tuple(read)
         unknown = sorted(set(read) - set(READABLE))
         if unknown:
@@ -281,11 +294,11 @@ class Renderer:
         frame_objects, changes, uploaded = [], {}, 0
         frame_look = ObjectLook.of(settings)
         for obj in hair:
-            fo, change, sent = self._frame_object(obj, obj.look or frame_look, view, settings, tier)
+            fo, change, sent = self._frame_object(obj, obj.look or frame_look, view, settings, tier, notes)
             frame_objects.append(fo)
             changes[obj.key] = change
             uploaded += sent
-        drawn = [o for o in frame_objects if o.strands.strand_count]
+        drawn = [o for o in frame_objects if o.strands.strand_count and not o.invisible]
         raster = [o for o in drawn if o.lod.lod in ("raster", "blend")]
         volume = sorted((o for o in drawn if o.lod.lod in ("volume", "blend")),
                         key=lambda o: -_camera_depth(view, o.bbox))
@@ -294,7 +307,8 @@ class Renderer:
                          raster, volume, frame_objects, _union_bbox(raster), target is not None, notes)
         return plan, changes, uploaded
 
-    def _frame_object(self, obj: HairObject, look: ObjectLook, view: View, settings: Settings, tier) -> tuple:
+    def _frame_object(self, obj: HairObject, look: ObjectLook, view: View, settings: Settings, tier,
+                      notes: list) -> tuple:
         first = obj.key not in self._states
         state = self._states.get(obj.key) or self._states.setdefault(obj.key, ObjectState(self.gpu))
         token = obj.token
@@ -311,6 +325,12 @@ class Renderer:
         if lod.lod != "blend":
             state.lod_previous = lod.lod
         fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)
+        if state.memo("invisible", (token, settings.opaque_threshold), lambda: _is_invisible(strands, settings)):
+            # Lists and ShortCut would composite nothing of it, but forced-opaque strands (and the
+            # 3.3 tier's) and the volume ignore transparency and would draw it solid.
+            fo.invisible = True
+            notes.append(f"{obj.key}: every point is fully transparent (transparency 1): not drawn")
+            return fo, change, 0
         sent = 0
         if lod.lod in ("raster", "blend"):
             sent, rebuilt = state.sync_buffers(obj, change, tier, look)
@@ -324,6 +344,13 @@ class Renderer:
                 fo.volume_resolution, fo.volume_stride = held[1:]
             else:
                 fo.volume_resolution = grid_resolution(look, size)
+                largest = largest_resolution(tangents=True)
+                if tier.compute and fo.volume_resolution > largest:
+                    # the GPU accumulators of a finer grid do not fit one buffer (volume/voxelize.py)
+                    notes.append(f"{obj.key}: a {fo.volume_resolution}\u00b3 volume grid needs "
+                                 f"{accumulator_bytes(fo.volume_resolution, True) / 2 ** 30:.1f} GiB of GPU "
+                                 f"accumulators, more than one buffer holds (2 GiB): {largest}\u00b3 used")
+                    fo.volume_resolution = largest
                 fo.volume_stride = strand_stride(settings, strands, fo.volume_resolution, size)
             state.volume_choice = (look.volume_resolution, fo.volume_resolution, fo.volume_stride)
         return fo, change, sent

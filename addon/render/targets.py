@@ -10,15 +10,42 @@ from typing import Optional
 import moderngl
 import numpy as np
 
+from ..strands import _all_finite
 from .gl_context import GpuContext
 
 Rect = Optional[tuple]   # (x, y, w, h), y up from the bottom row as GL counts; None: everything
 
 
 def _read(fbo, rect: tuple, components: int, attachment: int) -> np.ndarray:
+    """The rect, row 0 = top: read straight into the array it is returned as, flipped in place.
+    A big frame's cost is its image-sized allocations (each page touched once), not the copying:
+    at 8192x8192 the former read (bytes, a flipped copy, ``np.nan_to_num``'s copy and masks)
+    took 15 s and 7 GB of a 20 s render (llvmpipe); 16384x16384, the largest texture, ~4x that."""
     x, y, w, h = rect
-    raw = fbo.read(viewport=(x, y, w, h), components=components, attachment=attachment, dtype="f4")
-    return np.frombuffer(raw, np.float32).reshape(h, w, components)[::-1]
+    image = np.empty((h, w, components), np.float32)
+    fbo.read_into(image, viewport=(x, y, w, h), components=components, attachment=attachment, dtype="f4")
+    _flip_rows(image)
+    return image
+
+
+def _flip_rows(image: np.ndarray) -> None:
+    """Reverse the rows of ``image`` in place, about 1 MiB of rows at a time."""
+    band = max(1, (1 << 20) // max(image[:1].nbytes, 1))
+    top, bottom = 0, len(image)
+    while bottom - top > 1:
+        n = min(band, (bottom - top) // 2)
+        upper = image[top:top + n].copy()
+        image[top:top + n] = image[bottom - n:bottom][::-1]
+        image[bottom - n:bottom] = upper[::-1]
+        top, bottom = top + n, bottom - n
+
+
+def _finite(image: np.ndarray, nan: float, posinf: float, neginf: float) -> np.ndarray:
+    """``image`` with NaN/Inf replaced, in place: one finite test (a dot product, no temporary),
+    and the replacement only when it fails (images are nearly always finite)."""
+    if not _all_finite(image):
+        np.nan_to_num(image, copy=False, nan=nan, posinf=posinf, neginf=neginf)
+    return image
 
 
 def union(a: Rect, b: Rect, size: tuple) -> tuple:
@@ -97,20 +124,19 @@ class FrameTargets:
         full = (0, 0, *self.size)
         images = {}
         if {"color", "coverage"} & set(names):
-            color = np.nan_to_num(readback.take(self.fbo, full, 4, 0), nan=0.0, posinf=65000.0, neginf=0.0)
-            images["color"] = np.ascontiguousarray(color)
+            color = _finite(readback.take(self.fbo, full, 4, 0), nan=0.0, posinf=65000.0, neginf=0.0)
+            images["color"] = color
             images["coverage"] = np.ascontiguousarray(np.clip(color[..., 3], 0.0, 1.0))
         if {"depth", "shadow", "fragments", "ao"} & set(names):
             n = self.aux_components
-            aux = np.nan_to_num(readback.take(self.fbo, full, n, 1), nan=0.0, posinf=0.0, neginf=0.0)
+            aux = _finite(readback.take(self.fbo, full, n, 1), nan=0.0, posinf=0.0, neginf=0.0)
             hit = aux[..., 3] > 0.5 if n == 4 else aux[..., 0] > 0.0
             images["depth"] = np.where(hit, aux[..., 0], np.float32(background_depth)).astype(np.float32)
             if n == 4:
                 images["shadow"] = np.where(hit, np.clip(1.0 - aux[..., 1], 0.0, 1.0), 1.0).astype(np.float32)
                 images["fragments"] = np.ascontiguousarray(aux[..., 2])
             if "ao" in names and self.ao_written:
-                ao = np.nan_to_num(readback.take(self._ao_only, full, 1, 0)[..., 0], nan=0.0, posinf=0.0,
-                                   neginf=0.0)
+                ao = _finite(readback.take(self._ao_only, full, 1, 0)[..., 0], nan=0.0, posinf=0.0, neginf=0.0)
                 images["ao"] = np.where(hit, np.clip(1.0 - ao, 0.0, 1.0), 1.0).astype(np.float32)
         return images
 
@@ -154,15 +180,13 @@ class ColorDepthTarget:
         images = {}
         if {"color", "coverage"} & set(names):
             color = np.zeros((h, w, 4), np.float32)
-            color[rows, cols] = np.nan_to_num(readback.take(self.fbo, (x, y, rw, rh), 4, 0),
-                                              nan=0.0, posinf=0.0, neginf=0.0)
+            color[rows, cols] = _finite(readback.take(self.fbo, (x, y, rw, rh), 4, 0), nan=0.0, posinf=0.0, neginf=0.0)
             images["color"] = color
             images["coverage"] = np.ascontiguousarray(np.clip(color[..., 3], 0.0, 1.0))
         if "depth" in names:
             depth = np.full((h, w), float(background_depth), np.float32)
-            depth[rows, cols] = np.nan_to_num(readback.take(self.fbo, (x, y, rw, rh), 1, 1)[..., 0],
-                                              nan=background_depth, posinf=background_depth,
-                                              neginf=background_depth)
+            depth[rows, cols] = _finite(readback.take(self.fbo, (x, y, rw, rh), 1, 1)[..., 0],
+                                       nan=background_depth, posinf=background_depth, neginf=background_depth)
             images["depth"] = depth
         return images
 

@@ -25,6 +25,7 @@ layout(location = 1) out vec4 out_depth;   // camera depth in x; alpha 1 replace
 
 uniform sampler3D hp_tangent;        // rgba16f: xyz principal axis, w anisotropy
 uniform float hp_step_voxels;
+uniform float hp_near;               // near plane distance along the view axis (>= 0)
 uniform float hp_threshold;
 uniform vec3 hp_hair_color;
 uniform vec3 hp_ambient;
@@ -182,7 +183,9 @@ void main() {
     vec3 ro = world_to_grid(ro_world);
     vec3 rd = rd_world * hp_grid_inv_voxel;    // grid units per world unit along the ray
     vec2 span = grid_box_interval(ro, safe_inverse(rd));
-    float t_enter = max(span.x, 0.0);
+    // Start at the near plane, not the eye: a camera inside the hair sees what the strands show
+    // (they are clipped there too), and no hit lands at or behind the eye (camera depth <= 0).
+    float t_enter = max(span.x, hp_near / max(dot(rd_world, hp_eye_forward), 1e-6));
     float t_exit = span.y;
     if (!(t_enter <= t_exit)) discard;
     float step = hp_step_voxels / max(length(rd), 1e-20);

@@ -80,6 +80,15 @@ def screen_rect(view_matrix, projection, lo, hi, width: int, height: int) -> Opt
     return x0, y0, max(int(px_hi[0]) - x0, 0), max(int(px_hi[1]) - y0, 0)
 
 
+def near_distance(projection, orthographic: bool) -> float:
+    """The near plane's distance along the view axis from a GL projection (0 when it lies at or
+    behind the camera plane, or the matrix does not say)."""
+    p = np.asarray(projection, np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        near = (p[2, 3] + 1.0) / p[2, 2] if orthographic else p[2, 3] / (p[2, 2] - 1.0)
+    return float(near) if np.isfinite(near) and near > 0.0 else 0.0
+
+
 def _mip_uniforms(grid: VoxelGrid, use_mip: bool) -> dict:
     levels = grid.mip_levels if use_mip else []
     if len(levels) > MAX_MIP_LEVELS:
@@ -113,6 +122,7 @@ def raymarch_uniforms(grid: VoxelGrid, view, lights, settings, hair_color, stran
         "hp_box_lo": tuple(map(float, lo)), "hp_box_hi": tuple(map(float, hi)),
         "hp_eye": tuple(map(float, cam[:3, 3])), "hp_eye_forward": tuple(map(float, view.forward)),
         "hp_orthographic": 1 if view.is_orthographic else 0,
+        "hp_near": near_distance(view.projection, view.is_orthographic),
         "hp_viewport": (float(view.width), float(view.height)),
         "hp_grid_origin": tuple(map(float, grid.origin)),
         "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in grid.voxel_size),

@@ -39,7 +39,7 @@ from ..gl_context import TIER_43, as_gpu_context
 from ..gpu_resources import TimerPool
 from ..shader_interface import ACCUMULATOR_COMPONENTS, IMAGE, SSBO
 from ..uniforms import set_uniforms
-from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VolumeError, VoxelGrid, check_method,
+from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, MAX_RESOLUTION, VolumeError, VoxelGrid, check_method,
                    check_strand_stride,
                    check_resolution, fit_grid, grid_from_bounds, resolve_filter)
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
@@ -59,6 +59,22 @@ CHANGE_SAMPLE_STRIDE = 997                              # rows compared first fo
 # add (volume_common.glsl's runs). Measured on llvmpipe (ponytail, 128^3): 4 -> 8 -> 16 saves
 # less each time (4 and 8 within noise), and GPUs want enough invocations to fill their cores.
 SEGMENTS_PER_INVOCATION = 4
+# The accumulators are one SSBO, and buffer byte offsets past 2^31 are not safe: llvmpipe's wrap
+# (measured with tangents: 456^3 and up segfault, 448^3 writes 10 MB outside its buffer unseen),
+# and drivers commonly cap a buffer binding at 2 GiB. A 512^3 grid with tangents needs 3 GiB.
+MAX_ACCUMULATOR_BYTES = (1 << 31) - 1
+
+
+def accumulator_bytes(resolution: int, tangents: bool) -> int:
+    return 4 * (ACCUMULATOR_COMPONENTS if tangents else 1) * int(resolution) ** 3
+
+
+def largest_resolution(tangents: bool) -> int:
+    """The finest grid whose accumulators fit MAX_ACCUMULATOR_BYTES (447 with tangents, 512 without)."""
+    n = MAX_RESOLUTION
+    while accumulator_bytes(n, tangents) > MAX_ACCUMULATOR_BYTES:
+        n -= 1
+    return n
 
 
 def _groups_1d(count: int, local: int = 64) -> tuple:
@@ -120,6 +136,11 @@ class Voxelizer:
     def _ensure_textures(self, n: int):
         if self.resolution == n and self.accumulators is not None:
             return
+        if accumulator_bytes(n, self.tangents) > MAX_ACCUMULATOR_BYTES:
+            raise VolumeError(f"a {n}\u00b3 grid{' with tangents' if self.tangents else ''} needs "
+                              f"{accumulator_bytes(n, self.tangents) / 2 ** 30:.1f} GiB of accumulators, more than "
+                              f"one GPU buffer safely holds (2 GiB): use at most "
+                              f"{largest_resolution(self.tangents)}\u00b3")
         self._release_textures()
         ctx = self.gpu.ctx
         shape = (n, n, n)
