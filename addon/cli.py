@@ -200,12 +200,16 @@ def cmd_report(args) -> int:
     require_dependencies()
     kind = detect_format(args.input)
     if kind == "blend":
+        for flag, value in (("--follow", args.follow), ("--seed", args.seed)):
+            if value is not None:
+                raise HairError(f"applies to a .tfxproj input only ({args.input} is a .blend file)", flag)
         from .blender import cli_verbs
         return cli_verbs.report_blend(args)
     if args.camera:
         raise HairError("--camera needs a .blend input", args.input)
     from .quality_report import ReportScene
-    loaded = load_strands(args.input, allow_outside=args.allow_outside)
+    _at_least(args, "follow", 0)
+    loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
     view = render_job.auto_view(loaded.strands, args.width or REPORT_SIZE[0], args.height or REPORT_SIZE[1],
                                 y_up=kind in ("tfx", "tfxproj"))
     settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
@@ -379,6 +383,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     p.add_argument("--calibrate", action="store_true",
                    help="also write calibration.json: the LoD thresholds the distance sweep supports")
+    p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
+    p.add_argument("--seed", type=int, default=None, help="follow hair seed (.tfxproj; default 0)")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_report)
     p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")

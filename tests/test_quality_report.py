@@ -81,6 +81,7 @@ def test_report_refuses_a_folder_of_other_things_and_a_file(small_hair, tmp_path
     a_file.write_text("x")
     one_error_line(run_cli("report", small_hair, "--out", a_file, "--quick"), str(a_file), "not a folder")
     one_error_line(run_cli("report", small_hair, "--out", tmp_path / "r", "--width", 99999), "--width")
+    one_error_line(run_cli("report", small_hair, "--out", tmp_path / "r", "--follow", 3), "--follow", ".tfxproj")
 
 
 def test_metrics_of_equal_and_different_frames():
