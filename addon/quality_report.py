@@ -192,7 +192,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
                      "flip_above": round(error.share_above, 5), "mode": drawn.report["mode"],
                      "left_out": [{"pass": p["name"], "reason": p["reason"]} for p in drawn.report["passes"]
                                   if not p["ran"]]})
-        images[row_id] = (drawn.color[crop], errors, reference[crop] if config.distance else None)
+        images[row_id] = (drawn.color[crop], errors, reference[crop])
         progress(f"[{index + 1}/{len(configs)}] {config.knob} = {config.label}"
                  + (f" at {config.distance:g} radii" if config.distance else "")
                  + f": {wall:.0f} ms, FLIP {error.mean_flip:.4f}")

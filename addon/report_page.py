@@ -92,14 +92,15 @@ document.querySelectorAll('th').forEach((th, col) => th.addEventListener('click'
 
 def page(report: dict) -> str:
     front = set(pareto(report["rows"]))
-    head = "".join(f"<th>{html.escape(title)}</th>" for _, title in COLUMNS) + "<th>frame</th><th>FLIP map</th>"
+    head = "".join(f"<th>{html.escape(title)}</th>" for _, title in COLUMNS) + \
+        "<th>frame</th><th>reference</th><th>FLIP map</th>"
     body = []
     for row in report["rows"]:
         cells = "".join(f"<td>{html.escape(str(row[key] if not isinstance(row[key], list) else '+'.join(row[key])))}"
                         f"</td>" for key, _ in COLUMNS)
         mark = ' class="front"' if row["id"] in front else ""
-        body.append(f"<tr{mark}>{cells}<td><img src=\"img/{row['id']}.png\"></td>"
-                    f"<td><img src=\"img/{row['id']}_flip.png\"></td></tr>")
+        images = "".join(f"<td><img src=\"img/{row['id']}{suffix}.png\"></td>" for suffix in ("", "_ref", "_flip"))
+        body.append(f"<tr{mark}>{cells}{images}</tr>")
     rule = report["left_out"]
     left = "".join(f"<li>{html.escape(p['pass'])}: {html.escape(p['reason'])}</li>" for p in rule["passes"])
     saved = "; ".join(f"{html.escape(k)} forced: +{v['saved_wall_ms']} ms wall, +{v['saved_gpu_ms']} ms GPU"
@@ -146,8 +147,9 @@ def write_report_folder(folder: str, report: dict, images: dict, calibration: bo
         os.makedirs(os.path.join(staging, "img"))
         _save_frame(plt, os.path.join(staging, "img", "reference.png"), images["reference"])
         for row in report["rows"]:
-            frame, errors, _reference = images[row["id"]]
+            frame, errors, reference = images[row["id"]]
             _save_frame(plt, os.path.join(staging, "img", f"{row['id']}.png"), frame)
+            _save_frame(plt, os.path.join(staging, "img", f"{row['id']}_ref.png"), reference)
             _save_flip(plt, os.path.join(staging, "img", f"{row['id']}_flip.png"), errors)
         plot(plt, report["rows"], os.path.join(staging, "error_vs_time.png"))
         with open(os.path.join(staging, "report.json"), "w") as handle:

@@ -53,6 +53,7 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
         assert 0.0 <= row["flip"] <= 1.0 and row["wall_ms"] > 0.0 and row["psnr"] > 0.0
         assert (out / "img" / f"{row['id']}.png").stat().st_size > 0
         assert (out / "img" / f"{row['id']}_flip.png").stat().st_size > 0
+        assert (out / "img" / f"{row['id']}_ref.png").stat().st_size > 0
     assert _finite_numbers(report)
     assert {r["knob"] for r in rows} >= {"default", "transparency", "shadow_map_size", "lod", "navigation"}
     volume = [r for r in rows if r["knob"] == "lod" and r["label"] == "volume"]
