@@ -21,7 +21,7 @@ BENCHES = (
     ("bench_raster.py", ["--aa"], "Raster frames by transparency mode against EEVEE, Workbench and the floor"),
     ("bench_shortcut.py", [], "ShortCut against the linked lists (time and image error)"),
     ("bench_volume.py", [], "Volume passes: voxelization and raymarch"),
-    ("bench_lod.py", [], "Level of detail: volume against strands by distance, against EEVEE and Workbench"),
+    ("bench_lod.py", [], "Level of detail: volume against strands by distance"),
     ("bench_renderer.py", [], "The renderer that keeps its GPU state against one-shot frames"),
     ("bench_io.py", [], "Export against Alembic; Curves to StrandSet against numpy's copy"),
     ("bench_scaling.py", [], "Scaling from 1k to 1M strands: time, peak memory, power-law exponents"),
