@@ -57,11 +57,9 @@ def check_report(report: dict) -> None:
         elif isinstance(value, (list, tuple)):
             for i, item in enumerate(value):
                 walk(item, f"{where}[{i}]")
-        elif value is None or isinstance(value, (str, bool)):
-            pass
-        elif isinstance(value, (int, float)):
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
             assert math.isfinite(value), f"{where} = {value}"
-        else:
+        elif not (value is None or isinstance(value, (str, bool))):
             raise AssertionError(f"{where}: {type(value).__name__} is not a JSON value")
 
     walk(report, "report")

@@ -19,13 +19,12 @@ import os
 import sys
 import time
 
-import flip_evaluator as flip
 import numpy as np
 
 from bench_renderer import EYE, HEIGHT, SUN_DIRECTION, SUN_RADIANCE, WIDTH, demo_groom, demo_projection, look_at
 from hair_preview.addon import render_job
 from hair_preview.addon.cli import load_strands, units_per_metre
-from hair_preview.addon.metrics import srgb_encode
+from hair_preview.addon.metrics import flip_map
 from hair_preview.addon.render import HairObject, Light, Renderer, Settings, View
 from hair_preview.addon.render.gl_context import as_gpu_context
 from hair_preview.addon.render.settings import MAX_SORTED_FRAGMENTS
@@ -68,11 +67,6 @@ def timed(renderer, hair, view, lights, settings, repeat):
     return best, renderer.render(hair, view, lights, settings, read=("color", "fragments"))
 
 
-def displayed(color):
-    """Linear premultiplied RGBA over black, sRGB-encoded: what FLIP's LDR mode compares."""
-    return srgb_encode(color[..., :3]).astype(np.float32)
-
-
 def compare(name, repeat, layers):
     strands, view, lights, settings = SCENES[name]()
     hair = HairObject(name, strands, version=1)
@@ -106,8 +100,8 @@ def compare(name, repeat, layers):
 
 
 def errors(reference, test) -> str:
-    error, mean_flip, _ = flip.evaluate(displayed(reference), displayed(test), "LDR", applyMagma=False)
-    error = error.reshape(error.shape[:2])
+    error = flip_map(reference, test, background=(0.0, 0.0, 0.0))
+    mean_flip = float(error.mean())
     hair_px = (reference[..., 3] > 0.01) | (test[..., 3] > 0.01)
     diff = np.abs(reference - test)
     return (f"FLIP mean {mean_flip:.4f} (hair pixels {error[hair_px].mean():.4f}), max |diff| {diff.max():.4f}, "

@@ -33,6 +33,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import hair_scene  # noqa: E402 - tests/window/hair_scene.py: the scene the window tests build
 import screen  # noqa: E402 - tests/window/screen.py: xwd -root as numpy, PNG writer
 
 
@@ -173,14 +174,6 @@ class Check:
         r3d.view_rotation = (np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)   # front: looking along +Y
         r3d.view_distance = 0.9
 
-    def move_points(self, offset) -> None:
-        curves = self.hair.data
-        positions = np.empty(len(curves.points) * 3, np.float32)
-        curves.attributes["position"].data.foreach_get("vector", positions)
-        positions.reshape(-1, 3)[:] += np.asarray(offset, np.float32)
-        curves.attributes["position"].data.foreach_set("vector", positions)
-        curves.update_tag()
-
     # -- the checks, one step per timer call ------------------------------------------------
     def steps(self):
         results, counts, timings = self.results, self.results["counts"], self.results["timings_ms"]
@@ -227,7 +220,7 @@ class Check:
         tracker = self.viewport.TRACKER.records[self.hair.name_full]
         versions = tracker.version, tracker.positions_version
         drawn = len(self.frames)
-        self.move_points((0.03, 0.0, 0.02))
+        hair_scene.move_points(self.hair, (0.03, 0.0, 0.02))
         yield 0.05
         timings["positions_changed_redraw"] = self.redraw()
         yield from self.wait_for(lambda: self.frames[-1][0] == "full quality", 20.0)

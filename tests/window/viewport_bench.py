@@ -63,10 +63,11 @@ class Bench:
         self.steps = self.run()
 
     def tick(self):
+        """The delay before the next step, or None once the run is over (result.json written)."""
         try:
             return next(self.steps)
         except StopIteration:
-            pass
+            self.facts["finished"] = True
         except Exception:  # noqa: BLE001 - the host prints it
             self.facts["error"] = traceback.format_exc()
             print(self.facts["error"], file=sys.stderr)
