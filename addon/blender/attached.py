@@ -130,6 +130,9 @@ class AttachedPath:
         self._last = (region, key)
         return dict(report, composited_again=False)
 
+    def drop_kept_frames(self) -> None:
+        self._last = None
+
     def forget(self, key: str) -> None:
         self._last = None
         with gl_state.preserved():

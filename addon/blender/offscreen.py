@@ -171,6 +171,9 @@ class OffscreenPath:
         self.compositor.draw(kept[1], depth_projection(view.projection), display, viewport[:2])
         return dict(kept[2], composited_again=reused)
 
+    def drop_kept_frames(self) -> None:
+        self._frames.clear()
+
     def forget(self, key: str) -> None:
         self._frames.clear()
         self.thread.submit(lambda renderer: renderer.forget(key))

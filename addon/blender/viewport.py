@@ -466,6 +466,14 @@ def _schedule_settle(seconds: float) -> None:
         bpy.app.timers.register(_settle, first_interval=seconds)
 
 
+def drop_kept_frames() -> None:
+    """The next redraw of every view renders, even when nothing changed (a redraw benchmark of
+    the full mode; a host whose image changed under a kept frame)."""
+    for session in _SESSIONS.values():
+        if session.path is not None:
+            session.path.drop_kept_frames()
+
+
 def release_all() -> None:
     """Release every session (file load, add-on disable)."""
     for session in _SESSIONS.values():

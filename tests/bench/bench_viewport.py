@@ -45,7 +45,7 @@ def table(window: str, result: dict) -> str:
                   f"{row['full_ms'] / solid:.2f}/{row['full_draw_ms'] / solid:.2f}")
         lines.append(f"{row['strands']:>8} {row['view']:>4} {max(row['projected_px']):>5.0f} {solid:>7.0f} "
                      f"{row['material_ms']:>8.0f} {nav:>13} {full:>15} {ratios[0]:>10} {ratios[1]:>11}  "
-                     f"{lod}, {verdict}")
+                     f"{lod}, {verdict}; unchanged redraw (composited again) {row['full_again_ms']:.0f} ms")
     return "\n".join(lines)
 
 

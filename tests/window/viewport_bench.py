@@ -77,21 +77,25 @@ class Bench:
         sys.stdout.flush()
         os._exit(0)
 
-    def redraw_ms(self, orbit: bool, redraws: int = 0) -> float:
+    def redraw_ms(self, orbit: bool, redraws: int = 0, afresh: bool = False) -> float:
         """Mean ms of ``redraws`` (default --redraws) DRAW_WIN redraws: one call when still, one
-        per redraw after a small orbit when ``orbit``."""
+        per redraw after a small orbit when ``orbit``; ``afresh``: still, but the overlay renders
+        each one (it would composite its kept frame again)."""
         window = bpy.context.window_manager.windows[0]
         r3d = self.space.region_3d
         redraws = redraws or self.args.redraws
         total = 0.0
         with bpy.context.temp_override(window=window, area=self.area, region=self.region):
-            if not orbit:
+            if not orbit and not afresh:
                 start = time.perf_counter()
                 bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=redraws)
                 return (time.perf_counter() - start) * 1e3 / redraws
             for i in range(redraws):
-                turn = mathutils.Quaternion((0.0, 0.0, 1.0), ORBIT if i % 2 == 0 else -ORBIT)
-                r3d.view_rotation = turn @ r3d.view_rotation
+                if afresh:
+                    self.viewport.drop_kept_frames()
+                else:
+                    turn = mathutils.Quaternion((0.0, 0.0, 1.0), ORBIT if i % 2 == 0 else -ORBIT)
+                    r3d.view_rotation = turn @ r3d.view_rotation
                 start = time.perf_counter()
                 bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=1)
                 total += time.perf_counter() - start
@@ -119,16 +123,18 @@ class Bench:
         self.overlay(True)
         self.space.shading.type = "SOLID"
 
+        want = "navigation" if navigating else "full quality"
+
         def ready():
             report = self.viewport.last_report()
-            return report is not None and report["strands"] == strands
-        yield from self.settle(ready, f"the overlay to draw {strands} strands")
-        self.redraw_ms(navigating, 1)
-        ms = self.redraw_ms(navigating)
+            return report is not None and report["strands"] == strands and (navigating or report["quality"] == want)
+        yield from self.settle(ready, f"the overlay to draw {strands} strands at {want}")
+        self.redraw_ms(navigating, 1, afresh=not navigating)
+        ms = self.redraw_ms(navigating, afresh=not navigating)
         report = self.viewport.last_report()
-        want = "navigation" if navigating else "full quality"
-        if report["quality"] != want:
-            raise RuntimeError(f"measured {report['quality']} frames, not {want}: {self.viewport.status()}")
+        if report["quality"] != want or report.get("composited_again"):
+            raise RuntimeError(f"measured {report['quality']} frames (composited again: "
+                               f"{report.get('composited_again')}), not rendered {want}: {self.viewport.status()}")
         return ms, report
 
     def overlay(self, on: bool):
@@ -163,6 +169,7 @@ class Bench:
                 row["material_ms"] = yield from self.blender_mode("MATERIAL")
                 row["navigation_ms"], nav = yield from self.our_mode(True, count)
                 row["full_ms"], full = yield from self.our_mode(False, count)
+                row["full_again_ms"] = self.redraw_ms(False)    # nothing changed: composited again
                 row.update(navigation_lod=[o["lod"] for o in nav["objects"]], navigation_mode=nav["mode"],
                            full_lod=[o["lod"] for o in full["objects"]], full_mode=full["mode"],
                            projected_px=[o["projected_px"] for o in full["objects"]],
