@@ -231,7 +231,7 @@ def write_quality_report(args, scene) -> int:
     report, images = run_report(scene, quick=args.quick, progress=progress)
     write_report_folder(args.out, report, images, calibration=args.calibrate)
     found = report["calibration"]
-    progress(f"LoD thresholds (the volume within mean FLIP {found['flip_budget']} of the strands' error): "
+    progress(f"LoD thresholds (the volume within mean FLIP {found['flip_budget']} of the reference): "
              f"volume at or below {found['lod_volume_px']} px, strands from {found['lod_raster_px']} px (defaults "
              f"{found['defaults']['lod_volume_px']:g} / {found['defaults']['lod_raster_px']:g})")
     progress(f"wrote {os.path.join(args.out, 'index.html')}")

@@ -3,11 +3,17 @@ quality knob swept alone from the scene's settings, and the level of detail over
 distances, each configuration timed and compared with the reference (addon.metrics).
 
 The reference is this renderer at its most exact: supersampled S x S, linked lists sorting
-MAX_SORTED_FRAGMENTS with every fragment shaded at build (no deferred tail) and none lost, a
-4096 shadow map with the widest PCF kernel, strands always (no volume), AO (when the scene has
-it) from a 512^3 grid. How converged it is: the FLIP between it and the frame one step short on
-each of those knobs (half the supersampling, half the sorted fragments, half the map, a
-narrower kernel), reported beside it. Writes ``report.json``; page.py draws the plot and the
+MAX_SORTED_FRAGMENTS with every fragment shaded at build (no deferred tail) and none lost, the
+widest PCF kernel over the same part of the light's view as the scene's kernel (how soft the
+shadows are is the look; the taps are how exactly it is sampled), strands always (no volume),
+AO (when the scene has it) from a 512^3 grid. The shadow map keeps the scene's size: the
+approximated deep shadow counts the strands in front of a point from the first depth in its
+texel, an estimate made for texels wider than the strand spacing, so a larger map is not
+nearer the truth but another estimate (measured: 4096 against 2048 texels moves the ponytail's
+frame by FLIP 0.1). How converged it is: the FLIP between it and the frame one step short on
+each knob (half the supersampling, half the sorted fragments, one tap fewer across the
+kernel), and the map doubled, reported beside it as the shadow estimate's spread.
+Writes ``report.json``; page.py draws the plot and the
 page from it. No bpy: the CLI and the Blender verb hand it the hair, view, lights and settings."""
 from __future__ import annotations
 
@@ -26,7 +32,7 @@ from .render import HairObject, Renderer, View
 from .render.gl_context import as_gpu_context
 from .render.settings import MAX_SORTED_FRAGMENTS, Settings
 
-DISTANCES = (1.5, 3.0, 6.0, 12.0, 24.0)       # camera distance in bounding radii (the LoD sweep)
+DISTANCES = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # camera distance in bounding radii (the LoD sweep)
 QUICK_DISTANCES = (3.0, 12.0)
 SUPERSAMPLE, QUICK_SUPERSAMPLE = 4, 2
 
@@ -100,10 +106,23 @@ def lod_sweep(quick: bool) -> list:
             for distance in (QUICK_DISTANCES if quick else DISTANCES) for lod in ("raster", "volume", "auto")]
 
 
+REFERENCE_PCF = 4
+
+
+def same_kernel(settings: Settings, map_size: int, radius: int) -> dict:
+    """The PCF radius and stride that reach as far across the light's tile at ``map_size``
+    texels as ``settings``' kernel does at its own size (no kernel stays none)."""
+    reach = settings.pcf_radius * settings.pcf_stride / max(settings.shadow_map_size, 1)
+    if reach <= 0.0 or radius <= 0:
+        return {"shadow_map_size": map_size, "pcf_radius": 0}
+    return {"shadow_map_size": map_size, "pcf_radius": radius, "pcf_stride": reach * map_size / radius}
+
+
 def reference_settings(settings: Settings, gpu) -> Settings:
     return settings.replace(lod="raster", transparency="lists", sorted_fragments=MAX_SORTED_FRAGMENTS,
-                            deferred_shading=False, shadow_map_size=min(4096, gpu.max_texture_size),
-                            pcf_radius=4, ao_resolution=512 if settings.ambient_occlusion else settings.ao_resolution)
+                            deferred_shading=False,
+                            ao_resolution=512 if settings.ambient_occlusion else settings.ao_resolution,
+                            **same_kernel(settings, settings.shadow_map_size, REFERENCE_PCF))
 
 
 def at_distance(view: View, hair: list, radii: float) -> View:
@@ -146,6 +165,16 @@ class Measurer:
             renderer.release()
         return final, wall, gpu_ms
 
+    def once(self, hair, view, lights, settings) -> tuple:
+        """(frame, wall ms) of one untimed-warm frame: the references, which are not rows."""
+        renderer = Renderer(self.gpu)
+        try:
+            start = time.perf_counter()
+            drawn = renderer.render(hair, view, lights, settings, read=("color",))
+            return drawn, (time.perf_counter() - start) * 1e3
+        finally:
+            renderer.release()
+
 
 def machine() -> dict:
     return {"system": platform.system(), "machine": platform.machine(), "python": sys.version.split()[0],
@@ -169,7 +198,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
         if key not in references:
             progress(f"reference {view.width}x{view.height} at {factor}x{factor}"
                      + (f", {distance:g} radii" if distance else ""))
-            drawn, wall, _ = measure.frame(hair, scaled(view, factor), scene.lights, exact)
+            drawn, wall = measure.once(hair, scaled(view, factor), scene.lights, exact)
             references[key] = (downsample(drawn.color, factor), wall)
         return references[key][0]
 
@@ -224,20 +253,27 @@ def hair_crop(reference: np.ndarray, test: np.ndarray, floor: float = 1e-3) -> t
 
 def describe_reference(exact: Settings, factor: int) -> str:
     ao = f", AO from a {exact.ao_resolution}³ grid" if exact.ambient_occlusion else ", no AO (the scene has none)"
+    kernel = (f"PCF radius {exact.pcf_radius} with taps {exact.pcf_stride:g} texels apart (the scene's kernel "
+              f"width)" if exact.pcf_radius else "one tap (the scene has no PCF kernel)")
     return (f"{factor}x{factor} supersampled, linked lists sorting {exact.sorted_fragments} with every fragment "
-            f"shaded at build, none dropped (tiles), {exact.shadow_map_size}² shadow maps, PCF radius "
-            f"{exact.pcf_radius}, strands only{ao}")
+            f"shaded at build, none dropped (tiles), the scene's {exact.shadow_map_size}² shadow maps (a deep "
+            f"shadow estimate from the first depth per texel: a larger map is another estimate, its spread is "
+            f"the convergence's shadow_map_size), {kernel}, strands only{ao}")
 
 
 def converged(measure: Measurer, hair, scene: ReportScene, exact: Settings, factor: int, base) -> dict:
-    """The FLIP from the reference to the frame one step short on each of its knobs."""
+    """The FLIP from the reference to the frame one step short on each of its knobs, and to
+    the frame with the shadow map doubled (both shadow steps keep the kernel's width; a
+    reference with no kernel has no PCF step)."""
+    doubled = min(exact.shadow_map_size * 2, measure.gpu.max_texture_size, 4096)
     steps = {"supersampling": (max(factor // 2, 1), {}),
              "sorted_fragments": (factor, {"sorted_fragments": exact.sorted_fragments // 2}),
-             "shadow_map_size": (factor, {"shadow_map_size": exact.shadow_map_size // 2}),
-             "pcf_radius": (factor, {"pcf_radius": exact.pcf_radius - 1})}
+             "shadow_map_size": (factor, same_kernel(exact, doubled, exact.pcf_radius))}
+    if exact.pcf_radius:
+        steps["pcf_radius"] = (factor, same_kernel(exact, exact.shadow_map_size, exact.pcf_radius - 1))
     out = {}
     for name, (f, changes) in steps.items():
-        drawn, _, _ = measure.frame(hair, scaled(scene.view, f), scene.lights, exact.replace(**changes))
+        drawn, _ = measure.once(hair, scaled(scene.view, f), scene.lights, exact.replace(**changes))
         step = downsample(drawn.color, f)
         crop = hair_crop(base, step)
         error, _ = image_error(base[crop], step[crop])
@@ -250,19 +286,22 @@ FLIP_BUDGET = 0.1     # the volume may replace the strands where it is this clos
 
 def calibrate(rows: list, budget: float = FLIP_BUDGET) -> dict:
     """The LoD thresholds the distance sweep supports: the volume takes over at the largest
-    projected size where its mean FLIP against the reference is within ``budget`` of the
-    strands' own (a single-sample frame is itself some way from the supersampled reference) and
-    it is cheaper, and the strands keep the smallest size past that (a band between); None when
-    the sweep shows no such size."""
+    projected size at and below which (every size measured) its mean FLIP against the
+    reference is within ``budget`` and it is cheaper than the strands, and the strands keep the
+    smallest measured size past that (auto blends the two between); None when the sweep shows
+    no such size. The strands' own FLIP at each size is listed beside it: a single-sample frame
+    is itself some way from the supersampled reference."""
     by_distance = {}
     for row in rows:
         if row["knob"] == "lod" and row["label"] in ("raster", "volume"):
             by_distance.setdefault(row["distance"], {})[row["label"]] = row
     sizes = sorted(((d["volume"]["projected_px"], d) for d in by_distance.values() if len(d) == 2),
                    key=lambda pair: pair[0])
-    good = [px for px, d in sizes if d["volume"]["flip"] - d["raster"]["flip"] <= budget
-            and d["volume"]["wall_ms"] < d["raster"]["wall_ms"]]
-    volume_px = max(good) if good else None
+    volume_px = None
+    for px, d in sizes:
+        if d["volume"]["flip"] > budget or d["volume"]["wall_ms"] >= d["raster"]["wall_ms"]:
+            break
+        volume_px = px
     worse = [px for px, d in sizes if volume_px is not None and px > volume_px]
     raster_px = min(worse) if worse else None
     return {"flip_budget": budget, "lod_volume_px": volume_px, "lod_raster_px": raster_px,

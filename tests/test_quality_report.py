@@ -173,6 +173,8 @@ def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
     assert calibrate(pair(3, 900.0, 0.3))["lod_volume_px"] is None
     slow = pair(12, 225.0, 0.05, volume_ms=200.0)
     assert calibrate(slow)["lod_volume_px"] is None                 # within budget but not cheaper
+    gap = pair(6, 450.0, 0.05) + pair(12, 225.0, 0.15) + pair(24, 110.0, 0.05)
+    assert calibrate(gap)["lod_volume_px"] == 110.0                 # not past a size it fails at
 
 
 def test_errors_count_the_hairs_crop_not_the_empty_frame():
@@ -182,3 +184,18 @@ def test_errors_count_the_hairs_crop_not_the_empty_frame():
     rows, cols = hair_crop(frame, np.zeros_like(frame))
     assert (rows.start, rows.stop, cols.start, cols.stop) == (36, 54, 56, 74)
     assert hair_crop(np.zeros_like(frame), np.zeros_like(frame)) == (slice(None), slice(None))
+
+
+def test_the_reference_samples_the_scenes_shadow_kernel_finer_not_wider():
+    from hair_preview.addon.quality_report import reference_settings, same_kernel
+
+    class Gpu:
+        max_texture_size = 16384
+    scene = Settings(shadow_map_size=1024, pcf_radius=2, pcf_stride=1.5)
+    exact = reference_settings(scene, Gpu())
+    reach = scene.pcf_radius * scene.pcf_stride / scene.shadow_map_size
+    assert exact.shadow_map_size == 1024 and exact.pcf_radius == 4
+    assert exact.pcf_radius * exact.pcf_stride / exact.shadow_map_size == pytest.approx(reach)
+    doubled = same_kernel(exact, 2048, 3)
+    assert doubled["pcf_radius"] * doubled["pcf_stride"] / 2048 == pytest.approx(reach)
+    assert same_kernel(Settings(pcf_radius=0), 2048, 4) == {"shadow_map_size": 2048, "pcf_radius": 0}

@@ -8,7 +8,8 @@ layers) and ``opaque``; each timed on a kept Renderer after a warm-up frame (the
 case: buffers and programs kept), best of ``--repeat``. Peers in the same process, each after
 a warm-up: EEVEE's one-sample F12, Workbench (AA off), and the floor -- an instanced one-pixel
 quad per segment with Kajiya-Kay from one light and nothing else (shaders/floor_quad.*).
-Errors: shortcut against lists, and deferred lists against every fragment shaded at build, as
+The volume (the far level of detail) is timed on the same close camera. Errors: shortcut and
+the volume against lists, and deferred lists against every fragment shaded at build, as
 mean FLIP over black and max |difference| (addon.metrics). The bear at 19 follow hairs, auto-framed, is
 rendered once to show no fragment is dropped.
 
@@ -53,7 +54,8 @@ def image_error(reference, test) -> dict:
     error, _ = measured_error(reference, test, background=BLACK)
     return {"mean_flip": round(error.mean_flip, 4),
             "max_abs": round(float(np.max(np.abs(np.asarray(reference, np.float64) - test))), 4)}
-MODES = {"lists": Settings(), "shortcut": Settings(transparency="shortcut"), "opaque": Settings(transparency="opaque")}
+MODES = {"lists": Settings(), "shortcut": Settings(transparency="shortcut"), "opaque": Settings(transparency="opaque"),
+         "volume": Settings(lod="volume")}
 SHADED_AT_BUILD = Settings(deferred_shading=False)
 
 
@@ -161,6 +163,7 @@ def bench_scene(label: str, ctx, repeat: int) -> dict:
     row["eevee_ms"] = round(blender_engine_time(scene, engine_name("EEVEE"), repeat) * 1e3, 1)
     row["workbench_ms"] = round(blender_engine_time(scene, "BLENDER_WORKBENCH", repeat) * 1e3, 1)
     row["errors"] = {"shortcut vs lists": image_error(images["lists"], images["shortcut"]),
+                     "volume vs lists": image_error(images["lists"], images["volume"]),
                      "deferred lists vs shaded at build": image_error(images["lists, shaded at build"],
                                                                       images["lists"])}
     return row
@@ -226,7 +229,11 @@ def verdicts(row: dict) -> list:
               (f"shortcut {lists / shortcut:.2f}x faster than lists at mean FLIP {flip} (aim >= 2 at <= 0.02)",
                lists / shortcut >= 2 and flip <= 0.02),
               (f"opaque {opaque / row['floor_ms']:.2f}x the floor (aim <= 2)", opaque / row["floor_ms"] <= 2)]
-    return [f"  {text}: {'met' if ok else 'missed'}" for text, ok in checks]
+    volume = m["volume"]["ms"]
+    return [f"  {text}: {'met' if ok else 'missed'}" for text, ok in checks] + [
+        f"  volume (the far LoD, on this close camera) {row['eevee_ms'] / volume:.1f}x faster than EEVEE, "
+        f"{row['workbench_ms'] / volume:.1f}x than Workbench, at mean FLIP "
+        f"{row['errors']['volume vs lists']['mean_flip']} against lists"]
 
 
 def print_row(row: dict) -> None:
