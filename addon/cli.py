@@ -257,6 +257,23 @@ def lod_thresholds(path: str | None) -> dict:
     return values
 
 
+def cmd_simulate(args) -> int:
+    from . import sim_job
+    kind = detect_format(args.input)
+    if kind == "blend":
+        raise HairError("simulate a .blend in Blender (the panel's Bake), or export its hair first", args.input)
+    if kind != "tfxproj":
+        for flag, value in (("--follow", args.follow), ("--seed", args.seed)):
+            if value is not None:
+                raise HairError(f"applies to a .tfxproj input only ({args.input} is a {KIND_NAMES[kind]} file)", flag)
+    _at_least(args, "follow", 0)
+    from .sim.params import SimError
+    try:
+        return sim_job.run(args, units_per_metre(kind), kind)
+    except SimError as exc:
+        raise HairError(str(exc), args.input) from None
+
+
 def cmd_voxelize(args) -> int:
     from .render.volume import VolumeError, voxelize
     if not 32 <= args.res <= 512:
@@ -387,6 +404,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="follow hair seed (.tfxproj; default 0)")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_report)
+    p = sub.add_parser("simulate", help="step a groom's guides through frames while the head moves (SIM.npz, report)")
+    p.add_argument("input")
+    p.add_argument("--frames", type=int, required=True, help="frames to step (frame 0 is the rest pose)")
+    p.add_argument("--fps", type=float, default=24.0)
+    p.add_argument("--substeps", type=int, default=None, help="substeps per frame, 1..32 (default: the profile's)")
+    p.add_argument("--iterations", type=int, default=None,
+                   help="local shape and length constraint iterations, 0..50 (default: the .tfxsim's)")
+    p.add_argument("--motion", default="still", metavar="SPEC",
+                   help="shake|turn|jump|teleport|still[:AMPLITUDE[:PERIOD]] (degrees or metres, seconds)")
+    p.add_argument("--profile", choices=("dry", "wet", "stiff"), default="dry",
+                   help="the parameters a .tfxsim does not set")
+    p.add_argument("--backend", choices=("auto", "gpu", "numpy"), default="auto",
+                   help="compute shaders or the numpy reference (auto: the GPU where it has compute shaders)")
+    p.add_argument("--out", default=None, help="SIM.npz: every frame's points")
+    p.add_argument("--report", default=None, help="REPORT.json: per-frame errors, energy and timings")
+    p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
+    p.add_argument("--seed", type=int, default=None, help="follow hair seed (.tfxproj; default 0)")
+    _add_allow_outside(p)
+    p.set_defaults(run=cmd_simulate)
     p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")
     p.add_argument("input")
     p.add_argument("--res", type=int, default=256, help="voxels per side, 32..512")

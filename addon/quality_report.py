@@ -2,19 +2,20 @@
 quality knob swept alone from the scene's settings, and the level of detail over camera
 distances, each configuration timed and compared with the reference (addon.metrics).
 
-The reference is this renderer at its most exact: supersampled S x S, linked lists sorting
-MAX_SORTED_FRAGMENTS with every fragment shaded at build (no deferred tail) and none lost, the
-widest PCF kernel over the same part of the light's view as the scene's kernel (how soft the
-shadows are is the look; the taps are how exactly it is sampled), strands always (no volume),
-AO (when the scene has it) from a 512^3 grid. The shadow map keeps the scene's size: the
-approximated deep shadow counts the strands in front of a point from the first depth in its
-texel, an estimate made for texels wider than the strand spacing, so a larger map is not
-nearer the truth but another estimate (measured: 4096 against 2048 texels moves the ponytail's
-frame by FLIP 0.1). How converged it is: the FLIP between it and the frame one step short on
-each knob (half the supersampling, half the sorted fragments, one tap fewer across the
-kernel), and the map doubled, reported beside it as the shadow estimate's spread.
-Writes ``report.json``; page.py draws the plot and the
-page from it. No bpy: the CLI and the Blender verb hand it the hair, view, lights and settings."""
+The reference is this renderer at its most exact: supersampled S x S; linked lists sorting
+MAX_SORTED_FRAGMENTS, none lost, each of those shaded with the full PCF kernel (deferred: any
+fragment past them takes one shadow tap -- 0.001-0.003 FLIP from shading all at build, at an
+eighth of its time at 4x4); the widest PCF kernel over the same part of the light's view as
+the scene's kernel (how soft the shadows are is the look; the taps are how exactly it is
+sampled); strands always (no volume); AO (when the scene has it) from a 512^3 grid. The
+shadow map keeps the scene's size: the approximated deep shadow counts the strands in front
+of a point from the first depth in its texel, an estimate made for texels wider than the
+strand spacing, so a larger map is not nearer the truth but another estimate (measured: 4096
+against 2048 texels moves the ponytail's frame by FLIP 0.1). How converged it is: the FLIP
+between it and the frame one step short on each knob (half the supersampling, half the sorted
+fragments, one tap fewer across the kernel), and the map doubled, reported beside it as the
+shadow estimate's spread. Writes ``report.json``; page.py draws the plot and the page from it.
+No bpy: the CLI and the Blender verb hand it the hair, view, lights and settings."""
 from __future__ import annotations
 
 import math
@@ -120,7 +121,7 @@ def same_kernel(settings: Settings, map_size: int, radius: int) -> dict:
 
 def reference_settings(settings: Settings, gpu) -> Settings:
     return settings.replace(lod="raster", transparency="lists", sorted_fragments=MAX_SORTED_FRAGMENTS,
-                            deferred_shading=False,
+                            deferred_shading=True,
                             ao_resolution=512 if settings.ambient_occlusion else settings.ao_resolution,
                             **same_kernel(settings, settings.shadow_map_size, REFERENCE_PCF))
 
@@ -255,8 +256,8 @@ def describe_reference(exact: Settings, factor: int) -> str:
     ao = f", AO from a {exact.ao_resolution}³ grid" if exact.ambient_occlusion else ", no AO (the scene has none)"
     kernel = (f"PCF radius {exact.pcf_radius} with taps {exact.pcf_stride:g} texels apart (the scene's kernel "
               f"width)" if exact.pcf_radius else "one tap (the scene has no PCF kernel)")
-    return (f"{factor}x{factor} supersampled, linked lists sorting {exact.sorted_fragments} with every fragment "
-            f"shaded at build, none dropped (tiles), the scene's {exact.shadow_map_size}² shadow maps (a deep "
+    return (f"{factor}x{factor} supersampled, linked lists sorting {exact.sorted_fragments} (those shaded with the "
+            f"PCF kernel, any past them with one shadow tap), none dropped (tiles), the scene's {exact.shadow_map_size}² shadow maps (a deep "
             f"shadow estimate from the first depth per texel: a larger map is another estimate, its spread is "
             f"the convergence's shadow_map_size), {kernel}, strands only{ao}")
 

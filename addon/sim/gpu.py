@@ -1,0 +1,347 @@
+"""The GPU strand solver: reference.step's stages as compute kernels (gpu_shaders/sim/) on a
+state that stays on the GPU between steps; the follow hairs carried on the GPU too.
+
+A step is one dispatch of ``sim/step_strands.comp``: one strand per work group of
+MAX_VERTICES threads (thread i on vertex i), the strand in shared memory for all the step's
+substeps, the stages in reference.substep's order. What the kernels need of the poses goes up
+once a step: the start and end target points (the substeps' poses are lerped on the GPU with
+Targets.lerp's rounding) and a small table per substep (the head's rotation before and after,
+from Targets.lerp on the CPU, and the colliders after). The rest data goes up once.
+
+Tier 3.3 has no compute shaders: GpuSolver raises SimError and the caller steps the numpy
+reference. Every public call leaves the GL state as it found it (gl_state.preserved)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..render import gl_state
+from ..render.gl_context import GpuContext
+from ..render.gpu_resources import TimerPool
+from ..render.uniforms import set_uniforms
+from .frames import safe_normalize
+from .hair import FollowMap, SimHair, Targets
+from .params import MAX_VERTICES, SimError, SimParams
+
+F32 = np.float32
+
+# Shader storage bindings of the sim kernels (HP_SIM_SSBO_<NAME> in the shaders). Each call
+# binds what it uses and gives the previous bindings back.
+SIM_SSBO = {"OFFSETS": 0, "REST_FRAMES": 1, "REST_SEGMENTS": 2, "STATE": 3, "TARGETS": 4, "SUBSTEPS": 5,
+            "COUNTER": 6, "SLACK": 12, "FOLLOW_ROOTS": 7, "FOLLOW_FRAMES": 8, "FOLLOW_GUIDES": 9, "FOLLOW_OFFSETS": 10,
+            "FOLLOW_POINTS": 11}
+SUBSTEP_VEC4S = 7       # per substep: rotation before (3 columns), after (3), the lerp factors
+MAX_GROUPS_X = 65535    # the GL minimum of GL_MAX_COMPUTE_WORK_GROUP_COUNT[0]: more go along y
+_NO_POINTS = np.zeros((0, 3), np.float32)
+
+
+def sim_defines() -> dict:
+    """The defines every sim kernel is built with."""
+    out = {"HP_SIM_GROUP_SIZE": MAX_VERTICES}
+    out.update({f"HP_SIM_SSBO_{name}": value for name, value in SIM_SSBO.items()})
+    return out
+
+
+def dispatch_groups(groups: int) -> tuple:
+    """(x, y) work groups covering ``groups`` (the kernels number them y * x_count + x)."""
+    groups = max(int(groups), 1)
+    gx = min(groups, MAX_GROUPS_X)
+    return gx, -(-groups // gx)
+
+
+def global_reach(global_range: float) -> np.ndarray:
+    """Per vertex count n (0..MAX_VERTICES): how many vertices from the root global shape
+    reaches (reference.global_shape: i < n * range; the root itself is never pulled)."""
+    return np.array([sum(1 for i in range(n) if i < n * global_range) for n in range(MAX_VERTICES + 1)], np.int32)
+
+
+def _how(f: float) -> float:
+    """Which pose Targets.lerp gives at ``f``: 0 the start, 1 the end, 2 the lerp."""
+    return 0.0 if f <= 0.0 else 1.0 if f >= 1.0 else 2.0
+
+
+def _mat3_columns(m) -> np.ndarray:
+    """A 3x3 as its three columns (rows of the result), float32."""
+    return np.ascontiguousarray(np.asarray(m, np.float32).T)
+
+
+class GpuSolver:
+    """One SimHair's simulation on the GPU: ``upload`` the CPU state, ``step`` as often as
+    wanted (the state stays on the GPU), ``download`` it back, ``follow`` for the follow hairs;
+    ``release`` frees the buffers (the programs belong to the context's ProgramCache)."""
+
+    def __init__(self, gpu: GpuContext, hair: SimHair, timed: bool = True):
+        if not gpu.tier.compute:
+            raise SimError(f"the GPU solver needs compute shaders (GL 4.3); this context is tier {gpu.tier.name}: "
+                           f"step with the numpy reference (addon.sim.reference.step)")
+        points = len(hair.positions)
+        state_bytes = 3 * 12 * points
+        if gpu.max_storage_block_bytes and state_bytes > gpu.max_storage_block_bytes:
+            raise SimError(f"{points} simulated points need a {state_bytes} byte state buffer; this GPU binds at "
+                           f"most {gpu.max_storage_block_bytes} bytes to one shader storage block")
+        self.gpu = gpu
+        self.hair = hair
+        self.point_count = points
+        self.strand_count = hair.strand_count
+        self.gpu_ms = 0.0
+        self.released = False
+        self.buffers: dict = {}
+        self._follow_map = None
+        self._defines = sim_defines()
+        self._reach_cache: dict = {}
+        self._slack_count = 0
+        ctx = gpu.ctx
+        gpu.make_current()
+        with gl_state.preserved():
+            self.timers = TimerPool(ctx, enabled=timed, wall=gpu.software)
+            self._step_program = gpu.programs.compute("sim/step_strands.comp", gpu.tier, self._defines)
+            self._frames_program = gpu.programs.compute("sim/guide_frames.comp", gpu.tier, self._defines)
+            self._follow_program = gpu.programs.compute("sim/follow_hairs.comp", gpu.tier, self._defines)
+            offsets = np.asarray(hair.offsets)
+            rest_frames = np.zeros((self.strand_count, 3, 3), np.float32)
+            rest_segments = np.zeros((points, 4), np.float32)
+            for b, idx in enumerate(hair.buckets):
+                strands = np.searchsorted(offsets[:-1], idx[:, 0])
+                rest_frames[strands] = np.swapaxes(hair.rest_root_frames[b], 1, 2)   # column-major
+                rest_segments[idx[:, :-1], :3] = hair.rest_local[b]
+                rest_segments[idx[:, :-1], 3] = hair.rest_lengths[b]
+            self.buffers["offsets"] = ctx.buffer(offsets.astype(np.uint32).tobytes())
+            self.buffers["rest_frames"] = ctx.buffer(rest_frames.tobytes())
+            self.buffers["rest_segments"] = ctx.buffer(rest_segments.tobytes())
+            self.buffers["state"] = ctx.buffer(reserve=state_bytes)
+            self.buffers["targets"] = ctx.buffer(reserve=2 * 12 * points)
+            self.buffers["substeps"] = ctx.buffer(reserve=16 * SUBSTEP_VEC4S)
+            self.buffers["counter"] = ctx.buffer(reserve=4)
+            self._upload()
+
+    # -- state ----------------------------------------------------------------------------
+    def _check(self) -> None:
+        if self.released:
+            raise SimError("this GpuSolver was released")
+        self.gpu.make_current()
+
+    def _upload(self) -> None:
+        state, size = self.buffers["state"], 12 * self.point_count
+        for region, name in enumerate(("positions", "previous", "root_velocity")):
+            state.write(np.ascontiguousarray(getattr(self.hair, name), np.float32).tobytes(), offset=region * size)
+        slack = getattr(self.hair, "collision_slack", None)
+        if slack is None:
+            slack = np.zeros((self.point_count, 0), np.float32)
+        slack = np.ascontiguousarray(slack, np.float32)
+        if slack.ndim != 2 or len(slack) != self.point_count:
+            raise SimError(f"SimHair.collision_slack has shape {slack.shape}; expected ({self.point_count}, colliders)")
+        old = self.buffers.get("slack")
+        if old is None or old.size < max(slack.nbytes, 16):
+            if old is not None:
+                old.release()
+            self.buffers["slack"] = self.gpu.ctx.buffer(reserve=max(slack.nbytes, 16))
+        if slack.size:
+            self.buffers["slack"].write(slack.tobytes())
+        self._slack_count = slack.shape[1] if slack.size else 0
+
+    def upload(self) -> None:
+        """The SimHair's positions, previous positions, root velocities and collision slack to
+        the GPU (after a reset or restore on the CPU side)."""
+        self._check()
+        with gl_state.preserved():
+            self._upload()
+
+    def download(self) -> None:
+        """The GPU state into the SimHair's arrays (in place)."""
+        self._check()
+        size = 12 * self.point_count
+        with gl_state.preserved():
+            self.gpu.ctx.memory_barrier()
+            for region, name in enumerate(("positions", "previous", "root_velocity")):
+                array = getattr(self.hair, name)
+                if array.dtype != np.float32 or not array.flags.c_contiguous or array.shape != (self.point_count, 3):
+                    raise SimError(f"SimHair.{name} must stay a C-contiguous ({self.point_count}, 3) float32 array")
+                self.buffers["state"].read_into(array, size=size, offset=region * size)
+
+    # -- one step -------------------------------------------------------------------------
+    def _targets_points(self, targets: Targets, which: str) -> np.ndarray:
+        points = np.asarray(targets.points)
+        if points.shape != (self.point_count, 3):
+            raise SimError(f"the {which} targets have points of shape {points.shape}; the hair has "
+                           f"({self.point_count}, 3)")
+        return np.ascontiguousarray(points, np.float32)
+
+    def _substep_table(self, params: SimParams, start: Targets, end: Targets, n_sub: int) -> tuple:
+        """(vec4 rows (n_sub, SUBSTEP_VEC4S + 2 C, 4), C): each substep's rotations before and
+        after and the colliders after, from Targets.lerp exactly as reference.step makes them."""
+        s = Targets(_NO_POINTS, start.rotation, start.colliders)
+        e = Targets(_NO_POINTS, end.rotation, end.colliders)
+        rows, count = [], None
+        for k in range(n_sub):
+            f0, f1 = k / n_sub, (k + 1) / n_sub
+            before, after = s.lerp(e, f0), s.lerp(e, f1)
+            colliders = after.colliders
+            colliders = np.zeros((0, 7), np.float32) if (not params.collisions or colliders is None) \
+                else np.asarray(colliders).astype(np.float32).reshape(-1, 7)
+            if count is None:
+                count = len(colliders)
+            elif len(colliders) != count:
+                raise SimError(f"substep {k} has {len(colliders)} colliders, substep 0 {count}")
+            row = np.zeros((SUBSTEP_VEC4S + 2 * count, 4), np.float32)
+            row[0:3, :3] = _mat3_columns(before.rotation)
+            row[3:6, :3] = _mat3_columns(after.rotation)
+            row[6] = (F32(f0), F32(f1), _how(f0), _how(f1))
+            row[SUBSTEP_VEC4S::2, :3] = colliders[:, :3]
+            row[SUBSTEP_VEC4S::2, 3] = colliders[:, 6]
+            row[SUBSTEP_VEC4S + 1::2, :3] = colliders[:, 3:6]
+            rows.append(row)
+        return np.stack(rows), count
+
+    def _reach(self, global_range: float) -> bytes:
+        key = float(global_range)
+        if key not in self._reach_cache:
+            self._reach_cache[key] = global_reach(key).tobytes()
+        return self._reach_cache[key]
+
+    def _uniforms(self, params: SimParams, dt: float, n_sub: int, step_index: int, colliders: int) -> dict:
+        """The kernel's uniforms, each computed as reference.substep computes it (float32)."""
+        h = F32(dt / n_sub)
+        upm = F32(params.units_per_metre)
+        gravity = safe_normalize(np.asarray(params.gravity_direction, np.float32), F32([0, 0, -1])) \
+            * F32(params.gravity) * upm
+        wind_dir = safe_normalize(np.asarray(params.wind_direction, np.float32), F32([1, 0, 0]))
+        max_move = F32(params.max_speed) * upm * h      # float64 in numpy 1.x; compared as float32
+        seed = int(params.wind_seed)
+        return {
+            "sim_point_count": self.point_count, "sim_strand_count": self.strand_count,
+            "sim_substep_count": n_sub, "sim_collider_count": colliders,
+            "sim_h": float(h), "sim_h2": float(h * h), "sim_keep": float(F32(1.0 - params.damping)),
+            "sim_gravity": tuple(float(x) for x in gravity),
+            "sim_vsp_threshold": float(F32(params.vsp_threshold * params.units_per_metre)),
+            "sim_vsp_share": float(F32(params.vsp_coefficient)),
+            "sim_global_stiffness": float(F32(max(params.global_stiffness, 0.0))),
+            "sim_global_reach": self._reach(params.global_range),
+            "sim_local_stiffness": float(F32(max(params.local_stiffness, 0.0))),
+            "sim_local_iterations": max(int(params.local_iterations), 0),
+            "sim_length_stiffness": float(F32(params.length_stiffness)),
+            "sim_length_iterations": max(int(params.length_iterations), 0),
+            "sim_wind": bool(params.wind_strength > 0.0),
+            "sim_wind_direction": tuple(float(x) for x in wind_dir),
+            "sim_wind_turbulence": float(F32(params.wind_turbulence)),
+            "sim_wind_scale": float(F32(params.wind_strength * params.units_per_metre)),
+            "sim_wind_seed": tuple((seed * 3 + axis) % (1 << 32) for axis in range(3)),
+            "sim_noise_step": (int(step_index) * n_sub) % (1 << 32),
+            "sim_inextensible": bool(params.inextensible),
+            "sim_ftl_damping": float(F32(params.ftl_damping)),
+            "sim_slack_count": self._slack_count,
+            "sim_max_move": float(F32(max_move)),
+        }
+
+    def _bind(self, *names: str) -> None:
+        for name in names:
+            self.buffers[name].bind_to_storage_buffer(SIM_SSBO[name.upper()])
+
+    def step(self, params: SimParams, dt: float, start: Targets, end: Targets, step_index: int = 0,
+             stats: dict | None = None) -> None:
+        """reference.step on the GPU state: ``dt`` seconds from the pose ``start`` to ``end`` in
+        ``params.substeps`` substeps (``params`` already clamped). ``stats["slowed_vertices"]``
+        grows by the vertices the speed limit slowed; ``gpu_ms`` is the step's GPU time (the
+        wall clock around a finished dispatch on a software GL, whose timer reads ~0 for
+        compute work)."""
+        self._check()
+        n_sub = max(int(params.substeps), 1)
+        start_points = self._targets_points(start, "start")
+        end_points = self._targets_points(end, "end")
+        table, colliders = self._substep_table(params, start, end, n_sub)
+        uniforms = self._uniforms(params, dt, n_sub, step_index, colliders)
+        ctx, buffers = self.gpu.ctx, self.buffers
+        with gl_state.preserved():
+            buffers["targets"].write(start_points.tobytes())
+            buffers["targets"].write(end_points.tobytes(), offset=12 * self.point_count)
+            if table.nbytes > buffers["substeps"].size:
+                buffers["substeps"].release()
+                buffers["substeps"] = ctx.buffer(reserve=table.nbytes)
+            buffers["substeps"].write(table.tobytes())
+            buffers["counter"].write(b"\0\0\0\0")
+            set_uniforms(self._step_program, uniforms)
+            self._bind("offsets", "rest_frames", "rest_segments", "state", "targets", "substeps", "counter", "slack")
+            ctx.memory_barrier()
+            gx, gy = dispatch_groups(self.strand_count)
+            self.gpu_ms = self.timers.measure("sim_step", lambda: self._step_program.run(gx, gy))
+            ctx.memory_barrier()
+            if isinstance(stats, dict):
+                slowed = int(np.frombuffer(buffers["counter"].read(size=4), np.uint32)[0])
+                stats["slowed_vertices"] = stats.get("slowed_vertices", 0) + slowed
+
+    # -- follow hairs ---------------------------------------------------------------------
+    def _follow_buffers(self, follow_map: FollowMap, guides: int, n: int) -> int:
+        """Upload ``follow_map``'s rest data (once per map); returns its follow hair count."""
+        offsets = np.asarray(follow_map.offsets, np.float32)
+        guide_of = np.asarray(follow_map.guide_of)
+        if offsets.ndim != 3 or offsets.shape[1:] != (n, 3) or guide_of.shape != offsets.shape[:1]:
+            raise SimError(f"the follow map has offsets of shape {offsets.shape} and {guide_of.shape} guide "
+                           f"indices; its guides have {n} points")
+        if len(guide_of) and (guide_of.min() < 0 or guide_of.max() >= guides):
+            raise SimError(f"the follow map names guides {int(guide_of.min())}..{int(guide_of.max())}; "
+                           f"there are {guides}")
+        if self._follow_map is follow_map:
+            return len(guide_of)
+        self._release_follow()
+        ctx, count = self.gpu.ctx, len(guide_of)
+        self.buffers["follow_roots"] = ctx.buffer(reserve=max(24 * guides, 16))
+        self.buffers["follow_frames"] = ctx.buffer(reserve=max(48 * guides * n, 16))
+        self.buffers["follow_guides"] = ctx.buffer(guide_of.astype(np.uint32).tobytes() or b"\0" * 16)
+        self.buffers["follow_offsets"] = ctx.buffer(np.ascontiguousarray(offsets).tobytes() or b"\0" * 16)
+        self.buffers["follow_points"] = ctx.buffer(reserve=max(12 * count * n, 16))
+        self._follow_map = follow_map
+        return count
+
+    def follow(self, follow_map: FollowMap, guide_rotation_targets: Targets) -> np.ndarray:
+        """The follow hairs' points (F, n, 3) float32 for the guides where the GPU has them
+        now: FollowMap.follow with the guides' head-carried root frames from
+        ``guide_rotation_targets`` (reference.head_root_frames). The guides are this hair's
+        strands, all of one vertex count."""
+        self._check()
+        hair = self.hair
+        if len(hair.buckets) != 1:
+            raise SimError(f"follow hairs need guides of one vertex count; these have "
+                           f"{len(hair.buckets)} different counts")
+        idx = hair.buckets[0]
+        guides, n = idx.shape
+        points = self._targets_points(guide_rotation_targets, "guide rotation")
+        roots = np.ascontiguousarray(points[idx[:, :2]])                        # (G, 2, 3)
+        ctx = self.gpu.ctx
+        with gl_state.preserved():
+            count = self._follow_buffers(follow_map, guides, n)
+            out = np.empty((count, n, 3), np.float32)
+            if count == 0:
+                return out
+            self.buffers["follow_roots"].write(roots.tobytes())
+            set_uniforms(self._frames_program, {
+                "sim_point_count": self.point_count, "sim_guide_count": guides, "sim_guide_points": n,
+                "sim_rotation": _mat3_columns(guide_rotation_targets.rotation).tobytes()})
+            set_uniforms(self._follow_program, {
+                "sim_point_count": self.point_count, "sim_follow_vertex_count": count * n, "sim_guide_points": n})
+            self._bind("offsets", "rest_frames", "state", "follow_roots", "follow_frames", "follow_guides",
+                       "follow_offsets", "follow_points")
+            ctx.memory_barrier()
+            self._frames_program.run(*dispatch_groups(-(-guides // 64)))
+            ctx.memory_barrier()
+            self._follow_program.run(*dispatch_groups(-(-(count * n) // 64)))
+            ctx.memory_barrier()
+            self.buffers["follow_points"].read_into(out, size=out.nbytes)
+        return out
+
+    # -- release --------------------------------------------------------------------------
+    def _release_follow(self) -> None:
+        for name in ("follow_roots", "follow_frames", "follow_guides", "follow_offsets", "follow_points"):
+            buf = self.buffers.pop(name, None)
+            if buf is not None:
+                buf.release()
+        self._follow_map = None
+
+    def release(self) -> None:
+        """Free the solver's buffers (its programs stay in the context's ProgramCache, which
+        made them). Idempotent."""
+        if self.released:
+            return
+        self.gpu.make_current()
+        for buf in self.buffers.values():
+            buf.release()
+        self.buffers.clear()
+        self._follow_map = None
+        self.released = True

@@ -1,0 +1,150 @@
+"""Simulation parameters: the TressFX set (.tfxsim names mapped), wind, collisions and the
+solver's own limits; profiles that blend; clamping that says what it changed.
+
+Lengths and accelerations are in metres and m/s^2; ``in_scene_units`` scales them for a scene
+measured in other units (TressFX assets are in centimetres)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+MAX_ITERATIONS = 50
+MAX_SUBSTEPS = 32
+MAX_SUBSTEP_SECONDS = 1.0 / 30.0   # longer substeps are split (see SimParams.clamped)
+MAX_VERTICES = 64                  # one strand per work group of 64 threads
+
+
+class SimError(ValueError):
+    """A simulation input that cannot run: says what and where."""
+
+
+@dataclass(frozen=True)
+class SimParams:
+    damping: float = 0.1                    # share of the velocity lost per step, 0..1
+    global_stiffness: float = 0.2           # pull toward the rest pose carried by the head, 0..1
+    global_range: float = 0.3               # share of each strand from the root that the pull reaches
+    local_stiffness: float = 0.5            # pull of each segment toward its rest bend, 0..1
+    local_iterations: int = 3
+    length_iterations: int = 3
+    length_stiffness: float = 1.0
+    inextensible: bool = True               # a follow-the-leader pass after the length iterations
+    ftl_damping: float = 0.9                # its velocity correction (DFTL), 0..1
+    gravity: float = 9.82                   # m/s^2
+    gravity_direction: tuple = (0.0, 0.0, -1.0)
+    wind_direction: tuple = (1.0, 0.0, 0.0)
+    wind_strength: float = 0.0              # m/s^2 on a strand across the wind
+    wind_turbulence: float = 0.0            # 0..1: share of the wind that varies per strand and step
+    wind_seed: int = 0
+    vsp_coefficient: float = 0.5            # velocity shock propagation: share of the head's motion given
+    vsp_threshold: float = 500.0            # root acceleration (m/s^2) past which the whole strand follows
+    max_speed: float = 30.0                 # m/s: faster vertices are slowed (keeps the energy bounded)
+    substeps: int = 1
+    collisions: bool = True
+    units_per_metre: float = 1.0            # scene units of one metre (lengths above are scaled by it)
+
+    def in_scene_units(self, units_per_metre: float) -> "SimParams":
+        return replace(self, units_per_metre=float(units_per_metre))
+
+    def clamped(self, frame_seconds: float) -> tuple:
+        """(params within the solver's stable ranges, notes saying what was changed and why)."""
+        if not (isinstance(frame_seconds, (int, float)) and math.isfinite(frame_seconds) and frame_seconds > 0):
+            raise SimError(f"the time step must be finite and > 0 seconds, got {frame_seconds}")
+        notes, changes = [], {}
+        for name, hi in (("damping", 1.0), ("global_stiffness", 1.0), ("global_range", 1.0),
+                         ("local_stiffness", 1.0), ("length_stiffness", 1.0), ("wind_turbulence", 1.0),
+                         ("vsp_coefficient", 1.0), ("ftl_damping", 1.0)):
+            value = float(getattr(self, name))
+            fixed = 0.0 if not math.isfinite(value) else min(max(value, 0.0), hi)
+            if fixed != value:
+                changes[name] = fixed
+                notes.append(f"{name} {value:g} clamped to {fixed:g} (0..{hi:g})")
+        for name, hi in (("local_iterations", MAX_ITERATIONS), ("length_iterations", MAX_ITERATIONS)):
+            value = int(getattr(self, name))
+            fixed = min(max(value, 0), hi)
+            if fixed != value:
+                changes[name] = fixed
+                notes.append(f"{name} {value} clamped to {fixed} (0..{hi})")
+        for name in ("gravity", "wind_strength", "vsp_threshold", "max_speed", "units_per_metre"):
+            value = float(getattr(self, name))
+            if not math.isfinite(value) or value < 0.0:
+                raise SimError(f"{name} must be finite and >= 0, got {value}")
+        substeps = max(int(self.substeps), 1)
+        needed = math.ceil(frame_seconds / (substeps * MAX_SUBSTEP_SECONDS) - 1e-9)
+        if needed > 1:
+            raised = min(substeps * needed, MAX_SUBSTEPS)
+            notes.append(f"substeps {substeps} raised to {raised}: substeps longer than "
+                         f"{MAX_SUBSTEP_SECONDS:.4f} s let stiff constraints overshoot")
+            substeps = raised
+        elif substeps > MAX_SUBSTEPS:
+            notes.append(f"substeps {substeps} clamped to {MAX_SUBSTEPS}")
+            substeps = MAX_SUBSTEPS
+        if substeps != self.substeps:
+            changes["substeps"] = substeps
+        return replace(self, **changes), notes
+
+
+TFXSIM_NAMES = {"damping": "damping", "stiffnessForLocalShapeMatching": "local_stiffness",
+                "stiffnessForGlobalShapeMatching": "global_stiffness",
+                "globalShapeMatchingEffectiveRange": "global_range",
+                "lengthConstraintIterations": "length_iterations",
+                "localShapeMatchingIterations": "local_iterations", "gravityMagnitude": "gravity",
+                "windMagnitude": "wind_strength"}
+
+
+def from_tfxsim(sim, base: SimParams = SimParams(), project_settings: dict | None = None) -> SimParams:
+    """SimParams from a parsed .tfxsim (exporters.tressfx.SimSettings) over ``base``; the
+    project's own lines (iterations in a .tfxproj) override the file's."""
+    values = {TFXSIM_NAMES[f.name]: getattr(sim, f.name) for f in fields(sim) if f.name in TFXSIM_NAMES}
+    for name, text in (project_settings or {}).items():
+        if name in TFXSIM_NAMES:
+            kind = int if isinstance(values[TFXSIM_NAMES[name]], int) else float
+            try:
+                values[TFXSIM_NAMES[name]] = kind(float(text.split()[0]))
+            except ValueError:
+                raise SimError(f"the project's {name} needs a number, got {text!r}") from None
+    return replace(base, **values)
+
+
+PROFILES = {
+    "dry": SimParams(),
+    "wet": SimParams(damping=0.35, global_stiffness=0.05, global_range=0.2, local_stiffness=0.2,
+                     gravity=9.82 * 1.5),
+    "stiff": SimParams(damping=0.2, global_stiffness=0.6, global_range=0.8, local_stiffness=0.9,
+                       local_iterations=6, length_iterations=4),
+}
+BLENDED = ("damping", "global_stiffness", "global_range", "local_stiffness", "length_stiffness", "gravity",
+           "wind_strength", "wind_turbulence", "vsp_coefficient")
+ROUNDED = ("local_iterations", "length_iterations", "substeps")
+
+
+def blend(weights: dict, base: SimParams | None = None) -> SimParams:
+    """A weighted mix of profiles (names in PROFILES or SimParams): the continuous values
+    averaged, the iteration counts rounded up from their average, the rest from ``base``
+    (the first profile when None)."""
+    items = [(PROFILES[k] if isinstance(k, str) else k, float(w)) for k, w in weights.items()]
+    if not items or any(not math.isfinite(w) or w < 0 for _, w in items):
+        raise SimError(f"profile weights must be finite and >= 0, got {weights}")
+    total = sum(w for _, w in items)
+    if total <= 0:
+        raise SimError("profile weights sum to 0")
+    mixed = {name: sum(getattr(p, name) * w for p, w in items) / total for name in BLENDED}
+    mixed.update({name: math.ceil(sum(getattr(p, name) * w for p, w in items) / total - 1e-9) for name in ROUNDED})
+    return replace(base or items[0][0], **mixed)
+
+
+@dataclass(frozen=True)
+class Collider:
+    """A sphere (``b`` None) or a capsule from ``a`` to ``b``, in the rest (head) space."""
+    a: tuple
+    radius: float
+    b: tuple | None = None
+
+    def __post_init__(self):
+        numbers = list(self.a) + list(self.b or ()) + [self.radius]
+        if not all(math.isfinite(float(x)) for x in numbers) or self.radius < 0:
+            raise SimError(f"a collider needs finite coordinates and a radius >= 0, got {self}")
+
+
+def colliders_from_spheres(spheres) -> list:
+    """The .tfxproj's ``collision_sphere`` lines (x, y, z, radius) as Colliders."""
+    return [Collider(tuple(float(x) for x in s[:3]), float(s[3])) for s in spheres]
