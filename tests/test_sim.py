@@ -123,7 +123,7 @@ def test_iterations_from_1_to_50(iterations):
     assert bounded(sim, params)
 
 
-@pytest.mark.parametrize("fps,substeps", [(240, 1), (60, 1), (24, 1), (24, 4), (10, 1), (10, 8)])
+@pytest.mark.parametrize("fps,substeps", [(240, 1), (60, 1), (24, 1), (24, 4), (10, 1), (10, 8), (2, 1)])
 def test_time_steps_from_1_240_to_1_10_second(fps, substeps):
     params = SimParams(substeps=substeps)
     group = SimGroup("g", comb(), params)
@@ -131,12 +131,8 @@ def test_time_steps_from_1_240_to_1_10_second(fps, substeps):
     sim = Simulation([group], fps, lambda f: HeadPose(motion.matrix(f / fps)), backend="numpy")
     for _ in range(int(fps)):
         sim.step()
-    assert bounded(sim, params)
-    if 1.0 / (fps * substeps) > 1.0 / 30.0:
-        assert any("substeps" in n and "raised" in n for n in sim.notes)
-        assert sim.groups[0].params.substeps * fps >= 30
-    else:
-        assert not sim.notes
+    assert bounded(sim, params) and not sim.notes
+    assert sim.stats[-1].max_length_error < 1e-4
 
 
 @pytest.mark.parametrize("points", [2, 3, 64])
@@ -212,7 +208,7 @@ def test_hurricane_wind_is_slowed_to_the_speed_limit():
 def test_settings_out_of_range_are_clamped_and_said():
     params, notes = SimParams(local_stiffness=2.0, damping=-1.0, length_iterations=500).clamped(1 / 24)
     assert (params.local_stiffness, params.damping, params.length_iterations) == (1.0, 0.0, MAX_ITERATIONS)
-    assert len(notes) == 4 and any("local_stiffness 2 clamped to 1" in n for n in notes)
+    assert len(notes) == 3 and any("local_stiffness 2 clamped to 1" in n for n in notes)
     with pytest.raises(SimError, match="time step"):
         SimParams().clamped(0.0)
     with pytest.raises(SimError, match="gravity"):

@@ -1,0 +1,185 @@
+"""Strand dynamics benchmark (issue 14, items 7 and 8), the GPU kernels against the numpy
+reference in the same run, on the TressFX ponytail guides (4,714 x 16) and bear guides
+(48,113 x 4) shaken by the head (``--motion shake``: 30 degrees, 0.6 s), 24 fps.
+
+- ms per step (one frame of 1/24 s, its substeps included) with the follow hairs updated
+  (ponytail 28 per guide, bear 19), GPU timer sum and wall clock, against the reference;
+- ``--sweep``: error against run time -- iterations 1..20 (local shape and length alike)
+  at the default substeps, and substeps 1..8 at the default iterations, each on both
+  backends: the mean length error and the shape residual over the run (the constraints'
+  own residuals, addon/sim/simulation.py), and the mean distance from the converged run
+  (20 iterations, 8 substeps) as a share of the strand length; a table, and with ``--plot
+  FILE`` a plot (log time axis, the default marked).
+
+Run: ``.venv/bin/python tests/bench/bench_sim.py [--sweep] [--frames N] [--plot F.png] [--json F]``.
+"""
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from hair_preview.addon.sim.assets import tfxproj_asset
+from hair_preview.addon.sim.motion import parse_motion
+from hair_preview.addon.sim.params import SimParams
+from hair_preview.addon.sim.simulation import HeadPose, Simulation
+
+DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
+ASSETS = {"ponytail guides": ("ponytail/ponytail.tfxproj", 28), "bear guides": ("bear/bear.tfxproj", 19)}
+FPS = 24.0
+DEFAULT = SimParams()
+ITERATIONS = (1, 2, 3, 5, 10, 20)
+SUBSTEPS = (1, 2, 4, 8)
+
+
+def load(name: str, follow: int):
+    path, _ = ASSETS[name]
+    base = SimParams(gravity_direction=(0.0, -1.0, 0.0), units_per_metre=100.0)
+    return tfxproj_asset(os.path.join(DATA, path), follow, 0, False, base)
+
+
+def run(asset, backend: str, frames: int, changes: dict, keep: bool = False) -> dict:
+    groups = [replace(g, params=replace(g.params, **changes)) for g in asset.groups]
+    motion = parse_motion("shake", asset.up, asset.pivot, 100.0)
+    sim = Simulation(groups, FPS, lambda f: HeadPose(motion.matrix(f / FPS)), asset.colliders, backend=backend)
+    try:
+        sim.step()                      # warm-up (programs, buffers)
+        sim.goto(0)
+        walls, gpus, follow_ms, tracks = [], [], [], []
+        for _ in range(frames):
+            start = time.perf_counter()
+            stats = sim.step()
+            middle = time.perf_counter()
+            points = sim.group_points()
+            follow_ms.append((time.perf_counter() - middle) * 1e3)
+            walls.append((middle - start) * 1e3)
+            gpus.append(stats.gpu_ms)
+            if keep:
+                tracks.append([g.hair.positions.copy() for g in sim.groups])
+        rows = sim.stats[1:]
+        return {"backend": sim.backend, "wall_ms": float(np.median(walls)), "gpu_ms": float(np.median(gpus)),
+                "follow_ms": float(np.median(follow_ms)), "points": int(sum(len(p) for p in points)),
+                "length_error": float(np.mean([s.mean_length_error for s in rows])),
+                "shape_residual": float(np.mean([s.shape_residual for s in rows])),
+                "substeps": [g.params.substeps for g in sim.groups], "tracks": tracks,
+                "nan": int(sum(s.nan_count for s in rows))}
+    finally:
+        sim.release()
+
+
+def strand_lengths(asset) -> np.ndarray:
+    """Each guide vertex's strand length (the drift's scale)."""
+    out = []
+    for g in asset.groups:
+        n = int(g.guides.points_per_strand[0])
+        p = g.guides.points.reshape(-1, n, 3)
+        out.append(np.repeat(np.linalg.norm(np.diff(p, axis=1), axis=2).sum(1), n))
+    return np.concatenate(out)
+
+
+def drift(tracks, converged, lengths) -> float:
+    """Mean distance from the converged run's vertices over the run, per strand length."""
+    return float(np.mean([np.linalg.norm(np.concatenate(a) - np.concatenate(b), axis=1) / np.maximum(lengths, 1e-12)
+                          for a, b in zip(tracks, converged)]))
+
+
+def bench(frames: int) -> list:
+    rows = []
+    for name, (_, follow) in ASSETS.items():
+        asset = load(name, follow)
+        guides = sum(g.guides.strand_count for g in asset.groups)
+        for backend in ("gpu", "numpy"):
+            r = run(asset, backend, frames, {})
+            rows.append({"asset": name, "guides": guides, **{k: v for k, v in r.items() if k != "tracks"}})
+        gpu, ref = rows[-2], rows[-1]
+        print(f"{name}: {guides} guides, {gpu['points']} points with {follow} follow hairs per guide, "
+              f"substeps {gpu['substeps'][0]}")
+        print(f"  GPU step {gpu['wall_ms']:.1f} ms wall ({gpu['gpu_ms']:.1f} ms GPU timer), follow hairs "
+              f"{gpu['follow_ms']:.1f} ms; numpy step {ref['wall_ms']:.1f} ms, follow hairs {ref['follow_ms']:.1f} ms")
+        print(f"  GPU {ref['wall_ms'] / max(gpu['wall_ms'], 1e-9):.1f}x faster than the reference per step, "
+              f"{(ref['wall_ms'] + ref['follow_ms']) / max(gpu['wall_ms'] + gpu['follow_ms'], 1e-9):.1f}x with "
+              f"the follow hairs")
+    return rows
+
+
+def sweep(frames: int, plot: str | None) -> list:
+    rows = []
+    for name in ASSETS:
+        asset = load(name, 0)
+        lengths = strand_lengths(asset)
+        for backend in ("gpu", "numpy"):
+            converged = run(asset, backend, frames, {"local_iterations": 20, "length_iterations": 20,
+                                                     "substeps": 8}, keep=True)["tracks"]
+            configs = [("iterations", i, {"local_iterations": i, "length_iterations": i}) for i in ITERATIONS]
+            configs += [("substeps", s, {"substeps": s}) for s in SUBSTEPS]
+            for knob, value, changes in configs:
+                r = run(asset, backend, frames, changes, keep=True)
+                row = {"asset": name, "backend": r["backend"], "knob": knob, "value": value,
+                       "wall_ms": round(r["wall_ms"], 2), "gpu_ms": round(r["gpu_ms"], 2),
+                       "length_error": round(r["length_error"], 6), "shape_residual": round(r["shape_residual"], 5),
+                       "drift": round(drift(r["tracks"], converged, lengths), 6), "substeps": r["substeps"][0],
+                       "nan": r["nan"]}
+                rows.append(row)
+                print(f"  {name:15} {row['backend']:5} {knob:10} {value:2}: {row['wall_ms']:8.1f} ms wall "
+                      f"{row['gpu_ms']:7.1f} GPU, length error {row['length_error']:.5f}, shape residual "
+                      f"{row['shape_residual']:.4f}, drift from converged {row['drift']:.5f} (substeps "
+                      f"{row['substeps']})", flush=True)
+    if plot:
+        draw(rows, plot)
+    return rows
+
+
+def draw(rows: list, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = list(ASSETS)
+    fig, axes = plt.subplots(2, len(names), figsize=(6 * len(names), 8), squeeze=False)
+    for col, name in enumerate(names):
+        for row_i, metric in enumerate(("drift", "shape_residual")):
+            ax = axes[row_i][col]
+            for backend, style in (("gpu", "-"), ("numpy", "--")):
+                for knob, marker in (("iterations", "o"), ("substeps", "s")):
+                    pts = [r for r in rows if r["asset"] == name and r["backend"] == backend and r["knob"] == knob]
+                    if not pts:
+                        continue
+                    ax.plot([r["wall_ms"] for r in pts], [r[metric] for r in pts], style, marker=marker,
+                            label=f"{backend}, {knob}")
+                    for r in pts:
+                        if (knob, r["value"]) in (("iterations", DEFAULT.local_iterations),
+                                                  ("substeps", DEFAULT.clamped(1.0 / FPS)[0].substeps)):
+                            ax.plot([r["wall_ms"]], [r[metric]], "k*", markersize=12)
+            ax.set_xscale("log")
+            ax.set_xlabel("ms per step (wall)")
+            ax.set_ylabel(metric.replace("_", " "))
+            ax.set_title(f"{name}: {metric.replace('_', ' ')} (star: default)")
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+
+
+def main(argv) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=24)
+    parser.add_argument("--sweep", action="store_true", help="error against run time (items 7)")
+    parser.add_argument("--plot", default=None)
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args(argv)
+    if not os.path.isdir(DATA):
+        print(f"shared TressFX data not found at {DATA}")
+        return 0
+    rows = bench(args.frames)
+    if args.sweep:
+        print("error against run time (shake, 24 fps; mean over the run):")
+        rows += sweep(args.frames, args.plot)
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump(rows, handle, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
