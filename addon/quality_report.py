@@ -86,19 +86,24 @@ def knob_sweep(settings: Settings, quick: bool) -> list:
     return configs
 
 
-def left_out(rows: list) -> dict:
+LEFT_OUT_FORCED = {"keep_outputs": {"keep_outputs": False}, "ambient_occlusion": {"ambient_occlusion": True}}
+
+
+def left_out(rows: list, measure: "Measurer", scene: ReportScene, hair: list) -> dict:
     """The leave-out rule, measured: the passes the scene's frame left out, with the graph's
-    reasons, and the time that saved against forcing them: the kept ones (shadow maps, grids)
-    against ``keep_outputs=False``, AO against turning it on."""
+    reasons, and the time that saved against forcing them -- the kept ones (shadow maps,
+    grids) against ``keep_outputs=False``, AO against turning it on -- each timed in turns
+    with the scene's own frame (Measurer.paired), so both see the same machine."""
     default = next(r for r in rows if r["knob"] == "default")
     saved = {}
-    for knob in ("keep_outputs", "ambient_occlusion"):
-        forced = next((r for r in rows if r["knob"] == knob), None)
-        if forced is not None:
-            saved[knob] = {"forced_wall_ms": forced["wall_ms"], "saved_wall_ms": round(forced["wall_ms"] -
-                                                                                      default["wall_ms"], 3),
-                           "forced_gpu_ms": forced["gpu_ms"], "saved_gpu_ms": round(forced["gpu_ms"] -
-                                                                                    default["gpu_ms"], 3)}
+    for knob, changes in LEFT_OUT_FORCED.items():
+        if knob == "ambient_occlusion" and scene.settings.ambient_occlusion:
+            continue
+        (wall, gpu_ms), (forced_wall, forced_gpu) = measure.paired(
+            hair, scene.view, scene.lights, scene.settings, scene.settings.replace(**changes))
+        saved[knob] = {"wall_ms": round(wall, 3), "forced_wall_ms": round(forced_wall, 3),
+                       "saved_wall_ms": round(forced_wall - wall, 3), "gpu_ms": round(gpu_ms, 3),
+                       "forced_gpu_ms": round(forced_gpu, 3), "saved_gpu_ms": round(forced_gpu - gpu_ms, 3)}
     return {"passes": default["left_out"], "saved": saved}
 
 
@@ -166,6 +171,25 @@ class Measurer:
             renderer.release()
         return final, wall, gpu_ms
 
+    def paired(self, hair, view, lights, a: Settings, b: Settings) -> tuple:
+        """((wall, GPU ms) of ``a``, the same of ``b``): warm renderers of both, their frames
+        timed in turns (a b a b ...), the best of each (a load that comes and goes hits both)."""
+        renderers = [Renderer(self.gpu), Renderer(self.gpu)]
+        best = [[math.inf, math.inf], [math.inf, math.inf]]
+        try:
+            for renderer, settings in zip(renderers, (a, b)):
+                renderer.render(hair, view, lights, settings)
+            for _ in range(max(self.repeat, 2)):
+                for i, (renderer, settings) in enumerate(zip(renderers, (a, b))):
+                    start = time.perf_counter()
+                    drawn = renderer.render(hair, view, lights, settings)
+                    best[i][0] = min(best[i][0], (time.perf_counter() - start) * 1e3)
+                    best[i][1] = min(best[i][1], float(drawn.report["total_gpu_ms"]))
+        finally:
+            for renderer in renderers:
+                renderer.release()
+        return tuple(best[0]), tuple(best[1])
+
     def once(self, hair, view, lights, settings) -> tuple:
         """(frame, wall ms) of one untimed-warm frame: the references, which are not rows."""
         renderer = Renderer(self.gpu)
@@ -232,7 +256,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
                             "wall_ms": round(references[None][1], 1)},
               "metric": "on the hair's crop (where either frame has hair, 4 px around): mean FLIP (LDR) of the "
                         "sRGB composites over white; RMSE and PSNR of their linear RGB",
-              "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows)}
+              "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows, measure, scene, hair)}
     return report, images
 
 
