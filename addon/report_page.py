@@ -57,19 +57,40 @@ def _save_flip(plt, path: str, errors: np.ndarray) -> None:
     plt.imsave(path, np.clip(_thumbnail(errors), 0.0, 1.0), cmap="magma", vmin=0.0, vmax=1.0)
 
 
-def plot(plt, rows: list, path: str) -> None:
-    figure, axes = plt.subplots(figsize=(9, 6), dpi=110)
-    for knob in dict.fromkeys(r["knob"] for r in rows):
-        series = [r for r in rows if r["knob"] == knob]
-        axes.scatter([max(r["wall_ms"], 1e-3) for r in series], [r["flip"] for r in series], label=knob, s=22)
-    front = {i: True for i in pareto(rows)}
-    best = sorted((r for r in rows if r["id"] in front), key=lambda r: r["wall_ms"])
-    axes.plot([max(r["wall_ms"], 1e-3) for r in best], [r["flip"] for r in best], "k--", lw=1, label="Pareto front")
-    axes.set_xscale("log")
-    axes.set_xlabel("wall time per frame (ms, log)")
-    axes.set_ylabel("mean FLIP against the reference")
-    axes.grid(True, which="both", alpha=0.3)
-    axes.legend(fontsize=7, ncol=2)
+def plot(plt, rows: list, path: str, budget: float = 0.1) -> None:
+    """Left: every knob at the scene's camera, error against time, a series per knob (its
+    own marker and colour) and the Pareto front of those rows (they share one reference).
+    Right: the LoD paths over camera distance, FLIP against the projected size (each
+    distance has its own reference), the calibration's FLIP budget drawn."""
+    figure, (knobs, lod) = plt.subplots(1, 2, figsize=(14, 6), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
+    at_camera = [r for r in rows if r["distance"] is None]
+    markers = "os^vD<>ph*"
+    for i, knob in enumerate(dict.fromkeys(r["knob"] for r in at_camera)):
+        series = [r for r in at_camera if r["knob"] == knob]
+        knobs.scatter([max(r["wall_ms"], 1e-3) for r in series], [r["flip"] for r in series], label=knob, s=28,
+                      marker=markers[i % len(markers)], color=plt.cm.tab20(i % 20))
+    front = set(pareto(at_camera))
+    best = sorted((r for r in at_camera if r["id"] in front), key=lambda r: r["wall_ms"])
+    knobs.plot([max(r["wall_ms"], 1e-3) for r in best], [r["flip"] for r in best], "k--", lw=1, label="Pareto front")
+    knobs.set_xscale("log")
+    knobs.set_xlabel("wall time per frame (ms, log)")
+    knobs.set_ylabel("mean FLIP against the reference")
+    knobs.set_title("each knob alone, at the scene's camera")
+    knobs.grid(True, which="both", alpha=0.3)
+    knobs.legend(fontsize=7, ncol=2)
+    for label, style in (("raster", "o-"), ("volume", "s-"), ("auto", "x:")):
+        series = sorted((r for r in rows if r["knob"] == "lod" and r["label"] == label), key=lambda r: r["projected_px"])
+        lod.plot([max(r["projected_px"], 1e-3) for r in series], [r["flip"] for r in series], style, label=label)
+        for r in series:
+            lod.annotate(f"{r['wall_ms']:.0f} ms", (max(r["projected_px"], 1e-3), r["flip"]), fontsize=6,
+                         textcoords="offset points", xytext=(3, 3))
+    lod.axhline(budget, color="grey", lw=1, ls="--", label=f"FLIP budget {budget:g}")
+    lod.set_xscale("log")
+    lod.set_xlabel("projected size of the hair (px, log)")
+    lod.set_ylabel("mean FLIP against that distance's reference")
+    lod.set_title("level of detail over camera distance")
+    lod.grid(True, which="both", alpha=0.3)
+    lod.legend(fontsize=7)
     figure.tight_layout()
     figure.savefig(path)
     plt.close(figure)
@@ -91,7 +112,7 @@ document.querySelectorAll('th').forEach((th, col) => th.addEventListener('click'
 
 
 def page(report: dict) -> str:
-    front = set(pareto(report["rows"]))
+    front = set(pareto([r for r in report["rows"] if r["distance"] is None]))
     head = "".join(f"<th>{html.escape(title)}</th>" for _, title in COLUMNS) + \
         "<th>frame</th><th>reference</th><th>FLIP map</th>"
     body = []
@@ -151,7 +172,7 @@ def write_report_folder(folder: str, report: dict, images: dict, calibration: bo
             _save_frame(plt, os.path.join(staging, "img", f"{row['id']}.png"), frame)
             _save_frame(plt, os.path.join(staging, "img", f"{row['id']}_ref.png"), reference)
             _save_flip(plt, os.path.join(staging, "img", f"{row['id']}_flip.png"), errors)
-        plot(plt, report["rows"], os.path.join(staging, "error_vs_time.png"))
+        plot(plt, report["rows"], os.path.join(staging, "error_vs_time.png"), report["calibration"]["flip_budget"])
         with open(os.path.join(staging, "report.json"), "w") as handle:
             json.dump(report, handle, indent=1, allow_nan=False)
         with open(os.path.join(staging, "index.html"), "w") as handle:
