@@ -174,8 +174,10 @@ def distance_to(c: Collider, points: np.ndarray) -> np.ndarray:
 
 def test_colliders_push_strands_out():
     strands = comb()
-    free = simulate(strands, frames=48).groups[0].hair.positions.reshape(12, 16, 3)[:, 1:].reshape(-1, 3)
-    for c in (Collider((0.07, 0.0, -0.15), 0.06), Collider((0.07, -0.2, -0.15), 0.04, (0.07, 0.2, -0.15))):
+    free = simulate(strands, frames=48).groups[0].hair.positions.reshape(12, 16, 3)
+    x, _, z = free[:, 8].mean(axis=0)                                   # where the free strands hang
+    free = free[:, 1:].reshape(-1, 3)
+    for c in (Collider((x, 0.0, z), 0.03), Collider((x, -0.2, z), 0.02, (x, 0.2, z))):
         assert (distance_to(c, free) < c.radius - 0.01).any()          # without it the hair goes through
         sim = simulate(strands, frames=48, colliders=[c])
         p = sim.groups[0].hair.positions.reshape(12, 16, 3)[:, 1:].reshape(-1, 3)
@@ -194,8 +196,8 @@ def test_a_teleporting_head_carries_the_hair_and_adds_no_energy():
     p = sim.groups[0].hair.positions.reshape(12, 16, 3)
     assert np.abs(p[:, 0] - (strands.points.reshape(12, 16, 3)[:, 0] + motion.matrix(1.0)[:3, 3])).max() < 1e-5
     assert np.linalg.norm(p - p[:, :1], axis=2).max() <= 0.3 + 1e-4     # still hanging from the moved roots
-    assert jump.kinetic_energy > settled.kinetic_energy                # the frame of the jump itself moves...
-    assert sim.stats[-1].kinetic_energy < 0.01 * jump.kinetic_energy   # ...and nothing flies on after it
+    assert jump.kinetic_energy < 2.0 * settled.kinetic_energy          # shock propagation: no velocity added
+    assert sim.stats[-1].kinetic_energy < 2.0 * settled.kinetic_energy # and nothing flies on after it
 
 
 def test_hurricane_wind_is_slowed_to_the_speed_limit():
