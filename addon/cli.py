@@ -30,6 +30,7 @@ REPORT_SIZE = (640, 360)    # a report renders every configuration and a supersa
 MAX_REPORT_SIZE = 2048
 TRESSFX_UNITS_PER_METRE = 100.0  # TressFX assets are in centimetres (the importer scales them by 0.01)
 KIND_NAMES = {"hair": ".hair", "tfx": ".tfx", "tfxproj": ".tfxproj", "blend": ".blend"}
+MAX_FRAME = 1_048_574        # Blender's MAXFRAME (and -MAXFRAME its lowest)
 _warnings: list = []  # printed after a run that succeeds
 
 
@@ -158,6 +159,7 @@ def cmd_render(args) -> int:
             check_target(path, label)
     kind = detect_format(args.input)
     check_distinct(outputs, [args.input])
+    _check_frame(args.frame, kind, args.input)
     if kind == "blend":
         if args.allow_outside:
             raise HairError(f"applies to a .tfxproj input only ({args.input} is a .blend file)", "--allow-outside")
@@ -199,6 +201,7 @@ def cmd_report(args) -> int:
     check_report_folder(args.out)
     require_dependencies()
     kind = detect_format(args.input)
+    _check_frame(args.frame, kind, args.input)
     if kind == "blend":
         for flag, value in (("--follow", args.follow), ("--seed", args.seed)):
             if value is not None:
@@ -342,10 +345,27 @@ def cmd_demo_scene(args) -> int:
 
 def cmd_export(args) -> int:
     _diameter(args)
+    _check_frame(args.frame, "blend", args.scene)
     check_target(args.output, "OUT")
     check_distinct([(args.output, "OUT")], [args.scene])
     from .blender import cli_verbs
     return cli_verbs.export(args)
+
+
+def _add_frame(p, verb: str) -> None:
+    p.add_argument("--frame", type=int, default=None,
+                   help=f"the .blend's frame to {verb} (default: the frame it was saved at); simulated hair "
+                        "shows that frame, baked or replayed from the simulation's start")
+
+
+def _check_frame(frame, kind: str, path: str) -> None:
+    """--frame: a .blend's, within Blender's frame range."""
+    if frame is None:
+        return
+    if kind != "blend":
+        raise HairError(f"applies to a .blend input only ({path} is a {KIND_NAMES[kind]} file)", "--frame")
+    if not -MAX_FRAME <= frame <= MAX_FRAME:
+        raise HairError(f"frame {frame} is outside Blender's {-MAX_FRAME}..{MAX_FRAME}", "--frame")
 
 
 def _add_allow_outside(p) -> None:
@@ -387,6 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     p.add_argument("--lod-thresholds", default=None, metavar="CALIBRATION.json",
                    help="lod_raster_px and lod_volume_px from a report's --calibrate (hair files)")
+    _add_frame(p, "render")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_render)
     p = sub.add_parser("report", help="error against time of every quality knob: report.json, a plot, a page")
@@ -402,6 +423,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write calibration.json: the LoD thresholds the distance sweep supports")
     p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
     p.add_argument("--seed", type=int, default=None, help="follow hair seed (.tfxproj; default 0)")
+    _add_frame(p, "report on")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_report)
     p = sub.add_parser("simulate", help="step a groom's guides through frames while the head moves (SIM.npz, report)")
@@ -445,6 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--up", choices=("Z", "Y"), default="Z")
     p.add_argument("--thickness", type=float, default=None,
                    help="every strand's diameter, in scene units (default: the curves' radius x 2)")
+    _add_frame(p, "export")
     p.set_defaults(run=cmd_export)
     return parser
 

@@ -83,6 +83,18 @@ def _manifest(data: bytes = None) -> dict:
     return tomllib.loads(data.decode())
 
 
+def _source_files(*folders) -> list:
+    """The files under ``folders`` of the source tree (the simulation's Python and kernels), as
+    zip names: all but what the manifest's build leaves out (caches, hidden files)."""
+    found = []
+    for folder in folders:
+        for here, dirs, files in os.walk(os.path.join(REPO, folder)):
+            dirs[:] = [d for d in dirs if d != "__pycache__" and not d.startswith(".")]
+            found += [os.path.relpath(os.path.join(here, f), REPO).replace(os.sep, "/") for f in files
+                      if not f.endswith(".pyc") and not f.startswith(".")]
+    return found
+
+
 def _this_platform() -> str:
     system = {"Linux": "linux", "Windows": "windows", "Darwin": "macos"}[platform.system()]
     return f"{system}-{'arm64' if platform.machine().lower() in ('arm64', 'aarch64') else 'x64'}"
@@ -119,7 +131,8 @@ def test_each_platform_zip_holds_the_add_on_and_that_platforms_unmodified_wheels
             with open(os.path.join(REPO, name), "rb") as handle:
                 assert hashlib.sha256(handle.read()).hexdigest() == digest, name
         for needed in ("__init__.py", "addon/blender/registration.py", "exporters/hair_format.py",
-                       "gpu_shaders/common/strand_layout.glsl"):
+                       "gpu_shaders/common/strand_layout.glsl", "addon/sim_cache.py", "addon/blender/sim_runtime.py",
+                       *_source_files("addon/sim", "gpu_shaders/sim")):
             assert needed in names, needed
         left_out = [n for n in names if n.startswith(("tests/", "tools/", ".", "docs/", "out/", "dist/", "requirements"))
                     or "__pycache__" in n or n in ("Makefile", "pytest.ini") or "/." in n]

@@ -1,6 +1,7 @@
 """A real Blender 4.3.2 (Debian trixie, Python 3.13, in the chroot `make blender-chroot`
 builds) takes the zip `make extension` builds: validates it, installs it, and runs every
-CLI verb through ``blender -b -c hair_preview`` — the EXR written by the child Python."""
+CLI verb through ``blender -b -c hair_preview`` — the EXR written by the child Python — and
+a simulated groom's frames through export and render, with the add-on's handlers live."""
 import glob
 import json
 import os
@@ -144,3 +145,51 @@ def test_bad_input_exits_2_with_one_line(demo, work, blender, verb, message):
     assert len(lines) == 1 and lines[0].startswith("error: ") and message.format(inside=inside) in lines[0], \
         res.stderr
     assert not os.path.exists(os.path.join(work[0], "no"))
+
+
+SIM_SCENE = r'''
+import sys
+import bpy
+import numpy as np
+out, simulate = sys.argv[-2], sys.argv[-1] == "on"
+bpy.data.objects.remove(bpy.data.objects["Cube"])
+strands, points = 200, 8
+rng = np.random.default_rng(0)
+roots = np.zeros((strands, 3), np.float32)
+roots[:, 1:] = rng.uniform(-0.5, 0.5, (strands, 2))
+path = np.stack([np.linspace(0.0, 1.5, points), np.zeros(points), np.zeros(points)], -1).astype(np.float32)
+curves = bpy.data.hair_curves.new("Hair")
+curves.add_curves([points] * strands)
+curves.attributes["position"].data.foreach_set("vector", (roots[:, None] + path[None]).ravel())
+obj = bpy.data.objects.new("Hair", curves)
+bpy.context.scene.collection.objects.link(obj)
+obj.keyframe_insert("location", frame=1)
+obj.location = (1.0, 0.0, 0.5)
+obj.keyframe_insert("location", frame=12)
+obj.hair_preview.simulation.enabled = simulate
+obj.hair_preview.simulation.solver = "CPU"
+bpy.ops.wm.save_as_mainfile(filepath=out)
+'''
+
+
+def test_a_simulated_groom_exports_and_renders_its_frame(installed, work, blender):
+    """The frame a real Blender's export and render read is the simulated one, replayed from the
+    start in a fresh process, roots where the animated curves put them."""
+    here, inside = work
+    with open(os.path.join(here, "sim_scene.py"), "w") as handle:
+        handle.write(SIM_SCENE)
+    exported = {}
+    for state in ("on", "off"):
+        _ok(blender("-b", "--python", f"{inside}/sim_scene.py", "--", f"{inside}/sim_{state}.blend", state))
+        for frame in (1, 10):
+            _ok(blender("-b", "-c", "hair_preview", "export", f"{inside}/sim_{state}.blend",
+                        f"{inside}/sim_{state}_{frame}.hair", "--frame", frame))
+            exported[state, frame] = hair_format.read(os.path.join(here, f"sim_{state}_{frame}.hair")).strands
+    np.testing.assert_array_equal(exported["on", 1].points, exported["off", 1].points)   # the rest pose
+    simulated, evaluated = exported["on", 10], exported["off", 10]
+    roots = evaluated.offsets[:-1]
+    np.testing.assert_array_equal(simulated.points[roots], evaluated.points[roots])
+    assert np.abs(simulated.points - evaluated.points).max() > 0.1, "the strands lag and sag"
+    _ok(blender("-b", "-c", "hair_preview", "render", f"{inside}/sim_on.blend", "--out", f"{inside}/sim.exr",
+                "--width", 64, "--height", 48, "--lod", "raster", "--frame", 10))
+    assert read_exr(os.path.join(here, "sim.exr"))["A"].max() > 0.0

@@ -16,21 +16,26 @@ import numpy as np
 import pytest
 
 import hair_preview
-from hair_preview.addon.blender import hair_export, hair_io, panel, properties, settings_map
+from hair_preview.addon.blender import hair_export, hair_io, panel, properties, settings_map, sim_scene
 from hair_preview.addon.blender.scene_builder import build_demo_scene
 from hair_preview.addon.blender.scene_view import camera_view, scene_lights
 from hair_preview.addon.frame_files import read_exr
 from hair_preview.addon.render import HairObject, ObjectLook, Settings, render_frame
+from hair_preview.addon.sim.params import PROFILES
 from hair_preview.addon.strands import HairError, StrandSet
 from helpers import run_cli
 from test_render_frame import sphere_hair
 
-GROUPS = (properties.HairPreviewSceneSettings, properties.HairPreviewObjectSettings)
+GROUPS = (properties.HairPreviewSceneSettings, properties.HairPreviewObjectSettings,
+          properties.HairPreviewSimulationSettings)
 BUILT_IN = ("rna_type", "name")     # every PropertyGroup's own
 
 
 def settings_of(group) -> list:
-    return [p for p in group.bl_rna.properties if p.identifier not in BUILT_IN]
+    """A group's settings, less the groups nested in it (whose settings are their own)."""
+    nested = {g.bl_rna.identifier for g in GROUPS}
+    return [p for p in group.bl_rna.properties if p.identifier not in BUILT_IN
+            and not (p.type == "POINTER" and p.fixed_type.identifier in nested)]
 VIEWPORT = "hair_preview.addon.blender.viewport"
 
 
@@ -70,6 +75,7 @@ def test_every_property_is_named_explained_and_defaults_to_the_renderers(scene):
     assert in_float32(settings_map.object_look(obj)) == in_float32(ObjectLook())
     assert settings_map.frame_settings(scene) == Settings(lod="auto")
     assert settings_map.frame_settings(scene, objects=[]) == Settings(lod="auto")
+    assert sim_scene.sim_params(obj, scene, None) == PROFILES["dry"], "a simulation's defaults: the dry profile"
 
 
 def test_quality_presets_and_navigation(scene):
@@ -228,10 +234,11 @@ def test_panel_is_a_sidebar_tab_that_draws_every_setting(monkeypatch):
     main = bpy.types.HAIRPREVIEW_PT_main
     assert (main.bl_space_type, main.bl_region_type, main.bl_category) == ("VIEW_3D", "UI", "Hair Preview")
     subs = panel.classes[1:]
-    assert [c.bl_label for c in subs] == ["Shading", "Shadows & AO", "Level of Detail", "Transparency"]
+    assert [c.bl_label for c in subs] == ["Shading", "Shadows & AO", "Level of Detail", "Transparency", "Simulation"]
     assert all(c.bl_parent_id == "HAIRPREVIEW_PT_main" and c.is_registered for c in subs)
     assert all(c.poll(context) for c in subs)
-    assert not any(c.poll(SimpleNamespace(scene=scene, active_object=scene.objects["Scalp"])) for c in subs)
+    on_mesh = SimpleNamespace(scene=scene, active_object=scene.objects["Scalp"])
+    assert not any(c.poll(on_mesh) for c in subs)
 
     calls = []
     overlay = types.ModuleType(VIEWPORT)
@@ -239,18 +246,20 @@ def test_panel_is_a_sidebar_tab_that_draws_every_setting(monkeypatch):
     overlay.draw_status = lambda layout, ctx: calls.append(("status", ctx))
     overlay.draw_stats = lambda layout, ctx: calls.append(("stats", ctx))
     monkeypatch.setitem(sys.modules, VIEWPORT, overlay)
-    drawn = draw(main, context, header=True) + draw(main, context)
+    on_hair = draw(main, context)
+    drawn = draw(main, context, header=True) + on_hair
     for cls in subs:
-        drawn += draw(cls, context)
+        drawn += draw(cls, context) + (draw(cls, context, header=True) if "draw_header" in cls.__dict__ else [])
+    drawn += [p for p in draw(main, on_mesh) if p not in on_hair]       # a mesh: its collider switch
     every = [p.identifier for g in GROUPS for p in settings_of(g)]
     assert sorted(drawn) == sorted(every), "each setting drawn once"
-    assert calls == [("status", context)], "statistics are off by default"
+    assert calls == [("status", context), ("status", on_mesh)], "statistics are off by default"
     scene.hair_preview.show_stats = True
     draw(main, context)
-    assert calls[1:] == [("status", context), ("stats", context)]
+    assert calls[2:] == [("status", context), ("stats", context)]
     monkeypatch.setitem(sys.modules, VIEWPORT, None)     # no overlay module: nothing drawn for it
     draw(main, context)
-    assert len(calls) == 3
+    assert len(calls) == 4
 
 
 def test_register_and_unregister_leave_nothing_behind():

@@ -34,8 +34,12 @@ def demo_scene(args) -> int:
 
 
 def export(args) -> int:
-    hair_export.export_scene_file(args.scene, args.output, args.object, extended=not args.plain, up=args.up,
-                                  thickness=args.thickness)
+    """Export a .blend's hair at ``--frame`` (its simulated or baked points where its simulation
+    is on: the settings classes registered, so the objects' settings read)."""
+    from .properties import registered
+    with registered():
+        hair_export.export_scene_file(args.scene, args.output, args.object, extended=not args.plain, up=args.up,
+                                      thickness=args.thickness, frame=args.frame)
     return 0
 
 
@@ -51,13 +55,15 @@ def render_blend(args) -> int:
 
 def _blend_frame(args) -> tuple:
     """The opened .blend's previewed hair (StrandSets and looks), camera view, lights and frame
-    Settings, as its viewport shows them; ``--lod`` and ``--transparency`` over the scene's."""
+    Settings at ``--frame``, as its viewport shows them; ``--lod`` and ``--transparency`` over
+    the scene's."""
     from .hair_io import hair_objects
     from .scene_view import camera_view, scene_lights
     from .settings_map import frame_settings, object_look, previewed
 
     hair_export.open_blend(args.input)
     scene = bpy.context.scene
+    hair_export.go_to_frame(scene, args.frame)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     every = hair_objects(scene)
     if not every:

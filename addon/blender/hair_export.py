@@ -11,18 +11,23 @@ from ...exporters import hair_format, tressfx
 from ...exporters.safe_input import regular_file
 from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
 from ..strands import HairError, StrandSet, concatenate
+from . import sim_runtime
 from .hair_io import add_curves_object, hair_objects, object_to_strands
 
 UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
 
 
-def object_strands(obj, depsgraph, evaluated: bool = True) -> StrandSet:
+def object_strands(obj, depsgraph, evaluated: bool = True, replay: bool = True) -> StrandSet:
     """An object's hair as a world-space StrandSet; a Curves object with no curves
-    is valid, empty hair."""
+    is valid, empty hair. The one reader of the overlay, headless renders and exports: a
+    Curves object whose simulation is on gives its simulated or baked points at the scene's
+    frame (sim_runtime), its other attributes its curves' own; ``replay`` False (while Blender
+    draws) leaves frames never seen to a timer and gives the rest pose meanwhile."""
     source = obj.evaluated_get(depsgraph) if evaluated and obj.type == "CURVES" else obj
     if obj.type == "CURVES" and not len(source.data.curves):
         return StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64), name=obj.name)
-    return object_to_strands(obj, depsgraph, evaluated)
+    positions = sim_runtime.simulated_positions(obj, depsgraph, replay) if evaluated else None
+    return object_to_strands(obj, depsgraph, evaluated, positions)
 
 
 def collect_strands(objects, evaluated: bool = True, progress=None):
@@ -64,9 +69,11 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
 
 
 def export_scene_file(blend: str, out: str, object_name: str = "", extended: bool = True, up: str = "Z",
-                      thickness: float | None = None) -> dict:
+                      thickness: float | None = None, frame: int | None = None) -> dict:
+    """Export a .blend's hair at ``frame`` (None: the frame it was saved at)."""
     open_blend(blend)
     scene = bpy.context.scene
+    go_to_frame(scene, frame)
     if object_name:
         obj = scene.objects.get(object_name)
         if obj is None:
@@ -77,6 +84,12 @@ def export_scene_file(blend: str, out: str, object_name: str = "", extended: boo
         if not objects:
             raise HairError("the scene holds no hair objects", blend)
     return export_hair(out, objects, up=up, extended=extended, thickness=thickness)
+
+
+def go_to_frame(scene, frame: int | None) -> None:
+    """Evaluate the scene at ``frame`` (None: stay)."""
+    if frame is not None:
+        scene.frame_set(frame)
 
 
 def open_blend(path: str) -> None:

@@ -67,6 +67,13 @@ def _offsets(curves) -> np.ndarray:
     return offsets
 
 
+def curve_positions(curves) -> tuple:
+    """(positions (P, 3) float32 in the curves' own space, offsets (S + 1)): one foreach_get each."""
+    positions = np.empty(len(curves.points) * 3, dtype=np.float32)
+    curves.attributes["position"].data.foreach_get("vector", positions)
+    return positions.reshape(-1, 3), _offsets(curves)
+
+
 def color_attribute(curves, name: str = ""):
     """The named colour attribute, else the first colour attribute by name (Blender 4.2
     lists attributes by domain, 5.x in creation order), else None."""
@@ -79,8 +86,10 @@ def color_attribute(curves, name: str = ""):
     return min(colours, key=lambda a: a.name, default=None)
 
 
-def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "") -> StrandSet:
-    """A Curves datablock (already evaluated) to a StrandSet in world space.
+def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "", positions=None) -> StrandSet:
+    """A Curves datablock (already evaluated) to a StrandSet in world space; ``positions``
+    (P, 3) float32 in the curves' space replace the curves' own (a simulated frame), every
+    other attribute is the curves'.
 
     Each array is read by one foreach_get into a buffer of its own and then
     changed in place (radius to diameter, opacity to transparency, RGBA to
@@ -89,8 +98,10 @@ def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "")
     m = None if matrix is None else np.array(matrix, dtype=np.float64)
     scale = float(np.cbrt(abs(np.linalg.det(m[:3, :3])))) if m is not None and m.any() else 1.0
     n_points = len(curves.points)
-    positions = np.empty(n_points * 3, dtype=np.float32)
-    curves.attributes["position"].data.foreach_get("vector", positions)
+    if positions is None:
+        positions, _ = curve_positions(curves)
+    elif positions.shape != (n_points, 3):
+        raise HairError(f"{len(positions)} simulated points for curves of {n_points} points")
     arrays = {}
     radius = curves.attributes.get("radius")
     thickness = (_attribute_values(curves, radius, 1) if radius is not None
@@ -106,7 +117,7 @@ def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "")
     if opacity is not None:
         transparency = _attribute_values(curves, opacity, 1)
         arrays["transparency"] = np.subtract(1.0, transparency, out=transparency)
-    strands = StrandSet(points=positions.reshape(-1, 3), offsets=_offsets(curves),
+    strands = StrandSet(points=positions, offsets=_offsets(curves),
                         name=name or curves.name, **arrays)
     return strands if m is None else strands.transformed(m)
 
@@ -116,21 +127,23 @@ def object_color_name(obj) -> str:
     return getattr(settings, "color_attribute", "") if settings is not None else ""
 
 
-def object_to_strands(obj, depsgraph=None, evaluated: bool = True) -> StrandSet:
+def object_to_strands(obj, depsgraph=None, evaluated: bool = True, positions=None) -> StrandSet:
     """A Curves object, or a mesh with hair particle systems, to a world-space StrandSet
-    (its level-of-detail override, if any, in ``meta['lod']``)."""
-    strands = _object_strands(obj, depsgraph or bpy.context.evaluated_depsgraph_get(), evaluated)
+    (its level-of-detail override, if any, in ``meta['lod']``); ``positions``: a Curves
+    object's points in object space instead of its curves' own (see curves_to_strands)."""
+    strands = _object_strands(obj, depsgraph or bpy.context.evaluated_depsgraph_get(), evaluated, positions)
     lod = getattr(getattr(obj, "hair_preview", None), "lod", "AUTO")
     if lod != "AUTO":
         strands.meta["lod"] = lod.lower()
     return strands
 
 
-def _object_strands(obj, depsgraph, evaluated: bool) -> StrandSet:
+def _object_strands(obj, depsgraph, evaluated: bool, positions) -> StrandSet:
     if obj.type == "CURVES":
         source = obj.evaluated_get(depsgraph) if evaluated else obj
         try:
-            return curves_to_strands(source.data, source.matrix_world, object_color_name(obj), obj.name).validate()
+            return curves_to_strands(source.data, source.matrix_world, object_color_name(obj), obj.name,
+                                     positions).validate()
         except HairError as exc:
             raise HairError(f"object {obj.name!r}: {exc.message}") from None
     if hair_particle_systems(obj):

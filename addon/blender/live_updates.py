@@ -4,7 +4,11 @@ strokes, geometry nodes, playback), ``undo_post``/``redo_post`` mark every objec
 overlay converts an object to a StrandSet again only when it was marked. The renderer keeps
 GPU state by versions, so a conversion decides which one moves: the same curves with the same
 attributes bump ``positions_version`` (points rewritten in place), anything else ``version``
-(rebuilt); identical data bumps nothing. ``load_pre`` forgets everything."""
+(rebuilt); identical data bumps nothing. ``load_pre`` forgets everything.
+
+Simulated objects (sim_runtime) move on every frame change: the frame handler steps their
+simulations there and marks them; frames they never saw are replayed from a timer, never while
+Blender draws, and the frame changes of a replay are the simulation's own (left alone here)."""
 from __future__ import annotations
 
 import time
@@ -16,6 +20,7 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from ..strands import HairError, StrandSet
+from . import sim_runtime
 from .hair_export import object_strands
 from .hair_io import hair_particle_systems
 
@@ -123,8 +128,9 @@ class Tracker:
 
     def strands(self, obj, depsgraph, convert_now: bool = True) -> Record:
         """The object's record, converted again first when it was marked. Particle hair
-        converts through an operator, which must not run while Blender draws:
-        ``convert_now=False`` leaves it to ``convert_pending`` (a timer) and keeps the last."""
+        converts through an operator, and a simulation replays frames, neither of which may run
+        while Blender draws: ``convert_now=False`` leaves them to ``convert_pending`` (a timer)
+        and keeps the last strands (a waiting simulation shows its rest pose)."""
         key = object_key(obj)
         record = self.records.setdefault(key, Record())
         if not record.dirty:
@@ -137,7 +143,7 @@ class Tracker:
         record.conversions += 1
         self.converting = True
         try:
-            new = object_strands(obj, depsgraph)
+            new = object_strands(obj, depsgraph, replay=convert_now)
         except HairError as exc:
             record.error = str(exc)
             return record
@@ -184,39 +190,53 @@ def redraw_3d_views() -> None:
 
 
 def _convert_pending():
-    if TRACKER.convert_pending():
+    replayed = sim_runtime.replay_pending()
+    for key in replayed:
+        TRACKER.mark(key)
+    if TRACKER.convert_pending() or replayed:
         redraw_3d_views()
     return None
 
 
 def request_pending_conversion() -> None:
-    """Run ``convert_pending`` from a timer once Blender has finished drawing."""
-    if TRACKER.pending and not bpy.app.timers.is_registered(_convert_pending):
+    """Run ``convert_pending`` and the simulations' replays from a timer once Blender has
+    finished drawing."""
+    if (TRACKER.pending or sim_runtime.PENDING) and not bpy.app.timers.is_registered(_convert_pending):
         bpy.app.timers.register(_convert_pending, first_interval=0.0)
 
 
 @persistent
 def _on_depsgraph_update(_scene, depsgraph):
     TRACKER.note_updates(depsgraph.updates)
+    for key in sim_runtime.note_updates(depsgraph.updates):
+        TRACKER.mark(key)
     TRACKER.prune()
+    sim_runtime.prune()
 
 
 @persistent
-def _on_frame_change(_scene, depsgraph=None):
+def _on_frame_change(scene, depsgraph=None):
+    if sim_runtime.replaying():
+        return
     TRACKER.changed_at = time.monotonic()
     if depsgraph is not None:
         TRACKER.note_updates(depsgraph.updates)
+        for key in sim_runtime.advance_scene(scene, depsgraph):
+            TRACKER.mark(key)
+        request_pending_conversion()
 
 
 @persistent
 def _on_undo(*_args):
     TRACKER.prune(force=True)
     TRACKER.mark_all()
+    sim_runtime.forget_all()
 
 
 @persistent
 def _on_load_pre(*_args):
     TRACKER.clear()
+    sim_runtime.forget_all()
 
 
 HANDLERS = (("depsgraph_update_post", _on_depsgraph_update), ("frame_change_post", _on_frame_change),
@@ -238,3 +258,4 @@ def unregister():
     if bpy.app.timers.is_registered(_convert_pending):
         bpy.app.timers.unregister(_convert_pending)
     TRACKER.clear()
+    sim_runtime.forget_all()

@@ -1,12 +1,16 @@
 """The 3D View Sidebar tab "Hair Preview": the overlay's status line, the scene's settings, then
-the active hair object's in sub-panels (Shading, Shadows & AO, Level of Detail, Transparency).
-What each knob does is its property's tooltip (properties.py)."""
+the active hair object's in sub-panels (Shading, Shadows & AO, Level of Detail, Transparency,
+Simulation), or an active mesh's collider switch. What each knob does is its property's tooltip
+(properties.py)."""
 import importlib
 import importlib.util
 
 import bpy
 
 from .hair_io import hair_particle_systems
+from .sim_operators import HAIRPREVIEW_OT_bake_simulation, HAIRPREVIEW_OT_free_simulation_bake
+from .sim_runtime import status as simulation_status
+from .sim_scene import OVERRIDES
 
 CATEGORY = "Hair Preview"
 
@@ -60,8 +64,11 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
         if stats is not None:
             stats(layout, context)
         obj = active_hair_object(context)
+        active = getattr(context, "active_object", None)
         if obj is not None:
             layout.prop(obj.hair_preview, "enabled", text=f"Preview {obj.name}")
+        elif active is not None and active.type == "MESH":
+            layout.prop(active.hair_preview, "collider")
 
 
 class _ObjectPanel(_Sidebar):
@@ -125,8 +132,54 @@ class HAIRPREVIEW_PT_transparency(_ObjectPanel, bpy.types.Panel):
         layout.prop(settings, "transparency")
 
 
+class HAIRPREVIEW_PT_simulation(_ObjectPanel, bpy.types.Panel):
+    bl_label = "Simulation"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = active_hair_object(context)
+        return obj is not None and obj.type == "CURVES"
+
+    def draw_header(self, context):
+        self.layout.prop(active_hair_object(context).hair_preview.simulation, "enabled", text="")
+
+    def draw_settings(self, layout, obj, settings):
+        sim = settings.simulation
+        layout.active = settings.enabled and sim.enabled
+        layout.label(text=simulation_status(obj, bpy.context.scene))
+        layout.prop(sim, "solver")
+        col = layout.column(heading="Profiles", align=True)
+        for name in ("weight_dry", "weight_wet", "weight_stiff"):
+            col.prop(sim, name)
+        col = layout.column(align=True)
+        for name in OVERRIDES:
+            row = col.row(heading=sim.bl_rna.properties[name].name)
+            row.prop(sim, "use_" + name, text="")
+            value = row.row()
+            value.active = getattr(sim, "use_" + name)
+            value.prop(sim, name, text="")
+        col = layout.column(heading="Wind", align=True)
+        col.prop(sim, "wind_object")
+        direction = col.row()
+        direction.active = sim.wind_object is None
+        direction.prop(sim, "wind_direction")
+        for name in ("wind_strength", "wind_turbulence", "wind_seed"):
+            col.prop(sim, name)
+        layout.prop(sim, "collisions")
+        row = layout.row(heading="Start Frame")
+        row.prop(sim, "use_start_frame", text="")
+        start = row.row()
+        start.active = sim.use_start_frame
+        start.prop(sim, "start_frame", text="")
+        layout.prop(sim, "cache_folder")
+        row = layout.row(align=True)
+        row.operator(HAIRPREVIEW_OT_bake_simulation.bl_idname, text="Bake")
+        row.operator(HAIRPREVIEW_OT_free_simulation_bake.bl_idname, text="Free Bake")
+
+
 classes = (HAIRPREVIEW_PT_main, HAIRPREVIEW_PT_shading, HAIRPREVIEW_PT_shadows, HAIRPREVIEW_PT_lod,
-           HAIRPREVIEW_PT_transparency)
+           HAIRPREVIEW_PT_transparency, HAIRPREVIEW_PT_simulation)
 
 
 def register():

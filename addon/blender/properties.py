@@ -1,7 +1,9 @@
-"""Hair Preview settings stored in the .blend: ``scene.hair_preview`` (the frame) and
-``object.hair_preview`` (each hair object). Defaults are the renderer's own (Settings and
-ObjectLook), so a new scene previews as a headless render with no settings does;
-settings_map.py turns both into what the renderer takes.
+"""Hair Preview settings stored in the .blend: ``scene.hair_preview`` (the frame),
+``object.hair_preview`` (each hair object; a mesh's collider flag) and
+``object.hair_preview.simulation`` (a Curves object's strand simulation). Defaults are the
+renderer's and the solver's own (Settings, ObjectLook, the dry profile), so a new scene
+previews as a headless render with no settings does; settings_map.py and sim_scene.py turn
+them into what the renderer and the solver take.
 
 No ``update=`` callbacks: an edit of an add-on property already redraws every window
 (rna_property_update sends NC_WINDOW for ID-property-backed properties), and in the bpy
@@ -13,9 +15,11 @@ import bpy
 
 from ..render.object_look import ObjectLook
 from ..render.settings import MAX_SHORTCUT_LAYERS, Settings
+from ..sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES
 
 LOOK = ObjectLook()
 FRAME = Settings()
+DRY = PROFILES["dry"]
 SHADOW_MAP_SIZES = (256, 512, 1024, 2048, 4096)
 VOLUME_RESOLUTIONS = (0, 32, 64, 128, 256, 512)
 
@@ -35,6 +39,14 @@ def _bool(name, default, description):
 
 def _enum(name, items, default, description):
     return bpy.props.EnumProperty(name=name, items=items, default=default, description=description)
+
+
+def _int(name, default, description, **limits):
+    return bpy.props.IntProperty(name=name, default=default, description=description, **limits)
+
+
+def _override(name):
+    return _bool(f"Override {name}", False, f"Use the value here instead of the profiles' blend for {name.lower()}")
 
 
 class HairPreviewSceneSettings(bpy.types.PropertyGroup):
@@ -65,6 +77,76 @@ class HairPreviewSceneSettings(bpy.types.PropertyGroup):
                            "coverage anti-aliasing and keep the shadow maps and volume grids as they are")
     show_stats: _bool("Statistics", False, "Show the last frame's passes, timings and uploads in the "
                       "Hair Preview panel")
+
+
+class HairPreviewSimulationSettings(bpy.types.PropertyGroup):
+    """A Curves object's strand simulation (addon/sim): every curve is a simulated guide."""
+    enabled: _bool("Simulation", False, "Simulate the strands on the timeline: the overlay, headless renders "
+                   "and exports show the simulated (or baked) frame")
+    solver: _enum("Solver", (
+        ("AUTO", "Automatic", "The GPU kernels where the GPU has compute shaders (OpenGL 4.3), else the numpy "
+                              "reference; the numpy reference after any GPU error"),
+        ("CPU", "CPU (numpy)", "Always the numpy reference: the same result on every machine")),
+        "AUTO", "What steps the simulation")
+
+    # the TressFX profiles, blended by weight (sim.params.blend)
+    weight_dry: _float("Dry", 1.0, "Weight of the dry profile: light damping, moderate stiffness", min=0.0,
+                       soft_max=1.0)
+    weight_wet: _float("Wet", 0.0, "Weight of the wet profile: heavier, damped, limp strands", min=0.0,
+                       soft_max=1.0)
+    weight_stiff: _float("Stiff", 0.0, "Weight of the stiff profile: strands that keep their groomed shape",
+                         min=0.0, soft_max=1.0)
+
+    # overrides of the blend, each used only when its switch is on
+    use_damping: _override("Damping")
+    damping: _float("Damping", DRY.damping, "Share of the velocity lost per step", min=0.0, max=1.0)
+    use_global_stiffness: _override("Global Stiffness")
+    global_stiffness: _float("Global Stiffness", DRY.global_stiffness, "Pull toward the rest pose carried by "
+                             "the head", min=0.0, max=1.0)
+    use_global_range: _override("Global Range")
+    global_range: _float("Global Range", DRY.global_range, "Share of each strand, from the root, that the "
+                         "global pull reaches", min=0.0, max=1.0, subtype="FACTOR")
+    use_local_stiffness: _override("Local Stiffness")
+    local_stiffness: _float("Local Stiffness", DRY.local_stiffness, "Pull of each segment toward its rest "
+                            "bend (keeps curls)", min=0.0, max=1.0)
+    use_local_iterations: _override("Local Iterations")
+    local_iterations: _int("Local Iterations", DRY.local_iterations, "Passes of the local shape constraints "
+                           "per substep", min=0, max=MAX_ITERATIONS)
+    use_length_iterations: _override("Length Iterations")
+    length_iterations: _int("Length Iterations", DRY.length_iterations, "Passes of the length constraints "
+                            "per substep", min=0, max=MAX_ITERATIONS)
+    use_substeps: _override("Substeps")
+    substeps: _int("Substeps", DRY.substeps, "Solver steps per frame", min=1, max=MAX_SUBSTEPS)
+    use_gravity: _override("Gravity")
+    gravity: _float("Gravity", DRY.gravity, "Gravity along the scene's -Z, in m/s\u00b2", min=0.0,
+                    soft_max=30.0)
+
+    # wind
+    wind_object: bpy.props.PointerProperty(
+        name="Wind Object", type=bpy.types.Object,
+        description="Object whose Z axis (at the start frame) gives the wind's direction, as Blender's wind "
+                    "force field blows; empty takes the direction below")
+    wind_direction: bpy.props.FloatVectorProperty(
+        name="Wind Direction", size=3, subtype="DIRECTION", default=DRY.wind_direction,
+        description="Direction the wind blows toward, in world space, when there is no wind object")
+    wind_strength: _float("Wind Strength", DRY.wind_strength, "Acceleration of a strand across the wind, in "
+                          "m/s\u00b2 (0: no wind)", min=0.0, soft_max=50.0)
+    wind_turbulence: _float("Turbulence", DRY.wind_turbulence, "Share of the wind that varies per strand and "
+                            "step", min=0.0, max=1.0, subtype="FACTOR")
+    wind_seed: _int("Wind Seed", DRY.wind_seed, "Seed of the turbulence (the same seed replays the same gusts)",
+                    min=0)
+
+    collisions: _bool("Collisions", DRY.collisions, "Push the strands out of the scene's collider meshes "
+                      "(Object > Hair Preview > Hair Collider)")
+
+    # where and from when
+    cache_folder: bpy.props.StringProperty(
+        name="Cache Folder", subtype="DIR_PATH", default="",
+        description="Folder of the baked frames (frame_000001.npz, ...); empty: //hair_sim/<object name>/ "
+                    "beside the .blend")
+    use_start_frame: _bool("Own Start Frame", False, "Start the simulation at the frame here instead of the "
+                           "scene's start")
+    start_frame: _int("Start Frame", 1, "Frame of the rest pose, where the simulation starts (and resets)")
 
 
 class HairPreviewObjectSettings(bpy.types.PropertyGroup):
@@ -131,8 +213,14 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
         ("TRANSPARENT", "Transparent", "Always the per-pixel linked lists")),
         "AUTO", "How strands blend; the frame takes the most transparent mode its objects ask")
 
+    # simulation
+    simulation: bpy.props.PointerProperty(type=HairPreviewSimulationSettings, name="Simulation",
+                                          description="This hair object's strand simulation settings")
+    collider: _bool("Hair Collider", False, "Hair simulations push their strands out of this mesh: its "
+                    "bounding sphere, or a capsule along its longest side when it is clearly elongated")
 
-classes = (HairPreviewSceneSettings, HairPreviewObjectSettings)
+
+classes = (HairPreviewSceneSettings, HairPreviewSimulationSettings, HairPreviewObjectSettings)
 
 
 def register():

@@ -1,9 +1,9 @@
 """register()/unregister() for the whole add-on, in dependency order."""
 import bpy
 
-from . import live_updates, operators, panel, properties, viewport
+from . import live_updates, operators, panel, properties, sim_operators, viewport
 
-_modules = (properties, operators, panel, live_updates, viewport)
+_modules = (properties, operators, sim_operators, panel, live_updates, viewport)
 _cli_handle = None
 
 

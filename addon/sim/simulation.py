@@ -37,10 +37,14 @@ class SimGroup:
 @dataclass
 class HeadPose:
     """Head space -> world (4x4); the Blender side may give the rest pose's world points
-    directly (``points``, one array per group) when the scalp deforms the roots."""
+    directly (``points``, one array per group) when the scalp deforms the roots, and the
+    colliders' world rows (``colliders`` (C, 7): ax ay az bx by bz r) when they move on their
+    own rather than with the head (then ``Simulation.colliders`` is not used). The colliders
+    must be the same ones, in the same order, every frame."""
 
     matrix: np.ndarray
     points: Optional[list] = None
+    colliders: Optional[np.ndarray] = None
 
 
 def group_from_interleaved(name: str, strands: StrandSet, follow: int, params: SimParams) -> SimGroup:
@@ -144,7 +148,10 @@ class Simulation:
         m = np.asarray(pose.matrix, np.float64)
         scale = float(np.cbrt(abs(np.linalg.det(m[:3, :3])))) or 1.0
         rotation = (m[:3, :3] / scale).astype(np.float32)
-        colliders = np.array([self._collider_row(c, m, scale) for c in self.colliders], np.float32).reshape(-1, 7)
+        if pose.colliders is not None:
+            colliders = np.asarray(pose.colliders, np.float32).reshape(-1, 7)
+        else:
+            colliders = np.array([self._collider_row(c, m, scale) for c in self.colliders], np.float32).reshape(-1, 7)
         out = []
         for i, g in enumerate(self.groups):
             if pose.points is not None:
