@@ -1,12 +1,15 @@
 """The GPU strand solver: reference.step's stages as compute kernels (gpu_shaders/sim/) on a
 state that stays on the GPU between steps; the follow hairs carried on the GPU too.
 
-A step is one dispatch of ``sim/step_strands.comp``: one strand per work group of
-MAX_VERTICES threads (thread i on vertex i), the strand in shared memory for all the step's
-substeps, the stages in reference.substep's order. What the kernels need of the poses goes up
-once a step: the start and end target points (the substeps' poses are lerped on the GPU with
-Targets.lerp's rounding) and a small table per substep (the head's rotation before and after,
-from Targets.lerp on the CPU, and the colliders after). The rest data goes up once.
+A substep is two dispatches: ``sim/head_motion.comp`` (one strand per thread: the roots'
+targets, the head-carried root frames, the turn and share shock propagation gives each strand,
+the root velocity) and ``sim/step_strands.comp`` (one strand per work group of MAX_VERTICES
+threads, thread i on vertex i: the stages of reference.substep in order, the strand in shared
+memory where a stage reads neighbours; the stages the parameters turn off compiled out). What
+the kernels need of the poses goes up once a step: the start and end target points (the
+substeps' poses are lerped on the GPU with Targets.lerp's rounding) and a small table per
+substep (the head's rotation before and after, from Targets.lerp on the CPU, and the colliders
+after). The rest data goes up once.
 
 Tier 3.3 has no compute shaders: GpuSolver raises SimError and the caller steps the numpy
 reference. Every public call leaves the GL state as it found it (gl_state.preserved)."""
@@ -27,9 +30,10 @@ F32 = np.float32
 # Shader storage bindings of the sim kernels (HP_SIM_SSBO_<NAME> in the shaders). Each call
 # binds what it uses and gives the previous bindings back.
 SIM_SSBO = {"OFFSETS": 0, "REST_FRAMES": 1, "REST_SEGMENTS": 2, "STATE": 3, "TARGETS": 4, "SUBSTEPS": 5,
-            "COUNTER": 6, "SLACK": 12, "FOLLOW_ROOTS": 7, "FOLLOW_FRAMES": 8, "FOLLOW_GUIDES": 9, "FOLLOW_OFFSETS": 10,
-            "FOLLOW_POINTS": 11}
+            "COUNTER": 6, "FOLLOW_ROOTS": 7, "FOLLOW_FRAMES": 8, "FOLLOW_GUIDES": 9, "FOLLOW_OFFSETS": 10,
+            "FOLLOW_POINTS": 11, "SLACK": 12, "MOTION": 13}
 SUBSTEP_VEC4S = 7       # per substep: rotation before (3 columns), after (3), the lerp factors
+MOTION_VEC4S = 8        # per strand: turn (3 columns), root before + share, root after, root frame (3)
 MAX_GROUPS_X = 65535    # the GL minimum of GL_MAX_COMPUTE_WORK_GROUP_COUNT[0]: more go along y
 _NO_POINTS = np.zeros((0, 3), np.float32)
 
@@ -52,6 +56,15 @@ def global_reach(global_range: float) -> np.ndarray:
     """Per vertex count n (0..MAX_VERTICES): how many vertices from the root global shape
     reaches (reference.global_shape: i < n * range; the root itself is never pulled)."""
     return np.array([sum(1 for i in range(n) if i < n * global_range) for n in range(MAX_VERTICES + 1)], np.int32)
+
+
+def _set_uniforms(program, values: dict) -> None:
+    """uniforms.set_uniforms, but an int array is cut to the length the compiler kept (it
+    drops the elements a specialized program can never index)."""
+    for name, value in values.items():
+        if name in program and isinstance(value, bytes):
+            values = {**values, name: value[:4 * max(program[name].array_length, 1)]}
+    set_uniforms(program, values)
 
 
 def _how(f: float) -> float:
@@ -89,29 +102,40 @@ class GpuSolver:
         self._defines = sim_defines()
         self._reach_cache: dict = {}
         self._slack_count = 0
+        self._step_programs: dict = {}      # by the step's flags (the ProgramCache owns them)
         ctx = gpu.ctx
         gpu.make_current()
-        with gl_state.preserved():
-            self.timers = TimerPool(ctx, enabled=timed, wall=gpu.software)
-            self._step_program = gpu.programs.compute("sim/step_strands.comp", gpu.tier, self._defines)
-            self._frames_program = gpu.programs.compute("sim/guide_frames.comp", gpu.tier, self._defines)
-            self._follow_program = gpu.programs.compute("sim/follow_hairs.comp", gpu.tier, self._defines)
-            offsets = np.asarray(hair.offsets)
-            rest_frames = np.zeros((self.strand_count, 3, 3), np.float32)
-            rest_segments = np.zeros((points, 4), np.float32)
-            for b, idx in enumerate(hair.buckets):
-                strands = np.searchsorted(offsets[:-1], idx[:, 0])
-                rest_frames[strands] = np.swapaxes(hair.rest_root_frames[b], 1, 2)   # column-major
-                rest_segments[idx[:, :-1], :3] = hair.rest_local[b]
-                rest_segments[idx[:, :-1], 3] = hair.rest_lengths[b]
-            self.buffers["offsets"] = ctx.buffer(offsets.astype(np.uint32).tobytes())
-            self.buffers["rest_frames"] = ctx.buffer(rest_frames.tobytes())
-            self.buffers["rest_segments"] = ctx.buffer(rest_segments.tobytes())
-            self.buffers["state"] = ctx.buffer(reserve=state_bytes)
-            self.buffers["targets"] = ctx.buffer(reserve=2 * 12 * points)
-            self.buffers["substeps"] = ctx.buffer(reserve=16 * SUBSTEP_VEC4S)
-            self.buffers["counter"] = ctx.buffer(reserve=4)
-            self._upload()
+        try:
+            with gl_state.preserved():
+                self._create(ctx, timed)
+        except BaseException:
+            self.release()
+            raise
+
+    def _create(self, ctx, timed: bool) -> None:
+        """The programs and buffers; the rest data uploaded once, then the state."""
+        gpu, hair, points = self.gpu, self.hair, self.point_count
+        self.timers = TimerPool(ctx, enabled=timed, wall=gpu.software)
+        self._motion_program = gpu.programs.compute("sim/head_motion.comp", gpu.tier, self._defines)
+        self._frames_program = gpu.programs.compute("sim/guide_frames.comp", gpu.tier, self._defines)
+        self._follow_program = gpu.programs.compute("sim/follow_hairs.comp", gpu.tier, self._defines)
+        offsets = np.asarray(hair.offsets)
+        rest_frames = np.zeros((self.strand_count, 3, 3), np.float32)
+        rest_segments = np.zeros((points, 4), np.float32)
+        for b, idx in enumerate(hair.buckets):
+            strands = np.searchsorted(offsets[:-1], idx[:, 0])
+            rest_frames[strands] = np.swapaxes(hair.rest_root_frames[b], 1, 2)   # column-major
+            rest_segments[idx[:, :-1], :3] = hair.rest_local[b]
+            rest_segments[idx[:, :-1], 3] = hair.rest_lengths[b]
+        self.buffers["offsets"] = ctx.buffer(offsets.astype(np.uint32).tobytes())
+        self.buffers["rest_frames"] = ctx.buffer(rest_frames.tobytes())
+        self.buffers["rest_segments"] = ctx.buffer(rest_segments.tobytes())
+        self.buffers["state"] = ctx.buffer(reserve=3 * 12 * points)
+        self.buffers["targets"] = ctx.buffer(reserve=2 * 12 * points)
+        self.buffers["substeps"] = ctx.buffer(reserve=16 * SUBSTEP_VEC4S)
+        self.buffers["counter"] = ctx.buffer(reserve=4)
+        self.buffers["motion"] = ctx.buffer(reserve=16 * MOTION_VEC4S * self.strand_count)
+        self._upload()
 
     # -- state ----------------------------------------------------------------------------
     def _check(self) -> None:
@@ -122,7 +146,7 @@ class GpuSolver:
     def _upload(self) -> None:
         state, size = self.buffers["state"], 12 * self.point_count
         for region, name in enumerate(("positions", "previous", "root_velocity")):
-            state.write(np.ascontiguousarray(getattr(self.hair, name), np.float32).tobytes(), offset=region * size)
+            state.write(np.ascontiguousarray(getattr(self.hair, name), np.float32), offset=region * size)
         slack = getattr(self.hair, "collision_slack", None)
         if slack is None:
             slack = np.zeros((self.point_count, 0), np.float32)
@@ -149,13 +173,15 @@ class GpuSolver:
         """The GPU state into the SimHair's arrays (in place)."""
         self._check()
         size = 12 * self.point_count
+        names = ("positions", "previous", "root_velocity")
+        for name in names:
+            array = getattr(self.hair, name)
+            if array.dtype != np.float32 or not array.flags.c_contiguous or array.shape != (self.point_count, 3):
+                raise SimError(f"SimHair.{name} must stay a C-contiguous ({self.point_count}, 3) float32 array")
         with gl_state.preserved():
             self.gpu.ctx.memory_barrier()
-            for region, name in enumerate(("positions", "previous", "root_velocity")):
-                array = getattr(self.hair, name)
-                if array.dtype != np.float32 or not array.flags.c_contiguous or array.shape != (self.point_count, 3):
-                    raise SimError(f"SimHair.{name} must stay a C-contiguous ({self.point_count}, 3) float32 array")
-                self.buffers["state"].read_into(array, size=size, offset=region * size)
+            for region, name in enumerate(names):
+                self.buffers["state"].read_into(getattr(self.hair, name), size=size, offset=region * size)
 
     # -- one step -------------------------------------------------------------------------
     def _targets_points(self, targets: Targets, which: str) -> np.ndarray:
@@ -198,7 +224,7 @@ class GpuSolver:
         return self._reach_cache[key]
 
     def _uniforms(self, params: SimParams, dt: float, n_sub: int, step_index: int, colliders: int) -> dict:
-        """The kernel's uniforms, each computed as reference.substep computes it (float32)."""
+        """The kernels' uniforms, each computed as reference.substep computes it (float32)."""
         h = F32(dt / n_sub)
         upm = F32(params.units_per_metre)
         gravity = safe_normalize(np.asarray(params.gravity_direction, np.float32), F32([0, 0, -1])) \
@@ -208,28 +234,43 @@ class GpuSolver:
         seed = int(params.wind_seed)
         return {
             "sim_point_count": self.point_count, "sim_strand_count": self.strand_count,
-            "sim_substep_count": n_sub, "sim_collider_count": colliders,
+            "sim_collider_count": colliders,
             "sim_h": float(h), "sim_h2": float(h * h), "sim_keep": float(F32(1.0 - params.damping)),
             "sim_gravity": tuple(float(x) for x in gravity),
             "sim_vsp_threshold": float(F32(params.vsp_threshold * params.units_per_metre)),
             "sim_vsp_share": float(F32(params.vsp_coefficient)),
-            "sim_global_stiffness": float(F32(max(params.global_stiffness, 0.0))),
+            "sim_global_stiffness": float(F32(params.global_stiffness)),
             "sim_global_reach": self._reach(params.global_range),
-            "sim_local_stiffness": float(F32(max(params.local_stiffness, 0.0))),
-            "sim_local_iterations": max(int(params.local_iterations), 0),
+            "sim_local_stiffness": float(F32(params.local_stiffness)),
             "sim_length_stiffness": float(F32(params.length_stiffness)),
-            "sim_length_iterations": max(int(params.length_iterations), 0),
-            "sim_wind": bool(params.wind_strength > 0.0),
             "sim_wind_direction": tuple(float(x) for x in wind_dir),
             "sim_wind_turbulence": float(F32(params.wind_turbulence)),
             "sim_wind_scale": float(F32(params.wind_strength * params.units_per_metre)),
             "sim_wind_seed": tuple((seed * 3 + axis) % (1 << 32) for axis in range(3)),
             "sim_noise_step": (int(step_index) * n_sub) % (1 << 32),
-            "sim_inextensible": bool(params.inextensible),
             "sim_ftl_damping": float(F32(params.ftl_damping)),
             "sim_slack_count": self._slack_count,
             "sim_max_move": float(F32(max_move)),
         }
+
+    def _step_program(self, params: SimParams, colliders: int):
+        """step_strands.comp with the stages ``params`` turns off compiled out (the reference's
+        own tests: a stage with stiffness <= 0, no iterations or no colliders returns early)
+        and its iteration counts as constants: one program per combination used (each ~25 ms
+        to build on llvmpipe, kept in the context's ProgramCache)."""
+        local = max(int(params.local_iterations), 0) if params.local_stiffness > 0.0 else 0
+        flags = {"HP_SIM_WIND": int(params.wind_strength > 0.0),
+                 "HP_SIM_GLOBAL": int(params.global_stiffness > 0.0),
+                 "HP_SIM_LOCAL": int(local > 0), "HP_SIM_LOCAL_ITERATIONS": local,
+                 "HP_SIM_LENGTH_ITERATIONS": max(int(params.length_iterations), 0),
+                 "HP_SIM_INEXTENSIBLE": int(bool(params.inextensible)),
+                 "HP_SIM_COLLIDE": int(bool(params.collisions) and colliders > 0)}
+        key = tuple(flags.values())
+        program = self._step_programs.get(key)
+        if program is None:
+            program = self._step_programs[key] = self.gpu.programs.compute(
+                "sim/step_strands.comp", self.gpu.tier, {**self._defines, **flags})
+        return program
 
     def _bind(self, *names: str) -> None:
         for name in names:
@@ -244,24 +285,39 @@ class GpuSolver:
         compute work)."""
         self._check()
         n_sub = max(int(params.substeps), 1)
+        if not (np.isfinite(dt) and F32(dt / n_sub) > 0):
+            raise SimError(f"the time step must be finite and > 0 seconds (in float32, per substep), got {dt}")
         start_points = self._targets_points(start, "start")
         end_points = self._targets_points(end, "end")
         table, colliders = self._substep_table(params, start, end, n_sub)
         uniforms = self._uniforms(params, dt, n_sub, step_index, colliders)
         ctx, buffers = self.gpu.ctx, self.buffers
         with gl_state.preserved():
-            buffers["targets"].write(start_points.tobytes())
-            buffers["targets"].write(end_points.tobytes(), offset=12 * self.point_count)
+            program = self._step_program(params, colliders)
+            buffers["targets"].write(start_points)
+            buffers["targets"].write(end_points, offset=12 * self.point_count)
             if table.nbytes > buffers["substeps"].size:
                 buffers["substeps"].release()
                 buffers["substeps"] = ctx.buffer(reserve=table.nbytes)
             buffers["substeps"].write(table.tobytes())
             buffers["counter"].write(b"\0\0\0\0")
-            set_uniforms(self._step_program, uniforms)
-            self._bind("offsets", "rest_frames", "rest_segments", "state", "targets", "substeps", "counter", "slack")
-            ctx.memory_barrier()
-            gx, gy = dispatch_groups(self.strand_count)
-            self.gpu_ms = self.timers.measure("sim_step", lambda: self._step_program.run(gx, gy))
+            _set_uniforms(self._motion_program, uniforms)
+            _set_uniforms(program, uniforms)
+            self._bind("offsets", "rest_frames", "rest_segments", "state", "targets", "substeps", "counter", "slack",
+                       "motion")
+            motion_groups = dispatch_groups(-(-self.strand_count // 64))
+            strand_groups = dispatch_groups(self.strand_count)
+
+            def substeps():
+                for k in range(n_sub):
+                    self._motion_program["sim_substep"].value = k
+                    if "sim_substep" in program:
+                        program["sim_substep"].value = k
+                    ctx.memory_barrier()
+                    self._motion_program.run(*motion_groups)
+                    ctx.memory_barrier()
+                    program.run(*strand_groups)
+            self.gpu_ms = self.timers.measure("sim_step", substeps)
             ctx.memory_barrier()
             if isinstance(stats, dict):
                 slowed = int(np.frombuffer(buffers["counter"].read(size=4), np.uint32)[0])
@@ -280,12 +336,18 @@ class GpuSolver:
                            f"there are {guides}")
         if self._follow_map is follow_map:
             return len(guide_of)
-        self._release_follow()
         ctx, count = self.gpu.ctx, len(guide_of)
+        limit = self.gpu.max_storage_block_bytes
+        if limit and max(16 * count * n, 48 * guides * n) > limit:
+            raise SimError(f"{count} follow hairs of {n} points need {16 * count * n} byte buffers; this GPU binds "
+                           f"at most {limit} bytes to one shader storage block")
+        self._release_follow()
         self.buffers["follow_roots"] = ctx.buffer(reserve=max(24 * guides, 16))
         self.buffers["follow_frames"] = ctx.buffer(reserve=max(48 * guides * n, 16))
         self.buffers["follow_guides"] = ctx.buffer(guide_of.astype(np.uint32).tobytes() or b"\0" * 16)
-        self.buffers["follow_offsets"] = ctx.buffer(np.ascontiguousarray(offsets).tobytes() or b"\0" * 16)
+        padded = np.zeros((count, n, 4), np.float32)     # vec4 reads are ~30% faster on llvmpipe
+        padded[..., :3] = offsets
+        self.buffers["follow_offsets"] = ctx.buffer(padded.tobytes() or b"\0" * 16)
         self.buffers["follow_points"] = ctx.buffer(reserve=max(12 * count * n, 16))
         self._follow_map = follow_map
         return count

@@ -1,0 +1,225 @@
+// One substep of every strand: the stages of reference.substep in its order (see its
+// docstring), after head_motion.comp has worked out the head's motion at each root. One strand
+// per work group, thread i on vertex i (strands of 2 .. HP_SIM_GROUP_SIZE points; threads past
+// the strand's end idle but reach every barrier). Per vertex: shock propagation, integration,
+// global shape, collisions, speed limit; sequential from the root in thread 0, on the strand in
+// shared memory: local shape (it carries a frame along the strand) and the follow-the-leader
+// pass; in parallel, even segments then odd, a barrier after each: lengths.
+//
+// The stages a step's parameters turn off are compiled out (HP_SIM_WIND, HP_SIM_GLOBAL,
+// HP_SIM_LOCAL, HP_SIM_INEXTENSIBLE, HP_SIM_COLLIDE: 0 / 1) and the iteration counts are
+// constants (HP_SIM_LOCAL_ITERATIONS, HP_SIM_LENGTH_ITERATIONS: the loops unroll). On software
+// GL that is most of the saving there is: llvmpipe runs a group as 8 SIMD batches of 8 lanes
+// and every batch runs every instruction, whatever its lanes' masks (measured on Mesa 22.3),
+// so a 4-vertex strand costs what a 64-vertex one does, code that no lane needs still costs
+// its time, and a loop costs more than its body unrolled (~20% of a substep here).
+#include "sim/sim_common.glsl"
+#include "sim/sim_step.glsl"
+
+layout(local_size_x = HP_SIM_GROUP_SIZE) in;
+
+// Per point: the rest vector of the segment it starts (in its parent segment's frame, the
+// root frame for the first) and the segment's rest length.
+layout(std430, binding = HP_SIM_SSBO_REST_SEGMENTS) readonly buffer SimRestSegments { vec4 sim_rest_segments[]; };
+// The vertices the speed limit slowed (all substeps), reset by the host before each step.
+layout(std430, binding = HP_SIM_SSBO_COUNTER) buffer SimCounter { uint sim_slowed; };
+// Per point and collider: how deep the point is inside it in the rest pose
+// (SimHair.collision_slack, (P, sim_slack_count)), which the collisions leave alone.
+layout(std430, binding = HP_SIM_SSBO_SLACK) readonly buffer SimSlack { float sim_slack[]; };
+
+uniform float sim_h2;                 // h * h
+uniform float sim_keep;               // 1 - damping
+uniform vec3 sim_gravity;             // scene units / s^2
+uniform float sim_global_stiffness;
+uniform int sim_global_reach[HP_SIM_GROUP_SIZE + 1];   // per vertex count n: vertices i < it are pulled
+uniform float sim_local_stiffness;
+uniform float sim_length_stiffness;
+uniform vec3 sim_wind_direction;
+uniform float sim_wind_turbulence;
+uniform float sim_wind_scale;         // wind strength in scene units / s^2
+uniform uvec3 sim_wind_seed;          // (seed * 3 + axis) mod 2^32
+uniform uint sim_noise_step;          // step_index * substeps: this substep's noise is this + sim_substep
+uniform float sim_ftl_damping;
+uniform uint sim_slack_count;         // slack columns (0: none)
+uniform float sim_max_move;           // max speed * h
+
+shared vec3 s_p[HP_SIM_GROUP_SIZE];            // positions, for the stages that read neighbours
+#if HP_SIM_INEXTENSIBLE
+shared vec3 s_q[HP_SIM_GROUP_SIZE];            // previous positions: the FTL pass moves parents'
+#endif
+#if HP_SIM_WIND
+shared vec3 s_shocked[HP_SIM_GROUP_SIZE];      // the wind's tangents read the shocked positions
+#endif
+
+// reference.collide_points for one point: pushed out of each collider of the substep to its
+// radius less the point's rest-pose slack for it.
+vec3 collide_point(vec3 x, uint base, uint point) {
+    for (uint c = 0u; c < sim_collider_count; ++c) {
+        vec4 ar = sim_substeps[base + SIM_SUBSTEP_VEC4S + 2u * c];
+        vec3 ca = ar.xyz;
+        vec3 ab = sim_substeps[base + SIM_SUBSTEP_VEC4S + 2u * c + 1u].xyz - ca;
+        float radius = c < sim_slack_count ? ar.w - sim_slack[point * sim_slack_count + c] : ar.w;
+        float denom = dot(ab, ab);
+        float t = denom > 1e-20 ? clamp(dot(x - ca, ab) / denom, 0.0, 1.0) : 0.0;
+        vec3 closest = ca + t * ab;
+        vec3 d = x - closest;
+        vec3 pushed = closest + sim_normalize(d, vec3(0.0, 0.0, 1.0)) * radius;
+        x = sqrt(dot(d, d)) < radius ? pushed : x;
+    }
+    return x;
+}
+
+void sync() {
+    memoryBarrierShared();
+    barrier();
+}
+
+// One length pass over the segments of one parity (thread i owns segment i, i to i + 1).
+void length_pass(uint i, uint n, uint first, uint parity) {
+    if (i + 1u < n && (i & 1u) == parity) {
+        vec3 a = s_p[i];
+        vec3 b = s_p[i + 1u];
+        vec3 d = b - a;
+        float len = sqrt(dot(d, d));
+        float rest = sim_rest_segments[first + i].w;
+        float stretch = (len > SIM_EPS && len < 3.0e38) ? (len - rest) / len : 0.0;
+        vec3 correction = (sim_length_stiffness * stretch) * d;
+        if (i == 0u) {
+            s_p[1] = b - correction;                   // the root does not move
+        } else {
+            s_p[i] = a + 0.5 * correction;
+            s_p[i + 1u] = b - 0.5 * correction;
+        }
+    }
+}
+
+void main() {
+    uint strand = sim_group_index();
+    if (strand >= sim_strand_count) return;            // the whole group: before any barrier
+    uint i = gl_LocalInvocationID.x;
+    uint first = sim_offsets[strand];
+    uint n = sim_offsets[strand + 1u] - first;
+    bool live = i < n;
+    uint point = first + min(i, n - 1u);               // threads past the end read the tip, write nothing
+    uint base = sim_substep_base();
+    uint m = SIM_MOTION_VEC4S * strand;
+    vec4 root_before = sim_motion[m + 3u];             // w: the shock's share
+    vec3 root_after = sim_motion[m + 4u].xyz;
+
+    // 1. shock propagation: a share of the head's rigid motion, to p and q alike
+    mat3 turn = mat3(sim_motion[m].xyz, sim_motion[m + 1u].xyz, sim_motion[m + 2u].xyz);
+    float share = root_before.w;
+    vec3 p = sim_load(SIM_POSITIONS, point);
+    vec3 q = sim_load(SIM_PREVIOUS, point);
+    p = p + share * ((turn * (p - root_before.xyz) + root_after) - p);
+    q = q + share * ((turn * (q - root_before.xyz) + root_after) - q);
+
+    // 2. Verlet integration: gravity, and the wind's part across the segment into the vertex
+    vec3 acc = sim_gravity;
+#if HP_SIM_WIND
+    s_shocked[i] = p;
+    sync();
+    if (i > 0u) {
+        vec3 gust = sim_wind_direction + sim_wind_turbulence
+            * sim_wind_noise(first, sim_wind_seed, sim_noise_step + sim_substep);
+        vec3 wind = gust * sim_wind_scale;
+        vec3 tangent = sim_normalize(p - s_shocked[i - 1u], vec3(0.0, 0.0, 1.0));
+        acc = acc + (wind - dot(tangent, wind) * tangent);
+    }
+#endif
+    vec3 moved = (p + sim_keep * (p - q)) + acc * sim_h2;
+    q = p;
+    if (i == 0u) {                                      // the root, pinned to the scalp
+        moved = root_after;
+        q = root_before.xyz;
+    }
+#if HP_SIM_GLOBAL
+    // 3. global shape: toward the rest pose carried by the head, near the root
+    if (i > 0u && int(i) < sim_global_reach[n]) {
+        vec4 lerp = sim_substeps[base + 6u];
+        moved = moved + sim_global_stiffness * (sim_target_point(point, lerp.y, lerp.w) - moved);
+    }
+#endif
+    s_p[i] = moved;
+#if HP_SIM_INEXTENSIBLE
+    s_q[i] = q;
+#endif
+    sync();
+
+#if HP_SIM_LOCAL
+    // 4. local shape, sequential from the root, the frame carried along
+    if (i == 0u) {
+        mat3 root_frame = mat3(sim_motion[m + 5u].xyz, sim_motion[m + 6u].xyz, sim_motion[m + 7u].xyz);
+        for (int it = 0; it < HP_SIM_LOCAL_ITERATIONS; ++it) {
+            mat3 frame = root_frame;
+            vec3 a = s_p[0];
+            for (uint j = 0u; j + 1u < n; ++j) {
+                vec3 goal = a + frame * sim_rest_segments[first + j].xyz;
+                vec3 b = s_p[j + 1u];
+                vec3 correction = sim_local_stiffness * (goal - b);
+                if (j == 0u) {
+                    b = b + correction;                // the root segment moves its tip only
+                } else {
+                    b = b + 0.5 * correction;
+                    a = a - 0.5 * correction;
+                    s_p[j] = a;
+                }
+                s_p[j + 1u] = b;
+                frame = sim_transported(frame, b - a);
+                a = b;
+            }
+        }
+    }
+    sync();
+#endif
+
+    // 5. lengths: even segments then odd (no two share a vertex)
+    for (int it = 0; it < HP_SIM_LENGTH_ITERATIONS; ++it) {
+        length_pass(i, n, first, 0u);
+        sync();
+        length_pass(i, n, first, 1u);
+        sync();
+    }
+
+#if HP_SIM_INEXTENSIBLE
+    // 5b. one follow-the-leader pass from the root: each vertex onto its rest length from its
+    // parent, then (6.) out of the colliders; the parent's previous position takes
+    // ftl_damping of the child's move (DFTL)
+    if (i == 0u) {
+        vec3 a = s_p[0];
+        vec3 direction = sim_normalize(s_p[1] - a, vec3(0.0, 0.0, 1.0));
+        for (uint j = 0u; j + 1u < n; ++j) {
+            vec3 b = s_p[j + 1u];
+            direction = sim_normalize(b - a, direction);
+            vec3 placed = a + direction * sim_rest_segments[first + j].w;
+#if HP_SIM_COLLIDE
+            placed = collide_point(placed, base, first + j + 1u);
+#endif
+            if (j > 0u) s_q[j] = s_q[j] + sim_ftl_damping * (placed - b);
+            s_p[j + 1u] = placed;
+            a = placed;
+        }
+    }
+    sync();
+    q = s_q[i];
+    p = s_p[i];
+#else
+    p = s_p[i];
+#if HP_SIM_COLLIDE
+    // 6. collisions: every vertex but the root out of each sphere / capsule
+    if (i > 0u) p = collide_point(p, base, point);
+#endif
+#endif
+
+    // 7. speed limit: a faster vertex loses the excess (its previous position moves up)
+    vec3 v = p - q;
+    float speed = sqrt(dot(v, v));
+    if (live && speed > sim_max_move) {
+        q = p - v * (sim_max_move / max(speed, 1e-30));
+        atomicAdd(sim_slowed, 1u);
+    }
+    if (live) {
+        sim_store(SIM_POSITIONS, point, p);
+        sim_store(SIM_PREVIOUS, point, q);
+    }
+}

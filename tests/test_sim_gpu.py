@@ -1,0 +1,399 @@
+"""The GPU strand solver (addon/sim/gpu.py, gpu_shaders/sim/) against the numpy reference
+(addon/sim/reference.py): from the same state and parameters, N steps on both agree to
+float32 rounding.
+
+Why they are not bit-equal, and how the bounds were set: both run float32, but the GPU sums
+dot products and matrix products in its own order (llvmpipe's dot() gives numpy's einsum
+result for about half of random inputs, the last bit off for the rest), and the errors
+compound -- Verlet carries each step's rounding into the next step's velocity, and the local
+shape constraint carries a frame through one minimal rotation per segment (63 for a 64-vertex
+strand, several passes a substep), so a last-bit difference at the root turns up amplified at
+the tip. Each bound below is about 4x the worst difference measured on llvmpipe (over every
+step of the run, positions and previous positions, in metres on hair ~0.3 m long; the
+measured value is in the comment), and each test also checks that the hair moved far more
+than its bound, so no bound is one that cannot fail. The scenes keep clear of strands folded
+back on themselves, where both sides' rounding is amplified ~1 / (1 + cos) by the frames
+carried through the fold (see the jumping head). The wind hash is integer arithmetic:
+bit-equal. The roots are pinned to the target points, which both sides take as they are:
+bit-equal too."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hair_preview.addon.render import gl_state
+from hair_preview.addon.render.gl_context import TIER_33
+from hair_preview.addon.sim import gpu as sim_gpu
+from hair_preview.addon.sim import reference
+from hair_preview.addon.sim.gpu import GpuSolver, sim_defines
+from hair_preview.addon.sim.hair import FollowMap, SimHair, Targets
+from hair_preview.addon.sim.params import SimError, SimParams
+from hair_preview.addon.strands import StrandSet
+
+FPS = 30.0
+HEAD = 0.1                       # head sphere radius (m): roots just inside it
+COUNTS = (2, 5, 16, 64)          # vertex counts of the mixed groom (one bucket each)
+SPHERE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, HEAD)
+CAPSULE = (-0.25, 0.0, -0.22, 0.25, 0.05, -0.22, 0.07)   # shoulders under the hair
+QUIET = SimParams(global_stiffness=0.0, local_stiffness=0.0, length_iterations=0, inextensible=False,
+                  collisions=False)
+MEASURE = False                 # True: print each run's worst difference (to set the bounds)
+
+
+@pytest.fixture(scope="module")
+def gpu(gpu):
+    if not gpu.tier.compute:
+        pytest.skip("GL 4.3 compute not available")
+    return gpu
+
+
+def groom(counts=COUNTS, per_count=6, seed=3, length=0.3) -> StrandSet:
+    """Curly strands ``length`` long from roots on the top of the head sphere (just inside it)."""
+    rng = np.random.default_rng(seed)
+    strands, sizes = [], []
+    for n in counts:
+        for _ in range(per_count):
+            d = rng.normal(size=3)
+            d[2] = abs(d[2]) + 0.5
+            d /= np.linalg.norm(d)
+            u = np.cross(d, [0.0, 0.0, 1.0] if abs(d[2]) < 0.9 else [1.0, 0.0, 0.0])
+            u /= np.linalg.norm(u)
+            v = np.cross(d, u)
+            phase = rng.uniform(0, 2 * np.pi) + 0.7 * np.arange(n - 1)
+            tilt = rng.uniform(0.2, 0.7)
+            seg = (np.cos(tilt) * d + np.sin(tilt) * (np.cos(phase)[:, None] * u + np.sin(phase)[:, None] * v))
+            seg *= length / (n - 1)
+            root = 0.98 * HEAD * d
+            strands.append(np.concatenate([root[None], root + np.cumsum(seg, axis=0)]))
+            sizes.append(n)
+    return StrandSet.from_counts(np.concatenate(strands).astype(np.float32), np.array(sizes))
+
+
+def rotation(frame: float) -> np.ndarray:
+    a, b = 0.5 * np.sin(0.25 * frame), 0.3 * np.sin(0.17 * frame + 0.4)
+    rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    rx = np.array([[1, 0, 0], [0, np.cos(b), -np.sin(b)], [0, np.sin(b), np.cos(b)]])
+    return rz @ rx
+
+
+def posed(rest: np.ndarray, colliders=(), moving=False, teleport_at=None):
+    """targets(frame): the rest pose (and colliders) carried by the head, still or moving
+    (turning and swaying; jumping 0.25 m at ``teleport_at``)."""
+    colliders = np.asarray(colliders, np.float64).reshape(-1, 7)
+
+    def targets(frame: int) -> Targets:
+        if not moving:
+            m, t = np.eye(3), np.zeros(3)
+        else:
+            m = rotation(frame)
+            t = np.array([0.06 * np.sin(0.2 * frame), 0.04 * np.cos(0.3 * frame) - 0.04, 0.0])
+            if teleport_at is not None and frame >= teleport_at:
+                t = t + np.array([0.25, 0.0, 0.0])
+        rows = colliders.copy()
+        rows[:, :3] = colliders[:, :3] @ m.T + t
+        rows[:, 3:6] = colliders[:, 3:6] @ m.T + t
+        return Targets((rest.astype(np.float64) @ m.T + t).astype(np.float32), m.astype(np.float32),
+                       rows.astype(np.float32))
+    return targets
+
+
+def run_both(gpu, rest: StrandSet, params: SimParams, steps: int, targets, slack=False):
+    """``steps`` steps of the reference and the GPU from the same state; returns (reference
+    hair, GPU hair, the worst difference over all steps, per-step slowed counts (reference,
+    GPU), the largest move from the start)."""
+    params, _ = params.clamped(1.0 / FPS)
+    t0 = targets(0)
+    ref, dev = SimHair(rest, t0), SimHair(rest, t0)
+    if slack:
+        ref.collision_slack = reference.collision_slack(t0.points, t0.colliders)
+        dev.collision_slack = ref.collision_slack.copy()
+    solver = GpuSolver(gpu, dev)
+    worst, slowed = 0.0, []
+    try:
+        for k in range(steps):
+            a, b = targets(k), targets(k + 1)
+            s_ref, s_gpu = {}, {}
+            reference.step(ref, params, 1.0 / FPS, a, b, k, s_ref)
+            solver.step(params, 1.0 / FPS, a, b, k, s_gpu)
+            solver.download()
+            worst = max(worst, float(np.abs(ref.positions - dev.positions).max()),
+                        float(np.abs(ref.previous - dev.previous).max()),
+                        float(np.abs(ref.root_velocity - dev.root_velocity).max()) / FPS)
+            slowed.append((s_ref["slowed_vertices"], s_gpu["slowed_vertices"]))
+        assert np.isfinite(dev.positions).all() and np.isfinite(dev.previous).all()
+        # the roots: pinned to the end pose's points, which both sides take as they are
+        roots = rest.offsets[:-1]
+        assert np.array_equal(dev.positions[roots], b.points[roots])
+        assert np.array_equal(ref.positions[roots], dev.positions[roots])
+    finally:
+        solver.release()
+    moved = float(np.abs(ref.positions - t0.points).max())
+    if MEASURE:
+        print(f"\nworst GPU - numpy difference {worst:.3g} m over {steps} steps; moved {moved:.3g} m; "
+              f"slowed {sum(s for s, _ in slowed)}")
+    return ref, dev, worst, slowed, moved
+
+
+def run_reference(rest: StrandSet, params: SimParams, steps: int, targets, slack=False) -> SimHair:
+    params, _ = params.clamped(1.0 / FPS)
+    t0 = targets(0)
+    hair = SimHair(rest, t0)
+    if slack:
+        hair.collision_slack = reference.collision_slack(t0.points, t0.colliders)
+    for k in range(steps):
+        reference.step(hair, params, 1.0 / FPS, targets(k), targets(k + 1), k)
+    return hair
+
+
+def check(worst, moved, bound):
+    assert worst <= bound, f"GPU and numpy differ by {worst:.3g} m (bound {bound:.3g})"
+    assert moved > 100 * bound, f"the hair moved only {moved:.3g} m: the test says nothing"
+
+
+# -- the wind hash ---------------------------------------------------------------------------------
+def test_wind_hash_is_the_references_bit_for_bit(gpu):
+    ctx = gpu.ctx
+    prog = gpu.programs.compute("sim/wind_noise.comp", gpu.tier, sim_defines())
+    strands = np.concatenate([np.arange(5000), np.random.default_rng(0).integers(0, 2 ** 32, 3000)]).astype(np.uint32)
+    gpu.make_current()
+    with gl_state.preserved():
+        inputs = ctx.buffer(strands.tobytes())
+        out = ctx.buffer(reserve=12 * len(strands))
+        try:
+            inputs.bind_to_storage_buffer(sim_gpu.SIM_SSBO["FOLLOW_GUIDES"])
+            out.bind_to_storage_buffer(sim_gpu.SIM_SSBO["FOLLOW_POINTS"])
+            for seed, step in ((0, 0), (7, 1), (123456, 99999), (1 << 30, (1 << 32) - 1)):
+                prog["sim_noise_count"].value = len(strands)
+                prog["sim_wind_seed"].value = tuple((seed * 3 + axis) % (1 << 32) for axis in range(3))
+                prog["sim_noise_step"].value = step
+                prog.run(*sim_gpu.dispatch_groups(-(-len(strands) // 64)))
+                ctx.memory_barrier()
+                got = np.frombuffer(out.read(), np.float32).reshape(-1, 3)
+                want = reference.wind_noise(seed, strands, step)
+                assert got.tobytes() == want.tobytes(), (seed, step)
+        finally:
+            inputs.release()
+            out.release()
+
+
+# -- agreement -------------------------------------------------------------------------------------
+def test_gravity_only(gpu):
+    rest = groom()
+    _, _, worst, _, moved = run_both(gpu, rest, QUIET, 30, posed(rest.points))
+    check(worst, moved, 4e-5)          # measured 1.05e-05 (free fall: 2.3 m in 30 steps)
+
+
+@pytest.mark.parametrize("inextensible, bound", [(False, 6e-6), (True, 1.5e-6)])   # measured 1.4e-06, 3.1e-07
+def test_all_constraints(gpu, inextensible, bound):
+    rest = groom()
+    params = SimParams(global_stiffness=0.3, global_range=0.4, local_stiffness=0.6, local_iterations=3,
+                       length_iterations=5, inextensible=inextensible, collisions=False)
+    _, _, worst, _, moved = run_both(gpu, rest, params, 20, posed(rest.points))
+    check(worst, moved, bound)
+
+
+def test_wind_with_turbulence(gpu):
+    rest = groom()
+    params = replace(SimParams(wind_strength=6.0, wind_turbulence=0.8, wind_seed=5, wind_direction=(1.0, 0.5, 0.0)),
+                     collisions=False)
+    _, _, worst, _, moved = run_both(gpu, rest, params, 20, posed(rest.points))
+    check(worst, moved, 1e-5)          # measured 2.6e-06
+
+
+def test_moving_turning_head_with_substeps(gpu):
+    """The head sways and turns (start and end poses differ every step); 3 substeps lerp the
+    poses: the roots pinned to them, a share of the head's motion carried down each strand."""
+    rest = groom()
+    params = SimParams(substeps=3, collisions=False)
+    _, _, worst, _, moved = run_both(gpu, rest, params, 15, posed(rest.points, moving=True))
+    check(worst, moved, 2e-6)          # measured 4e-07
+
+
+def test_a_jumping_head_carries_the_whole_strand(gpu):
+    """The head jumps 0.25 m in one step: the roots' acceleration passes the shock
+    propagation's threshold and the whole strand follows (without the threshold it ends
+    elsewhere). The jump is kept where the hair does not fold: a 0.4 m jump folds the 64-vertex
+    strands to 170 degrees, where a frame carried through the fold turns ~100x its rounding
+    (1 / (1 + cos)) and the follow-the-leader pass swings the rest of the strand by it -- the
+    reference then differs from itself by 2e-5 m after one step from a state perturbed by 1e-7 m,
+    and from the GPU by 2e-4 m, and chaotically by centimetres 20 steps on."""
+    rest = groom()
+    params = SimParams(substeps=3, collisions=False)
+    targets = posed(rest.points, moving=True, teleport_at=4)
+    ref, _, worst, _, moved = run_both(gpu, rest, params, 12, targets)
+    check(worst, moved, 5e-6)          # measured 1.25e-06
+    unshocked = run_reference(rest, replace(params, vsp_threshold=1e9), 12, targets)
+    assert np.abs(unshocked.positions - ref.positions).max() > 0.01  # the threshold mattered
+
+
+@pytest.mark.parametrize("inextensible", [False, True])
+def test_collisions_with_a_sphere_and_a_capsule(gpu, inextensible):
+    """The hair falls onto the head sphere and the shoulders' capsule; the roots start inside
+    the sphere (its rest-pose slack keeps them there)."""
+    rest = groom()
+    targets = posed(rest.points, (SPHERE, CAPSULE), moving=True)
+    params = SimParams(substeps=2, inextensible=inextensible)
+    ref, dev, worst, _, moved = run_both(gpu, rest, params, 20, targets, slack=True)
+    check(worst, moved, 2e-6)          # measured 4.8e-07 (inextensible=False), 5.1e-07 (True)
+    free = run_reference(rest, replace(params, collisions=False), 20, targets, slack=True)
+    assert np.abs(free.positions - ref.positions).max() > 0.01       # the colliders did something
+    end = targets(20)
+    for i, row in enumerate(end.colliders):                               # ... and the hair is outside
+        a, b, r = row[:3], row[3:6], row[6]
+        t = np.clip((dev.positions - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-20), 0, 1)
+        dist = np.linalg.norm(dev.positions - (a + t[:, None] * (b - a)), axis=1)
+        inside = dist < r - 1e-4
+        assert (inside <= (dev.collision_slack[:, i] > 0)).all()
+
+
+def test_speed_limit_slows_the_same_vertices(gpu):
+    rest = groom()
+    params = SimParams(max_speed=0.6, substeps=3, collisions=False)
+    _, _, worst, slowed, moved = run_both(gpu, rest, params, 15, posed(rest.points, moving=True, teleport_at=8))
+    check(worst, moved, 2e-5)          # measured 4.1e-06
+    assert sum(s for s, _ in slowed) > 100
+    assert [s for s, _ in slowed] == [s for _, s in slowed]
+
+
+def test_many_work_groups_go_along_y(gpu, monkeypatch):
+    """More strands than one dispatch row holds (65535 groups) take a second dimension: the
+    row made short here, every strand still simulated once."""
+    monkeypatch.setattr(sim_gpu, "MAX_GROUPS_X", 5)
+    assert sim_gpu.dispatch_groups(24) == (5, 5)
+    rest = groom()
+    _, _, worst, _, moved = run_both(gpu, rest, SimParams(collisions=False), 10, posed(rest.points, moving=True))
+    check(worst, moved, 2e-5)          # measured 4.6e-06
+
+
+# -- follow hairs --------------------------------------------------------------------------------
+def test_follow_hairs_match_the_follow_map(gpu):
+    n, follow = 16, 3
+    rest = groom(counts=(n,), per_count=12, seed=8)
+    guides = rest.points.reshape(-1, n, 3)
+    rng = np.random.default_rng(4)
+    follow_rest = (np.repeat(guides, follow, axis=0)
+                   + rng.normal(scale=0.01, size=(len(guides) * follow, 1, 3))
+                   + rng.normal(scale=0.002, size=(len(guides) * follow, n, 3))).astype(np.float32)
+    fmap = FollowMap(guides, follow_rest, np.repeat(np.arange(len(guides)), follow))
+    targets = posed(rest.points, moving=True)
+    params, _ = SimParams(collisions=False).clamped(1.0 / FPS)
+    hair = SimHair(rest, targets(0))
+    solver = GpuSolver(gpu, hair)
+    try:
+        worst = 0.0
+        for k in range(12):
+            solver.step(params, 1.0 / FPS, targets(k), targets(k + 1), k)
+            got = solver.follow(fmap, targets(k + 1))
+            solver.download()
+            want = fmap.follow(hair.positions[hair.buckets[0]],
+                               reference.head_root_frames(hair, hair.buckets[0], 0, targets(k + 1)))
+            assert got.shape == want.shape == follow_rest.shape and got.dtype == np.float32
+            worst = max(worst, float(np.abs(got - want).max()))
+        if MEASURE:
+            print(f"\nfollow hairs: worst difference {worst:.3g} m")
+        assert worst <= 2e-6                         # measured 4.0e-07
+        assert np.abs(want - follow_rest).max() > 100 * 2e-6
+        wrong = FollowMap(guides, follow_rest[:2], [0, 1])
+        wrong.guide_of = np.array([0, len(guides)])
+        with pytest.raises(SimError, match="guides"):
+            solver.follow(wrong, targets(0))
+    finally:
+        solver.release()
+    mixed = SimHair(groom(), None)
+    solver = GpuSolver(gpu, mixed)
+    try:
+        with pytest.raises(SimError, match="one vertex count"):
+            solver.follow(fmap, Targets(mixed.rest))
+    finally:
+        solver.release()
+
+
+# -- state, GL state, resources, refusals ---------------------------------------------------------
+def test_upload_and_download_carry_the_state(gpu):
+    """A state restored on the CPU and uploaded steps on exactly as it did the first time."""
+    rest = groom(counts=(5, 16), per_count=4)
+    targets = posed(rest.points, (SPHERE,), moving=True)
+    params, _ = SimParams(substeps=2).clamped(1.0 / FPS)
+    hair = SimHair(rest, targets(0))
+    solver = GpuSolver(gpu, hair)
+    try:
+        for k in range(3):
+            solver.step(params, 1.0 / FPS, targets(k), targets(k + 1), k)
+        solver.download()
+        saved = hair.state()
+        runs = []
+        for _ in range(2):
+            hair.restore(saved)
+            solver.upload()
+            for k in range(3, 6):
+                solver.step(params, 1.0 / FPS, targets(k), targets(k + 1), k)
+            solver.download()
+            runs.append(hair.state())
+        for name in saved:
+            assert np.array_equal(runs[0][name], runs[1][name]), name
+        assert np.abs(runs[0]["positions"] - saved["positions"]).max() > 1e-3
+    finally:
+        solver.release()
+
+
+
+def test_gl_state_is_left_as_found(gpu):
+    """A host's unusual state (test_gl_state's look 0: its program, framebuffer, flags and
+    storage buffers bound at the solver's own bindings) survives every call, read back raw."""
+    from test_gl_state import Scene
+    gpu.make_current()
+    scene = Scene(gpu.ctx)
+    try:
+        scene.apply(0)
+        host = scene.buffers[2:4]
+        host[0].bind_to_storage_buffer(sim_gpu.SIM_SSBO["STATE"])
+        host[1].bind_to_storage_buffer(sim_gpu.SIM_SSBO["COUNTER"], offset=256, size=64)
+        before = gl_state.capture()
+        rest = groom(counts=(8,), per_count=4)
+        hair = SimHair(rest, None)
+        targets = posed(rest.points, (SPHERE,), moving=True)
+        solver = GpuSolver(gpu, hair)
+        assert gl_state.differences(before, gl_state.capture()) == []
+        fmap = FollowMap(rest.points.reshape(-1, 8, 3), rest.points.reshape(-1, 8, 3) + 0.01, np.arange(4))
+        step = lambda: solver.step(SimParams(substeps=2), 1 / FPS, targets(0), targets(1), 0, {})  # noqa: E731
+        for action in (solver.upload, step, solver.download, lambda: solver.follow(fmap, targets(1)), solver.release):
+            action()
+            assert gl_state.differences(before, gl_state.capture()) == []
+        assert gpu.ctx.error == "GL_NO_ERROR"
+    finally:
+        scene.release()
+
+
+def test_release_frees_the_buffers(gpu):
+    rest = groom(counts=(4,), per_count=3)
+    hair = SimHair(rest, None)
+    solver = GpuSolver(gpu, hair)
+    fmap = FollowMap(rest.points.reshape(-1, 4, 3), rest.points.reshape(-1, 4, 3), np.arange(3))
+    solver.follow(fmap, Targets(hair.rest))
+    held = list(solver.buffers.values())
+    assert len(held) >= 12 and all(type(b.mglo).__name__ != "InvalidObject" for b in held)
+    solver.release()
+    assert all(type(b.mglo).__name__ == "InvalidObject" for b in held)
+    assert not solver.buffers
+    solver.release()                                   # twice is fine
+    with pytest.raises(SimError, match="released"):
+        solver.step(SimParams(), 1 / FPS, Targets(hair.rest), Targets(hair.rest))
+
+
+def test_wrong_inputs_are_sim_errors(gpu):
+    rest = groom(counts=(4,), per_count=3)
+    hair = SimHair(rest, None)
+    solver = GpuSolver(gpu, hair)
+    try:
+        with pytest.raises(SimError, match="shape"):
+            solver.step(SimParams(), 1 / FPS, Targets(hair.rest[:5]), Targets(hair.rest))
+    finally:
+        solver.release()
+
+
+def test_a_context_without_compute_shaders_is_refused():
+    class Tier33:
+        tier = TIER_33
+    hair = SimHair(groom(counts=(4,), per_count=2), None)
+    with pytest.raises(SimError, match="numpy reference"):
+        GpuSolver(Tier33(), hair)
