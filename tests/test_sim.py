@@ -33,14 +33,21 @@ def comb(strands=12, points=16, length=0.3, curl=0.0, seed=0) -> StrandSet:
     return StrandSet.from_counts((roots[:, None] + path[None]).reshape(-1, 3).astype(np.float32), points)
 
 
+BACKENDS = ("numpy", "gpu")       # the stability cases run on both (the GPU: llvmpipe compute shaders)
+
+
 def simulate(strands, params=SimParams(), frames=24, fps=24.0, motion=None, colliders=(), follow=0,
-             follow_rest=None):
+             follow_rest=None, backend="numpy"):
     group = SimGroup("g", strands, params, follow, follow_rest)
     pose = (lambda f: HeadPose(motion.matrix(f / fps))) if motion else (lambda f: STILL)
-    sim = Simulation([group], fps, pose, colliders, backend="numpy")
+    sim = Simulation([group], fps, pose, colliders, backend=backend)
     for _ in range(frames):
         sim.step()
     return sim
+
+
+def simulate_on(backend, *args, **kwargs):
+    return simulate(*args, backend=backend, **kwargs)
 
 
 def bounded(sim, params=SimParams()) -> bool:
@@ -106,20 +113,22 @@ def test_local_shape_keeps_a_curl_through_a_head_turn():
                                         ("local_stiffness", 0.0), ("local_stiffness", 1.0),
                                         ("length_stiffness", 0.0), ("length_stiffness", 1.0),
                                         ("damping", 0.0), ("damping", 1.0)])
-def test_extreme_stiffness_and_damping_stay_bounded(name, value):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_extreme_stiffness_and_damping_stay_bounded(name, value, backend):
     params = replace(SimParams(wind_strength=20.0, wind_turbulence=1.0, inextensible=name != "length_stiffness"),
                      **{name: value, "global_range": 1.0})
     motion = parse_motion("shake:60:0.4", (0, 0, 1), (0, 0, 0))
-    sim = simulate(comb(), params, frames=48, motion=motion)
+    sim = simulate_on(backend, comb(), params, frames=48, motion=motion)
     assert bounded(sim, params)
     if name == "damping" and value == 1.0:
         assert sim.stats[-1].kinetic_energy < sim.stats[24].kinetic_energy * 10 + 1e-3
 
 
 @pytest.mark.parametrize("iterations", [1, 2, 5, 20, 50])
-def test_iterations_from_1_to_50(iterations):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_iterations_from_1_to_50(iterations, backend):
     params = SimParams(local_iterations=iterations, length_iterations=iterations)
-    sim = simulate(comb(), params, frames=12, motion=parse_motion("jump", (0, 0, 1), (0, 0, 0)))
+    sim = simulate_on(backend, comb(), params, frames=12, motion=parse_motion("jump", (0, 0, 1), (0, 0, 0)))
     assert bounded(sim, params)
 
 
@@ -136,8 +145,9 @@ def test_time_steps_from_1_240_to_1_10_second(fps, substeps):
 
 
 @pytest.mark.parametrize("points", [2, 3, 64])
-def test_two_and_sixty_four_vertex_strands(points):
-    sim = simulate(comb(points=points), frames=24, motion=parse_motion("shake", (0, 0, 1), (0, 0, 0)))
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_two_and_sixty_four_vertex_strands(points, backend):
+    sim = simulate_on(backend, comb(points=points), frames=24, motion=parse_motion("shake", (0, 0, 1), (0, 0, 0)))
     assert bounded(sim) and sim.stats[-1].max_length_error < 1e-3
 
 
@@ -146,22 +156,24 @@ def test_more_than_64_vertices_is_refused_with_the_strand():
         SimHair(comb(strands=2, points=65))
 
 
-def test_zero_length_rest_segments_stay_finite():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_zero_length_rest_segments_stay_finite(backend):
     strands = comb(strands=4, points=8)
     pts = strands.points.reshape(4, 8, 3).copy()
     pts[:, 3] = pts[:, 2]                     # one zero-length segment in the middle of each
     pts[1, 1:] = pts[1, 0]                    # a strand that is all one point
-    sim = simulate(StrandSet.from_counts(pts.reshape(-1, 3), 8), frames=24,
+    sim = simulate_on(backend, StrandSet.from_counts(pts.reshape(-1, 3), 8), frames=24,
                    motion=parse_motion("shake", (0, 0, 1), (0, 0, 0)))
     assert bounded(sim) and np.isfinite(sim.groups[0].hair.positions).all()
 
 
-def test_hair_that_starts_inside_a_sphere_is_not_torn_out():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_hair_that_starts_inside_a_sphere_is_not_torn_out(backend):
     strands = comb()
     ball = [Collider((0.1, 0.0, 0.0), 0.08)]            # swallows the first third of every strand
-    sim = simulate(strands, SimParams(gravity=0.0), frames=24, colliders=ball)
+    sim = simulate_on(backend, strands, SimParams(gravity=0.0), frames=24, colliders=ball)
     assert np.abs(sim.groups[0].hair.positions - strands.points).max() < 1e-5
-    shaken = simulate(strands, frames=24, colliders=ball, motion=parse_motion("shake", (0, 0, 1), (0, 0, 0)))
+    shaken = simulate_on(backend, strands, frames=24, colliders=ball, motion=parse_motion("shake", (0, 0, 1), (0, 0, 0)))
     assert bounded(shaken)
 
 
@@ -172,23 +184,25 @@ def distance_to(c: Collider, points: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points - (a + t[:, None] * ab), axis=1)
 
 
-def test_colliders_push_strands_out():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_colliders_push_strands_out(backend):
     strands = comb()
-    free = simulate(strands, frames=48).groups[0].hair.positions.reshape(12, 16, 3)
+    free = simulate_on(backend, strands, frames=48).groups[0].hair.positions.reshape(12, 16, 3)
     x, _, z = free[:, 8].mean(axis=0)                                   # where the free strands hang
     free = free[:, 1:].reshape(-1, 3)
     for c in (Collider((x, 0.0, z), 0.03), Collider((x, -0.2, z), 0.02, (x, 0.2, z))):
         assert (distance_to(c, free) < c.radius - 0.01).any()          # without it the hair goes through
-        sim = simulate(strands, frames=48, colliders=[c])
+        sim = simulate_on(backend, strands, frames=48, colliders=[c])
         p = sim.groups[0].hair.positions.reshape(12, 16, 3)[:, 1:].reshape(-1, 3)
         assert distance_to(c, p).min() > c.radius - 1e-4               # with it none does
         assert bounded(sim)
 
 
-def test_a_teleporting_head_carries_the_hair_and_adds_no_energy():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_teleporting_head_carries_the_hair_and_adds_no_energy(backend):
     strands = comb()
     motion = parse_motion("teleport:5:0.5", (0, 0, 1), (0, 0, 0))      # 5 m sideways at t = 0.5 s
-    sim = simulate(strands, frames=24, motion=motion)
+    sim = simulate_on(backend, strands, frames=24, motion=motion)
     assert bounded(sim)
     jump = sim.stats[13]                                              # the frame after the jump
     settled = sim.stats[11]
@@ -200,9 +214,10 @@ def test_a_teleporting_head_carries_the_hair_and_adds_no_energy():
     assert sim.stats[-1].kinetic_energy < 2.0 * settled.kinetic_energy # and nothing flies on after it
 
 
-def test_hurricane_wind_is_slowed_to_the_speed_limit():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_hurricane_wind_is_slowed_to_the_speed_limit(backend):
     params = SimParams(wind_strength=5000.0, wind_turbulence=1.0)
-    sim = simulate(comb(), params, frames=24)
+    sim = simulate_on(backend, comb(), params, frames=24)
     assert bounded(sim, params)
     assert sum(s.slowed_vertices for s in sim.stats) > 0
 
