@@ -260,6 +260,36 @@ def lod_thresholds(path: str | None) -> dict:
     return values
 
 
+def cmd_regress(args) -> int:
+    if args.input is None:
+        from .blender import cli_verbs
+        args.input = cli_verbs.opened_blend()
+    if detect_format(args.input) != "blend":
+        raise HairError("regress renders a .blend scene", args.input)
+    for name in ("width", "height"):
+        _at_least(args, name, 1)
+    outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
+    check_distinct(outputs, [args.input])
+    require_flip()
+    from .blender import cli_verbs
+    return cli_verbs.regress_blend(args)
+
+
+def cmd_regress_merge(args) -> int:
+    from . import regress
+    outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
+    check_distinct(outputs, args.results)
+    return regress.merge_files(args.results, args.junit, args.html, args.result)
+
+
+def require_flip() -> None:
+    try:
+        import flip_evaluator  # noqa: F401 - only asked whether it is there
+    except ImportError:
+        raise HairError("regress compares frames with FLIP: install flip-evaluator into this Python "
+                        "(pip install flip-evaluator)", "regress") from None
+
+
 def cmd_simulate(args) -> int:
     from . import sim_job
     kind = detect_format(args.input)
@@ -426,6 +456,39 @@ def build_parser() -> argparse.ArgumentParser:
     _add_frame(p, "report on")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_report)
+    p = sub.add_parser("regress", help="render a .blend's frames x cameras and compare them with baselines "
+                                        "(exit 1 when any fails)")
+    p.add_argument("input", nargs="?", default=None,
+                   help="SCENE.blend (default: the file Blender opened, blender -b SCENE.blend -c hair_preview ...)")
+    p.add_argument("--baseline", required=True, metavar="DIR", help="one EXR per shot and baseline.json")
+    p.add_argument("--frames", action="append", default=None, metavar="A..B", help="a frame range (repeatable)")
+    p.add_argument("--frame", action="append", type=int, default=None, metavar="N", help="a frame (repeatable)")
+    p.add_argument("--camera", action="append", default=None, metavar="NAME",
+                   help="a camera object (repeatable; default: the scene camera)")
+    p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
+    p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None)
+    p.add_argument("--width", type=int, default=None)
+    p.add_argument("--height", type=int, default=None)
+    p.add_argument("--threshold", type=float, default=0.05, metavar="FLIP", help="the largest mean FLIP that passes")
+    p.add_argument("--pixel-threshold", type=float, default=0.01, metavar="P",
+                   help="the largest share of pixels above --pixel-level that passes")
+    p.add_argument("--pixel-level", type=float, default=0.1, help="the per-pixel FLIP level (default 0.1)")
+    p.add_argument("--update", action="store_true", help="write or replace the baselines (all or none)")
+    p.add_argument("--junit", default=None, metavar="RESULTS.xml")
+    p.add_argument("--html", default=None, metavar="REPORT.html")
+    p.add_argument("--result", default=None, metavar="RESULT.json", help="this run's result (regress-merge joins them)")
+    p.add_argument("--out", default="regress-out", metavar="DIR", help="thumbnails and failure pictures")
+    p.add_argument("--shard", default=None, metavar="I/N", help="render only the I-th of N slices of the shots")
+    p.add_argument("--keep-going", action="store_true", help="exit 0 when shots fail (a farm's shard: the merge decides)")
+    p.add_argument("--tier", choices=("4.3", "3.3"), default=None, help="render at this GL tier (default: the context's)")
+    p.add_argument("--allow-tier-change", action="store_true", help="compare with baselines of another GL tier")
+    p.set_defaults(run=cmd_regress)
+    p = sub.add_parser("regress-merge", help="join regress shards' RESULT.json files: one summary, JUnit, exit status")
+    p.add_argument("results", nargs="+", metavar="RESULT.json")
+    p.add_argument("--junit", default=None, metavar="RESULTS.xml")
+    p.add_argument("--html", default=None, metavar="REPORT.html")
+    p.add_argument("--result", default=None, metavar="MERGED.json")
+    p.set_defaults(run=cmd_regress_merge)
     p = sub.add_parser("simulate", help="step a groom's guides through frames while the head moves (SIM.npz, report)")
     p.add_argument("input")
     p.add_argument("--frames", type=int, required=True, help="frames to step (frame 0 is the rest pose)")

@@ -57,13 +57,21 @@ def _blend_frame(args) -> tuple:
     """The opened .blend's previewed hair (StrandSets and looks), camera view, lights and frame
     Settings at ``--frame``, as its viewport shows them; ``--lod`` and ``--transparency`` over
     the scene's."""
+    hair_export.open_blend(args.input)
+    scene = bpy.context.scene
+    hair_export.go_to_frame(scene, args.frame)
+    return scene_frame(scene, args.camera, args) + (scene,)
+
+
+def scene_frame(scene, camera_name: str, args) -> tuple:
+    """(StrandSets, looks, view, lights, Settings) of the scene as it is evaluated now, seen
+    from ``camera_name`` (the scene camera when empty); the size from ``args.width`` /
+    ``args.height`` or the scene's render size; ``args.lod`` / ``args.transparency`` over the
+    scene's."""
     from .hair_io import hair_objects
     from .scene_view import camera_view, scene_lights
     from .settings_map import frame_settings, object_look, previewed
 
-    hair_export.open_blend(args.input)
-    scene = bpy.context.scene
-    hair_export.go_to_frame(scene, args.frame)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     every = hair_objects(scene)
     if not every:
@@ -76,24 +84,24 @@ def _blend_frame(args) -> tuple:
         looks = [object_look(o) for o in objects]
     except HairError as exc:
         raise HairError(exc.message, args.input) from None
-    if args.lod:
+    if getattr(args, "lod", None):
         settings = settings.replace(lod=args.lod)
-    if args.transparency:
+    if getattr(args, "transparency", None):
         settings = settings.replace(transparency=args.transparency)
     sets = [checked_values(hair_export.object_strands(o, depsgraph), args.input) for o in objects]
-    camera = scene.objects.get(args.camera) if args.camera else scene.camera
-    if args.camera and camera is None:
-        raise HairError(f"no object named {args.camera!r}", args.input)
+    camera = scene.objects.get(camera_name) if camera_name else scene.camera
+    if camera_name and camera is None:
+        raise HairError(f"no object named {camera_name!r}", args.input)
     scale = scene.render.resolution_percentage / 100.0
-    width = args.width or max(int(scene.render.resolution_x * scale), 1)
-    height = args.height or max(int(scene.render.resolution_y * scale), 1)
+    width = getattr(args, "width", None) or max(int(scene.render.resolution_x * scale), 1)
+    height = getattr(args, "height", None) or max(int(scene.render.resolution_y * scale), 1)
     try:
         view = camera_view(scene, camera, width, height, depsgraph)
     except HairError as exc:
         raise HairError(exc.message, args.input) from None
     boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
     lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
-    return sets, looks, view, lights, settings, scene
+    return sets, looks, view, lights, settings
 
 
 def _render_blend(args) -> int:
@@ -124,3 +132,21 @@ def report_blend(args) -> int:
     hair = [HairObject(s.name or f"hair {i}", s, version=1, look=look) for i, (s, look) in enumerate(zip(sets, looks))]
     from ..cli import write_quality_report
     return write_quality_report(args, ReportScene(os.path.basename(args.input), hair, view, lights, settings))
+
+
+def opened_blend() -> str:
+    """The .blend Blender opened before running this command (blender -b SCENE.blend -c ...)."""
+    if not bpy.data.filepath:
+        raise HairError("name the SCENE.blend to render (or open it: blender -b SCENE.blend -c hair_preview ...)",
+                        "regress")
+    return bpy.data.filepath
+
+
+def regress_blend(args) -> int:
+    """``regress``: render this shard's shots (every frame evaluated in turn: animation,
+    modifiers, simulation; one Renderer kept across them) and compare them with the
+    baselines, or write the baselines (``--update``, all or none)."""
+    from .properties import registered
+    from .regress_run import run_regress
+    with registered():
+        return run_regress(args)

@@ -1,0 +1,103 @@
+"""The Blender half of ``regress``: open the scene, plan its shots (addon/regress.py), render
+this shard's shots frame by frame with one Renderer, and hand each image to the comparison or
+the baseline writer; everything the run writes is staged and renamed together."""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict
+from itertools import groupby
+
+import bpy
+
+from ...exporters.atomic_write import check_target, staged_outputs
+from .. import regress
+from ..render import HairObject, Renderer
+from ..strands import HairError
+from . import hair_export
+from .cli_verbs import scene_frame
+
+
+def cameras_of(scene, names: list, path: str) -> list:
+    if not names:
+        if scene.camera is None:
+            raise HairError("the scene has no camera; name one with --camera", path)
+        return [scene.camera.name]
+    for name in names:
+        obj = scene.objects.get(name)
+        if obj is None or obj.type != "CAMERA":
+            raise HairError(f"no camera object named {name!r} in the scene", "--camera")
+    return list(names)
+
+
+def run_regress(args) -> int:
+    for path, flag in ((args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")):
+        if path:
+            check_target(path, flag)
+    limits = regress.Thresholds(args.threshold, args.pixel_threshold, args.pixel_level)
+    index, count = regress.parse_shard(args.shard)
+    hair_export.open_blend(args.input)
+    scene = bpy.context.scene
+    frames = regress.parse_frames(args.frames, args.frame, (scene.frame_start, scene.frame_end))
+    shots = regress.plan(frames, cameras_of(scene, args.camera, args.input))
+    mine = regress.shard(shots, index, count)
+    folder = args.baseline
+    if not args.update:
+        missing = regress.missing_baselines(folder, mine)
+        if missing:
+            shown = ", ".join(os.path.basename(m) for m in missing[:8]) + (" ..." if len(missing) > 8 else "")
+            raise HairError(f"{len(missing)} baseline(s) missing: {shown} (make them with --update)", folder)
+    elif os.path.exists(folder) and not os.path.isdir(folder):
+        raise HairError("is not a folder", "--baseline")
+    renderer = Renderer()
+    tier = renderer.gpu.effective_tier(args.tier).name
+    if not args.update:
+        regress.check_tier(regress.read_meta(folder), tier, renderer.gpu.renderer, folder, args.allow_tier_change)
+    start, rows = time.perf_counter(), []
+    try:
+        with staged_outputs() as batch:
+            writer = regress.BaselineWriter(folder, batch) if args.update else None
+            for frame, group in groupby(sorted(mine, key=lambda s: (s.frame, s.camera)), key=lambda s: s.frame):
+                hair_export.go_to_frame(scene, frame)
+                for shot in group:
+                    began = time.perf_counter()
+                    image = render_shot(renderer, scene, shot, args)
+                    if writer is not None:
+                        writer.add(shot, image)
+                        rows.append({"name": shot.name, "camera": shot.camera, "frame": shot.frame, "passed": True,
+                                     "mean_flip": None, "share_above": None, "reason": "baseline written",
+                                     "files": regress.shot_pictures(args.out, batch, shot, image, None, None)})
+                    else:
+                        baseline = regress.read_baseline(folder, shot)
+                        row, errors = regress.judge(shot, baseline, image, limits)
+                        failed = errors if not row["passed"] and errors is not None else None
+                        row["files"] = regress.shot_pictures(args.out, batch, shot, image, baseline, failed)
+                        rows.append(row)
+                    rows[-1]["seconds"] = round(time.perf_counter() - began, 3)
+            rows.sort(key=lambda r: (r["camera"], r["frame"]))
+            result = {"version": regress.RESULT_VERSION, "scene": os.path.basename(args.input), "baseline": folder,
+                      "thresholds": asdict(limits), "tier": tier, "renderer": renderer.gpu.renderer,
+                      "shard": [index, count], "out": args.out, "shots": rows,
+                      "seconds": round(time.perf_counter() - start, 3)}
+            if writer is not None:
+                writer.finish({"tier": tier, "renderer": renderer.gpu.renderer, "scene": os.path.basename(args.input),
+                               "shots": [r["name"] for r in rows]})
+            regress.write_outputs(result, batch, args.result, args.junit, args.html)
+    finally:
+        renderer.release()
+    for row in rows:
+        if not row["passed"]:
+            print(f"FAIL {row['name']}: {row['reason']}")
+    print(f"{sum(r['passed'] for r in rows)} of {len(rows)} shots passed"
+          + (f" (shard {index}/{count} of {len(shots)})" if count > 1 else ""))
+    return 0 if args.update or args.keep_going else regress.exit_status(result)
+
+
+def render_shot(renderer: Renderer, scene, shot, args):
+    """The shot's premultiplied RGBA at the scene's current frame."""
+    sets, looks, view, lights, settings = scene_frame(scene, shot.camera, args)
+    if args.tier:
+        settings = settings.replace(force_tier=args.tier)
+    hair = [HairObject(s.name or f"hair {i}", s, version=shot.frame, look=look)
+            for i, (s, look) in enumerate(zip(sets, looks))]
+    return renderer.render(hair, view, lights, settings, read=("color",)).color

@@ -1,0 +1,35 @@
+"""8-bit RGB(A) PNG files from numpy without bpy or an imaging package (the regression
+summary's thumbnails and error maps, written where only numpy and zlib are at hand)."""
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+
+from ..exporters.atomic_write import replaced_on_success
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """``image`` (H, W, 3 or 4) in [0, 1] (rows top first) as PNG bytes; NaN writes as 0."""
+    pixels = np.clip(np.nan_to_num(np.asarray(image, np.float64)), 0.0, 1.0)
+    if pixels.ndim != 3 or pixels.shape[2] not in (3, 4) or not pixels.shape[0] or not pixels.shape[1]:
+        raise ValueError(f"expected a non-empty (H, W, 3|4) image, got {pixels.shape}")
+    h, w, c = pixels.shape
+    rows = np.empty((h, 1 + w * c), np.uint8)
+    rows[:, 0] = 0                                   # filter: none
+    rows[:, 1:] = np.round(pixels * 255.0).astype(np.uint8).reshape(h, w * c)
+    header = struct.pack(">IIBBBBB", w, h, 8, 6 if c == 4 else 2, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", header) + _chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
+            + _chunk(b"IEND", b""))
+
+
+def write_png(path: str, image: np.ndarray, label: str = "output") -> None:
+    data = png_bytes(image)
+    with replaced_on_success(path, ".png", label) as tmp:
+        with open(tmp, "wb") as handle:
+            handle.write(data)
