@@ -25,6 +25,8 @@ BENCHES = (
     ("bench_renderer.py", [], "The renderer that keeps its GPU state against one-shot frames"),
     ("bench_io.py", [], "Export against Alembic; Curves to StrandSet against numpy's copy"),
     ("bench_scaling.py", [], "Scaling from 1k to 1M strands: time, peak memory, power-law exponents"),
+    ("bench_sim.py", [], "Strand dynamics: ms per step, GPU kernels against the numpy reference"),
+    ("bench_regress.py", [], "Regression runs against EEVEE's frames; determinism of a frame"),
 )
 NOISE = ("Warning", "EGL Error", "Fra:", "Saved:", "Time:", "Blender quit", "Read prefs", "Color management")
 
