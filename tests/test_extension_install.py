@@ -134,7 +134,7 @@ def test_each_platform_zip_holds_the_add_on_and_that_platforms_unmodified_wheels
                        "gpu_shaders/common/strand_layout.glsl", "addon/sim_cache.py", "addon/blender/sim_runtime.py",
                        *_source_files("addon/sim", "gpu_shaders/sim")):
             assert needed in names, needed
-        left_out = [n for n in names if n.startswith(("tests/", "tools/", ".", "docs/", "out/", "dist/", "requirements"))
+        left_out = [n for n in names if n.startswith(("tests/", "tools/", ".", "docs/", "farm/", "out/", "dist/", "requirements"))
                     or "__pycache__" in n or n in ("Makefile", "pytest.ini") or "/." in n]
         assert not left_out, left_out
 

@@ -40,7 +40,7 @@ def test_manifest_is_a_valid_extension_manifest():
     for text in (m["tagline"], *m["permissions"].values()):
         assert isinstance(text, str) and 0 < len(text) <= 64 and not text.endswith("."), text
     excluded = m["build"]["paths_exclude_pattern"]
-    for dev_path in (".*", "/tests/", "/tools/", "/docs/", "/out/", "/dist/", "/wheels/", "/Makefile",
+    for dev_path in (".*", "/tests/", "/tools/", "/docs/", "/farm/", "/out/", "/dist/", "/wheels/", "/Makefile",
                      "/requirements*.txt"):
         assert dev_path in excluded, dev_path
 

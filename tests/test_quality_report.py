@@ -143,7 +143,7 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
     assert {p["pass"] for p in rule["passes"]} >= {"ambient_occlusion", "voxelize", "light_depth_maps"}
     assert all(p["reason"] for p in rule["passes"])
     assert len(found["measured"]) == 2 and found["flip_budget"] == 0.1
-    assert found["defaults"] == {"lod_volume_px": 250.0, "lod_raster_px": 600.0}
+    assert found["defaults"] == {"lod_volume_px": 20.0, "lod_raster_px": 40.0}
     thresholds = tmp_path / "calibration.json"
     thresholds.write_text(json.dumps({"lod_raster_px": 5000.0, "lod_volume_px": 4000.0}))
     rep = tmp_path / "r.json"

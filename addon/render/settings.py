@@ -84,8 +84,8 @@ class Settings:
 
     # --- level of detail (see lod.py) -----------------------------------------------------
     lod: str = "raster"                    # "raster" | "volume" | "auto" (per object by screen size)
-    lod_raster_px: float = 600.0           # projected diameter at or above which strands are drawn
-    lod_volume_px: float = 250.0           # at or below which the volume is raymarched
+    lod_raster_px: float = 40.0            # projected diameter at or above which strands are drawn (report --calibrate)
+    lod_volume_px: float = 20.0            # at or below which the volume is raymarched (report --calibrate)
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
     volume_resolution: int = 0             # voxel grid per side (32..512); 0: from screen size
     volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
