@@ -270,7 +270,8 @@ def cmd_regress(args) -> int:
         _at_least(args, name, 1)
     outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
     check_distinct(outputs, [args.input])
-    require_flip()
+    if not args.update:
+        require_flip()
     from .blender import cli_verbs
     return cli_verbs.regress_blend(args)
 

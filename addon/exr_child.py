@@ -38,6 +38,17 @@ OpenEXR.File(header, channels).write(sys.argv[2])
 """
 
 
+# Runs in the child: argv = in.exr, out.npz, sys.path entries. Multi-part pixels split by channel.
+_READER = """
+import json, sys
+sys.path[:0] = json.loads(sys.argv[3])
+import numpy as np, OpenEXR
+with OpenEXR.File(sys.argv[1]) as exr:
+    raw = {name: np.array(ch.pixels) for name, ch in exr.channels().items()}
+np.savez(sys.argv[2], names=np.array(list(raw)), **{f"c{i}": v for i, v in enumerate(raw.values())})
+"""
+
+
 def in_blender_program() -> bool:
     """True inside a Blender executable; the bpy module leaves ``binary_path`` empty."""
     bpy = sys.modules.get("bpy")
@@ -89,3 +100,21 @@ def write(path: str, header: dict, channels: dict) -> None:
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines()
         raise HairError(f"cannot write the EXR ({lines[-1] if lines else f'child exit {done.returncode}'})", path)
+
+
+def read(path: str) -> dict:
+    """An EXR's channels (name -> pixels as the OpenEXR binding gives them) read by a child
+    Python, the mirror of ``write``."""
+    sites = list(dict.fromkeys(_site_of(m) for m in ("OpenEXR", "numpy")))
+    with tempfile.TemporaryDirectory(prefix="hair_preview_exr_") as folder:
+        npz = os.path.join(folder, "channels.npz")
+        argv = [child_python(), "-I", "-c", _READER, path, npz, json.dumps(sites)]
+        try:
+            done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            raise HairError(f"the EXR reader took over {TIMEOUT_S} s", path) from None
+        if done.returncode != 0:
+            lines = done.stderr.strip().splitlines()
+            raise HairError(f"cannot read the EXR ({lines[-1] if lines else f'child exit {done.returncode}'})", path)
+        with np.load(npz) as data:
+            return {str(name): data[f"c{i}"] for i, name in enumerate(data["names"])}

@@ -21,6 +21,7 @@ import numpy as np
 import OpenEXR
 
 from ..exporters.atomic_write import check_target, staged_outputs
+from . import exr_child
 from .metrics import composite, image_error
 from .metrics.tone import srgb_encode
 from .png_file import png_bytes
@@ -134,8 +135,13 @@ def check_tier(meta: dict, tier: str, renderer: str, folder: str, allow: bool) -
 def read_baseline(folder: str, shot: Shot) -> np.ndarray:
     path = baseline_path(folder, shot)
     try:
-        with OpenEXR.File(path) as exr:
-            channels = {name: np.array(ch.pixels) for name, ch in exr.channels().items()}
+        if exr_child.wanted():
+            channels = exr_child.read(path)
+        else:
+            with OpenEXR.File(path) as exr:
+                channels = {name: np.array(ch.pixels) for name, ch in exr.channels().items()}
+    except HairError:
+        raise
     except Exception as exc:  # noqa: BLE001 - OpenEXR raises bare RuntimeErrors: name the file
         raise HairError(f"not a readable baseline EXR ({exc})", path) from None
     if "RGBA" in channels and channels["RGBA"].ndim == 3:
@@ -163,7 +169,11 @@ class BaselineWriter:
         check_target(path, "--baseline")
         tmp = self.batch.add(path, ".exr", "--baseline")
         channels = {c: np.ascontiguousarray(rgba[..., i], np.float32) for i, c in enumerate("RGBA")}
-        OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, channels).write(tmp)
+        header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+        if exr_child.wanted():
+            exr_child.write(tmp, header, channels)      # a Blender program: its own OpenEXR collides
+        else:
+            OpenEXR.File(header, channels).write(tmp)
 
     def finish(self, meta: dict) -> None:
         path = os.path.join(self.folder, META)

@@ -22,10 +22,11 @@ def random_strands(n_strands=50, seed=0, min_points=2, max_points=12, attributes
     return StrandSet.from_counts(rng.normal(size=(n, 3)), counts, **arrays)
 
 
-def run_cli(*args, timeout=300):
-    """Run ``python -m hair_preview`` in a fresh process."""
+def run_cli(*args, timeout=300, env=None):
+    """Run ``python -m hair_preview`` in a fresh process (``env``: variables over this one's)."""
     return subprocess.run([sys.executable, "-m", "hair_preview", *map(str, args)],
-                          capture_output=True, text=True, timeout=timeout, cwd=REPO)
+                          capture_output=True, text=True, timeout=timeout, cwd=REPO,
+                          env=None if env is None else {**os.environ, **env})
 
 
 def one_error_line(res, *parts):

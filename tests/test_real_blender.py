@@ -147,6 +147,25 @@ def test_bad_input_exits_2_with_one_line(demo, work, blender, verb, message):
     assert not os.path.exists(os.path.join(work[0], "no"))
 
 
+def test_regress_opens_the_scene_blender_loaded_and_merges(demo, work, blender):
+    """``blender -b SCENE.blend -c hair_preview regress``: the scene Blender opened is the one
+    rendered; --update writes baselines without FLIP; comparing needs flip-evaluator in
+    Blender's Python and says so in one line; regress-merge joins the result."""
+    here, inside = work
+    _ok(blender("-b", f"{inside}/demo.blend", "-c", "hair_preview", "regress", "--baseline", f"{inside}/base",
+                "--update", "--frame", 1, "--frame", 2, "--width", 64, "--height", 36, "--result", f"{inside}/r.json",
+                "--out", f"{inside}/pictures"))
+    assert sorted(os.listdir(os.path.join(here, "base"))) == ["Camera.000001.exr", "Camera.000002.exr",
+                                                                "baseline.json"]
+    res = blender("-b", f"{inside}/demo.blend", "-c", "hair_preview", "regress", "--baseline", f"{inside}/base",
+                  "--frame", 1)
+    assert res.returncode == 2 and "flip-evaluator" in res.stderr.strip().splitlines()[-1], res.stderr[-2000:]
+    merged = _ok(blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/r.json", "--junit",
+                         f"{inside}/r.xml"))
+    assert "2 of 2 shots passed" in merged.stdout
+    assert os.path.getsize(os.path.join(here, "r.xml")) > 0
+
+
 SIM_SCENE = r'''
 import sys
 import bpy

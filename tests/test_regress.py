@@ -179,6 +179,19 @@ def test_a_frame_renders_the_same_pixels_twice(scenes, tmp_path):
     assert shot["mean_flip"] == 0.0 and shot["share_above"] == 0.0
 
 
+def test_baselines_written_and_read_by_a_child_python_compare_the_same(scenes, tmp_path):
+    """In a Blender program the EXRs go through a child Python (exr_child: Blender's own
+    OpenEXR collides with the wheel's); forced here, the round trip is exact."""
+    blend, _, _ = scenes
+    child = {"HAIR_PREVIEW_EXR_CHILD": "1"}
+    for update in (True, False):
+        res = run_cli("regress", blend, "--baseline", tmp_path / "b", "--frame", "2", "--camera", "Side", *SIZE,
+                      "--result", tmp_path / "c.json", "--out", tmp_path / "o", *(["--update"] if update else []),
+                      env=child, timeout=600)
+        assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "c.json").read_text())["shots"][0]["mean_flip"] == 0.0
+
+
 def test_shards_are_deterministic_slices_that_cover_every_shot_once():
     shots = regress.plan(list(range(1, 25)), ["B", "A"])
     slices = [regress.shard(shots, i, 5) for i in range(1, 6)]
