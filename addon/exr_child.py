@@ -83,38 +83,36 @@ def _site_of(module: str) -> str:
     return os.path.dirname(folder) if spec.submodule_search_locations else folder
 
 
+def _run_child(script: str, args: list, path: str, verb: str) -> None:
+    """Run ``script`` in a child of Blender's Python with OpenEXR's and numpy's folders on
+    its path; a failure is one HairError naming ``path``."""
+    sites = list(dict.fromkeys(_site_of(m) for m in ("OpenEXR", "numpy")))
+    try:
+        done = subprocess.run([child_python(), "-I", "-c", script, *args, json.dumps(sites)], capture_output=True,
+                              text=True, timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        raise HairError(f"the EXR {verb}r took over {TIMEOUT_S} s", path) from None
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines()
+        raise HairError(f"cannot {verb} the EXR ({lines[-1] if lines else f'child exit {done.returncode}'})", path)
+
+
 def write(path: str, header: dict, channels: dict) -> None:
     """Write ``channels`` (name → C-contiguous float32 (H, W)) to ``path`` from a child
     Python; ``header`` holds OpenEXR enums, sent over by name."""
     names = list(channels)
-    sites = list(dict.fromkeys(_site_of(m) for m in ("OpenEXR", "numpy")))
     with tempfile.TemporaryDirectory(prefix="hair_preview_exr_") as folder:
         npz = os.path.join(folder, "channels.npz")
         np.savez(npz, names=np.array(names), **{f"c{i}": channels[n] for i, n in enumerate(names)})
-        argv = [child_python(), "-I", "-c", _CHILD, npz, path,
-                json.dumps({key: value.name for key, value in header.items()}), json.dumps(sites)]
-        try:
-            done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            raise HairError(f"the EXR writer took over {TIMEOUT_S} s", path) from None
-    if done.returncode != 0:
-        lines = done.stderr.strip().splitlines()
-        raise HairError(f"cannot write the EXR ({lines[-1] if lines else f'child exit {done.returncode}'})", path)
+        _run_child(_CHILD, [npz, path, json.dumps({key: value.name for key, value in header.items()})], path,
+                   "write")
 
 
 def read(path: str) -> dict:
     """An EXR's channels (name -> pixels as the OpenEXR binding gives them) read by a child
     Python, the mirror of ``write``."""
-    sites = list(dict.fromkeys(_site_of(m) for m in ("OpenEXR", "numpy")))
     with tempfile.TemporaryDirectory(prefix="hair_preview_exr_") as folder:
         npz = os.path.join(folder, "channels.npz")
-        argv = [child_python(), "-I", "-c", _READER, path, npz, json.dumps(sites)]
-        try:
-            done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            raise HairError(f"the EXR reader took over {TIMEOUT_S} s", path) from None
-        if done.returncode != 0:
-            lines = done.stderr.strip().splitlines()
-            raise HairError(f"cannot read the EXR ({lines[-1] if lines else f'child exit {done.returncode}'})", path)
+        _run_child(_READER, [path, npz], path, "read")
         with np.load(npz) as data:
             return {str(name): data[f"c{i}"] for i, name in enumerate(data["names"])}
