@@ -390,7 +390,10 @@ def test_meshes_become_spheres_or_capsules_in_world_space(scene):
 def test_a_collider_pushes_the_strands_out(scene):
     obj = simulated_hair(animated=False)
     obj.scale = (1.0, 1.0, 1.0)
-    centre, radius = np.array([0.03, 0.0, -0.12]), 0.03         # where the strands come to hang
+    rest, hanging = (read(obj, f).points.reshape(-1, POINTS, 3) for f in (1, END))
+    moved = np.linalg.norm(hanging - rest, axis=2).mean(axis=0)
+    k = int(np.argmax(moved))                                   # where the strands come to hang
+    centre, radius = hanging[:, k].mean(axis=0), float(min(0.03, 0.4 * moved[k]))
     bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, location=centre)
     bpy.context.active_object.hair_preview.collider = True
 

@@ -238,6 +238,7 @@ class GpuSolver:
             "sim_h": float(h), "sim_h2": float(h * h), "sim_keep": float(F32(1.0 - params.damping)),
             "sim_gravity": tuple(float(x) for x in gravity),
             "sim_vsp_threshold": float(F32(params.vsp_threshold * params.units_per_metre)),
+            "sim_vsp_speed": float(F32(params.vsp_speed * params.units_per_metre)),
             "sim_vsp_share": float(F32(params.vsp_coefficient)),
             "sim_global_stiffness": float(F32(params.global_stiffness)),
             "sim_global_reach": self._reach(params.global_range),

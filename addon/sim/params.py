@@ -36,8 +36,9 @@ class SimParams:
     wind_seed: int = 0
     vsp_coefficient: float = 0.5            # velocity shock propagation: share of the head's motion given
     vsp_threshold: float = 500.0            # root acceleration (m/s^2) past which the whole strand follows
+    vsp_speed: float = 10.0                 # root speed (m/s) past which it does too: a teleport spread over substeps
     max_speed: float = 30.0                 # m/s: faster vertices are slowed (keeps the energy bounded)
-    substeps: int = 1
+    substeps: int = 2                       # the knee of error against time (bench_sim.py --sweep, ponytail)
     collisions: bool = True
     units_per_metre: float = 1.0            # scene units of one metre (lengths above are scaled by it)
 
@@ -65,7 +66,7 @@ class SimParams:
             if fixed != value:
                 changes[name] = fixed
                 notes.append(f"{name} {value} clamped to {fixed} (0..{hi})")
-        for name in ("gravity", "wind_strength", "vsp_threshold", "max_speed", "units_per_metre"):
+        for name in ("gravity", "wind_strength", "vsp_threshold", "vsp_speed", "max_speed", "units_per_metre"):
             value = float(getattr(self, name))
             if not math.isfinite(value) or value < 0.0:
                 raise SimError(f"{name} must be finite and >= 0, got {value}")

@@ -5,7 +5,8 @@ order on float32, so the two agree to rounding (tests/test_sim.py says how close
 A step of ``dt`` seconds, per substep:
 1. the roots move to the scalp's pose (pinned), and velocity shock propagation carries a
    share of the head's rigid motion to the rest of each strand (all of it when the root's
-   acceleration passes the threshold: a teleporting head does not stretch the hair);
+   acceleration or speed passes its threshold: a teleporting head, whose jump the substeps
+   spread over the frame, does not stretch the hair);
 2. Verlet integration with damping, gravity and wind (the wind's part across the segment);
 3. global shape constraints: the vertices within the effective range pulled toward the rest
    pose carried by the head;
@@ -108,8 +109,10 @@ def shock_propagation(p, q, params: SimParams, h, g_before, g_after, root_before
     turn = g_after @ np.swapaxes(g_before, 1, 2)                   # (S, 3, 3)
     velocity = (root_after - root_before) / h
     acceleration = np.linalg.norm(velocity - root_velocity, axis=1) / h
-    share = np.where(acceleration > F32(params.vsp_threshold * params.units_per_metre), F32(1.0),
-                     F32(params.vsp_coefficient))[:, None, None]
+    speed = np.linalg.norm(velocity, axis=1)
+    jump = (acceleration > F32(params.vsp_threshold * params.units_per_metre)) | \
+        (speed > F32(params.vsp_speed * params.units_per_metre))
+    share = np.where(jump, F32(1.0), F32(params.vsp_coefficient))[:, None, None]
 
     def carried(x):
         return np.einsum("sij,snj->sni", turn, x - root_before[:, None]) + root_after[:, None]

@@ -1,7 +1,7 @@
 // A substep's head motion at each strand's root (the per-strand half of reference.substep's
 // first stage): the roots' targets before and after, the head-carried root frames
 // (reference.head_root_frames), the turn between them, and the share of it that shock
-// propagation gives the strand (all of it past the acceleration threshold); the root velocity
+// propagation gives the strand (all of it past the acceleration or the speed threshold); the root velocity
 // moves on. One strand per thread: step_strands.comp then applies it per vertex.
 #include "sim/sim_common.glsl"
 #include "sim/sim_step.glsl"
@@ -25,7 +25,8 @@ void main() {
     vec3 velocity = (root_after - root_before) / sim_h;
     vec3 dv = velocity - sim_load(SIM_ROOT_VELOCITY, first);
     float acceleration = sqrt(dot(dv, dv)) / sim_h;
-    float share = acceleration > sim_vsp_threshold ? 1.0 : sim_vsp_share;
+    float speed = sqrt(dot(velocity, velocity));
+    float share = (acceleration > sim_vsp_threshold || speed > sim_vsp_speed) ? 1.0 : sim_vsp_share;
     sim_store(SIM_ROOT_VELOCITY, first, velocity);
     uint m = SIM_MOTION_VEC4S * strand;
     sim_motion[m] = vec4(turn[0], 0.0);

@@ -21,6 +21,7 @@ uniform uint sim_substep;             // this substep, 0 .. substeps - 1
 uniform uint sim_collider_count;      // 0: no collisions
 uniform float sim_h;                  // substep seconds
 uniform float sim_vsp_threshold;      // root acceleration past which the whole strand follows
+uniform float sim_vsp_speed;          // root speed past which it does too (a teleport lerped over substeps)
 uniform float sim_vsp_share;
 
 uint sim_substep_base() {
