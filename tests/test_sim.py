@@ -195,7 +195,7 @@ def test_colliders_push_strands_out(backend):
         sim = simulate_on(backend, strands, frames=48, colliders=[c])
         p = sim.groups[0].hair.positions.reshape(12, 16, 3)[:, 1:].reshape(-1, 3)
         assert distance_to(c, p).min() > c.radius - 1e-4               # with it none does
-        assert bounded(sim)
+        assert bounded(sim) and sim.stats[-1].max_length_error < 1e-3  # on the surface at their rest lengths
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -234,7 +234,9 @@ def test_collisions_with_a_sphere_and_a_capsule(gpu, inextensible):
     targets = posed(rest.points, (SPHERE, CAPSULE), moving=True)
     params = SimParams(substeps=2, inextensible=inextensible)
     ref, dev, worst, _, moved = run_both(gpu, rest, params, 20, targets, slack=True)
-    check(worst, moved, 2e-6)          # measured 4.8e-07 (inextensible=False), 5.1e-07 (True)
+    # measured 4.8e-07 without the FTL pass; 2.1e-06 with it (it puts a vertex on a circle
+    # through a square root that loses digits near tangency)
+    check(worst, moved, 2e-6 if not inextensible else 8e-6)
     free = run_reference(rest, replace(params, collisions=False), 20, targets, slack=True)
     assert np.abs(free.positions - ref.positions).max() > 0.01       # the colliders did something
     end = targets(20)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .frames import root_frames, safe_normalize, transported
+from .frames import any_perpendicular, root_frames, safe_normalize, transported
 from .hair import SimHair, Targets
 from .params import SimParams
 
@@ -197,10 +197,11 @@ def lengths(p, rest_lengths, params: SimParams):
 
 def follow_the_leader(p, q, rest_lengths, params: SimParams, colliders=None, slack=None):
     """Each vertex moved onto its rest length from its parent along their current direction
-    (the parent's own direction where they coincide) and then out of the colliders, root to
-    tip, so the next segment starts where the collided vertex is; the parent's previous
-    position takes ``ftl_damping`` of the child's move (DFTL: the correction is not kept
-    as velocity of the pair)."""
+    (the parent's own direction where they coincide) and then out of the colliders -- onto
+    the collider's surface still at its rest length from the parent where it can be -- root
+    to tip, so the next segment starts where the collided vertex is; the parent's previous
+    position takes ``ftl_damping`` of the child's move (DFTL: the correction is not kept as
+    velocity of the pair)."""
     p, q = p.copy(), q.copy()
     direction = safe_normalize(p[:, 1] - p[:, 0], F32([0, 0, 1]))
     s = F32(params.ftl_damping)
@@ -208,7 +209,7 @@ def follow_the_leader(p, q, rest_lengths, params: SimParams, colliders=None, sla
         direction = safe_normalize(p[:, j + 1] - p[:, j], direction)
         placed = p[:, j] + direction * rest_lengths[:, j, None]
         placed = collide_points(placed[:, None], colliders, None if slack is None else slack[:, j + 1, None],
-                                params)[:, 0]
+                                params, p[:, j, None], rest_lengths[:, j, None])[:, 0]
         if j > 0:
             q[:, j] += s * (placed - p[:, j + 1])
         p[:, j + 1] = placed
@@ -224,9 +225,13 @@ def collide(p, colliders: np.ndarray, slack, params: SimParams):
     return p
 
 
-def collide_points(x, colliders: np.ndarray, slack, params: SimParams):
+def collide_points(x, colliders: np.ndarray, slack, params: SimParams, anchor=None, length=None):
     """Points ``x`` (S, k, 3) pushed out of each sphere / capsule (rows ax ay az bx by bz r,
-    world space) to its radius less the point's slack for it (``slack`` (S, k, C) or None)."""
+    world space) to its radius less the point's slack for it (``slack`` (S, k, C) or None).
+    With an ``anchor`` (S, k, 3) and ``length`` (S, k) -- the FTL pass's parent and rest
+    length -- a point goes to the circle where the collider's surface (taken as the sphere
+    about the axis point nearest it) meets the sphere of that length about the anchor, at the
+    circle's point nearest it; straight out where the two do not meet."""
     if not params.collisions or colliders is None or not len(colliders):
         return x
     for i, c in enumerate(colliders.astype(np.float32)):
@@ -241,9 +246,28 @@ def collide_points(x, colliders: np.ndarray, slack, params: SimParams):
         radius = np.broadcast_to(r, dist.shape)
         inside = dist < radius
         if inside.any():
-            out_dir = safe_normalize(d, F32([0, 0, 1]))
-            x = np.where(inside[..., None], closest + out_dir * radius[..., None], x).astype(np.float32)
+            pushed = closest + safe_normalize(d, F32([0, 0, 1])) * radius[..., None]
+            if anchor is not None:
+                pushed = kept_length(pushed, x, closest, radius, anchor, length)
+            x = np.where(inside[..., None], pushed, x).astype(np.float32)
     return x
+
+
+def kept_length(pushed, x, centre, radius, anchor, length):
+    """The point of the circle {|y - centre| = radius, |y - anchor| = length} nearest ``x``
+    (``pushed`` where the spheres do not meet)."""
+    u = centre - anchor
+    d = np.sqrt(np.einsum("...k,...k->...", u, u))
+    ok = d > F32(1e-12)
+    along = np.where(ok, (d * d + length * length - radius * radius) / (F32(2.0) * np.where(ok, d, F32(1.0))), F32(0.0))
+    h2 = length * length - along * along
+    meets = ok & (h2 >= 0.0) & (np.abs(along) <= length)
+    axis = safe_normalize(u, F32([0, 0, 1]))
+    off = x - anchor
+    perp = off - np.einsum("...k,...k->...", off, axis)[..., None] * axis
+    side = safe_normalize(perp, any_perpendicular(axis))
+    on_circle = anchor + along[..., None] * axis + np.sqrt(np.maximum(h2, F32(0.0)))[..., None] * side
+    return np.where(meets[..., None], on_circle, pushed).astype(np.float32)
 
 
 def collision_slack(points: np.ndarray, colliders: np.ndarray) -> np.ndarray:

@@ -51,9 +51,25 @@ shared vec3 s_q[HP_SIM_GROUP_SIZE];            // previous positions: the FTL pa
 shared vec3 s_shocked[HP_SIM_GROUP_SIZE];      // the wind's tangents read the shocked positions
 #endif
 
+// reference.kept_length: the point of the circle where the sphere (centre, radius) meets the
+// sphere of `len` about `anchor`, nearest x; `pushed` where they do not meet.
+vec3 kept_length(vec3 pushed, vec3 x, vec3 centre, float radius, vec3 anchor, float len) {
+    vec3 u = centre - anchor;
+    float d = sqrt(dot(u, u));
+    bool ok = d > 1e-12;
+    float along = ok ? (d * d + len * len - radius * radius) / (2.0 * d) : 0.0;
+    float h2 = len * len - along * along;
+    if (!(ok && h2 >= 0.0 && abs(along) <= len)) return pushed;
+    vec3 axis = sim_normalize(u, vec3(0.0, 0.0, 1.0));
+    vec3 off = x - anchor;
+    vec3 side = sim_normalize(off - dot(off, axis) * axis, sim_any_perpendicular(axis));
+    return anchor + along * axis + sqrt(max(h2, 0.0)) * side;
+}
+
 // reference.collide_points for one point: pushed out of each collider of the substep to its
-// radius less the point's rest-pose slack for it.
-vec3 collide_point(vec3 x, uint base, uint point) {
+// radius less the point's rest-pose slack for it; with keep (the FTL pass) onto the surface
+// still `len` from `anchor` where it can be.
+vec3 collide_point_from(vec3 x, uint base, uint point, bool keep, vec3 anchor, float len) {
     for (uint c = 0u; c < sim_collider_count; ++c) {
         vec4 ar = sim_substeps[base + SIM_SUBSTEP_VEC4S + 2u * c];
         vec3 ca = ar.xyz;
@@ -64,9 +80,14 @@ vec3 collide_point(vec3 x, uint base, uint point) {
         vec3 closest = ca + t * ab;
         vec3 d = x - closest;
         vec3 pushed = closest + sim_normalize(d, vec3(0.0, 0.0, 1.0)) * radius;
+        if (keep) pushed = kept_length(pushed, x, closest, radius, anchor, len);
         x = sqrt(dot(d, d)) < radius ? pushed : x;
     }
     return x;
+}
+
+vec3 collide_point(vec3 x, uint base, uint point) {
+    return collide_point_from(x, base, point, false, vec3(0.0), 0.0);
 }
 
 void sync() {
@@ -183,7 +204,8 @@ void main() {
 
 #if HP_SIM_INEXTENSIBLE
     // 5b. one follow-the-leader pass from the root: each vertex onto its rest length from its
-    // parent, then (6.) out of the colliders; the parent's previous position takes
+    // parent, then (6.) out of the colliders, on their surface at that length where it can be;
+    // the parent's previous position takes
     // ftl_damping of the child's move (DFTL)
     if (i == 0u) {
         vec3 a = s_p[0];
@@ -191,9 +213,10 @@ void main() {
         for (uint j = 0u; j + 1u < n; ++j) {
             vec3 b = s_p[j + 1u];
             direction = sim_normalize(b - a, direction);
-            vec3 placed = a + direction * sim_rest_segments[first + j].w;
+            float len = sim_rest_segments[first + j].w;
+            vec3 placed = a + direction * len;
 #if HP_SIM_COLLIDE
-            placed = collide_point(placed, base, first + j + 1u);
+            placed = collide_point_from(placed, base, first + j + 1u, true, a, len);
 #endif
             if (j > 0u) s_q[j] = s_q[j] + sim_ftl_damping * (placed - b);
             s_p[j + 1u] = placed;
