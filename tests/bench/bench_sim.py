@@ -86,9 +86,10 @@ def drift(tracks, converged, lengths) -> float:
                           for a, b in zip(tracks, converged)]))
 
 
-def bench(frames: int) -> list:
+def bench(frames: int, names: list) -> list:
     rows = []
-    for name, (_, follow) in ASSETS.items():
+    for name in names:
+        follow = ASSETS[name][1]
         asset = load(name, follow)
         guides = sum(g.guides.strand_count for g in asset.groups)
         for backend in ("gpu", "numpy"):
@@ -105,9 +106,9 @@ def bench(frames: int) -> list:
     return rows
 
 
-def sweep(frames: int, plot: str | None) -> list:
+def sweep(frames: int, plot: str | None, names: list) -> list:
     rows = []
-    for name in ASSETS:
+    for name in names:
         asset = load(name, 0)
         lengths = strand_lengths(asset)
         for backend in ("gpu", "numpy"):
@@ -136,7 +137,7 @@ def draw(rows: list, path: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    names = list(ASSETS)
+    names = list(dict.fromkeys(r["asset"] for r in rows))
     fig, axes = plt.subplots(2, len(names), figsize=(6 * len(names), 8), squeeze=False)
     for col, name in enumerate(names):
         for row_i, metric in enumerate(("drift", "shape_residual")):
@@ -167,14 +168,17 @@ def main(argv) -> int:
     parser.add_argument("--sweep", action="store_true", help="error against run time (items 7)")
     parser.add_argument("--plot", default=None)
     parser.add_argument("--json", default=None)
+    parser.add_argument("--only", choices=[n.split()[0] for n in ASSETS], action="append",
+                        help="one asset (repeatable; default both)")
     args = parser.parse_args(argv)
+    names = [n for n in ASSETS if not args.only or n.split()[0] in args.only]
     if not os.path.isdir(DATA):
         print(f"shared TressFX data not found at {DATA}")
         return 0
-    rows = bench(args.frames)
+    rows = bench(args.frames, names)
     if args.sweep:
         print("error against run time (shake, 24 fps; mean over the run):")
-        rows += sweep(args.frames, args.plot)
+        rows += sweep(args.frames, args.plot, names)
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(rows, handle, indent=1)
