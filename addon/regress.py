@@ -22,8 +22,7 @@ import OpenEXR
 
 from ..exporters.atomic_write import check_target, staged_outputs
 from . import exr_child
-from .metrics import composite, image_error
-from .metrics.tone import srgb_encode
+from .metrics import image_error, srgb_composite
 from .png_file import png_bytes
 from .strands import HairError
 
@@ -182,11 +181,6 @@ class BaselineWriter:
 
 
 # -- verdicts and pictures -------------------------------------------------------------------
-def display(rgba: np.ndarray) -> np.ndarray:
-    """sRGB over white, as the metric sees it."""
-    return srgb_encode(composite(rgba)).astype(np.float32)
-
-
 def thumbnail(image: np.ndarray, width: int = THUMB_WIDTH) -> np.ndarray:
     step = max(int(math.ceil(image.shape[1] / width)), 1)
     h, w = image.shape[0] // step * step, image.shape[1] // step * step
@@ -222,13 +216,14 @@ def shot_pictures(out: str, batch, shot: Shot, image: np.ndarray, baseline, erro
     """Staged PNGs: every shot's thumbnail; for a failure its FLIP map and baseline | new |
     error side by side. Paths relative to ``out``."""
     files = {"thumbnail": os.path.join("thumbs", shot.name + ".png")}
-    shown = display(image)
+    shown = srgb_composite(image)
     pictures = [(files["thumbnail"], thumbnail(shown))]
     if errors is not None:
         files["flip_map"] = os.path.join("failures", shot.name + "_flip.png")
         files["side_by_side"] = os.path.join("failures", shot.name + "_side.png")
         pictures += [(files["flip_map"], error_colours(errors)),
-                     (files["side_by_side"], np.concatenate([display(baseline), shown, error_colours(errors)], axis=1))]
+                     (files["side_by_side"],
+                      np.concatenate([srgb_composite(baseline), shown, error_colours(errors)], axis=1))]
     for rel, picture in pictures:
         path = os.path.join(out, rel)
         os.makedirs(os.path.dirname(path), exist_ok=True)

@@ -15,7 +15,7 @@ import tempfile
 
 import numpy as np
 
-from .metrics import composite, srgb_encode
+from .metrics import srgb_composite
 from .quality_report import pareto
 from .strands import HairError
 
@@ -49,8 +49,7 @@ def _thumbnail(rgb: np.ndarray) -> np.ndarray:
 
 
 def _save_frame(plt, path: str, frame: np.ndarray) -> None:
-    rgb = srgb_encode(composite(frame)).astype(np.float32)
-    plt.imsave(path, np.clip(_thumbnail(rgb), 0.0, 1.0))
+    plt.imsave(path, np.clip(_thumbnail(srgb_composite(frame)), 0.0, 1.0))
 
 
 def _save_flip(plt, path: str, errors: np.ndarray) -> None:

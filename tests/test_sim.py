@@ -9,9 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hair_preview.addon.sim import reference
 from hair_preview.addon.sim.frames import transported
-from hair_preview.addon.sim.hair import SimHair, Targets
+from hair_preview.addon.sim.hair import SimHair
 from hair_preview.addon.sim.motion import parse_motion
 from hair_preview.addon.sim.params import (MAX_ITERATIONS, PROFILES, Collider, SimError, SimParams, blend,
                                            from_tfxsim)
@@ -248,6 +247,17 @@ def test_follow_hairs_keep_their_offsets_in_the_guides_frames():
     gap_now = np.linalg.norm(now[:, 1:] - now[:, :1], axis=3)
     assert np.abs(gap_now - gap_rest).max() < 1e-5                            # rigid in the guide's frame
     assert np.abs(now[:, 0] - sim.groups[0].hair.positions.reshape(6, 16, 3)).max() == 0.0
+
+
+def test_playback_without_measuring_steps_the_same_state():
+    motion = parse_motion("shake", (0, 0, 1), (0, 0, 0))
+    runs = [Simulation([SimGroup("g", comb(), SimParams())], 24.0, lambda f: HeadPose(motion.matrix(f / 24.0)),
+                       backend="numpy", measure=measure) for measure in (True, False)]
+    for sim in runs:
+        sim.goto(8)
+    assert np.array_equal(runs[0].groups[0].hair.positions, runs[1].groups[0].hair.positions)
+    assert runs[0].stats[-1].shape_residual > 0.0 and runs[1].stats[-1].shape_residual == 0.0
+    assert runs[1].stats[-1].nan_count == 0
 
 
 def test_scrubbing_back_replays_to_the_same_state():

@@ -140,7 +140,7 @@ class ObjectSim:
         start_inverse = inverse(pose.matrix, name)
         guides = StrandSet(points=pose.points, offsets=self.offsets, name=name)
         return Simulation([SimGroup(name, guides, params)], fps, lambda f: self.head_pose(f, start_inverse),
-                          start=start, backend=backend)
+                          start=start, backend=backend, measure=False)
 
     def fall_back(self, name: str, key: tuple, exc: BaseException) -> None:
         """The numpy reference in place of a GPU solver that failed with ``exc``."""

@@ -40,14 +40,18 @@ def composite(frame: np.ndarray, background=BACKGROUND) -> np.ndarray:
     return rgba[..., :3] + np.asarray(background, np.float64) * (1.0 - alpha)
 
 
+def srgb_composite(frame: np.ndarray, background=BACKGROUND) -> np.ndarray:
+    """The frame as the metric sees it: sRGB of its composite over the background, float32."""
+    return srgb_encode(composite(frame, background)).astype(np.float32)
+
+
 def flip_map(reference: np.ndarray, test: np.ndarray, background=BACKGROUND) -> np.ndarray:
     """Per-pixel FLIP (H, W) of the two frames' sRGB composites."""
     try:
         import flip_evaluator
     except ImportError:
         raise ImportError("mean FLIP needs the flip-evaluator package (pip install flip-evaluator)") from None
-    ref = srgb_encode(composite(reference, background)).astype(np.float32)
-    got = srgb_encode(composite(test, background)).astype(np.float32)
+    ref, got = srgb_composite(reference, background), srgb_composite(test, background)
     error, _mean, _params = flip_evaluator.evaluate(ref, got, "LDR", applyMagma=False)
     return np.asarray(error, np.float32).reshape(ref.shape[:2])
 

@@ -62,7 +62,7 @@ class FrameObject:
     ambient_occlusion: object = None  # AmbientOcclusionGrid, once the AO pass ran or kept it
     volume_grid: object = None        # VoxelGrid, once the voxelize pass ran or kept it
     volume_report: Optional[dict] = None
-    invisible: bool = False           # every point fully transparent: left out of every pass
+    invisible: bool = False           # every point fully transparent: no pass draws it
 
 
 @dataclass

@@ -119,7 +119,6 @@ class FollowMap:
         frames = vertex_frames(root_frames(guide_rest[:, 1] - guide_rest[:, 0]), guide_rest)
         offsets = follow_rest - guide_rest[self.guide_of]
         self.offsets = np.einsum("fnji,fnj->fni", frames[self.guide_of], offsets).astype(np.float32)
-        self.rest_root_frames = root_frames(guide_rest[:, 1] - guide_rest[:, 0])
 
     def follow(self, guides: np.ndarray, root_frames_now: np.ndarray) -> np.ndarray:
         """Follow points (F, n, 3) for guides (G, n, 3) whose root frames are ``root_frames_now``."""

@@ -16,7 +16,7 @@ A step of ``dt`` seconds, per substep:
    ``inextensible``) one follow-the-leader pass from the root that puts each vertex at its
    rest length from its parent, with the dynamic FTL velocity correction (Mueller, Kim and
    Chentanez 2012): a few Jacobi iterations leave long strands stretched under gravity;
-6. collisions with spheres and capsules (vertices pushed to the surface, inside the FTL pass
+6. collisions with spheres and capsules (vertices pushed to the surface, inside the FTL sweep
    when there is one; a vertex inside a collider in the rest pose may stay as deep as it was
    there -- ``SimHair.collision_slack``);
 7. speed limit: faster vertices lose the excess (kinetic energy stays bounded).
@@ -43,10 +43,6 @@ def wind_noise(seed: int, strand: np.ndarray, step: int) -> np.ndarray:
             h = (h >> np.uint32(22)) ^ h
             out[..., axis] = (h >> np.uint32(8)).astype(np.float32) * F32(1.0 / (1 << 23)) - F32(1.0)
     return out
-
-
-def _gather(flat: np.ndarray, index: np.ndarray) -> np.ndarray:
-    return flat[index]
 
 
 def head_root_frames(hair: SimHair, index: np.ndarray, bucket: int, targets: Targets) -> np.ndarray:

@@ -107,15 +107,17 @@ class Simulation:
     """Steps ``groups`` at ``fps`` from ``start``; ``pose(frame)`` gives the head's pose.
 
     ``backend``: "gpu" (compute shaders; refused on a context without them), "numpy" (the
-    reference), or "auto" (the GPU where it has compute shaders)."""
+    reference), or "auto" (the GPU where it has compute shaders). ``measure``: each frame's
+    residuals and energy in ``stats`` (numpy work on the state, ~60 ms a frame for the
+    ponytail's guides); without it only the NaN count and the timings (playback)."""
 
     def __init__(self, groups: list, fps: float, pose: Callable[[int], HeadPose], colliders: tuple = (),
-                 start: int = 0, backend: str = "auto", gpu=None):
+                 start: int = 0, backend: str = "auto", gpu=None, measure: bool = True):
         if not (np.isfinite(fps) and fps > 0):
             raise SimError(f"frames per second must be finite and > 0, got {fps}")
         if backend not in ("auto", "gpu", "numpy"):
             raise SimError(f"backend must be auto, gpu or numpy, not {backend!r}")
-        self.fps, self.pose, self.start = float(fps), pose, int(start)
+        self.fps, self.pose, self.start, self.measure = float(fps), pose, int(start), bool(measure)
         self.colliders = [c if isinstance(c, Collider) else Collider(*c) for c in colliders]
         self.gpu, self.backend = self._backend(backend, gpu)
         self.groups = [_Group(g, self.fps, self.gpu) for g in groups]
@@ -254,6 +256,8 @@ class Simulation:
         for g, t in zip(self.groups, targets):
             p = g.hair.positions
             nans += int((~np.isfinite(p)).sum())
+            if not self.measure:
+                continue
             for b, idx in enumerate(g.hair.buckets):
                 s = p[idx]
                 rest = g.hair.rest_lengths[b]

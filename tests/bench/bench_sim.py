@@ -50,12 +50,11 @@ def run(asset, backend: str, frames: int, changes: dict, keep: bool = False) -> 
         sim.goto(0)
         walls, gpus, follow_ms, tracks = [], [], [], []
         for _ in range(frames):
+            stats = sim.step()                      # its wall_ms: the step alone, not the residuals measured after
             start = time.perf_counter()
-            stats = sim.step()
-            middle = time.perf_counter()
             points = sim.group_points()
-            follow_ms.append((time.perf_counter() - middle) * 1e3)
-            walls.append((middle - start) * 1e3)
+            follow_ms.append((time.perf_counter() - start) * 1e3)
+            walls.append(stats.wall_ms)
             gpus.append(stats.gpu_ms)
             if keep:
                 tracks.append([g.hair.positions.copy() for g in sim.groups])
