@@ -58,10 +58,12 @@ test: $(STAMP) extension blender-chroot blender-3.4
 	@$(call leg,bpy-5.3)
 	@$(call leg,bpy-4.2)
 
-# A real Blender 4.3.2 (Debian trixie chroot, built outside the tree; CHROOT moves it)
-# for tests/test_real_blender.py; reused while complete.
+# Real Blenders for tests/test_real_blender.py and test_real_window.py: 4.3.2 on Python 3.13
+# (Debian trixie chroot; CHROOT moves it) and 5.2.2 LTS on Python 3.14 (Debian unstable;
+# CHROOT_SID), built outside the tree and reused while complete.
 blender-chroot:
 	tools/blender-chroot
+	tools/blender-chroot --suite sid
 
 # Debian's Blender 3.4.1 with Xvfb and xwd on this machine, for tests/test_real_window.py (the
 # legacy add-on in a real window); installed when missing (180 packages, 178 MB down, 627 MiB
@@ -75,10 +77,14 @@ bench: $(STAMP)
 clean:
 	rm -rf $(VENV) .venvs out dist
 
-# The wheels blender_manifest.toml bundles, unmodified from PyPI: cp311 (Blender 4.2-5.0)
-# and cp313 (5.1+) per platform; macOS x64 has no moderngl 5.13 wheel, so 5.12.0 there.
+# The wheels blender_manifest.toml bundles, unmodified from PyPI: cp311 (Blender 4.2-5.0), cp313
+# (5.1+ as blender.org builds it) and cp314 (5.2+ as distributions build it on their own Python)
+# per platform. flip-evaluator (regress and report's FLIP) has no cp314 wheel: numpy's FLIP runs
+# there. macOS x64 has no moderngl 5.13 wheel (5.12.0 there), no flip-evaluator 1.7 (1.6.0.1) and
+# no moderngl wheel for cp314 at all, so its zip covers Python 3.11 and 3.13 only.
 BUNDLE := moderngl==5.13.0 glcontext==3.1.0 OpenEXR==3.5.3
-BUNDLE_MACOS_X64 := moderngl==5.12.0 glcontext==3.0.0 OpenEXR==3.5.3
+BUNDLE_FLIP := flip-evaluator==1.7
+BUNDLE_MACOS_X64 := moderngl==5.12.0 glcontext==3.0.0 OpenEXR==3.5.3 flip-evaluator==1.6.0.1
 WHEELS := wheels/.fetched
 fetch = $(PY) -m pip download --quiet --only-binary :all: --no-deps -d wheels \
   $(foreach p,$(1),--platform $(p)) --python-version $$py $(2)
@@ -87,12 +93,13 @@ BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/
 wheels: $(WHEELS)
 
 $(WHEELS): blender_manifest.toml | $(STAMP)
-	mkdir -p wheels
-	for py in 3.11 3.13; do \
-	  $(call fetch,manylinux_2_28_x86_64 manylinux2014_x86_64,$(BUNDLE)) && \
-	  $(call fetch,win_amd64,$(BUNDLE)) && \
-	  $(call fetch,macosx_11_0_arm64,$(BUNDLE)) && \
-	  $(call fetch,macosx_11_0_x86_64,$(BUNDLE_MACOS_X64)) || exit 1; done
+	rm -rf wheels && mkdir -p wheels
+	for py in 3.11 3.13 3.14; do \
+	  flip=$$([ $$py = 3.14 ] || echo "$(BUNDLE_FLIP)"); \
+	  $(call fetch,manylinux_2_28_x86_64 manylinux2014_x86_64,$(BUNDLE) $$flip) && \
+	  $(call fetch,win_amd64,$(BUNDLE) $$flip) && \
+	  $(call fetch,macosx_11_0_arm64,$(BUNDLE) $$flip) || exit 1; done
+	for py in 3.11 3.13; do $(call fetch,macosx_11_0_x86_64,$(BUNDLE_MACOS_X64)) || exit 1; done
 	touch $@
 
 # dist/hair_preview-<version>-<platform>.zip, one per manifest platform, each with only

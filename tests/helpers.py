@@ -10,6 +10,15 @@ from hair_preview.addon.strands import StrandSet
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(os.path.dirname(REPO), "shared", "data", "tressfx")
 
+# What each platform's zip bundles, as (wheel's package, Python tag): every Python its Blenders
+# run where PyPI has the wheel. flip-evaluator has no cp314 wheel (numpy's FLIP runs there), and
+# macOS x64 no moderngl for cp314, so that zip leaves Python 3.14 out.
+_FULL = {(package, python) for package in ("moderngl", "glcontext", "openexr") for python in ("cp311", "cp313", "cp314")}
+_FLIP = {("flip_evaluator", python) for python in ("cp311", "cp313")}
+BUNDLED_WHEELS = {"linux-x64": _FULL | _FLIP, "windows-x64": _FULL | _FLIP, "macos-arm64": _FULL | _FLIP,
+                  "macos-x64": {(p, py) for p, py in _FULL | _FLIP if py != "cp314"}}
+MAX_ZIP_BYTES = 25 * 1024 * 1024
+
 
 def random_strands(n_strands=50, seed=0, min_points=2, max_points=12, attributes=True) -> StrandSet:
     rng = np.random.default_rng(seed)

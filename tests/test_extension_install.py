@@ -22,9 +22,8 @@ import pytest
 
 from hair_preview.addon.frame_files import read_exr
 from hair_preview.exporters import hair_format
-from helpers import REPO
+from helpers import BUNDLED_WHEELS, MAX_ZIP_BYTES, REPO
 
-BUNDLED = ("moderngl", "glcontext", "openexr")
 CHILD = r'''
 import importlib.abc, importlib.machinery, json, os, sys
 
@@ -126,7 +125,8 @@ def test_each_platform_zip_holds_the_add_on_and_that_platforms_unmodified_wheels
         assert generated["platforms"] == [plat]
         assert sorted(w[2:] for w in generated["wheels"]) == sorted(wheels)
         tags = sorted((n.split("/")[-1].split("-")[0], n.split("-")[2]) for n in wheels)
-        assert tags == sorted((pkg, py) for pkg in BUNDLED for py in ("cp311", "cp313")), plat
+        assert tags == sorted(BUNDLED_WHEELS[plat]), plat
+        assert os.path.getsize(path) <= MAX_ZIP_BYTES, (plat, os.path.getsize(path))
         for name, digest in wheels.items():
             with open(os.path.join(REPO, name), "rb") as handle:
                 assert hashlib.sha256(handle.read()).hexdigest() == digest, name

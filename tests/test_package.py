@@ -12,7 +12,7 @@ import bpy
 import pytest
 
 import hair_preview
-from helpers import REPO
+from helpers import BUNDLED_WHEELS, REPO
 
 
 def _manifest() -> dict:
@@ -45,7 +45,7 @@ def test_manifest_is_a_valid_extension_manifest():
         assert dev_path in excluded, dev_path
 
 
-def test_manifest_platforms_are_the_ones_its_wheels_cover_for_both_pythons():
+def test_manifest_platforms_are_the_ones_its_wheels_cover_for_every_python():
     m, ext = _manifest(), _blender_ext()
     assert all(w.startswith("./wheels/") and w.endswith(".whl") for w in m["wheels"])
     per_platform = {}
@@ -53,10 +53,9 @@ def test_manifest_platforms_are_the_ones_its_wheels_cover_for_both_pythons():
         package, _, python, _, wheel_platform = wheel[len("./wheels/"):-len(".whl")].split("-")
         for plat in ext.blender_platforms_from_wheel_platform(wheel_platform):
             per_platform.setdefault(plat, []).append((package, python))
-    assert sorted(per_platform) == sorted(m["platforms"])
+    assert sorted(per_platform) == sorted(m["platforms"]) == sorted(BUNDLED_WHEELS)
     for plat, bundled in per_platform.items():
-        assert sorted(bundled) == sorted((package, python) for package in ("glcontext", "moderngl", "openexr")
-                                         for python in ("cp311", "cp313")), plat
+        assert sorted(bundled) == sorted(BUNDLED_WHEELS[plat]), plat
 
 
 def test_an_opengl_4_1_context_runs_tier_3_3_and_says_what_it_leaves_out(tmp_path):

@@ -1,7 +1,10 @@
-"""A real Blender 4.3.2 (Debian trixie, Python 3.13, in the chroot `make blender-chroot`
-builds) takes the zip `make extension` builds: validates it, installs it, and runs every
-CLI verb through ``blender -b -c hair_preview`` — the EXR written by the child Python — and
-a simulated groom's frames through export and render, with the add-on's handlers live."""
+"""Real Blenders take the zip `make extension` builds: 4.3.2 (Debian trixie, Python 3.13, as
+blender.org builds 5.1+) and 5.2.2 LTS (Debian unstable, Python 3.14, as distributions build it),
+each in the chroot `make blender-chroot` builds. Each validates the zip, installs it, and runs
+every CLI verb through ``blender -b -c hair_preview`` — the EXR written by the child Python,
+``regress`` from its baselines to a pass and a failure and ``report --quick`` with no pip step
+(FLIP from the bundled flip-evaluator where a wheel exists, numpy's on Python 3.14) — and a
+simulated groom's frames through export and render, with the add-on's handlers live."""
 import glob
 import json
 import os
@@ -18,13 +21,20 @@ from helpers import REPO
 
 TOOL = os.path.join(REPO, "tools", "blender-chroot")
 STRANDS, POINTS = 500, 8
+# Blender version: (chroot suite, its Python, the FLIP that runs inside it)
+BLENDERS = {"4.3": ("trixie", "3.13", "flip-evaluator"), "5.2": ("sid", "3.14", "numpy")}
+
+
+@pytest.fixture(scope="module", params=list(BLENDERS))
+def version(request):
+    return request.param
 
 
 @pytest.fixture(scope="module")
-def chroot():
+def chroot(version):
     if os.geteuid() != 0:
-        pytest.skip("the Blender 4.3.2 chroot needs root (chroot, mounts)")
-    found = subprocess.run([TOOL, "path"], capture_output=True, text=True)
+        pytest.skip(f"the Blender {version} chroot needs root (chroot, mounts)")
+    found = subprocess.run([TOOL, "--suite", BLENDERS[version][0], "path"], capture_output=True, text=True)
     if found.returncode != 0:
         how = "`make blender-chroot` builds it" if shutil.which("debootstrap") or shutil.which("apt-get") \
             else "building it needs debootstrap, and this machine has no apt-get to install it"
@@ -41,13 +51,13 @@ def work(chroot):
 
 
 @pytest.fixture(scope="module")
-def blender(work):
+def blender(work, version):
     """Run the chroot's ``blender ARGS`` with a fresh user folder (HOME) of this module's own."""
     inside = work[1]
 
     def run(*args, timeout=300):
-        return subprocess.run([TOOL, "run", "--", "env", f"HOME={inside}/home", "blender", *map(str, args)],
-                              capture_output=True, text=True, timeout=timeout)
+        return subprocess.run([TOOL, "--suite", BLENDERS[version][0], "run", "--", "env", f"HOME={inside}/home",
+                               "blender", *map(str, args)], capture_output=True, text=True, timeout=timeout)
     return run
 
 
@@ -64,15 +74,20 @@ def installed(work, blender):
             blender("--command", "extension", "install-file", "-r", "user_default", "-e", zip_inside))
 
 
-def test_the_zip_validates_and_installs_with_its_python_3_13_wheels(installed, work):
+def test_the_zip_validates_and_installs_with_its_pythons_wheels(installed, work, version):
     validate, install = installed
     assert validate.returncode == 0, validate.stdout + validate.stderr
     assert install.returncode == 0 and 'Installed "hair_preview"' in install.stdout, install.stdout + install.stderr
-    extensions = os.path.join(work[0], "home", ".config", "blender", "4.3", "extensions")
+    assert "incompatible" not in install.stdout + install.stderr, install.stdout + install.stderr
+    extensions = os.path.join(work[0], "home", ".config", "blender", version, "extensions")
     assert os.path.isfile(os.path.join(extensions, "user_default", "hair_preview", "blender_manifest.toml"))
-    site = os.path.join(extensions, ".local", "lib", "python3.13", "site-packages")
-    for module in ("OpenEXR", "moderngl/mgl", "glcontext/egl"):
-        assert glob.glob(os.path.join(site, module + ".cpython-313-*.so")), module
+    python = BLENDERS[version][1]
+    site = os.path.join(extensions, ".local", "lib", f"python{python}", "site-packages")
+    flip = BLENDERS[version][2] == "flip-evaluator"
+    tag = python.replace(".", "")
+    for module in ("OpenEXR", "moderngl/mgl", "glcontext/egl", *(["flip_evaluator/nbflip"] if flip else [])):
+        assert glob.glob(os.path.join(site, module + f".cpython-{tag}-*.so")), module
+    assert os.path.isdir(os.path.join(site, "flip_evaluator")) == flip, "flip-evaluator only where a wheel exists"
 
 
 def _ok(res):
@@ -110,7 +125,7 @@ def test_info_and_convert_read_and_write_hair(demo, work, blender):
     np.testing.assert_array_equal(plain.strands.points, hair_format.read(demo[1]).strands.points)
 
 
-def test_render_writes_the_exr_in_blender_4_3(demo, work, blender):
+def test_render_writes_the_exr_through_the_child_python(demo, work, blender):
     here, inside = work
     _ok(blender("-b", "-c", "hair_preview", "render", f"{inside}/demo.blend", "--out", f"{inside}/f.exr",
                 "--png", f"{inside}/f.png", "--report", f"{inside}/f.json", "--width", 160, "--height", 90,
@@ -147,23 +162,79 @@ def test_bad_input_exits_2_with_one_line(demo, work, blender, verb, message):
     assert not os.path.exists(os.path.join(work[0], "no"))
 
 
-def test_regress_opens_the_scene_blender_loaded_and_merges(demo, work, blender):
-    """``blender -b SCENE.blend -c hair_preview regress``: the scene Blender opened is the one
-    rendered; --update writes baselines without FLIP; comparing needs flip-evaluator in
-    Blender's Python and says so in one line; regress-merge joins the result."""
+RED_LOOK = r'''
+import sys
+import bpy
+for obj in bpy.data.objects:
+    if obj.type == "CURVES":
+        obj.hair_preview.base_color = (0.8, 0.05, 0.02)
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
+'''
+
+
+def test_regress_updates_passes_fails_a_changed_look_and_merges(demo, work, blender, version):
+    """``blender -b SCENE.blend -c hair_preview regress``, all inside Blender with no pip step: the
+    scene Blender opened is the one rendered; --update writes the baselines; the same scene
+    passes against them, a redder groom fails with its FLIP map; the result says which FLIP
+    ran; regress-merge joins the results."""
     here, inside = work
+    size = ["--width", 64, "--height", 36]
     _ok(blender("-b", f"{inside}/demo.blend", "-c", "hair_preview", "regress", "--baseline", f"{inside}/base",
-                "--update", "--frame", 1, "--frame", 2, "--width", 64, "--height", 36, "--result", f"{inside}/r.json",
-                "--out", f"{inside}/pictures"))
+                "--update", "--frame", 1, "--frame", 2, *size, "--out", f"{inside}/pictures"))
     assert sorted(os.listdir(os.path.join(here, "base"))) == ["Camera.000001.exr", "Camera.000002.exr",
                                                                 "baseline.json"]
-    res = blender("-b", f"{inside}/demo.blend", "-c", "hair_preview", "regress", "--baseline", f"{inside}/base",
-                  "--frame", 1)
-    assert res.returncode == 2 and "flip-evaluator" in res.stderr.strip().splitlines()[-1], res.stderr[-2000:]
-    merged = _ok(blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/r.json", "--junit",
-                         f"{inside}/r.xml"))
-    assert "2 of 2 shots passed" in merged.stdout
+    _ok(blender("-b", f"{inside}/demo.blend", "-c", "hair_preview", "regress", "--baseline", f"{inside}/base",
+                "--frame", 1, "--frame", 2, *size, "--result", f"{inside}/same.json", "--out", f"{inside}/same"))
+    with open(os.path.join(here, "same.json")) as handle:
+        same = json.load(handle)
+    assert same["flip_implementation"].startswith(BLENDERS[version][2]), same["flip_implementation"]
+    assert [s["passed"] for s in same["shots"]] == [True, True] and all(s["mean_flip"] < 1e-3 for s in same["shots"])
+
+    with open(os.path.join(here, "red_look.py"), "w") as handle:
+        handle.write(RED_LOOK)
+    _ok(blender("-b", f"{inside}/demo.blend", "--python", f"{inside}/red_look.py", "--", f"{inside}/red.blend"))
+    res = blender("-b", f"{inside}/red.blend", "-c", "hair_preview", "regress", "--baseline", f"{inside}/base",
+                  "--frame", 1, *size, "--result", f"{inside}/red.json", "--out", f"{inside}/red")
+    assert res.returncode == 1, res.stdout[-2000:] + res.stderr[-2000:]
+    with open(os.path.join(here, "red.json")) as handle:
+        red = json.load(handle)
+    assert [s["passed"] for s in red["shots"]] == [False] and red["shots"][0]["mean_flip"] > 0.05, red["shots"]
+    assert os.path.getsize(os.path.join(here, "red", "failures", "Camera.000001_flip.png")) > 0
+
+    merged = blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/same.json", f"{inside}/red.json",
+                     "--junit", f"{inside}/r.xml")
+    assert merged.returncode == 1 and "2 of 3 shots passed" in merged.stdout, merged.stdout[-2000:] + merged.stderr
     assert os.path.getsize(os.path.join(here, "r.xml")) > 0
+
+
+def test_report_quick_runs_inside_blender(demo, work, blender, version):
+    """``report --quick`` of the demo scene in Blender's own Python: no matplotlib, FLIP from
+    the bundled package or numpy, the page, its SVG plot and every row's pictures written."""
+    here, inside = work
+    _ok(blender("-b", "-c", "hair_preview", "report", f"{inside}/demo.blend", "--out", f"{inside}/report",
+                "--quick", "--width", 96, "--height", 54, timeout=900))
+    folder = os.path.join(here, "report")
+    with open(os.path.join(folder, "report.json")) as handle:
+        report = json.load(handle)
+    assert report["flip_implementation"].startswith(BLENDERS[version][2]), report["flip_implementation"]
+    assert report["rows"] and all(np.isfinite(r["flip"]) and 0 <= r["flip"] <= 1 for r in report["rows"])
+    with open(os.path.join(folder, "index.html")) as handle:
+        page = handle.read()
+    assert "error_vs_time.svg" in page and report["flip_implementation"] in page
+    assert os.path.getsize(os.path.join(folder, "error_vs_time.svg")) > 1000
+
+
+def test_simulate_steps_the_exported_groom(demo, work, blender):
+    here, inside = work
+    _ok(blender("-b", "-c", "hair_preview", "simulate", f"{inside}/demo.hair", "--frames", 6, "--motion", "shake",
+                "--backend", "numpy", "--out", f"{inside}/sim.npz", "--report", f"{inside}/sim.json"))
+    frames = np.load(os.path.join(here, "sim.npz"))
+    with open(os.path.join(here, "sim.json")) as handle:
+        report = json.load(handle)
+    assert frames["points"].shape == (7, STRANDS * POINTS, 3) and np.isfinite(frames["points"]).all()
+    assert len(report["frames"]) >= 6 and report["backend"] == "numpy"
+    moved = np.abs(frames["points"][-1] - frames["points"][0]).max()
+    assert moved > 0, "the shaken groom did not move"
 
 
 SIM_SCENE = r'''

@@ -1,6 +1,6 @@
 """The overlay in real windows under Xvfb: Debian's Blender 3.4.1 (OpenGL, the add-on loaded the
-legacy way) and the chroot's Blender 4.3.2 with the extension zip installed, on OpenGL and on
-Vulkan (Mesa's lavapipe). The OpenGL windows run twice: the attached path, then the offscreen
+legacy way) and the chroots' Blender 4.3.2 (Python 3.13) and 5.2.2 (Python 3.14) with the
+extension zip installed, each on OpenGL and on Vulkan (Mesa's lavapipe). The OpenGL windows run twice: the attached path, then the offscreen
 one forced (HAIR_PREVIEW_OFFSCREEN=1); Vulkan must take the offscreen path by itself.
 
 tests/window/overlay_shots.py runs the steps inside each window and grabs the X screen; here
@@ -24,8 +24,9 @@ from window.screen import write_png
 ARTIFACTS = os.path.join(REPO, "out", "windows")
 STRANDS, POINTS = 1200, 16
 CASES = {"3.4-attached": ("3.4", False), "3.4-offscreen": ("3.4", True),
-         "4.3-opengl-attached": ("4.3-opengl", False), "4.3-opengl-offscreen": ("4.3-opengl", True),
-         "4.3-vulkan": ("4.3-vulkan", False)}
+         **{f"{version}-opengl-{path}": (f"{version}-opengl", path == "offscreen")
+            for version in ("4.3", "5.2") for path in ("attached", "offscreen")},
+         "4.3-vulkan": ("4.3-vulkan", False), "5.2-vulkan": ("5.2-vulkan", False)}
 HAIR_LEVELS = 12       # a pixel differing from the overlay-off shot by more (of 255) shows the overlay
 # Mean FLIP error (67 pixels per degree) over the 3D view outside the cube, and over the pixels
 # the reference covers (alpha > 0.5). Measured: 0.026 and 0.048 in every OpenGL window, both
@@ -228,6 +229,7 @@ def test_disabling_the_addon_leaves_no_handler(case):
 def test_the_window_takes_the_expected_path(case):
     """Attached on OpenGL; offscreen when forced, and by itself on Vulkan."""
     report = case["steps"]["on"]["report"]
-    want = "offscreen" if case["forced"] or case["window"] == "4.3-vulkan" else "attached"
+    vulkan = case["window"].endswith("-vulkan")
+    want = "offscreen" if case["forced"] or vulkan else "attached"
     assert report["path"] == want, case["steps"]["on"]["status"]
-    assert case["result"]["backend"] == ("VULKAN" if case["window"] == "4.3-vulkan" else "OPENGL")
+    assert case["result"]["backend"] == ("VULKAN" if vulkan else "OPENGL")

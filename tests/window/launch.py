@@ -2,7 +2,7 @@
 window script in one of them, its files brought back to an artifacts folder.
 
 Blender 3.4 runs this checkout as a legacy add-on (the dev venv's packages and its link to the
-checkout on sys.path); the 4.3.2 windows run the extension zip installed into a fresh user
+checkout on sys.path); the 4.3.2 and 5.2.2 windows run the extension zip installed into a fresh user
 folder inside the chroot, where the scripts and their output travel through ROOT/tmp."""
 import glob
 import json
@@ -16,8 +16,14 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 TOOL = os.path.join(REPO, "tools", "blender-window")
 SCRIPTS = os.path.dirname(os.path.abspath(__file__))
 VENV_SITE = glob.glob(os.path.join(REPO, ".venv", "lib", "python3.*", "site-packages"))
-WINDOWS = ("3.4", "4.3-opengl", "4.3-vulkan")
-SETUP = {"3.4": "make blender-3.4", "4.3-opengl": "make blender-chroot", "4.3-vulkan": "make blender-chroot"}
+WINDOWS = ("3.4", "4.3-opengl", "4.3-vulkan", "5.2-opengl", "5.2-vulkan")
+SETUP = {"3.4": "make blender-3.4", **{window: "make blender-chroot" for window in WINDOWS[1:]}}
+SUITES = {"4.3": "trixie", "5.2": "sid"}    # tools/blender-chroot --suite, per Blender version
+
+
+def chroot_tool(window: str) -> list:
+    """tools/blender-chroot for the chroot ``window`` (4.3-*, 5.2-*) runs in."""
+    return [os.path.join(REPO, "tools", "blender-chroot"), "--suite", SUITES[window.split("-")[0]]]
 
 
 def missing(window: str):
@@ -37,7 +43,7 @@ class Session:
             self.scripts = SCRIPTS
             self.site = [*VENV_SITE, os.path.join(REPO, ".venv", "links")]
         else:
-            root = subprocess.run([os.path.join(REPO, "tools", "blender-chroot"), "path"], check=True,
+            root = subprocess.run([*chroot_tool(window), "path"], check=True,
                                   capture_output=True, text=True).stdout.strip()
             self.work = tempfile.mkdtemp(prefix="hair-preview-window-", dir=os.path.join(root, "tmp"))
             self.inside = "/tmp/" + os.path.basename(self.work)
@@ -48,9 +54,9 @@ class Session:
         os.makedirs(os.path.join(self.work, "home"), exist_ok=True)
 
     def install_zip(self, zip_path: str) -> subprocess.CompletedProcess:
-        """4.3: install (and enable) the extension zip in this session's user folder."""
+        """4.3 and 5.2: install (and enable) the extension zip in this session's user folder."""
         shutil.copy(zip_path, os.path.join(self.work, "hair_preview.zip"))
-        return subprocess.run([os.path.join(REPO, "tools", "blender-chroot"), "run", "--", "env",
+        return subprocess.run([*chroot_tool(self.window), "run", "--", "env",
                                f"HOME={self.home}", "blender", "--command", "extension", "install-file",
                                "-r", "user_default", "-e", f"{self.inside}/hair_preview.zip"],
                               capture_output=True, text=True, timeout=300)
