@@ -190,7 +190,7 @@ def cmd_render(args) -> int:
 
 def cmd_report(args) -> int:
     from . import render_job
-    from .report_page import check_report_folder, require_dependencies
+    from .report_page import check_report_folder
     from .render.settings import Settings
     for name in ("width", "height"):
         _at_least(args, name, 1)
@@ -199,7 +199,6 @@ def cmd_report(args) -> int:
             raise HairError(f"{value} pixels is more than a report's cap of {MAX_REPORT_SIZE} (the reference "
                             f"renders {MAX_REPORT_SIZE * 4} per side)", f"--{name}")
     check_report_folder(args.out)
-    require_dependencies()
     kind = detect_format(args.input)
     _check_frame(args.frame, kind, args.input)
     if kind == "blend":
@@ -270,8 +269,6 @@ def cmd_regress(args) -> int:
         _at_least(args, name, 1)
     outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
     check_distinct(outputs, [args.input])
-    if not args.update:
-        require_flip()
     from .blender import cli_verbs
     return cli_verbs.regress_blend(args)
 
@@ -281,14 +278,6 @@ def cmd_regress_merge(args) -> int:
     outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
     check_distinct(outputs, args.results)
     return regress.merge_files(args.results, args.junit, args.html, args.result)
-
-
-def require_flip() -> None:
-    try:
-        import flip_evaluator  # noqa: F401 - only asked whether it is there
-    except ImportError:
-        raise HairError("regress compares frames with FLIP: install flip-evaluator into this Python "
-                        "(pip install flip-evaluator)", "regress") from None
 
 
 def cmd_simulate(args) -> int:

@@ -1,5 +1,6 @@
 """8-bit RGB(A) PNG files from numpy without bpy or an imaging package (the regression
-summary's thumbnails and error maps, written where only numpy and zlib are at hand)."""
+summary's and the quality report's thumbnails and FLIP maps, written where only numpy and
+zlib are at hand), and the colour ramp those FLIP maps are drawn in."""
 from __future__ import annotations
 
 import struct
@@ -12,6 +13,12 @@ from ..exporters.atomic_write import replaced_on_success
 
 def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+
+def error_colours(errors: np.ndarray) -> np.ndarray:
+    """A FLIP map in a dark-to-bright ramp (black 0, red 0.5, yellow-white 1)."""
+    e = np.clip(errors, 0.0, 1.0)[..., None]
+    return np.concatenate([np.clip(2 * e, 0, 1), np.clip(2 * e - 0.6, 0, 1), np.clip(3 * e - 2, 0, 1)], axis=-1)
 
 
 def png_bytes(image: np.ndarray) -> bytes:

@@ -14,7 +14,8 @@ strand spacing, so a larger map is not nearer the truth but another estimate (me
 against 2048 texels moves the ponytail's frame by FLIP 0.1). How converged it is: the FLIP
 between it and the frame one step short on each knob (half the supersampling, half the sorted
 fragments, one tap fewer across the kernel), and the map doubled, reported beside it as the
-shadow estimate's spread. Writes ``report.json``; page.py draws the plot and the page from it.
+shadow estimate's spread. Writes ``report.json`` (``flip_implementation`` names the FLIP that
+scored it: flip-evaluator or the numpy one); page.py draws the plot and the page from it.
 No bpy: the CLI and the Blender verb hand it the hair, view, lights and settings."""
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .metrics import downsample, image_error
+from .metrics import downsample, flip_implementation, image_error
 from .render import HairObject, Renderer, View
 from .render.gl_context import as_gpu_context
 from .render.settings import MAX_SORTED_FRAGMENTS, Settings
@@ -256,6 +257,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
                             "wall_ms": round(references[None][1], 1)},
               "metric": "on the hair's crop (where either frame has hair, 4 px around): mean FLIP (LDR) of the "
                         "sRGB composites over white; RMSE and PSNR of their linear RGB",
+              "flip_implementation": flip_implementation(),
               "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows, measure, scene, hair)}
     return report, images
 

@@ -3,7 +3,8 @@ without bpy: the shots of a run (frame x camera, sorted, so shards are determini
 the baselines (one EXR per shot and ``baseline.json`` saying what rendered them), the
 verdict per shot (addon.metrics: mean FLIP, and the share of pixels above a FLIP level), and
 what a run writes -- RESULT.json, JUnit XML, an HTML summary with thumbnails, failures first,
-and per failure its FLIP map and a side-by-side (baseline | new | error).
+and per failure its FLIP map and a side-by-side (baseline | new | error). Both results name the
+FLIP that judged (``flip_implementation``: flip-evaluator or the numpy one, addon.metrics).
 
 A run renders through blender/cli_verbs.regress_blend; shards run anywhere and
 ``merge`` joins their RESULT.json files into the one summary a single run would give."""
@@ -22,8 +23,8 @@ import OpenEXR
 
 from ..exporters.atomic_write import check_target, staged_outputs
 from . import exr_child
-from .metrics import image_error, srgb_composite
-from .png_file import png_bytes
+from .metrics import flip_implementation, image_error, srgb_composite
+from .png_file import error_colours, png_bytes
 from .strands import HairError
 
 META = "baseline.json"
@@ -189,12 +190,6 @@ def thumbnail(image: np.ndarray, width: int = THUMB_WIDTH) -> np.ndarray:
     return image[:h, :w].reshape(h // step, step, w // step, step, -1).mean(axis=(1, 3))
 
 
-def error_colours(errors: np.ndarray) -> np.ndarray:
-    """A FLIP map in a dark-to-bright ramp (black 0, red 0.5, yellow-white 1)."""
-    e = np.clip(errors, 0.0, 1.0)[..., None]
-    return np.concatenate([np.clip(2 * e, 0, 1), np.clip(2 * e - 0.6, 0, 1), np.clip(3 * e - 2, 0, 1)], axis=-1)
-
-
 def judge(shot: Shot, baseline: np.ndarray, image: np.ndarray, limits: Thresholds) -> tuple:
     """(row, FLIP map or None): the row says pass or fail with the figures; a frame of
     another size fails without a map."""
@@ -264,8 +259,27 @@ def merge(results: list, paths: list) -> dict:
     shots = sorted((s for r in results for s in r["shots"]), key=lambda s: (s["camera"], s["frame"]))
     return {**{k: first.get(k) for k in ("version", "scene", "baseline", "thresholds", "tier", "renderer",
                                          "out")},
-            "shard": [1, 1], "merged_from": list(paths), "shots": shots,
-            "seconds": round(sum(r.get("seconds", 0.0) for r in results), 3)}
+            "flip_implementation": merged_flip(results), "shard": [1, 1], "merged_from": list(paths),
+            "shots": shots, "seconds": round(sum(r.get("seconds", 0.0) for r in results), 3)}
+
+
+def merged_flip(results: list):
+    """The shards' FLIP implementation: the one name where they agree, else every name (sorted),
+    None where none compared (baselines written)."""
+    names = set()
+    for r in results:
+        named = r.get("flip_implementation") or []
+        names.update([named] if isinstance(named, str) else named)
+    names = sorted(map(str, names))
+    return names[0] if len(names) == 1 else (names or None)
+
+
+def judged_by(result: dict):
+    """The FLIP behind the result's verdicts: what it says, or (a run of this process) the one
+    addon.metrics runs here; None where no shot was compared."""
+    if "flip_implementation" in result:
+        return result["flip_implementation"]
+    return flip_implementation() if any(s.get("mean_flip") is not None for s in result["shots"]) else None
 
 
 def junit(result: dict) -> str:
@@ -305,19 +319,23 @@ def summary_html(result: dict, out: str, page_path: str) -> str:
         cells.append(f'<div class="shot {verdict.lower()}"><b>{verdict}</b> {html.escape(s["camera"])} frame '
                      f'{s["frame"]}<br>{html.escape(figures)}<br>{html.escape(s.get("reason", ""))}<br>{img}</div>')
     t = result["thresholds"]
+    judge_flip = judged_by(result)
+    judge_flip = ", ".join(judge_flip) if isinstance(judge_flip, list) else judge_flip or "none recorded"
     return f"""<!doctype html><meta charset="utf-8"><title>Hair regression: {html.escape(str(result.get('scene')))}</title>
 <style>body{{font:14px sans-serif}} .shot{{display:inline-block;vertical-align:top;margin:6px;padding:6px;border:1px solid #ccc}}
 .fail{{border-color:#c00;background:#fee}} img{{display:block;max-width:100%}}</style>
 <h1>{html.escape(str(result.get('scene')))}: {failed} of {len(shots)} shots failed</h1>
 <p>Baselines {html.escape(str(result.get('baseline')))}; limits: mean FLIP {t['flip']:g}, at most
 {100 * t['pixel']:g} % of pixels above FLIP {t['level']:g}; GL tier {html.escape(str(result.get('tier')))}
-({html.escape(str(result.get('renderer')))}).</p>
+({html.escape(str(result.get('renderer')))}); FLIP by {html.escape(judge_flip)}.</p>
 {''.join(cells)}
 """
 
 
 def write_outputs(result: dict, batch, result_path=None, junit_path=None, html_path=None) -> None:
-    """RESULT.json, JUnit and HTML staged in ``batch`` (renamed with the rest of the run)."""
+    """RESULT.json, JUnit and HTML staged in ``batch`` (renamed with the rest of the run); the
+    result gains ``flip_implementation`` when it has none (judged_by)."""
+    result = {**result, "flip_implementation": judged_by(result)}
     for path, flag, text in ((result_path, "--result", lambda: json.dumps(result, indent=1, allow_nan=False)),
                              (junit_path, "--junit", lambda: junit(result)),
                              (html_path, "--html", lambda: summary_html(result, result["out"], html_path))):

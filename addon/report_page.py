@@ -1,46 +1,26 @@
-"""The quality report's files: ``report.json``, ``error_vs_time.png`` (error against wall time,
-log time axis, one series per knob, the Pareto front drawn) and ``index.html`` (the table,
-sortable by any column, each row's thumbnail beside the reference and its FLIP map). The plot
-and the images need matplotlib, a report dependency (not part of the extension). Everything is
-written into a staging folder and renamed into ``DIR`` at the end: a failed report leaves no
-half page."""
+"""The quality report's files: ``report.json``, ``error_vs_time.svg`` (error against wall time,
+log time axis, one series per knob, the Pareto front drawn; ``svg_plot``) and ``index.html``
+(the table, sortable by any column, each row's thumbnail beside the reference and its FLIP
+map, PNGs from ``png_file``). Nothing beyond numpy: it runs in Blender's own Python. Everything
+is written into a staging folder and renamed into ``DIR`` at the end: a failed report leaves
+no half page."""
 from __future__ import annotations
 
 import html
 import json
 import os
 import shutil
-import sys
 import tempfile
 
 import numpy as np
 
+from . import svg_plot
 from .metrics import srgb_composite
+from .png_file import error_colours, png_bytes
 from .quality_report import pareto
 from .strands import HairError
 
 THUMB_WIDTH = 320
-
-
-def require_dependencies() -> None:
-    """The report's two dependencies, checked before any work (Blender's own Python has
-    neither unless installed into it)."""
-    for module, package in (("flip_evaluator", "flip-evaluator"), ("matplotlib", "matplotlib")):
-        try:
-            __import__(module)
-        except ImportError:
-            raise HairError(f"a report needs the {package} package in this Python ({sys.executable}): "
-                            f"pip install {package}") from None
-
-
-def _pyplot():
-    try:
-        import matplotlib
-    except ImportError:
-        raise HairError("the report's plot and images need matplotlib (pip install matplotlib)") from None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def _thumbnail(rgb: np.ndarray) -> np.ndarray:
@@ -48,51 +28,50 @@ def _thumbnail(rgb: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(rgb[::step, ::step])
 
 
-def _save_frame(plt, path: str, frame: np.ndarray) -> None:
-    plt.imsave(path, np.clip(_thumbnail(srgb_composite(frame)), 0.0, 1.0))
+def _write(path: str, data: bytes) -> None:
+    with open(path, "wb") as handle:
+        handle.write(data)
 
 
-def _save_flip(plt, path: str, errors: np.ndarray) -> None:
-    plt.imsave(path, np.clip(_thumbnail(errors), 0.0, 1.0), cmap="magma", vmin=0.0, vmax=1.0)
+def _save_frame(path: str, frame: np.ndarray) -> None:
+    _write(path, png_bytes(_thumbnail(srgb_composite(frame))))
 
 
-def plot(plt, rows: list, path: str, budget: float = 0.1) -> None:
-    """Left: every knob at the scene's camera, error against time, a series per knob (its
-    own marker and colour) and the Pareto front of those rows (they share one reference).
-    Right: the LoD paths over camera distance, FLIP against the projected size (each
-    distance has its own reference), the calibration's FLIP budget drawn."""
-    figure, (knobs, lod) = plt.subplots(1, 2, figsize=(14, 6), dpi=100, gridspec_kw={"width_ratios": [3, 2]})
+def _save_flip(path: str, errors: np.ndarray) -> None:
+    _write(path, png_bytes(error_colours(_thumbnail(errors))))
+
+
+def plot(rows: list, budget: float = 0.1) -> str:
+    """The SVG of error against time. Left: every knob at the scene's camera, a series per
+    knob (its own marker and colour) and the Pareto front of those rows (they share one
+    reference), wall time on a log axis. Right: the LoD paths over camera distance, FLIP
+    against the projected size (each distance has its own reference), the calibration's
+    FLIP budget drawn. Rows with a value that is not a finite number are left out."""
     at_camera = [r for r in rows if r["distance"] is None]
-    markers = "os^vD<>ph*"
+    knobs = []
     for i, knob in enumerate(dict.fromkeys(r["knob"] for r in at_camera)):
-        series = [r for r in at_camera if r["knob"] == knob]
-        knobs.scatter([max(r["wall_ms"], 1e-3) for r in series], [r["flip"] for r in series], label=knob, s=28,
-                      marker=markers[i % len(markers)], color=plt.cm.tab20(i % 20))
-    front = set(pareto(at_camera))
-    best = sorted((r for r in at_camera if r["id"] in front), key=lambda r: r["wall_ms"])
-    knobs.plot([max(r["wall_ms"], 1e-3) for r in best], [r["flip"] for r in best], "k--", lw=1, label="Pareto front")
-    knobs.set_xscale("log")
-    knobs.set_xlabel("wall time per frame (ms, log)")
-    knobs.set_ylabel("mean FLIP against the reference")
-    knobs.set_title("each knob alone, at the scene's camera")
-    knobs.grid(True, which="both", alpha=0.3)
-    knobs.legend(fontsize=7, ncol=2)
-    for label, style in (("raster", "o-"), ("volume", "s-"), ("auto", "x:")):
-        series = sorted((r for r in rows if r["knob"] == "lod" and r["label"] == label), key=lambda r: r["projected_px"])
-        lod.plot([max(r["projected_px"], 1e-3) for r in series], [r["flip"] for r in series], style, label=label)
-        for r in series:
-            lod.annotate(f"{r['wall_ms']:.0f} ms", (max(r["projected_px"], 1e-3), r["flip"]), fontsize=6,
-                         textcoords="offset points", xytext=(3, 3))
-    lod.axhline(budget, color="grey", lw=1, ls="--", label=f"FLIP budget {budget:g}")
-    lod.set_xscale("log")
-    lod.set_xlabel("projected size of the hair (px, log)")
-    lod.set_ylabel("mean FLIP against that distance's reference")
-    lod.set_title("level of detail over camera distance")
-    lod.grid(True, which="both", alpha=0.3)
-    lod.legend(fontsize=7)
-    figure.tight_layout()
-    figure.savefig(path)
-    plt.close(figure)
+        points = tuple((r["wall_ms"], r["flip"]) for r in at_camera if r["knob"] == knob)
+        knobs.append(svg_plot.Series(str(knob), points, svg_plot.TAB20[i % 20], svg_plot.MARKERS[i % 10]))
+    timed = [r for r in at_camera if svg_plot.usable(r["wall_ms"], log=True) and svg_plot.usable(r["flip"])]
+    front = set(pareto(timed))
+    best = sorted((r for r in timed if r["id"] in front), key=lambda r: r["wall_ms"])
+    knobs.append(svg_plot.Series("Pareto front", tuple((r["wall_ms"], r["flip"]) for r in best), "#000000",
+                                 marker="", line="dashed"))
+    paths = []
+    for i, (label, mark, line) in enumerate((("raster", "o", "solid"), ("volume", "s", "solid"),
+                                             ("auto", "x", "dotted"))):
+        series = sorted((r for r in rows if r["knob"] == "lod" and r["label"] == label
+                         and svg_plot.usable(r["projected_px"], log=True)), key=lambda r: r["projected_px"])
+        notes = tuple((r["projected_px"], r["flip"], f"{r['wall_ms']:.0f} ms") for r in series
+                      if svg_plot.usable(r["wall_ms"]))
+        paths.append(svg_plot.Series(label, tuple((r["projected_px"], r["flip"]) for r in series),
+                                     svg_plot.TAB10[i], mark, line, notes))
+    left = svg_plot.Panel("each knob alone, at the scene's camera", "wall time per frame (ms, log)",
+                          "mean FLIP against the reference", tuple(knobs), xlog=True)
+    rules = (svg_plot.Rule(budget, f"FLIP budget {budget:g}"),) if svg_plot.usable(budget) else ()
+    right = svg_plot.Panel("level of detail over camera distance", "projected size of the hair (px, log)",
+                           "mean FLIP against that distance's reference", tuple(paths), rules, xlog=True)
+    return svg_plot.figure([left, right], widths=(3, 2))
 
 
 COLUMNS = (("knob", "knob"), ("label", "value"), ("distance", "radii"), ("lod", "LoD"), ("mode", "mode"),
@@ -129,15 +108,17 @@ def page(report: dict) -> str:
     convergence = ", ".join(f"{k} {v['flip']}" for k, v in ref["convergence"].items())
     where = html.escape(f"{report['renderer']} · {report['machine']['system']} {report['machine']['machine']} · "
                         f"{report['date']} · {report['size'][0]}x{report['size'][1]}")
+    flip = report.get("flip_implementation")
+    by = f" FLIP by {html.escape(str(flip))}." if flip else ""
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Hair Preview report: {html.escape(report['scene'])}</title>
 <style>body{{font:14px sans-serif;margin:1.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:2px 6px}}
 th{{cursor:pointer;background:#eee}} tr.front td{{background:#eef8ee}} img{{width:160px}}</style></head><body>
 <h1>{html.escape(report['scene'])}: error against time</h1>
 <p>{where}</p>
 <p>Reference: {html.escape(ref['description'])} ({ref['wall_ms']} ms). One step short on each knob, mean FLIP: {html.escape(convergence)}.</p>
-<p>{html.escape(report['metric'])}. Rows on the Pareto front are green; click a heading to sort.</p>
+<p>{html.escape(report['metric'])}.{by} Rows on the Pareto front are green; click a heading to sort.</p>
 <h2>Left out by the frame graph (scene settings)</h2><ul>{left}</ul><p>Time that saved against forcing them: {saved}.</p>
-<p><img src="img/reference.png" style="width:320px"> <img src="error_vs_time.png" style="width:640px"></p>
+<p><img src="img/reference.png" style="width:320px"> <img src="error_vs_time.svg" style="width:960px;max-width:100%"></p>
 <table><thead><tr>{head}</tr></thead><tbody>
 {chr(10).join(body)}
 </tbody></table>{SORTER}</body></html>
@@ -157,21 +138,21 @@ def check_report_folder(folder: str) -> None:
 
 
 def write_report_folder(folder: str, report: dict, images: dict, calibration: bool = False) -> None:
-    """report.json, error_vs_time.png, index.html and img/ into ``folder`` (made, or an earlier
+    """report.json, error_vs_time.svg, index.html and img/ into ``folder`` (made, or an earlier
     report replaced); ``calibration``: calibration.json too (the LoD thresholds found)."""
     check_report_folder(folder)
-    plt = _pyplot()
     parent = os.path.dirname(os.path.abspath(folder)) or "."
     staging = tempfile.mkdtemp(prefix=".report-", dir=parent)
     try:
         os.makedirs(os.path.join(staging, "img"))
-        _save_frame(plt, os.path.join(staging, "img", "reference.png"), images["reference"])
+        _save_frame(os.path.join(staging, "img", "reference.png"), images["reference"])
         for row in report["rows"]:
             frame, errors, reference = images[row["id"]]
-            _save_frame(plt, os.path.join(staging, "img", f"{row['id']}.png"), frame)
-            _save_frame(plt, os.path.join(staging, "img", f"{row['id']}_ref.png"), reference)
-            _save_flip(plt, os.path.join(staging, "img", f"{row['id']}_flip.png"), errors)
-        plot(plt, report["rows"], os.path.join(staging, "error_vs_time.png"), report["calibration"]["flip_budget"])
+            _save_frame(os.path.join(staging, "img", f"{row['id']}.png"), frame)
+            _save_frame(os.path.join(staging, "img", f"{row['id']}_ref.png"), reference)
+            _save_flip(os.path.join(staging, "img", f"{row['id']}_flip.png"), errors)
+        with open(os.path.join(staging, "error_vs_time.svg"), "w", encoding="utf-8") as handle:
+            handle.write(plot(report["rows"], report["calibration"]["flip_budget"]))
         with open(os.path.join(staging, "report.json"), "w") as handle:
             json.dump(report, handle, indent=1, allow_nan=False)
         with open(os.path.join(staging, "index.html"), "w") as handle:

@@ -1,6 +1,8 @@
 """The quality report (``hair_preview report``) and the image metrics it stands on."""
 import json
 import math
+import os
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -24,9 +26,14 @@ def small_hair(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def quick_report(small_hair, tmp_path_factory):
+    """A quick report from a Python where matplotlib does not import (as in Blender's)."""
+    blocker = tmp_path_factory.mktemp("no_matplotlib")
+    (blocker / "matplotlib").mkdir()
+    (blocker / "matplotlib" / "__init__.py").write_text("raise ImportError('no matplotlib here')\n")
+    path = os.pathsep.join(p for p in (str(blocker), os.environ.get("PYTHONPATH")) if p)
     out = tmp_path_factory.mktemp("quick") / "rep"
     res = run_cli("report", small_hair, "--out", out, "--quick", "--calibrate", "--width", 48, "--height", 32,
-                  timeout=600)
+                  timeout=600, env={"PYTHONPATH": path})
     assert res.returncode == 0, res.stderr
     return out, res
 
@@ -58,9 +65,14 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
     assert {r["knob"] for r in rows} >= {"default", "transparency", "shadow_map_size", "lod", "navigation"}
     volume = [r for r in rows if r["knob"] == "lod" and r["label"] == "volume"]
     assert {r["distance"] for r in volume} == {3.0, 12.0} and all(r["lod"] == ["volume"] for r in volume)
-    assert (out / "error_vs_time.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    plot = ElementTree.fromstring((out / "error_vs_time.svg").read_text())
+    titles = {t.text for t in plot.iter("{http://www.w3.org/2000/svg}title")}
+    assert {r["knob"] for r in rows if r["distance"] is None} | {"raster", "volume", "auto"} <= titles
+    assert not (out / "error_vs_time.png").exists()
+    for name in ("reference", rows[0]["id"] + "_flip"):
+        assert (out / "img" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "index.html").read_text()
-    assert page.count("<tr") == len(rows) + 1 and "img/reference.png" in page
+    assert page.count("<tr") == len(rows) + 1 and "img/reference.png" in page and "error_vs_time.svg" in page
     assert sum(line.startswith("report: [") for line in res.stderr.splitlines()) == len(rows)
 
 

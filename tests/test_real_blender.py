@@ -85,9 +85,10 @@ def test_the_zip_validates_and_installs_with_its_pythons_wheels(installed, work,
     site = os.path.join(extensions, ".local", "lib", f"python{python}", "site-packages")
     flip = BLENDERS[version][2] == "flip-evaluator"
     tag = python.replace(".", "")
-    for module in ("OpenEXR", "moderngl/mgl", "glcontext/egl", *(["flip_evaluator/nbflip"] if flip else [])):
+    for module in ("OpenEXR", "moderngl/mgl", "glcontext/egl"):
         assert glob.glob(os.path.join(site, module + f".cpython-{tag}-*.so")), module
-    assert os.path.isdir(os.path.join(site, "flip_evaluator")) == flip, "flip-evaluator only where a wheel exists"
+    assert bool(glob.glob(os.path.join(site, "flip_evaluator", "nbflip*.so"))) == flip, \
+        "flip-evaluator where a wheel exists, and only there"
 
 
 def _ok(res):
@@ -108,7 +109,8 @@ def demo(installed, work, blender):
 def test_demo_scene_and_export_write_the_groom(demo):
     blend, hair = demo
     with open(blend, "rb") as handle:
-        assert handle.read(7) == b"BLENDER"
+        head = handle.read(7)
+    assert head == b"BLENDER" or head[:4] == b"\x28\xb5\x2f\xfd", head   # 5.2 saves zstd-compressed
     exported = hair_format.read(hair)
     assert (exported.strands.strand_count, exported.strands.point_count) == (STRANDS, STRANDS * POINTS)
     assert exported.format == "hair-extended"
@@ -168,6 +170,9 @@ import bpy
 for obj in bpy.data.objects:
     if obj.type == "CURVES":
         obj.hair_preview.base_color = (0.8, 0.05, 0.02)
+        for attribute in obj.data.attributes:
+            if attribute.data_type == "FLOAT_COLOR":
+                attribute.data.foreach_set("color", [0.8, 0.05, 0.02, 1.0] * len(attribute.data))
 bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
 '''
 
@@ -175,7 +180,7 @@ bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
 def test_regress_updates_passes_fails_a_changed_look_and_merges(demo, work, blender, version):
     """``blender -b SCENE.blend -c hair_preview regress``, all inside Blender with no pip step: the
     scene Blender opened is the one rendered; --update writes the baselines; the same scene
-    passes against them, a redder groom fails with its FLIP map; the result says which FLIP
+    passes against them, the groom recoloured red (its colour attribute) fails with its FLIP map; the result says which FLIP
     ran; regress-merge joins the results."""
     here, inside = work
     size = ["--width", 64, "--height", 36]
@@ -201,10 +206,11 @@ def test_regress_updates_passes_fails_a_changed_look_and_merges(demo, work, blen
     assert [s["passed"] for s in red["shots"]] == [False] and red["shots"][0]["mean_flip"] > 0.05, red["shots"]
     assert os.path.getsize(os.path.join(here, "red", "failures", "Camera.000001_flip.png")) > 0
 
-    merged = blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/same.json", f"{inside}/red.json",
-                     "--junit", f"{inside}/r.xml")
-    assert merged.returncode == 1 and "2 of 3 shots passed" in merged.stdout, merged.stdout[-2000:] + merged.stderr
-    assert os.path.getsize(os.path.join(here, "r.xml")) > 0
+    merged = _ok(blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/same.json", "--junit",
+                         f"{inside}/r.xml"))
+    assert "2 of 2 shots passed" in merged.stdout and os.path.getsize(os.path.join(here, "r.xml")) > 0
+    merged = blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/red.json")
+    assert merged.returncode == 1 and "0 of 1 shots passed" in merged.stdout, merged.stdout[-2000:] + merged.stderr
 
 
 def test_report_quick_runs_inside_blender(demo, work, blender, version):

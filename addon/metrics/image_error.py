@@ -3,20 +3,29 @@ give: mean FLIP (NVIDIA's perceptual metric, LDR, on the sRGB encoding of each f
 over one fixed background), RMSE and PSNR on that composite's linear RGB, and the share of
 pixels whose FLIP is above a level. Frames are (H, W, 4) linear premultiplied RGBA.
 
-FLIP comes from the ``flip-evaluator`` package, a development and report dependency, not part
-of the extension: without it ``flip_map`` raises ImportError with the one line that says so."""
+FLIP is NVIDIA's ``flip-evaluator`` package where this Python has it (the extension bundles its
+wheels where PyPI has them), and LDR-FLIP in numpy (flip_ldr.py, the same metric to float
+rounding) where it does not: Python 3.14, macOS x64 without a 1.7 wheel. The environment variable
+HAIR_PREVIEW_FLIP chooses: ``numpy`` always takes the numpy one, ``flip-evaluator`` insists on
+the package (ImportError without it), unset or empty takes the package when it imports.
+``flip_implementation()`` names the one that runs, for the records that regress and report write."""
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import asdict, dataclass
+from importlib import metadata
 
 import numpy as np
 
+from .flip_ldr import flip_ldr
 from .tone import srgb_encode
 
 BACKGROUND = (1.0, 1.0, 1.0)   # white: coverage errors show, as over a light studio backdrop
 FLIP_LEVEL = 0.1               # the share_above default: a difference most viewers notice
 MAX_PSNR_DB = 100.0            # identical frames: a finite cap, JSON holds no infinity
+FLIP_CHOICE = "HAIR_PREVIEW_FLIP"
+NUMPY_FLIP = "numpy LDR-FLIP (addon.metrics.flip_ldr)"
 
 
 @dataclass(frozen=True)
@@ -45,14 +54,43 @@ def srgb_composite(frame: np.ndarray, background=BACKGROUND) -> np.ndarray:
     return srgb_encode(composite(frame, background)).astype(np.float32)
 
 
-def flip_map(reference: np.ndarray, test: np.ndarray, background=BACKGROUND) -> np.ndarray:
-    """Per-pixel FLIP (H, W) of the two frames' sRGB composites."""
+def _flip_evaluator():
+    """The flip_evaluator module, or None for the numpy FLIP (HAIR_PREVIEW_FLIP=numpy, or no
+    package and no insisting on it)."""
+    choice = os.environ.get(FLIP_CHOICE, "").strip().lower()
+    if choice not in ("", "numpy", "flip-evaluator"):
+        raise ValueError(f"{FLIP_CHOICE}={choice!r}: expected numpy, flip-evaluator or nothing")
+    if choice == "numpy":
+        return None
     try:
         import flip_evaluator
     except ImportError:
-        raise ImportError("mean FLIP needs the flip-evaluator package (pip install flip-evaluator)") from None
+        if choice:
+            raise ImportError(f"{FLIP_CHOICE}=flip-evaluator, but this Python has no flip-evaluator "
+                              "(pip install flip-evaluator)") from None
+        return None
+    return flip_evaluator
+
+
+def flip_implementation() -> str:
+    """Which FLIP ``flip_map`` runs: "flip-evaluator 1.7" (its version where the package's
+    metadata says it), or NUMPY_FLIP."""
+    if _flip_evaluator() is None:
+        return NUMPY_FLIP
+    try:
+        return f"flip-evaluator {metadata.version('flip-evaluator')}"
+    except metadata.PackageNotFoundError:
+        return "flip-evaluator"
+
+
+def flip_map(reference: np.ndarray, test: np.ndarray, background=BACKGROUND) -> np.ndarray:
+    """Per-pixel FLIP (H, W) of the two frames' sRGB composites (flip_implementation() says by
+    which)."""
     ref, got = srgb_composite(reference, background), srgb_composite(test, background)
-    error, _mean, _params = flip_evaluator.evaluate(ref, got, "LDR", applyMagma=False)
+    package = _flip_evaluator()
+    if package is None:
+        return flip_ldr(ref, got)
+    error, _mean, _params = package.evaluate(ref, got, "LDR", applyMagma=False)
     return np.asarray(error, np.float32).reshape(ref.shape[:2])
 
 

@@ -63,7 +63,7 @@ class Trivial:
     def corners(self):
         box = np.array([self.hair.matrix_world @ mathutils.Vector(c)
                         for c in self.hair.evaluated_get(bpy.context.evaluated_depsgraph_get()).bound_box])
-        lo, hi = box.min(axis=0), box.max(axis=0)
+        lo, hi = box.min(axis=0).tolist(), box.max(axis=0).tolist()   # floats for JSON, whatever numpy's scalars
         y = (lo[1] + hi[1]) / 2
         return [(lo[0], y, lo[2]), (hi[0], y, lo[2]), (hi[0], y, hi[2]), (lo[0], y, hi[2])]
 
