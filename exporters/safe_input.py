@@ -13,6 +13,8 @@ that the CLI prints on stderr.
 """
 from __future__ import annotations
 
+import json
+import math
 import os
 import stat
 
@@ -114,3 +116,49 @@ def checked_values(strands: StrandSet, path: str) -> StrandSet:
                         f"clamped to 0")
         strands.color = np.maximum(c, 0.0)
     return strands
+
+
+MAX_JSON_BYTES = 16 << 20       # a result, baseline or calibration file: a few thousand shots
+MAX_JSON_DIGITS = 18            # an integer of more is no count, index or frame any file of ours holds
+
+
+def _refuse_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_JSON_DIGITS:
+        raise ValueError(f"an integer of {len(text.lstrip('-'))} digits")
+    return int(text)
+
+
+def read_json(path: str, what: str = "a JSON file", max_bytes: int = MAX_JSON_BYTES):
+    """The parsed JSON of a regular file no bigger than ``max_bytes``: NaN, Infinity and
+    integers of more than MAX_JSON_DIGITS digits are refused, as is text that is not UTF-8.
+    Every refusal is a HairError naming ``path`` and saying it expected ``what``."""
+    data = read_file(path, max_bytes=max_bytes)
+    try:
+        return json.loads(data.decode("utf-8"), parse_constant=_refuse_constant, parse_int=_bounded_int)
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise HairError(f"not {what} ({exc})", path) from None
+
+
+def json_value(record, key, kinds, where: str, lo=None, hi=None, required: bool = True):
+    """``record[key]`` when it is one of ``kinds`` (bool is never a number here) within [lo, hi]
+    and finite; else a HairError naming ``where`` and the field. Absent and not required: None."""
+    if not isinstance(record, dict):
+        raise HairError(f"expected an object holding {key!r}, found {type(record).__name__}", where)
+    if key not in record or record[key] is None:
+        if required:
+            raise HairError(f"field {key!r} is missing", where)
+        return None
+    value = record[key]
+    numeric = any(k in (int, float) for k in kinds)
+    if isinstance(value, bool) and bool not in kinds or not isinstance(value, kinds):
+        names = " or ".join(k.__name__ for k in kinds)
+        raise HairError(f"field {key!r} must be {names}, not {type(value).__name__} {value!r:.40}", where)
+    if numeric and isinstance(value, (int, float)) and not isinstance(value, bool):
+        if not math.isfinite(value) or (lo is not None and value < lo) or (hi is not None and value > hi):
+            raise HairError(f"field {key!r} is {value!r}, outside {lo if lo is not None else '-inf'}.."
+                            f"{hi if hi is not None else 'inf'}", where)
+    return value
