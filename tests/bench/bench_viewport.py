@@ -51,7 +51,8 @@ def table(window: str, result: dict) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--windows", default="3.4,4.3-opengl")
+    parser.add_argument("--windows", default="3.4,4.3-opengl",
+                        help="of 3.4, 4.3-opengl, 4.3-vulkan, 5.2-opengl, 5.2-vulkan")
     parser.add_argument("--counts", default="20000,137000")
     parser.add_argument("--redraws", type=int, default=3)
     parser.add_argument("--size", default="1280x720")
