@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import signal
 import sys
@@ -158,13 +157,14 @@ def cmd_render(args) -> int:
         if path is not None:
             check_target(path, label)
     kind = detect_format(args.input)
-    check_distinct(outputs, [args.input])
+    check_distinct(outputs, [args.input] + ([args.lod_thresholds] if args.lod_thresholds else []))
     _check_frame(args.frame, kind, args.input)
+    thresholds = lod_thresholds(args.lod_thresholds)
     if kind == "blend":
         if args.allow_outside:
             raise HairError(f"applies to a .tfxproj input only ({args.input} is a .blend file)", "--allow-outside")
         from .blender import cli_verbs
-        return cli_verbs.render_blend(args)
+        return cli_verbs.render_blend(args, thresholds)
     if args.camera:
         raise HairError("--camera needs a .blend input", args.input)
     from .render.settings import Settings
@@ -179,7 +179,8 @@ def cmd_render(args) -> int:
     # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
     # spacing are lengths in those units, not 2e-4 cm.
     settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists",
-                        **lod_thresholds(args.lod_thresholds))
+                        **with_lod_thresholds(thresholds, Settings.lod_volume_px, Settings.lod_raster_px,
+                                              args.lod_thresholds, "the default"))
     settings = settings.in_scene_units(units_per_metre(kind))
     report = render_job.render_to_files(loaded.strands, view, render_job.default_lights(view), settings, args.out,
                                         args.report, png_writer, args.png, settings.lod, source=args.input)
@@ -198,6 +199,8 @@ def cmd_report(args) -> int:
         if value is not None and value > MAX_REPORT_SIZE:
             raise HairError(f"{value} pixels is more than a report's cap of {MAX_REPORT_SIZE} (the reference "
                             f"renders {MAX_REPORT_SIZE * 4} per side)", f"--{name}")
+    _at_least(args, "follow", 0)
+    _at_least(args, "seed", 0)
     check_report_folder(args.out)
     kind = detect_format(args.input)
     _check_frame(args.frame, kind, args.input)
@@ -210,8 +213,8 @@ def cmd_report(args) -> int:
     if args.camera:
         raise HairError("--camera needs a .blend input", args.input)
     from .quality_report import ReportScene
-    _at_least(args, "follow", 0)
     loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
+    render_job.check_hair_scale([loaded.strands], args.input)
     view = render_job.auto_view(loaded.strands, args.width or REPORT_SIZE[0], args.height or REPORT_SIZE[1],
                                 y_up=kind in ("tfx", "tfxproj"))
     settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
@@ -240,23 +243,46 @@ def write_quality_report(args, scene) -> int:
     return 0
 
 
+LOD_THRESHOLD_KEYS = ("lod_volume_px", "lod_raster_px")
+MAX_LOD_PX = 1e6      # a projected size in pixels: 100 times the largest render, and no more
+
+
 def lod_thresholds(path: str | None) -> dict:
-    """``lod_raster_px`` and ``lod_volume_px`` from a report's calibration.json (those it found)."""
+    """``lod_raster_px`` and ``lod_volume_px`` from a report's calibration.json (those it found),
+    checked alike for every input: an object holding at least one of them, each a number of
+    pixels in [0, MAX_LOD_PX] or null, not both null."""
     if path is None:
         return {}
-    try:
-        found = json.loads(safe_input.read_file(path, max_bytes=1 << 20))
-    except ValueError as exc:
-        raise HairError(f"not a report's calibration.json ({exc})", path) from None
+    found = safe_input.read_json(path, "a report's calibration.json", 1 << 20)
     if not isinstance(found, dict):
-        raise HairError("expected a report's calibration.json (an object)", path)
-    values = {k: found.get(k) for k in ("lod_raster_px", "lod_volume_px") if found.get(k) is not None}
-    for key, value in values.items():
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-            raise HairError(f"{key} must be a finite size in pixels, not {value!r}", path)
-    if len(values) == 2 and values["lod_volume_px"] > values["lod_raster_px"]:
-        raise HairError("lod_volume_px is above lod_raster_px", path)
+        kind = {list: "a list", str: "a string"}.get(type(found)) or json.dumps(found)
+        raise HairError(f"expected a report's calibration.json (an object), found {kind}", path)
+    if not any(key in found for key in LOD_THRESHOLD_KEYS):
+        raise HairError("holds neither lod_volume_px nor lod_raster_px: not a report's calibration.json", path)
+    values = {}
+    for key in LOD_THRESHOLD_KEYS:
+        value = safe_input.json_value(found, key, (int, float), path, 0.0, MAX_LOD_PX, required=False)
+        if value is not None:
+            values[key] = float(value)
+    if not values:
+        raise HairError("the report found no LoD thresholds (both are null): nothing to apply; render "
+                        "without --lod-thresholds", path)
+    with_lod_thresholds(values, 0.0, MAX_LOD_PX, path, "")
     return values
+
+
+def with_lod_thresholds(values: dict, volume_px: float, raster_px: float, path: str | None, what: str) -> dict:
+    """The thresholds ``values`` (from ``lod_thresholds``) over ``volume_px`` / ``raster_px``
+    (``what``'s: the default's, an object's), refused naming ``path`` unless the volume's stays
+    below the strands'."""
+    merged = {"lod_volume_px": float(volume_px), "lod_raster_px": float(raster_px), **values}
+    if not merged["lod_volume_px"] < merged["lod_raster_px"]:
+        given = [key for key in LOD_THRESHOLD_KEYS if key not in values]
+        meets = f" ({what} {given[0]})" if given and what else ""
+        raise HairError(f"lod_volume_px {merged['lod_volume_px']:g} is at or above lod_raster_px "
+                        f"{merged['lod_raster_px']:g}{meets}: the volume must stop below where the strands start",
+                        path)
+    return merged
 
 
 def cmd_regress(args) -> int:
@@ -265,8 +291,17 @@ def cmd_regress(args) -> int:
         args.input = cli_verbs.opened_blend()
     if detect_format(args.input) != "blend":
         raise HairError("regress renders a .blend scene", args.input)
+    from . import regress
+    from .render_job import MAX_RENDER_SIZE
     for name in ("width", "height"):
         _at_least(args, name, 1)
+        value = getattr(args, name)
+        if value is not None and value > MAX_RENDER_SIZE:
+            raise HairError(f"{value} pixels is more than the cap of {MAX_RENDER_SIZE}", f"--{name}")
+    for frame in args.frame or ():
+        _check_frame(frame, "blend", args.input)
+    for text in args.frames or ():
+        regress.frame_range(text)
     outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
     check_distinct(outputs, [args.input])
     from .blender import cli_verbs
@@ -290,6 +325,7 @@ def cmd_simulate(args) -> int:
             if value is not None:
                 raise HairError(f"applies to a .tfxproj input only ({args.input} is a {KIND_NAMES[kind]} file)", flag)
     _at_least(args, "follow", 0)
+    _at_least(args, "seed", 0)
     from .sim.params import SimError
     try:
         return sim_job.run(args, units_per_metre(kind), kind)
@@ -426,7 +462,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     p.add_argument("--lod-thresholds", default=None, metavar="CALIBRATION.json",
-                   help="lod_raster_px and lod_volume_px from a report's --calibrate (hair files)")
+                   help="lod_raster_px and lod_volume_px from a report's --calibrate (over the defaults for a "
+                        "hair file, over the scene's and every object's for a .blend)")
     _add_frame(p, "render")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_render)
@@ -482,12 +519,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="step a groom's guides through frames while the head moves (SIM.npz, report)")
     p.add_argument("input")
     p.add_argument("--frames", type=int, required=True, help="frames to step (frame 0 is the rest pose)")
-    p.add_argument("--fps", type=float, default=24.0)
+    p.add_argument("--fps", type=float, default=24.0, help="frames per second, 0.001..10000 (default 24)")
     p.add_argument("--substeps", type=int, default=None, help="substeps per frame, 1..32 (default: the profile's)")
     p.add_argument("--iterations", type=int, default=None,
                    help="local shape and length constraint iterations, 0..50 (default: the .tfxsim's)")
     p.add_argument("--motion", default="still", metavar="SPEC",
-                   help="shake|turn|jump|teleport|still[:AMPLITUDE[:PERIOD]] (degrees or metres, seconds)")
+                   help="shake|turn|jump|teleport|still[:AMPLITUDE[:PERIOD]]: up to +-3600 degrees (shake, "
+                        "turn) or +-10000 metres (jump, teleport), a period of 0.001..1e6 seconds")
     p.add_argument("--profile", choices=("dry", "wet", "stiff"), default="dry",
                    help="the parameters a .tfxsim does not set")
     p.add_argument("--backend", choices=("auto", "gpu", "numpy"), default="auto",

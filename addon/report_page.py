@@ -6,14 +6,19 @@ is written into a staging folder and renamed into ``DIR`` at the end: a failed r
 no half page."""
 from __future__ import annotations
 
+import contextlib
 import html
 import json
 import os
+import re
 import shutil
+import stat
 import tempfile
 
 import numpy as np
 
+from ..exporters.atomic_write import sticky_blocks
+from ..exporters.safe_input import kind_of, read_json
 from . import svg_plot
 from .metrics import srgb_composite
 from .png_file import error_colours, png_bytes
@@ -125,48 +130,179 @@ th{{cursor:pointer;background:#eee}} tr.front td{{background:#eef8ee}} img{{widt
 """
 
 
-def check_report_folder(folder: str) -> None:
-    """``folder`` may be made, or replaced when it holds an earlier report; anything else there
-    (a file, a folder of other things) is refused, before any work."""
-    if os.path.exists(folder) and not os.path.isdir(folder):
-        raise HairError("exists and is not a folder", folder)
-    if os.path.isdir(folder) and os.listdir(folder) and not os.path.isfile(os.path.join(folder, "report.json")):
+REPORT_FILES = ("report.json", "error_vs_time.svg", "index.html", "calibration.json")
+IMAGE_FOLDER = "img"
+IMAGE_SUFFIXES = ("", "_ref", "_flip")
+MAX_REPORT_JSON_BYTES = 64 << 20     # an earlier report.json: a few hundred rows
+
+
+def _refuse_entry(folder: str, name: str, what: str):
+    raise HairError(f"holds {name!r}, {what}: a report replaces only a folder of an earlier report's own "
+                    f"files; choose an empty or new folder", folder)
+
+
+def _plain_entry(folder: str, name: str, want_dir: bool) -> None:
+    """``folder/name`` is a regular file (``want_dir``: a real folder), never a link."""
+    try:
+        mode = os.lstat(os.path.join(folder, name)).st_mode
+    except OSError as exc:
+        raise HairError(f"cannot read {name!r} in it ({exc.strerror})", folder) from None
+    if stat.S_ISLNK(mode):
+        _refuse_entry(folder, name, "a symbolic link")
+    if want_dir and not stat.S_ISDIR(mode):
+        _refuse_entry(folder, name, "not the folder a report keeps its pictures in")
+    if not want_dir and not stat.S_ISREG(mode):
+        _refuse_entry(folder, name, f"{kind_of(mode)} where a report writes a file")
+
+
+def _listing(folder: str) -> list:
+    try:
+        return sorted(os.listdir(folder))
+    except OSError as exc:
+        raise HairError(f"cannot read the folder ({exc.strerror})", folder) from None
+
+
+def _earlier_report(folder: str) -> None:
+    """Refuse ``folder`` unless it holds nothing but an earlier report's own files: the names in
+    REPORT_FILES (report.json among them, a report's), and img/ with only the pictures its rows name."""
+    entries = _listing(folder)
+    if not entries:
+        return
+    if "report.json" not in entries:
         raise HairError("exists and holds no earlier report (report.json): choose an empty or new folder", folder)
-    parent = os.path.dirname(os.path.abspath(folder)) or "."
+    for name in entries:
+        if name not in REPORT_FILES + (IMAGE_FOLDER,):
+            _refuse_entry(folder, name, "which no report writes")
+        _plain_entry(folder, name, name == IMAGE_FOLDER)
+    earlier = read_json(os.path.join(folder, "report.json"), "a report's report.json", MAX_REPORT_JSON_BYTES)
+    rows = earlier.get("rows") if isinstance(earlier, dict) else None
+    ids = [row.get("id") for row in rows] if isinstance(rows, list) and all(isinstance(r, dict) for r in rows) else None
+    if not ids or not all(isinstance(i, str) and re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", i) for i in ids) \
+            or not all(isinstance(earlier.get(k), str) for k in ("scene", "date")):
+        raise HairError("holds a report.json that is not a report's (no scene, date and rows with ids): "
+                        "a report replaces only an earlier report; choose an empty or new folder", folder)
+    if IMAGE_FOLDER in entries:
+        images = os.path.join(folder, IMAGE_FOLDER)
+        known = {"reference.png"} | {f"{i}{suffix}.png" for i in ids for suffix in IMAGE_SUFFIXES}
+        for name in _listing(images):
+            if name not in known:
+                _refuse_entry(images, name, "which the earlier report's rows do not name")
+            _plain_entry(images, name, False)
+        _removable(images)
+    _removable(folder)
+
+
+def _removable(folder: str) -> None:
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise HairError("cannot be replaced (it is not writable: its files could not be removed)", folder)
+
+
+def check_report_folder(folder: str) -> str:
+    """``folder`` may be made, or replaced when it holds nothing but an earlier report's own
+    files (``_earlier_report``); a link (even to a report), a file, or a folder of anything else
+    is refused, before any work. Returns the path to use (trailing slashes dropped: a link
+    given as LINK/ is still the link)."""
+    if not folder:
+        raise HairError("the output folder path is empty", "--out")
+    path = folder.rstrip("/" + (os.altsep or "") + os.sep) or folder
+    name = os.path.basename(path)
+    if name in ("", ".", ".."):
+        raise HairError("names no folder a report can replace; give the report a folder of its own", folder)
+    parent = os.path.dirname(os.path.abspath(path))
+    try:
+        parent_is_folder = stat.S_ISDIR(os.stat(parent).st_mode)
+    except (FileNotFoundError, NotADirectoryError):
+        raise HairError("its parent folder does not exist", folder) from None
+    except OSError as exc:
+        raise HairError(f"cannot write here ({exc.strerror})", folder) from None
+    if not parent_is_folder:
+        raise HairError("its parent is not a folder", folder)
+    try:
+        limit = os.pathconf(parent, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        limit = 255
+    if len(os.fsencode(name)) > limit:
+        raise HairError(f"the folder name is longer than the {limit} bytes this folder allows", folder)
     if not os.access(parent, os.W_OK | os.X_OK):
         raise HairError("its parent folder is not writable", folder)
+    try:   # what access() cannot tell (a read-only or immutable folder; root): make and remove one
+        os.rmdir(tempfile.mkdtemp(prefix=".report-", dir=parent))
+    except OSError as exc:
+        raise HairError(f"cannot write here ({exc.strerror})", folder) from None
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise HairError(f"cannot read ({exc.strerror})", folder) from None
+    if stat.S_ISLNK(info.st_mode):
+        raise HairError("is a symbolic link: a report replaces only a real folder, never through a link "
+                        "(give the folder itself, or a new name)", folder)
+    if not stat.S_ISDIR(info.st_mode):
+        raise HairError(f"exists and is {kind_of(info.st_mode) if not stat.S_ISREG(info.st_mode) else 'a file'},"
+                        f" not a folder", folder)
+    _earlier_report(path)
+    if sticky_blocks(parent, info):
+        raise HairError("belongs to another user in a sticky shared folder and cannot be replaced; "
+                        "choose another name", folder)
+    return path
 
 
 def write_report_folder(folder: str, report: dict, images: dict, calibration: bool = False) -> None:
     """report.json, error_vs_time.svg, index.html and img/ into ``folder`` (made, or an earlier
-    report replaced); ``calibration``: calibration.json too (the LoD thresholds found)."""
-    check_report_folder(folder)
-    parent = os.path.dirname(os.path.abspath(folder)) or "."
-    staging = tempfile.mkdtemp(prefix=".report-", dir=parent)
+    report replaced); ``calibration``: calibration.json too (the LoD thresholds found). Written
+    into a staging folder beside it and renamed at the end; the earlier report is moved aside
+    first and put back should the rename fail, so a failed or interrupted run leaves the
+    folder as it was and no folder of its own."""
+    path = check_report_folder(folder)
+    parent = os.path.dirname(os.path.abspath(path))
     try:
-        os.makedirs(os.path.join(staging, "img"))
-        _save_frame(os.path.join(staging, "img", "reference.png"), images["reference"])
-        for row in report["rows"]:
-            frame, errors, reference = images[row["id"]]
-            _save_frame(os.path.join(staging, "img", f"{row['id']}.png"), frame)
-            _save_frame(os.path.join(staging, "img", f"{row['id']}_ref.png"), reference)
-            _save_flip(os.path.join(staging, "img", f"{row['id']}_flip.png"), errors)
-        with open(os.path.join(staging, "error_vs_time.svg"), "w", encoding="utf-8") as handle:
-            handle.write(plot(report["rows"], report["calibration"]["flip_budget"]))
-        with open(os.path.join(staging, "report.json"), "w") as handle:
-            json.dump(report, handle, indent=1, allow_nan=False)
-        with open(os.path.join(staging, "index.html"), "w") as handle:
-            handle.write(page(report))
-        if calibration:
-            with open(os.path.join(staging, "calibration.json"), "w") as handle:
-                json.dump(report["calibration"], handle, indent=1, allow_nan=False)
-        os.chmod(staging, 0o777 & ~_umask())     # mkdtemp's 0700 -> what a plain mkdir gives
-        if os.path.isdir(folder):
-            shutil.rmtree(folder)
-        os.replace(staging, folder)
+        staging = tempfile.mkdtemp(prefix=".report-", dir=parent)
+    except OSError as exc:
+        raise HairError(f"cannot write here ({exc.strerror})", folder) from None
+    earlier = None
+    try:
+        try:
+            _write_staging(staging, report, images, calibration)
+            os.chmod(staging, 0o777 & ~_umask())     # mkdtemp's 0700 -> what a plain mkdir gives
+            check_report_folder(path)                # again: it may have changed during the sweep
+            if os.path.lexists(path):
+                earlier = staging + ".old"
+                os.rename(path, earlier)             # a real folder (checked): renamed, not followed
+            os.rename(staging, path)
+        except OSError as exc:
+            raise HairError(f"cannot write the report ({exc.strerror})", folder) from None
     except BaseException:
+        if earlier is not None and os.path.isdir(earlier) and not os.path.lexists(path):
+            with contextlib.suppress(OSError):
+                os.rename(earlier, path)
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    if earlier is not None:
+        try:
+            shutil.rmtree(earlier, ignore_errors=True)
+        except BaseException:                        # interrupted: finish it, then stop
+            shutil.rmtree(earlier, ignore_errors=True)
+            raise
+
+
+def _write_staging(staging: str, report: dict, images: dict, calibration: bool) -> None:
+    os.makedirs(os.path.join(staging, IMAGE_FOLDER))
+    _save_frame(os.path.join(staging, IMAGE_FOLDER, "reference.png"), images["reference"])
+    for row in report["rows"]:
+        frame, errors, reference = images[row["id"]]
+        _save_frame(os.path.join(staging, IMAGE_FOLDER, f"{row['id']}.png"), frame)
+        _save_frame(os.path.join(staging, IMAGE_FOLDER, f"{row['id']}_ref.png"), reference)
+        _save_flip(os.path.join(staging, IMAGE_FOLDER, f"{row['id']}_flip.png"), errors)
+    with open(os.path.join(staging, "error_vs_time.svg"), "w", encoding="utf-8") as handle:
+        handle.write(plot(report["rows"], report["calibration"]["flip_budget"]))
+    with open(os.path.join(staging, "report.json"), "w") as handle:
+        json.dump(report, handle, indent=1, allow_nan=False)
+    with open(os.path.join(staging, "index.html"), "w") as handle:
+        handle.write(page(report))
+    if calibration:
+        with open(os.path.join(staging, "calibration.json"), "w") as handle:
+            json.dump(report["calibration"], handle, indent=1, allow_nan=False)
 
 
 def _umask() -> int:

@@ -5,7 +5,6 @@ through blender/cli_verbs.py)."""
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, replace
 
 import numpy as np
@@ -13,7 +12,7 @@ import numpy as np
 from ..exporters.atomic_write import check_distinct, check_target, staged_outputs
 from .sim.assets import combined, strands_asset, tfxproj_asset
 from .sim.motion import parse_motion
-from .sim.params import PROFILES, SimError
+from .sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES, SimError, check_fps
 from .sim.simulation import HeadPose, Simulation
 from .strands import HairError
 
@@ -52,35 +51,74 @@ def read_cache(path: str) -> dict:
     return out
 
 
-def run(args, units_per_metre: float, kind: str) -> int:
+def check_arguments(args, up: tuple, units_per_metre: float) -> None:
+    """Every value the flags give, before any file is read (sim/params.py and sim/motion.py say
+    why each range keeps the float32 solver finite)."""
     if not 1 <= args.frames <= MAX_FRAMES:
         raise HairError(f"{args.frames} frames is outside 1..{MAX_FRAMES}", "--frames")
-    if not (math.isfinite(args.fps) and args.fps > 0):
-        raise HairError(f"{args.fps} frames per second must be finite and > 0", "--fps")
+    try:
+        check_fps(args.fps)
+    except SimError as exc:
+        raise HairError(str(exc), "--fps") from None
+    if args.substeps is not None and not 1 <= args.substeps <= MAX_SUBSTEPS:
+        raise HairError(f"{args.substeps} substeps is outside 1..{MAX_SUBSTEPS}", "--substeps")
+    if args.iterations is not None and not 0 <= args.iterations <= MAX_ITERATIONS:
+        raise HairError(f"{args.iterations} iterations is outside 0..{MAX_ITERATIONS}", "--iterations")
+    try:
+        parse_motion(args.motion, up, (0.0, 0.0, 0.0), units_per_metre)
+    except SimError as exc:
+        raise HairError(str(exc), "--motion") from None
+
+
+def check_reach(asset, motion, args) -> None:
+    """Refuse hair the float32 solver would lose: outside the sizes the renderer draws, or
+    carried by the motion (and turned about a far pivot) farther from the origin than
+    MAX_DISTANCE_IN_SIZES times its size, where float32 positions are coarser than its segments."""
+    from .render_job import MAX_DISTANCE_IN_SIZES, check_hair_scale
+    from .strands import StrandSet, concatenate
+    strands = [g.guides if g.follow_rest is None else
+               concatenate([g.guides, StrandSet.from_counts(g.follow_rest, g.follow_rest.shape[2])])
+               for g in asset.groups]     # the follow hairs too: a .tfxproj's radius can throw them far
+    check_hair_scale([concatenate(strands)] if len(strands) > 1 else strands, args.input)
+    lo = np.min([s.bbox()[0] for s in strands], axis=0).astype(np.float64)
+    hi = np.max([s.bbox()[1] for s in strands], axis=0).astype(np.float64)
+    size = float(np.linalg.norm(hi - lo))
+    reach = float(np.abs(np.concatenate([lo, hi])).max())
+    pivot = float(np.abs(np.asarray(motion.pivot, np.float64)).max())
+    moved = abs(motion.amplitude) * motion.units_per_metre if motion.name in ("jump", "teleport") else 0.0
+    farthest = reach + (2.0 * pivot if motion.name in ("shake", "turn") else 0.0) + moved
+    if farthest > MAX_DISTANCE_IN_SIZES * size:
+        raise HairError(f"the motion carries the hair, {size:.3g} units across, up to {farthest:.3g} units from the "
+                        f"origin, more than {MAX_DISTANCE_IN_SIZES:g} times its size: float32 positions there are "
+                        f"too coarse for its strands; ask for a smaller amplitude", "--motion")
+
+
+def run(args, units_per_metre: float, kind: str) -> int:
+    up = (0.0, 1.0, 0.0) if kind in ("tfx", "tfxproj") else (0.0, 0.0, 1.0)
+    check_arguments(args, up, units_per_metre)
     outputs = [(args.out, "--out"), (args.report, "--report")]
     for path, flag in outputs:
         if path:
             check_target(path, flag)
     check_distinct(outputs, [args.input])
-    if args.substeps is not None and not 1 <= args.substeps <= 32:
-        raise HairError(f"{args.substeps} substeps is outside 1..32", "--substeps")
-    up = (0.0, 1.0, 0.0) if kind in ("tfx", "tfxproj") else (0.0, 0.0, 1.0)
     base = replace(PROFILES[args.profile], gravity_direction=tuple(-x for x in up), units_per_metre=units_per_metre,
                    **({"substeps": args.substeps} if args.substeps else {}))
     if kind == "tfxproj":
         asset = tfxproj_asset(args.input, args.follow, args.seed or 0, args.allow_outside, base)
     else:
         from .cli import load_strands
-        asset = strands_asset(load_strands(args.input, allow_outside=args.allow_outside).strands, base, up)
+        loaded = load_strands(args.input, allow_outside=args.allow_outside)
+        asset = strands_asset(loaded.strands, base, up)
+        asset.sources = loaded.sources
+    check_distinct(outputs, asset.sources)
     if args.iterations is not None:
-        if not 0 <= args.iterations <= 50:
-            raise HairError(f"{args.iterations} iterations is outside 0..50", "--iterations")
         for g in asset.groups:
             g.params = replace(g.params, local_iterations=args.iterations, length_iterations=args.iterations)
     try:
         motion = parse_motion(args.motion, up, asset.pivot, units_per_metre)
     except SimError as exc:
         raise HairError(str(exc), "--motion") from None
+    check_reach(asset, motion, args)
     total_points = sum(g.guides.point_count * (g.follow + 1) for g in asset.groups)
     if args.out and cache_bytes(args.frames, total_points) > MAX_CACHE_BYTES:
         raise HairError(f"{args.frames + 1} frames of {total_points} points is "

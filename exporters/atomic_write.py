@@ -6,7 +6,9 @@ against failed writes and killed processes, as with Blender's own saving.)
 The targets are checked before any work (not empty, not a folder, not a FIFO,
 the folder writable, the name not too long, not another user's file in a
 sticky shared folder), since a rename that fails after a long render wastes
-it. Several outputs of one job are renamed together: all or none. A new file
+it. Several outputs of one job are renamed together: all or none, and the
+folders a batch made for them (``OutputBatch.folder``) go again when it fails or
+is interrupted, so a failed run leaves nothing it created. A new file
 gets the mode the umask gives (``0o666 & ~umask``, not mkstemp's 0600) and a
 replaced file keeps its mode. SIGTERM and SIGHUP unwind like SIGINT, so an
 interrupted write leaves no temporary file behind.
@@ -70,13 +72,84 @@ def check_target(path: str, label: str = "output") -> str:
         raise HairError(f"is {kind_of(target.st_mode)}; give a file name", path)
     if not os.access(folder, os.W_OK | os.X_OK):
         raise HairError("cannot write here (the folder is not writable)", path)
-    if target is not None and _sticky_blocks(folder, os.lstat(path)):
+    if target is not None and sticky_blocks(folder, os.lstat(path)):
         raise HairError("belongs to another user in a sticky shared folder and cannot be replaced; "
                         "write to another name", path)
     return path
 
 
-def _sticky_blocks(folder: str, target: os.stat_result) -> bool:
+def check_folder(path: str, label: str) -> str:
+    """Refuse an output folder (``--out DIR``) a run could not write into or make: it is a
+    folder that can be written, or it does not exist and its nearest existing parent is one.
+    Nothing is made here (OutputBatch.folder makes it). Returns ``path``."""
+    if not path:
+        raise HairError("the folder path is empty", label)
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        info = None
+    except NotADirectoryError:
+        raise HairError(f"{label} cannot be made here (a folder in the path is a file)", path) from None
+    except OSError as exc:
+        raise HairError(f"{label} cannot be used ({exc.strerror})", path) from None
+    if info is not None:
+        if not stat.S_ISDIR(info.st_mode):
+            kind = "a file" if stat.S_ISREG(info.st_mode) else kind_of(info.st_mode)
+            raise HairError(f"{label} is {kind}, not a folder", path)
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise HairError(f"{label} is a folder this user cannot write into", path)
+        return path
+    if os.path.lexists(path):
+        raise HairError(f"{label} is a link to nothing, not a folder", path)
+    missing, parent = [], os.path.abspath(path)
+    while not os.path.exists(parent):
+        if os.path.lexists(parent):
+            raise HairError(f"{label} cannot be made here ({parent} is a link to nothing)", path)
+        missing.append(os.path.basename(parent))
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise HairError(f"{label} cannot be made here ({parent} is a file, not a folder)", path)
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise HairError(f"{label} cannot be made here ({parent} is not writable)", path)
+    limit = _name_max(parent)
+    for name in missing:
+        if len(os.fsencode(name)) > limit:
+            raise HairError(f"{label} cannot be made here (a name longer than the {limit} bytes a folder allows)",
+                            path)
+    return path
+
+
+def inside(path: str, folder: str) -> bool:
+    """Whether ``path`` (made or not) is ``folder`` or lies anywhere under it, links followed."""
+    try:
+        target = os.stat(folder)
+    except OSError:
+        return False
+    probe = os.path.abspath(path)
+    while not os.path.exists(probe) and os.path.dirname(probe) != probe:
+        probe = os.path.dirname(probe)
+    probe = os.path.realpath(probe)
+    while True:
+        try:
+            info = os.stat(probe)
+            if (info.st_dev, info.st_ino) == (target.st_dev, target.st_ino):
+                return True
+        except OSError:
+            pass
+        if os.path.dirname(probe) == probe:
+            return False
+        probe = os.path.dirname(probe)
+
+
+def check_outside(outputs, folder: str, what: str) -> None:
+    """Refuse an output file that would land in ``folder`` (or under it): a run's baselines and
+    pictures are not replaced by its reports. ``outputs``: (path, label) pairs, None skipped."""
+    for path, label in outputs:
+        if path and inside(os.path.dirname(os.path.abspath(path)), folder):
+            raise HairError(f"{label} is inside {what}; write it elsewhere", path)
+
+
+def sticky_blocks(folder: str, target: os.stat_result) -> bool:
     """In a sticky folder (/tmp) only the owner of the entry (``target``, from lstat: a
     link is replaced, not what it points to) or of the folder may rename over it."""
     euid = os.geteuid() if hasattr(os, "geteuid") else 0
@@ -118,6 +191,29 @@ class OutputBatch:
 
     def __init__(self):
         self._staged = []  # (temporary, target, mode)
+        self._made = []    # folders made for the outputs, outermost first: removed unless committed
+
+    def folder(self, path: str, label: str = "output") -> str:
+        """Make the folder ``path`` and its missing parents for outputs of this batch; they are
+        removed again (when empty) should the batch not be committed. Returns ``path``."""
+        missing, probe = [], os.path.abspath(path)
+        while not os.path.isdir(probe):
+            missing.append(probe)
+            parent = os.path.dirname(probe)
+            if parent == probe:
+                break
+            probe = parent
+        for folder in reversed(missing):
+            try:
+                os.mkdir(folder)
+            except FileExistsError:
+                if not os.path.isdir(folder):
+                    raise HairError(f"{label} cannot be made here ({folder} is not a folder)", path) from None
+                continue
+            except OSError as exc:
+                raise HairError(f"{label} cannot be made here ({exc.strerror})", path) from None
+            self._made.append(folder)
+        return path
 
     def add(self, path: str, suffix: str = "", label: str = "output") -> str:
         """An empty temporary for ``path`` (after ``check_target``); write it, by name."""
@@ -175,11 +271,18 @@ class OutputBatch:
         finally:
             for backup in filter(None, backups):
                 _remove(backup)
+        self._staged.clear()
+        self._made.clear()      # committed: the folders stay
 
     def discard(self) -> None:
+        """Remove the temporaries, and the folders made for them unless committed."""
         for tmp, _, _ in self._staged:
             _remove(tmp)
         self._staged.clear()
+        for folder in reversed(self._made):
+            with contextlib.suppress(OSError):
+                os.rmdir(folder)        # only when empty: never what another process put there
+        self._made.clear()
 
 
 def _backup(path: str):

@@ -188,6 +188,7 @@ class TfxProject:
     groups: list[TfxProjGroup]
     settings: dict = field(default_factory=dict)
     collision_spheres: list[tuple] = field(default_factory=list)
+    sphere_lines: list[int] = field(default_factory=list)     # the line of each collision sphere
 
 
 def _finite(text: str, lineno: int, what: str, path: str, minimum: float | None = None) -> float:
@@ -200,7 +201,7 @@ def _finite(text: str, lineno: int, what: str, path: str, minimum: float | None 
 
 def parse_tfxproj(path: str) -> TfxProject:
     text = read_file(path, MAX_TEXT_BYTES).decode("utf-8", "replace")
-    groups, settings, spheres = [], {}, []
+    groups, settings, spheres, sphere_lines = [], {}, [], []
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
         if not line:
@@ -223,6 +224,7 @@ def parse_tfxproj(path: str) -> TfxProject:
         elif parts[0] == "collision_sphere" and len(parts) == 5:
             try:
                 spheres.append(tuple(_finite(x, lineno, "a collision sphere", path) for x in parts[1:]))
+                sphere_lines.append(lineno)
             except HairError:
                 raise
             except ValueError:
@@ -231,7 +233,7 @@ def parse_tfxproj(path: str) -> TfxProject:
             settings[parts[0]] = " ".join(parts[1:])
     if not groups:
         raise HairError("project lists no .tfx files", path)
-    return TfxProject(path, groups, settings, spheres)
+    return TfxProject(path, groups, settings, spheres, sphere_lines)
 
 
 def inside_folder(name: str) -> bool:
@@ -307,11 +309,14 @@ def read_tfxsim(path: str) -> SimSettings:
     for lineno, raw in enumerate(text.splitlines(), 1):
         parts = raw.split("#", 1)[0].split()
         if len(parts) >= 2 and parts[0] in known:
-            kind = int if getattr(settings, parts[0]).__class__ is int else float
+            whole = getattr(settings, parts[0]).__class__ is int
             try:
-                setattr(settings, parts[0], kind(_finite(parts[1], lineno, parts[0], path)))
+                value = _finite(parts[1], lineno, parts[0], path)
             except HairError:
                 raise
             except ValueError:
                 raise HairError(f"line {lineno}: {parts[0]} needs a number, got {parts[1]!r}", path) from None
+            if whole and value != int(value):
+                raise HairError(f"line {lineno}: {parts[0]} needs a whole number, got {parts[1]}", path)
+            setattr(settings, parts[0], int(value) if whole else value)
     return settings

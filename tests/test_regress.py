@@ -211,3 +211,15 @@ def test_png_files_decode_to_their_pixels(tmp_path):
     raw = zlib.decompress(data[data.index(b"IDAT") + 4:data.index(b"IEND") - 8])
     rows = np.frombuffer(raw, np.uint8).reshape(5, 1 + 7 * 3)
     assert (rows[:, 0] == 0).all() and np.array_equal(rows[:, 1:].reshape(5, 7, 3), np.round(image * 255))
+
+
+def test_a_result_records_its_plan_as_frame_runs_that_a_merge_rebuilds():
+    """RESULT.json's ``plan``: the cameras and the frames as runs; a merge checks each shard's
+    shots against the slice of the plan rebuilt from it."""
+    record = regress.plan_record([9, 1, 2, 3, 7, 8, 12], ["B", "A", "B"])
+    assert record == {"cameras": ["A", "B"], "frames": [[1, 3], [7, 9], [12, 12]]}
+    assert regress.check_plan(record, "r.json") == 14
+    assert regress.planned({"plan": record}, "r.json") == regress.plan([1, 2, 3, 7, 8, 9, 12], ["A", "B"])
+    for frames in ([[1, 3], [4, 5]], [[3, 1]], [[1, 2**40]], []):
+        with pytest.raises(regress.HairError, match="plan.frames"):
+            regress.check_plan({"cameras": ["A"], "frames": frames}, "r.json")

@@ -43,14 +43,15 @@ def export(args) -> int:
     return 0
 
 
-def render_blend(args) -> int:
+def render_blend(args, thresholds: dict | None = None) -> int:
     """Render a .blend's previewed hair from its camera with its lights, in the Settings and
     looks its Hair Preview settings give (settings_map: the viewport's own); ``--lod`` given
     sets the frame's level of detail, which an object's own Strands / Volume still overrides;
-    ``--transparency`` the frame's technique over the scene's."""
+    ``--transparency`` the frame's technique over the scene's; ``thresholds`` (cli.lod_thresholds,
+    from ``--lod-thresholds``) the LoD thresholds of the scene and of every object."""
     from .properties import registered
     with registered():
-        return _render_blend(args)
+        return _render_blend(args, thresholds or {})
 
 
 def _blend_frame(args) -> tuple:
@@ -104,11 +105,25 @@ def scene_frame(scene, camera_name: str, args) -> tuple:
     return sets, looks, view, lights, settings
 
 
-def _render_blend(args) -> int:
+def with_thresholds(settings, looks: list, sets: list, thresholds: dict, path: str) -> tuple:
+    """(settings, looks) with the calibration's LoD thresholds over the scene's and each object's."""
+    from dataclasses import replace
+    from ..cli import with_lod_thresholds
+    if not thresholds:
+        return settings, looks
+    settings = settings.replace(**with_lod_thresholds(thresholds, settings.lod_volume_px, settings.lod_raster_px,
+                                                      path, "the scene's"))
+    looks = [replace(look, **with_lod_thresholds(thresholds, look.lod_volume_px, look.lod_raster_px, path,
+                                                 f"object {s.name!r}'s")) for look, s in zip(looks, sets)]
+    return settings, looks
+
+
+def _render_blend(args, thresholds: dict) -> int:
     from .. import render_job
     from .png_output import write_png
 
     sets, looks, view, lights, settings, scene = _blend_frame(args)
+    settings, looks = with_thresholds(settings, looks, sets, thresholds, args.lod_thresholds)
     labels = ("--width" if args.width else args.input, "--height" if args.height else args.input)
     report = render_job.render_to_files(sets, view, lights, settings, args.out, args.report,
                                         lambda path, rgba: write_png(path, rgba, scene), args.png, settings.lod,
@@ -127,8 +142,10 @@ def report_blend(args) -> int:
     from .properties import registered
     from ..quality_report import ReportScene
     from ..render import HairObject
+    from ..render_job import check_hair_scale
     with registered():
         sets, looks, view, lights, settings, _scene = _blend_frame(args)
+    check_hair_scale(sets, args.input)
     hair = [HairObject(s.name or f"hair {i}", s, version=1, look=look) for i, (s, look) in enumerate(zip(sets, looks))]
     from ..cli import write_quality_report
     return write_quality_report(args, ReportScene(os.path.basename(args.input), hair, view, lights, settings))

@@ -1,6 +1,8 @@
 """The Blender half of ``regress``: open the scene, plan its shots (addon/regress.py), render
 this shard's shots frame by frame with one Renderer, and hand each image to the comparison or
-the baseline writer; everything the run writes is staged and renamed together."""
+the baseline writer; everything the run writes is staged and renamed together. Every input and
+output is checked before the first render (regress.py), and the folders a failed or
+interrupted run made (--out, its picture folders, a new --baseline) go with its temporaries."""
 from __future__ import annotations
 
 import os
@@ -10,7 +12,7 @@ from itertools import groupby
 
 import bpy
 
-from ...exporters.atomic_write import check_target, staged_outputs
+from ...exporters.atomic_write import check_folder, check_target, staged_outputs
 from .. import regress
 from ..render import HairObject, Renderer
 from ..strands import HairError
@@ -31,31 +33,38 @@ def cameras_of(scene, names: list, path: str) -> list:
 
 
 def run_regress(args) -> int:
-    for path, flag in ((args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")):
+    outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
+    for path, flag in outputs:
         if path:
             check_target(path, flag)
     limits = regress.Thresholds(args.threshold, args.pixel_threshold, args.pixel_level)
     index, count = regress.parse_shard(args.shard)
+    folder = args.baseline
+    regress.check_baseline_folder(folder, args.update)
+    check_folder(args.out, "--out")
+    regress.check_apart(outputs, folder, args.out)
     hair_export.open_blend(args.input)
     scene = bpy.context.scene
-    frames = regress.parse_frames(args.frames, args.frame, (scene.frame_start, scene.frame_end))
-    shots = regress.plan(frames, cameras_of(scene, args.camera, args.input))
+    frames = regress.parse_frames(args.frames, args.frame, (scene.frame_start, scene.frame_end), args.input)
+    cameras = cameras_of(scene, args.camera, args.input)
+    shots = regress.plan(frames, cameras)
     mine = regress.shard(shots, index, count)
-    folder = args.baseline
     if not args.update:
         missing = regress.missing_baselines(folder, mine)
         if missing:
             shown = ", ".join(os.path.basename(m) for m in missing[:8]) + (" ..." if len(missing) > 8 else "")
             raise HairError(f"{len(missing)} baseline(s) missing: {shown} (make them with --update)", folder)
-    elif os.path.exists(folder) and not os.path.isdir(folder):
-        raise HairError("is not a folder", "--baseline")
+        meta = regress.read_meta(folder)
+    else:
+        regress.check_baseline_targets(folder, mine, [args.input])
     renderer = Renderer()
     tier = renderer.gpu.effective_tier(args.tier).name
-    if not args.update:
-        regress.check_tier(regress.read_meta(folder), tier, renderer.gpu.renderer, folder, args.allow_tier_change)
     start, rows = time.perf_counter(), []
     try:
+        if not args.update:
+            regress.check_tier(meta, tier, renderer.gpu.renderer, folder, args.allow_tier_change)
         with staged_outputs() as batch:
+            batch.folder(os.path.join(args.out, regress.THUMBS), "--out")   # fails here, not after a render
             writer = regress.BaselineWriter(folder, batch) if args.update else None
             for frame, group in groupby(sorted(mine, key=lambda s: (s.frame, s.camera)), key=lambda s: s.frame):
                 hair_export.go_to_frame(scene, frame)
@@ -68,7 +77,7 @@ def run_regress(args) -> int:
                                      "mean_flip": None, "share_above": None, "reason": "baseline written",
                                      "files": regress.shot_pictures(args.out, batch, shot, image, None, None)})
                     else:
-                        baseline = regress.read_baseline(folder, shot)
+                        baseline = regress.read_baseline(folder, shot, image.shape)
                         row, errors = regress.judge(shot, baseline, image, limits)
                         failed = errors if not row["passed"] and errors is not None else None
                         row["files"] = regress.shot_pictures(args.out, batch, shot, image, baseline, failed)
@@ -77,7 +86,8 @@ def run_regress(args) -> int:
             rows.sort(key=lambda r: (r["camera"], r["frame"]))
             result = {"version": regress.RESULT_VERSION, "scene": os.path.basename(args.input), "baseline": folder,
                       "thresholds": asdict(limits), "tier": tier, "renderer": renderer.gpu.renderer,
-                      "shard": [index, count], "out": args.out, "shots": rows,
+                      "shard": [index, count], "plan": regress.plan_record(frames, cameras), "out": args.out,
+                      "shots": rows,
                       "seconds": round(time.perf_counter() - start, 3)}
             if writer is not None:
                 writer.finish({"tier": tier, "renderer": renderer.gpu.renderer, "scene": os.path.basename(args.input),

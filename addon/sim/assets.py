@@ -4,13 +4,13 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...exporters import tressfx
-from ..strands import StrandSet
-from .params import SimParams, colliders_from_spheres, from_tfxsim
+from ..strands import HairError, StrandSet
+from .params import MAX_COORDINATE, SimError, SimParams, colliders_from_spheres, from_tfxsim, with_project_settings
 from .simulation import SimGroup, group_from_interleaved
 
 
@@ -20,20 +20,42 @@ class SimAsset:
     colliders: list
     up: tuple                  # the asset's up axis
     pivot: tuple               # the head's centre: the spheres' centre, else the roots'
+    sources: list = field(default_factory=list)    # every file read (outputs must be none of them)
 
 
 def tfxproj_asset(path: str, follow: int | None, seed: int, allow_outside: bool, base: SimParams) -> SimAsset:
     project = tressfx.parse_tfxproj(path)
+    check_spheres(project)
     folder = os.path.dirname(os.path.abspath(path))
     sets = tressfx.read_tfxproj(path, follow, seed, allow_outside)
-    groups = []
+    groups, sources = [], [path] + [s.meta["source"] for s in sets if "source" in s.meta]
     for group, strands in zip(project.groups, sets):
-        sim = tressfx.read_tfxsim(os.path.join(folder, group.tfxsim)) if group.tfxsim else tressfx.SimSettings()
-        params = from_tfxsim(sim, base, project.settings)
+        sim_path = os.path.join(folder, group.tfxsim)
+        sim = tressfx.read_tfxsim(sim_path) if group.tfxsim else tressfx.SimSettings()
+        if group.tfxsim:
+            sources.append(sim_path)
+        try:
+            params = from_tfxsim(sim, base)
+        except SimError as exc:
+            raise HairError(str(exc), sim_path) from None
+        try:
+            params = with_project_settings(params, project.settings)
+        except SimError as exc:
+            raise HairError(f"the project's {exc}", path) from None
         count = group.follow if follow is None else follow
         groups.append(group_from_interleaved(group.name, strands, count, params))
     colliders = colliders_from_spheres(project.collision_spheres)
-    return SimAsset(groups, colliders, (0.0, 1.0, 0.0), pivot_of(groups, colliders))
+    return SimAsset(groups, colliders, (0.0, 1.0, 0.0), pivot_of(groups, colliders), sources)
+
+
+def check_spheres(project) -> None:
+    """Refuse a collision sphere the float32 solver cannot hold: a centre coordinate or a
+    radius beyond MAX_COORDINATE scene units, a negative radius; the error names its line."""
+    for (x, y, z, r), line in zip(project.collision_spheres, project.sphere_lines):
+        if max(abs(x), abs(y), abs(z)) > MAX_COORDINATE or not 0.0 <= r <= MAX_COORDINATE:
+            raise HairError(f"line {line}: a collision sphere needs its centre within +-{MAX_COORDINATE:g} and "
+                            f"a radius in 0..{MAX_COORDINATE:g} scene units, got {x:g} {y:g} {z:g} {r:g}",
+                            project.path)
 
 
 def strands_asset(strands: StrandSet, base: SimParams, up: tuple) -> SimAsset:

@@ -16,6 +16,10 @@ from .params import SimError
 
 PRESETS = {"still": (0.0, 1.0), "shake": (30.0, 0.6), "turn": (90.0, 1.0), "jump": (0.1, 0.8),
            "teleport": (0.5, 0.5)}
+ANGULAR = ("still", "shake", "turn")     # amplitude in degrees; the others' in metres
+MAX_DEGREES = 3600.0                     # ten turns
+MAX_METRES = 1e4                         # 10 km, 1e6 TressFX centimetres: float32 still holds a strand there
+MIN_PERIOD, MAX_PERIOD = 1e-3, 1e6       # seconds
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,10 @@ def parse_motion(spec: str, up, pivot, units_per_metre: float = 1.0) -> Motion:
         except ValueError:
             raise SimError(f"motion {spec!r}: {text!r} is not a number") from None
     amplitude, period = values
-    if not (math.isfinite(amplitude) and math.isfinite(period) and period > 0.0):
-        raise SimError(f"motion {spec!r}: the amplitude must be finite and the period finite and > 0")
+    limit, unit = (MAX_DEGREES, "degrees") if name in ANGULAR else (MAX_METRES, "metres")
+    if not (math.isfinite(amplitude) and abs(amplitude) <= limit):
+        raise SimError(f"motion {spec!r}: the amplitude must be within +-{limit:g} {unit}, got {amplitude:g}")
+    if not (math.isfinite(period) and MIN_PERIOD <= period <= MAX_PERIOD):
+        raise SimError(f"motion {spec!r}: the period must be {MIN_PERIOD:g}..{MAX_PERIOD:g} seconds, got {period:g}")
     return Motion(name, amplitude, period, tuple(float(x) for x in up), tuple(float(x) for x in pivot),
                   float(units_per_metre))

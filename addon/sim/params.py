@@ -11,6 +11,13 @@ from dataclasses import dataclass, fields, replace
 MAX_ITERATIONS = 50
 MAX_SUBSTEPS = 32
 MAX_VERTICES = 64                  # one strand per work group of 64 threads
+# What the CLI and the project files may ask for, checked before any work. Every bound keeps the
+# float32 solver in normal numbers: a substep of (1/MAX_FPS)/MAX_SUBSTEPS = 3e-6 s to 1/MIN_FPS =
+# 1000 s, its square and the squared distances of points within MAX_COORDINATE of the origin
+# (1e12) far from float32's 1.2e-38 and 3.4e38.
+MIN_FPS, MAX_FPS = 1e-3, 1e4       # frames per second: a frame of 1000 s to 0.1 ms
+MAX_ACCELERATION = 1e4             # m/s^2, gravity and wind: a thousand g
+MAX_COORDINATE = 1e6               # scene units: a collision sphere's centre (each axis) and radius
 
 
 class SimError(ValueError):
@@ -77,6 +84,12 @@ class SimParams:
         return replace(self, **changes), notes
 
 
+def check_fps(fps: float) -> float:
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise SimError(f"{fps:g} frames per second is outside {MIN_FPS:g}..{MAX_FPS:g}")
+    return float(fps)
+
+
 TFXSIM_NAMES = {"damping": "damping", "stiffnessForLocalShapeMatching": "local_stiffness",
                 "stiffnessForGlobalShapeMatching": "global_stiffness",
                 "globalShapeMatchingEffectiveRange": "global_range",
@@ -85,18 +98,45 @@ TFXSIM_NAMES = {"damping": "damping", "stiffnessForLocalShapeMatching": "local_s
                 "windMagnitude": "wind_strength"}
 
 
+# SimParams fields a .tfxsim or a .tfxproj line may set that are refused outside their range (the
+# others, stiffness and damping shares, are clamped to 0..1 with a note: SimParams.clamped).
+FILE_RANGES = {"local_iterations": (0, MAX_ITERATIONS), "length_iterations": (0, MAX_ITERATIONS),
+               "gravity": (0.0, MAX_ACCELERATION), "wind_strength": (0.0, MAX_ACCELERATION)}
+
+
+def file_value(name: str, value) -> float | int:
+    """A .tfxsim / .tfxproj value for the setting ``name`` (its .tfxsim name) as SimParams takes
+    it: finite, a whole number for the iteration counts, within FILE_RANGES; SimError saying
+    which setting and the range otherwise."""
+    field_name = TFXSIM_NAMES[name]
+    whole = field_name.endswith("_iterations")
+    try:
+        number = float(value.split()[0]) if isinstance(value, str) else float(value)
+    except (ValueError, IndexError, OverflowError):
+        raise SimError(f"{name} needs a number, got {value!r}") from None
+    lo, hi = FILE_RANGES.get(field_name, (-math.inf, math.inf))
+    if not math.isfinite(number) or (whole and number != math.floor(number)) or not lo <= number <= hi:
+        what = "a whole number" if whole else "a finite number"
+        bounds = f" in {lo:g}..{hi:g}" if math.isfinite(hi) else ""
+        shown = repr(value) if isinstance(value, str) else f"{number:g}"
+        raise SimError(f"{name} must be {what}{bounds}, got {shown}")
+    return int(number) if whole else number
+
+
 def from_tfxsim(sim, base: SimParams = SimParams(), project_settings: dict | None = None) -> SimParams:
     """SimParams from a parsed .tfxsim (exporters.tressfx.SimSettings) over ``base``; the
-    project's own lines (iterations in a .tfxproj) override the file's."""
-    values = {TFXSIM_NAMES[f.name]: getattr(sim, f.name) for f in fields(sim) if f.name in TFXSIM_NAMES}
-    for name, text in (project_settings or {}).items():
-        if name in TFXSIM_NAMES:
-            kind = int if isinstance(values[TFXSIM_NAMES[name]], int) else float
-            try:
-                values[TFXSIM_NAMES[name]] = kind(float(text.split()[0]))
-            except ValueError:
-                raise SimError(f"the project's {name} needs a number, got {text!r}") from None
-    return replace(base, **values)
+    project's own lines (iterations in a .tfxproj) override the file's. Each value is checked
+    (file_value): SimError naming the setting."""
+    params = replace(base, **{TFXSIM_NAMES[f.name]: file_value(f.name, getattr(sim, f.name))
+                              for f in fields(sim) if f.name in TFXSIM_NAMES})
+    return with_project_settings(params, project_settings)
+
+
+def with_project_settings(params: SimParams, project_settings: dict | None) -> SimParams:
+    """``params`` with a .tfxproj's own setting lines (those with a .tfxsim name) over it."""
+    values = {TFXSIM_NAMES[name]: file_value(name, text) for name, text in (project_settings or {}).items()
+              if name in TFXSIM_NAMES}
+    return replace(params, **values)
 
 
 PROFILES = {
@@ -135,8 +175,10 @@ class Collider:
 
     def __post_init__(self):
         numbers = list(self.a) + list(self.b or ()) + [self.radius]
-        if not all(math.isfinite(float(x)) for x in numbers) or self.radius < 0:
-            raise SimError(f"a collider needs finite coordinates and a radius >= 0, got {self}")
+        if not all(math.isfinite(float(x)) and abs(float(x)) <= MAX_COORDINATE for x in numbers) \
+                or self.radius < 0:
+            raise SimError(f"a collider needs coordinates within +-{MAX_COORDINATE:g} and a radius in "
+                           f"0..{MAX_COORDINATE:g} scene units, got {self}")
 
 
 def colliders_from_spheres(spheres) -> list:
