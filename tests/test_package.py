@@ -100,6 +100,31 @@ def test_only_the_blender_folder_imports_bpy():
     assert not offenders
 
 
+def test_blender_version_checks_live_in_compat_only():
+    """Feature checks on bpy, gpu or the Blender version (hasattr, or getattr with a default, on
+    those modules; bpy.app.version) appear in addon/blender/compat.py and nowhere else."""
+    folder = os.path.join(REPO, "addon", "blender")
+    offenders = []
+    for name in sorted(fnmatch.filter(os.listdir(folder), "*.py")):
+        if name == "compat.py":
+            continue
+        for node in ast.walk(ast.parse(open(os.path.join(folder, name)).read())):
+            probe = isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and \
+                (node.func.id == "hasattr" or node.func.id == "getattr" and len(node.args) == 3) and \
+                ast.unparse(node.args[0]).startswith(("bpy.utils", "bpy.app", "gpu", "curves"))
+            if probe or isinstance(node, ast.Attribute) and ast.unparse(node) == "bpy.app.version":
+                offenders.append(f"{name}:{node.lineno}")
+    assert not offenders
+
+
+def test_compat_answers_for_this_blender():
+    from hair_preview.addon.blender import compat
+    assert compat.has_cli_commands() == (bpy.app.version >= (4, 2, 0))
+    assert compat.has_curves_add(bpy.data.hair_curves.new("probe"))
+    if not bpy.app.background:     # the gpu module draws nothing in background mode
+        assert compat.gpu_backend() in ("OPENGL", "VULKAN", "METAL")
+
+
 def test_register_adds_menus_and_the_cli_command(tmp_path):
     from hair_preview.addon.blender import registration
     from hair_preview.exporters import hair_format

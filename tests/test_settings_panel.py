@@ -6,9 +6,6 @@ that checks every call against ``bpy.types.UILayout``'s own RNA functions and ev
 property against the data's RNA: a background bpy has no region to draw a real one in."""
 import json
 import math
-import sys
-import types
-from importlib.machinery import ModuleSpec
 from types import SimpleNamespace
 
 import bpy
@@ -36,7 +33,6 @@ def settings_of(group) -> list:
     nested = {g.bl_rna.identifier for g in GROUPS}
     return [p for p in group.bl_rna.properties if p.identifier not in BUILT_IN
             and not (p.type == "POINTER" and p.fixed_type.identifier in nested)]
-VIEWPORT = "hair_preview.addon.blender.viewport"
 
 
 pytestmark = pytest.mark.usefixtures("addon")
@@ -241,11 +237,8 @@ def test_panel_is_a_sidebar_tab_that_draws_every_setting(monkeypatch):
     assert not any(c.poll(on_mesh) for c in subs)
 
     calls = []
-    overlay = types.ModuleType(VIEWPORT)
-    overlay.__spec__ = ModuleSpec(VIEWPORT, None)
-    overlay.draw_status = lambda layout, ctx: calls.append(("status", ctx))
-    overlay.draw_stats = lambda layout, ctx: calls.append(("stats", ctx))
-    monkeypatch.setitem(sys.modules, VIEWPORT, overlay)
+    monkeypatch.setattr(panel, "draw_status", lambda layout, ctx: calls.append(("status", ctx)))
+    monkeypatch.setattr(panel, "draw_stats", lambda layout, ctx: calls.append(("stats", ctx)))
     on_hair = draw(main, context)
     drawn = draw(main, context, header=True) + on_hair
     for cls in subs:
@@ -257,9 +250,6 @@ def test_panel_is_a_sidebar_tab_that_draws_every_setting(monkeypatch):
     scene.hair_preview.show_stats = True
     draw(main, context)
     assert calls[2:] == [("status", context), ("stats", context)]
-    monkeypatch.setitem(sys.modules, VIEWPORT, None)     # no overlay module: nothing drawn for it
-    draw(main, context)
-    assert len(calls) == 4
 
 
 def test_register_and_unregister_leave_nothing_behind():

@@ -13,6 +13,7 @@ import bpy
 import numpy as np
 
 from ..strands import HairError, StrandSet
+from . import compat
 
 COLOR_TYPES = ("FLOAT_COLOR", "BYTE_COLOR")
 DEFAULT_RADIUS = 0.01  # what Blender assumes for hair curves without a radius attribute
@@ -199,7 +200,7 @@ def strands_to_curves(strands: StrandSet, name: str, color_name: str = "Color"):
     """A new Curves datablock holding ``strands`` (positions as given)."""
     strands.validate()
     curves = bpy.data.hair_curves.new(name)
-    if not hasattr(curves, "add_curves"):
+    if not compat.has_curves_add(curves):
         raise HairError("this Blender has no Curves.add_curves (needs Blender 4.1+)")
     curves.add_curves(strands.points_per_strand.astype(np.int32).tolist())
     curves.attributes["position"].data.foreach_set("vector", strands.points.ravel())

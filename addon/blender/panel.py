@@ -2,25 +2,15 @@
 the active hair object's in sub-panels (Shading, Shadows & AO, Level of Detail, Transparency,
 Simulation), or an active mesh's collider switch. What each knob does is its property's tooltip
 (properties.py)."""
-import importlib
-import importlib.util
-
 import bpy
 
 from .hair_io import hair_particle_systems
 from .sim_operators import HAIRPREVIEW_OT_bake_simulation, HAIRPREVIEW_OT_free_simulation_bake
 from .sim_runtime import status as simulation_status
 from .sim_scene import OVERRIDES
+from .viewport import draw_stats, draw_status
 
 CATEGORY = "Hair Preview"
-
-
-def overlay_drawer(name: str):
-    """The viewport overlay module's ``name`` (draw_status, draw_stats), or None while the add-on
-    has no overlay module or it has no such function."""
-    if importlib.util.find_spec(".viewport", __package__) is None:
-        return None
-    return getattr(importlib.import_module(".viewport", __package__), name, None)
 
 
 def active_hair_object(context):
@@ -46,9 +36,7 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         scene = context.scene.hair_preview
-        status = overlay_drawer("draw_status")
-        if status is not None:
-            status(layout, context)
+        draw_status(layout, context)
         col = layout.column()
         col.use_property_split = True
         col.use_property_decorate = False
@@ -60,9 +48,8 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
         row.prop(scene, "shortcut_layers")
         col.prop(scene, "navigation_mode")
         col.prop(scene, "show_stats")
-        stats = overlay_drawer("draw_stats") if scene.show_stats else None
-        if stats is not None:
-            stats(layout, context)
+        if scene.show_stats:
+            draw_stats(layout, context)
         obj = active_hair_object(context)
         active = getattr(context, "active_object", None)
         if obj is not None:

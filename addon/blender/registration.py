@@ -1,7 +1,7 @@
 """register()/unregister() for the whole add-on, in dependency order."""
 import bpy
 
-from . import live_updates, operators, panel, properties, sim_operators, viewport
+from . import compat, live_updates, operators, panel, properties, sim_operators, viewport
 
 _modules = (properties, operators, sim_operators, panel, live_updates, viewport)
 _cli_handle = None
@@ -16,7 +16,7 @@ def register():
     global _cli_handle
     for module in _modules:
         module.register()
-    if hasattr(bpy.utils, "register_cli_command"):
+    if compat.has_cli_commands():
         _cli_handle = bpy.utils.register_cli_command("hair_preview", _cli)
 
 

@@ -22,7 +22,6 @@ simulation with the numpy reference, and ``status`` says so."""
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import os
 from dataclasses import dataclass, field
 from typing import Optional
@@ -183,12 +182,9 @@ _REPLAYING = [False]
 
 
 def solver_backend(settings) -> str:
-    """The Simulation backend for an object's settings: the numpy reference when asked, or when
-    this copy of the add-on has no GPU kernels (addon/sim/gpu.py); else "auto" (the GPU where
-    it has compute shaders)."""
-    if settings.solver == "CPU" or importlib.util.find_spec("..sim.gpu", __package__) is None:
-        return "numpy"
-    return "auto"
+    """The Simulation backend for an object's settings: the numpy reference when asked, else
+    "auto" (the GPU where it has compute shaders)."""
+    return "numpy" if settings.solver == "CPU" else "auto"
 
 
 def inverse(matrix: np.ndarray, name: str) -> np.ndarray:

@@ -28,7 +28,7 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from ..strands import HairError
-from . import live_updates
+from . import compat, live_updates
 from .live_updates import TRACKER, is_hair, object_key
 
 REST_SECONDS = 0.3           # rest before the full-quality frame
@@ -51,30 +51,17 @@ def _render_api():
     return render
 
 
-def _settings_map():
-    """settings_map.py (the scene's and objects' settings) when it is there: the one place
-    that asks."""
-    try:
-        from . import settings_map
-    except ImportError:
-        return None
-    return settings_map if hasattr(settings_map, "frame_settings") and hasattr(settings_map, "object_look") \
-        else None
-
-
 def frame_settings(scene, navigating: bool):
-    """The frame's Settings (navigating: the navigation mode's)."""
-    mapping = _settings_map()
-    if mapping is not None:
-        return mapping.frame_settings(scene, navigating=navigating)
-    settings = _render_api().Settings
-    return settings(opaque=True, coverage_aa=False) if navigating else settings()
+    """The frame's Settings (navigating: the navigation mode's). settings_map imports the
+    renderer's settings, so it comes after _render_api has said whether moderngl is there."""
+    from . import settings_map
+    return settings_map.frame_settings(scene, navigating=navigating)
 
 
 def object_look(obj):
-    """The object's ObjectLook, or None (the frame's Settings) without settings_map."""
-    mapping = _settings_map()
-    return mapping.object_look(obj) if mapping is not None else None
+    """The object's ObjectLook from its Hair Preview settings."""
+    from . import settings_map
+    return settings_map.object_look(obj)
 
 
 # ---- what a frame draws ----------------------------------------------------------------------
@@ -243,8 +230,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def backend_type() -> str:
-    get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)
-    return get() if get is not None else "OPENGL"
+    return compat.gpu_backend()
 
 
 def open_path():

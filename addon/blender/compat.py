@@ -1,0 +1,28 @@
+"""What differs between the Blenders the add-on runs in (3.4 legacy add-on, 4.2 LTS to 5.3, the
+distributions' builds on their own Python): every Blender-version feature check, asked by
+feature rather than by version number, in this one place.
+
+Found so far: ``blender -c`` commands exist from 4.2; ``Curves.add_curves`` from 4.1 (3.4
+builds hair from a mesh instead); ``gpu.platform.backend_type_get`` from 3.x's GPU module
+rework (older Blenders draw with OpenGL only). Blender 5.2 (Python 3.14) needed no change of
+its own: it saves .blend files zstd-compressed, which the format registry already reads."""
+from __future__ import annotations
+
+import bpy
+import gpu
+
+
+def has_cli_commands() -> bool:
+    """``bpy.utils.register_cli_command`` (``blender -c NAME``), Blender 4.2+."""
+    return hasattr(bpy.utils, "register_cli_command")
+
+
+def has_curves_add(curves) -> bool:
+    """``Curves.add_curves`` (hair built from counts in one call), Blender 4.1+."""
+    return hasattr(curves, "add_curves")
+
+
+def gpu_backend() -> str:
+    """The drawing backend: 'OPENGL', 'VULKAN', 'METAL' (OpenGL where Blender cannot say)."""
+    get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)
+    return get() if get is not None else "OPENGL"
