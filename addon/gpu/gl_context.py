@@ -14,7 +14,7 @@ from typing import Optional
 
 import moderngl
 
-from .gpu_resources import ProgramCache
+from .programs import ProgramCache
 
 
 @dataclass(frozen=True)
