@@ -15,84 +15,27 @@ import json
 import os
 import signal
 import sys
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from ..exporters import hair_format, safe_input, tressfx
-from ..exporters.atomic_write import check_distinct, check_target, interrupts_unwind, replaced_on_success
-from .strands import HairError, StrandSet, concatenate
+from . import notices
+from .files import safe_input
+from .files.atomic_write import check_distinct, check_target, interrupts_unwind, replaced_on_success
+from .formats import registry
+from .formats.base import WriteOptions
+from .formats.loading import check_read_options, load_strands, units_per_metre, y_up
+from .notices import warn
+from .strands import DEFAULT_STRAND_DIAMETER, HairError, StrandSet
 
 
 DEFAULT_SIZE = (1280, 720)  # render size for hair files (a .blend brings its own)
 REPORT_SIZE = (640, 360)    # a report renders every configuration and a supersampled reference of each
 MAX_REPORT_SIZE = 2048
-TRESSFX_UNITS_PER_METRE = 100.0  # TressFX assets are in centimetres (the importer scales them by 0.01)
-KIND_NAMES = {"hair": ".hair", "tfx": ".tfx", "tfxproj": ".tfxproj", "blend": ".blend"}
 MAX_FRAME = 1_048_574        # Blender's MAXFRAME (and -MAXFRAME its lowest)
-_warnings: list = []  # printed after a run that succeeds
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise HairError(message, self.prog)
-
-
-def warn(message: str, path: str | None) -> None:
-    _warnings.append(f"warning: {path}: {message}" if path else f"warning: {message}")
-
-
-def units_per_metre(kind: str) -> float:
-    return TRESSFX_UNITS_PER_METRE if kind in ("tfx", "tfxproj") else 1.0
-
-
-def detect_format(path: str) -> str:
-    head = safe_input.read_file(path, head=4)
-    if path.lower().endswith(".tfxproj"):
-        return "tfxproj"
-    if head == hair_format.MAGIC:
-        return "hair"
-    if len(head) == 4 and np.frombuffer(head, "<f4")[0] in (3.0, 4.0):
-        return "tfx"
-    if head.startswith(b"BLEN") or head[:2] in (b"\x1f\x8b", b"\x28\xb5"):
-        return "blend"
-    raise HairError("unknown file type (not .hair, .tfx, .tfxproj or .blend)", path)
-
-
-@dataclass
-class Loaded:
-    """A hair file as one StrandSet, with what ``info`` says and every file read."""
-
-    strands: StrandSet
-    kind: str
-    info: dict
-    sources: list = field(default_factory=list)
-
-
-def load_strands(path: str, follow: int | None = None, seed: int | None = None,
-                 allow_outside: bool = False) -> Loaded:
-    """Any hair file as one StrandSet. The .tfxproj options are refused for other inputs."""
-    kind = detect_format(path)
-    if kind == "blend":
-        raise HairError("a .blend file is not a hair file here; use export or render", path)
-    if kind != "tfxproj":
-        for flag, value in (("--follow", follow), ("--seed", seed), ("--allow-outside", allow_outside or None)):
-            if value is not None:
-                raise HairError(f"applies to a .tfxproj input only ({path} is a {KIND_NAMES[kind]} file)", flag)
-    if kind == "hair":
-        hf = hair_format.read(path)
-        sets, info = [hf.strands], {"format": hf.format, "arrays": hf.arrays, "notes": hf.notes}
-    elif kind == "tfx":
-        asset = tressfx.read_tfx(path)
-        sets, info = [asset.strands], {"format": f"tfx{asset.version}", "arrays": asset.arrays}
-    else:
-        sets = tressfx.read_tfxproj(path, follow, seed or 0, allow_outside)
-        info = {"format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}
-    for s in sets:
-        for message in s.meta.get("warnings", ()):
-            warn(message, s.meta.get("source", path))
-    strands = sets[0] if kind != "tfxproj" else concatenate(sets, name=os.path.basename(path))
-    return Loaded(strands, kind, info, [path] + [s.meta["source"] for s in sets if "source" in s.meta])
 
 
 def _at_least(args, name: str, minimum: int) -> None:
@@ -131,17 +74,21 @@ def cmd_convert(args) -> int:
     _at_least(args, "seed", 0)
     thickness = _diameter(args)
     check_target(args.output, "OUT")
-    kind = detect_format(args.input)
+    fmt = registry.get(registry.detect(args.input))
     check_distinct([(args.output, "OUT")], [args.input])
-    if kind == "blend":
-        raise HairError("convert reads .tfx, .tfxproj or .hair; for a .blend use export", args.input)
+    if fmt.opened_by_blender:
+        # the format convert writes by default named last: "reads .tfx, .tfxproj or .hair"
+        readable = sorted((f.kind for f in registry.formats() if f.read is not None),
+                          key=lambda kind: kind == registry.DEFAULT_OUTPUT)
+        raise HairError(f"convert reads {registry.labels(readable)}; for a {fmt.label} use export", args.input)
     loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
     check_distinct([(args.output, "OUT")], loaded.sources)
     strands = loaded.strands
     if thickness is not None:
         strands.thickness = None
-    default = thickness or hair_format.DEFAULT_THICKNESS * units_per_metre(loaded.kind)
-    hair_format.write(args.output, strands, extended=not args.plain, default_thickness=default)
+    default = thickness or DEFAULT_STRAND_DIAMETER * units_per_metre(loaded.kind)
+    registry.for_output(args.output).write(args.output, strands,
+                                           WriteOptions(extended=not args.plain, default_thickness=default))
     return 0
 
 
@@ -156,13 +103,12 @@ def cmd_render(args) -> int:
     for path, label in outputs:
         if path is not None:
             check_target(path, label)
-    kind = detect_format(args.input)
+    kind = registry.detect(args.input)
     check_distinct(outputs, [args.input] + ([args.lod_thresholds] if args.lod_thresholds else []))
     _check_frame(args.frame, kind, args.input)
     thresholds = lod_thresholds(args.lod_thresholds)
     if kind == "blend":
-        if args.allow_outside:
-            raise HairError(f"applies to a .tfxproj input only ({args.input} is a .blend file)", "--allow-outside")
+        check_read_options(registry.get(kind), args.input, allow_outside=args.allow_outside or None)
         from .blender import cli_verbs
         return cli_verbs.render_blend(args, thresholds)
     if args.camera:
@@ -171,7 +117,7 @@ def cmd_render(args) -> int:
     loaded = load_strands(args.input, allow_outside=args.allow_outside)
     check_distinct(outputs, loaded.sources)
     view = render_job.auto_view(loaded.strands, args.width or DEFAULT_SIZE[0], args.height or DEFAULT_SIZE[1],
-                                y_up=kind in ("tfx", "tfxproj"))
+                                y_up=y_up(kind))
     png_writer = None
     if args.png is not None:
         from .blender.png_output import write_png
@@ -202,12 +148,10 @@ def cmd_report(args) -> int:
     _at_least(args, "follow", 0)
     _at_least(args, "seed", 0)
     check_report_folder(args.out)
-    kind = detect_format(args.input)
+    kind = registry.detect(args.input)
     _check_frame(args.frame, kind, args.input)
     if kind == "blend":
-        for flag, value in (("--follow", args.follow), ("--seed", args.seed)):
-            if value is not None:
-                raise HairError(f"applies to a .tfxproj input only ({args.input} is a .blend file)", flag)
+        check_read_options(registry.get(kind), args.input, follow=args.follow, seed=args.seed)
         from .blender import cli_verbs
         return cli_verbs.report_blend(args)
     if args.camera:
@@ -216,7 +160,7 @@ def cmd_report(args) -> int:
     loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
     render_job.check_hair_scale([loaded.strands], args.input)
     view = render_job.auto_view(loaded.strands, args.width or REPORT_SIZE[0], args.height or REPORT_SIZE[1],
-                                y_up=kind in ("tfx", "tfxproj"))
+                                y_up=y_up(kind))
     settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
     settings = settings.in_scene_units(units_per_metre(kind))
     scene = ReportScene(os.path.basename(args.input), [loaded.strands], view, render_job.default_lights(view),
@@ -289,7 +233,7 @@ def cmd_regress(args) -> int:
     if args.input is None:
         from .blender import cli_verbs
         args.input = cli_verbs.opened_blend()
-    if detect_format(args.input) != "blend":
+    if registry.detect(args.input) != "blend":
         raise HairError("regress renders a .blend scene", args.input)
     from . import regress
     from .render_job import MAX_RENDER_SIZE
@@ -317,13 +261,10 @@ def cmd_regress_merge(args) -> int:
 
 def cmd_simulate(args) -> int:
     from . import sim_job
-    kind = detect_format(args.input)
+    kind = registry.detect(args.input)
     if kind == "blend":
         raise HairError("simulate a .blend in Blender (the panel's Bake), or export its hair first", args.input)
-    if kind != "tfxproj":
-        for flag, value in (("--follow", args.follow), ("--seed", args.seed)):
-            if value is not None:
-                raise HairError(f"applies to a .tfxproj input only ({args.input} is a {KIND_NAMES[kind]} file)", flag)
+    check_read_options(registry.get(kind), args.input, follow=args.follow, seed=args.seed)
     _at_least(args, "follow", 0)
     _at_least(args, "seed", 0)
     from .sim.params import SimError
@@ -419,7 +360,7 @@ def _check_frame(frame, kind: str, path: str) -> None:
     if frame is None:
         return
     if kind != "blend":
-        raise HairError(f"applies to a .blend input only ({path} is a {KIND_NAMES[kind]} file)", "--frame")
+        raise HairError(f"applies to a .blend input only ({path} is a {registry.get(kind).label} file)", "--frame")
     if not -MAX_FRAME <= frame <= MAX_FRAME:
         raise HairError(f"frame {frame} is outside Blender's {-MAX_FRAME}..{MAX_FRAME}", "--frame")
 
@@ -573,7 +514,7 @@ def _subject(args) -> str | None:
 
 def main(argv: list[str]) -> int:
     args = None
-    _warnings.clear()
+    notices.clear()
     try:
         with interrupts_unwind():
             args = build_parser().parse_args(argv)
@@ -592,6 +533,6 @@ def main(argv: list[str]) -> int:
         return 128 + signum
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
-    for line in _warnings:
+    for line in notices.pending():
         print(line, file=sys.stderr)
     return code

@@ -13,7 +13,7 @@ import json
 import numpy as np
 import OpenEXR
 
-from ..exporters.atomic_write import replaced_on_success
+from .files.atomic_write import replaced_on_success
 from . import exr_child
 from .strands import HairError
 

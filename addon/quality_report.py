@@ -31,7 +31,7 @@ import numpy as np
 
 from .metrics import downsample, flip_implementation, image_error
 from .render import HairObject, Renderer, View
-from .render.gl_context import as_gpu_context
+from .gpu.gl_context import as_gpu_context
 from .render.settings import MAX_SORTED_FRAGMENTS, Settings
 
 DISTANCES = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # camera distance in bounding radii (the LoD sweep)

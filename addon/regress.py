@@ -9,7 +9,7 @@ FLIP that judged (``flip_implementation``: flip-evaluator or the numpy one, addo
 A run renders through blender/cli_verbs.regress_blend; shards run anywhere and
 ``merge`` joins their RESULT.json files into the one summary a single run would give.
 
-Every file read here is hostile until checked (exporters/safe_input.py): baseline.json and
+Every file read here is hostile until checked (files/safe_input.py): baseline.json and
 RESULT.json are read from regular files only, size-capped, and validated field by field
 (types, ranges, each shot's name the one its camera and frame give) before anything is written;
 a baseline EXR's header is read before its pixels, so a file that claims a frame larger than
@@ -33,9 +33,9 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 import OpenEXR
 
-from ..exporters.atomic_write import (check_distinct, check_folder, check_outside, check_target, inside,
+from .files.atomic_write import (check_distinct, check_folder, check_outside, check_target, inside,
                                       staged_outputs)
-from ..exporters.safe_input import json_value, read_file, read_json
+from .files.safe_input import json_value, read_file, read_json
 from . import exr_child
 from .cli import MAX_FRAME
 from .metrics import flip_implementation, image_error, srgb_composite

@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from ..exporters.atomic_write import check_distinct, check_target, staged_outputs
+from .files.atomic_write import check_distinct, check_target, staged_outputs
 from .frame_files import write_exr, write_report
 from .render import HairObject, render_frame
-from .render.gl_context import as_gpu_context
+from .gpu.gl_context import as_gpu_context
 from .render.lights import Light
 from .render.view import View
 from .strands import HairError, StrandSet

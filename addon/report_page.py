@@ -17,8 +17,8 @@ import tempfile
 
 import numpy as np
 
-from ..exporters.atomic_write import sticky_blocks
-from ..exporters.safe_input import kind_of, read_json
+from .files.atomic_write import sticky_blocks
+from .files.safe_input import kind_of, read_json
 from . import svg_plot
 from .metrics import srgb_composite
 from .png_file import error_colours, png_bytes

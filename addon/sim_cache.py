@@ -13,7 +13,7 @@ import zipfile
 
 import numpy as np
 
-from ..exporters.safe_input import read_file
+from .files.safe_input import read_file
 from .strands import HairError
 
 FRAME_FILE = re.compile(r"frame_(-?\d+)\.npz$")

@@ -9,7 +9,8 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from ..exporters.atomic_write import check_distinct, check_target, staged_outputs
+from .files.atomic_write import check_distinct, check_target, staged_outputs
+from .formats.loading import load_strands, y_up
 from .sim.assets import combined, strands_asset, tfxproj_asset
 from .sim.motion import parse_motion
 from .sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES, SimError, check_fps
@@ -37,7 +38,7 @@ def write_cache(tmp: str, path: str, frames: np.ndarray, offsets: np.ndarray, fp
 
 def read_cache(path: str) -> dict:
     """A SIM.npz as {points, offsets, fps, frame_start}, checked (HairError naming the path)."""
-    from ..exporters.safe_input import read_file
+    from .files.safe_input import read_file
     import io
     try:
         with np.load(io.BytesIO(read_file(path)), allow_pickle=False) as data:
@@ -94,7 +95,7 @@ def check_reach(asset, motion, args) -> None:
 
 
 def run(args, units_per_metre: float, kind: str) -> int:
-    up = (0.0, 1.0, 0.0) if kind in ("tfx", "tfxproj") else (0.0, 0.0, 1.0)
+    up = (0.0, 1.0, 0.0) if y_up(kind) else (0.0, 0.0, 1.0)
     check_arguments(args, up, units_per_metre)
     outputs = [(args.out, "--out"), (args.report, "--report")]
     for path, flag in outputs:
@@ -106,7 +107,6 @@ def run(args, units_per_metre: float, kind: str) -> int:
     if kind == "tfxproj":
         asset = tfxproj_asset(args.input, args.follow, args.seed or 0, args.allow_outside, base)
     else:
-        from .cli import load_strands
         loaded = load_strands(args.input, allow_outside=args.allow_outside)
         asset = strands_asset(loaded.strands, base, up)
         asset.sources = loaded.sources

@@ -18,7 +18,7 @@ def tressfx_dir():
 @pytest.fixture(scope="module")
 def gpu():
     """One headless EGL context per test module (Mesa llvmpipe here, any EGL driver elsewhere)."""
-    from hair_preview.addon.render.gl_context import create_headless_context
+    from hair_preview.addon.gpu.gl_context import create_headless_context
     try:
         context = create_headless_context()
     except Exception as exc:  # noqa: BLE001 - a machine without EGL

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.blender import hair_io
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import random_strands
 
 

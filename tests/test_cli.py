@@ -6,7 +6,7 @@ import struct
 import numpy as np
 import pytest
 
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import random_strands, run_cli
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.frame_files import read_exr
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import BUNDLED_WHEELS, MAX_ZIP_BYTES, REPO
 
 CHILD = r'''
@@ -130,7 +130,7 @@ def test_each_platform_zip_holds_the_add_on_and_that_platforms_unmodified_wheels
         for name, digest in wheels.items():
             with open(os.path.join(REPO, name), "rb") as handle:
                 assert hashlib.sha256(handle.read()).hexdigest() == digest, name
-        for needed in ("__init__.py", "addon/blender/registration.py", "exporters/hair_format.py",
+        for needed in ("__init__.py", "addon/blender/registration.py", "addon/formats/hair_format.py",
                        "gpu_shaders/common/strand_layout.glsl", "addon/sim_cache.py", "addon/blender/sim_runtime.py",
                        *_source_files("addon/sim", "gpu_shaders/sim")):
             assert needed in names, needed

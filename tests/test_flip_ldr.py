@@ -14,7 +14,7 @@ from hair_preview.addon import regress
 from hair_preview.addon.metrics import flip_implementation, flip_ldr, flip_map, image_error, srgb_composite
 from hair_preview.addon.metrics.image_error import NUMPY_FLIP as NUMPY
 from hair_preview.addon.metrics.flip_ldr import PPD, csf_filters, feature_filters, pixels_per_degree
-from hair_preview.exporters.atomic_write import staged_outputs
+from hair_preview.addon.files.atomic_write import staged_outputs
 from helpers import run_cli
 
 GOLDEN = Path(__file__).parent / "golden"

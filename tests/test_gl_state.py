@@ -3,7 +3,7 @@ import moderngl
 import numpy as np
 import pytest
 
-from hair_preview.addon.render import gl_state
+from hair_preview.addon.gpu import gl_state
 
 VS = """#version 330
 void main() { gl_Position = vec4(vec2(gl_VertexID % 2, gl_VertexID / 2) * 4.0 - 1.0, 0.0, 1.0); }

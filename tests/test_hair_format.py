@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.strands import HairError, StrandSet
-from hair_preview.exporters import hair_format as hf
+from hair_preview.addon.formats import hair_format as hf
 from helpers import random_strands
 
 
@@ -106,7 +106,7 @@ def test_failed_write_leaves_old_file_untouched(tmp_path, strands):
 
 
 def test_interrupted_write_leaves_no_partial_file(tmp_path):
-    from hair_preview.exporters.atomic_write import atomic_open
+    from hair_preview.addon.files.atomic_write import atomic_open
     path = tmp_path / "keep.hair"
     path.write_bytes(b"old contents")
     with pytest.raises(RuntimeError):

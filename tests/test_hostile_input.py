@@ -16,8 +16,9 @@ from hair_preview.addon.frame_files import read_exr
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.strands import HairError, StrandSet
 from hair_preview.addon.render.settings import Settings
-from hair_preview.exporters import hair_format as hf
-from hair_preview.exporters import safe_input, tressfx
+from hair_preview.addon.files import safe_input
+from hair_preview.addon.formats import hair_format as hf
+from hair_preview.addon.formats import tressfx
 from helpers import one_error_line, random_strands, run_cli
 
 

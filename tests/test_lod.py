@@ -8,13 +8,13 @@ from hair_preview.addon.groom import scalp_groom
 from types import SimpleNamespace
 
 from hair_preview.addon.render import HairObject, Renderer, Settings, View, render_frame
-from hair_preview.addon.render.gl_context import as_gpu_context
+from hair_preview.addon.gpu.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import choose_lod, projected_size_px
 from hair_preview.addon.render.passes import LodCompositePass
 from hair_preview.addon.render.targets import ColorDepthTarget, FrameTargets, Readback
 from hair_preview.addon import render_job
 from hair_preview.addon.metrics import block_tone_error
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import run_cli
 
 W, H = 160, 90

@@ -11,8 +11,8 @@ import textwrap
 import pytest
 
 from hair_preview.addon.strands import HairError
-from hair_preview.exporters import atomic_write
-from hair_preview.exporters import hair_format as hf
+from hair_preview.addon.files import atomic_write
+from hair_preview.addon.formats import hair_format as hf
 from helpers import REPO, one_error_line, random_strands, run_cli
 
 
@@ -191,7 +191,7 @@ def test_an_output_that_is_an_input_is_refused(tmp_path, small_hair, tressfx_dir
 _SLOW_WRITE = textwrap.dedent("""
     import sys, time
     from hair_preview.addon import cli
-    from hair_preview.exporters import hair_format
+    from hair_preview.addon.formats import hair_format
     real_open = hair_format.atomic_open
 
     class Slow:

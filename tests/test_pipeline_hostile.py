@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import REPO, one_error_line, random_strands
 
 

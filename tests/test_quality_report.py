@@ -11,7 +11,7 @@ from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.metrics import composite, downsample, image_error
 from hair_preview.addon.quality_report import knob_sweep, pareto
 from hair_preview.addon.render.settings import Settings
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import one_error_line, run_cli
 
 ROW_KEYS = {"config", "lod", "distance", "gpu_ms", "wall_ms", "flip", "rmse", "psnr", "knob", "label", "id"}

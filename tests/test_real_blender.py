@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.frame_files import read_exr
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import REPO
 
 TOOL = os.path.join(REPO, "tools", "blender-chroot")

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon import regress
-from hair_preview.exporters.atomic_write import TEMP_PREFIX
+from hair_preview.addon.files.atomic_write import TEMP_PREFIX
 from helpers import REPO, one_error_line, run_cli
 
 FRAMES = ["--frames", "1..5", "--camera", "Camera", "--camera", "Side"]
@@ -151,7 +151,7 @@ def test_another_tier_is_refused_unless_asked(scenes, baselines, tmp_path):
 
 def test_an_interrupted_update_leaves_the_old_baselines(scenes, baselines, tmp_path):
     """SIGTERM once the update has staged its first files: none is renamed over a baseline and
-    the temporaries go (exporters/atomic_write.py)."""
+    the temporaries go (addon/files/atomic_write.py)."""
     _, red, _ = scenes
     before = {p: (baselines / p).read_bytes() for p in os.listdir(baselines)}
     args = [sys.executable, "-m", "hair_preview", "regress", red, "--baseline", baselines, "--update", *FRAMES,

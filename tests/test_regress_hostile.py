@@ -14,7 +14,7 @@ import time
 import pytest
 
 from hair_preview.addon.strands import HairError
-from hair_preview.exporters.atomic_write import TEMP_PREFIX, staged_outputs
+from hair_preview.addon.files.atomic_write import TEMP_PREFIX, staged_outputs
 from helpers import REPO, one_error_line, run_cli
 from test_regress import make_scene
 
@@ -214,7 +214,7 @@ def test_an_interrupted_regress_leaves_no_folder_it_made(run, tmp_path):
 
 
 def test_a_failed_batch_removes_the_folders_it_made_and_keeps_the_others(tmp_path):
-    """exporters/atomic_write.py: OutputBatch.folder's folders go with an uncommitted batch (a
+    """addon/files/atomic_write.py: OutputBatch.folder's folders go with an uncommitted batch (a
     folder that something else filled stays); a committed one keeps them."""
     (tmp_path / "there").mkdir()
     with pytest.raises(HairError):

@@ -7,7 +7,7 @@ import pytest
 
 from hair_preview.addon.frame_files import read_exr
 from hair_preview.addon.groom import scalp_groom
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import run_cli
 
 

@@ -4,7 +4,7 @@ import numpy as np
 
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.render import Settings, View, render_frame
-from hair_preview.addon.render.gl_context import create_headless_context
+from hair_preview.addon.gpu.gl_context import create_headless_context
 from hair_preview.addon.render.volume import voxelize
 
 

@@ -12,13 +12,13 @@ import moderngl
 import numpy as np
 import pytest
 
+from hair_preview.addon.gpu import gl_state, shader_source
 from hair_preview.addon.strands import StrandSet
 from hair_preview.addon.render import (DEFAULT_PASSES, Frame, HairObject, HostTarget, Light, PassSpec, Renderer,
-                                       Settings, View, gl_state, render_frame)
+                                       Settings, View, render_frame)
 from hair_preview.addon.render.passes import RenderPass
 from hair_preview.addon.render.passes.fragment_lists import plan_tiles
 from hair_preview.addon.strands import HairError, concatenate
-from hair_preview.addon.render import shader_source
 
 GOLDEN = Path(__file__).parent / "golden"
 REGEN = os.environ.get("HAIR_PREVIEW_REGEN_GOLDEN") == "1"

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from hair_preview.addon.gpu import shader_source
+from hair_preview.addon.gpu.gl_context import TIER_33, TIER_43, parse_tier, tier_for_version
 from hair_preview.addon.render import Light, Settings, View, light_camera
-from hair_preview.addon.render import shader_source
-from hair_preview.addon.render.gl_context import TIER_33, TIER_43, parse_tier, tier_for_version
 
 
 # ---- shader preprocessor ---------------------------------------------------------------------
@@ -44,9 +44,9 @@ def test_shader_tree_layout():
         text = path.read_text()
         assert "#ifndef HP_" in text and "#endif" in text, f"{path.name} has no include guard"
     assert "float kajiya_kay_specular" in (root / "raster" / "kajiya_kay.glsl").read_text()
-    # every stage expands without error
+    # every stage expands without error (the defines each needs: test_shader_interface.py)
     for path in list(root.rglob("*.vert")) + list(root.rglob("*.frag")):
-        src = shader_source.build(str(path.relative_to(root)), 430, {"HP_TIER": 43, "HP_MAX_LIGHTS": 4})
+        src = shader_source.build(str(path.relative_to(root)), 430, {"HP_TIER": 43, "HP_MAX_LIGHTS": 4}, check=False)
         assert "#include" not in src
 
 

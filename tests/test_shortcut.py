@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.groom import scalp_groom
-from hair_preview.addon.render import HairObject, HostTarget, ObjectLook, Renderer, Settings, View, gl_state
+from hair_preview.addon.gpu import gl_state
+from hair_preview.addon.render import HairObject, HostTarget, ObjectLook, Renderer, Settings, View
 from hair_preview.addon.render.passes.shortcut import shortcut_bytes
 from hair_preview.addon.render.renderer import READABLE
 from hair_preview.addon.render.settings import SettingsError
@@ -233,7 +234,7 @@ def test_the_scene_technique_maps_to_settings(empty_scene):
 
 def test_cli_render_takes_the_technique(tmp_path):
     from hair_preview.addon.groom import scalp_groom as groom
-    from hair_preview.exporters import hair_format
+    from hair_preview.addon.formats import hair_format
     path = tmp_path / "g.hair"
     hair_format.write(str(path), groom(300, 6), extended=True)
     report = tmp_path / "r.json"

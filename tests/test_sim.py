@@ -16,7 +16,7 @@ from hair_preview.addon.sim.params import (MAX_ITERATIONS, PROFILES, Collider, S
                                            from_tfxsim)
 from hair_preview.addon.sim.simulation import HeadPose, SimGroup, Simulation, group_from_interleaved
 from hair_preview.addon.strands import StrandSet
-from hair_preview.exporters import tressfx
+from hair_preview.addon.formats import tressfx
 from helpers import one_error_line, run_cli
 
 STILL = HeadPose(np.eye(4))
@@ -312,7 +312,7 @@ def test_motion_specs():
 def test_simulate_cli_writes_the_cache_and_the_report(tmp_path):
     from hair_preview.addon.sim_job import read_cache
     source = tmp_path / "g.hair"
-    from hair_preview.exporters import hair_format
+    from hair_preview.addon.formats import hair_format
     hair_format.write(str(source), comb(strands=20))
     out, rep = tmp_path / "sim.npz", tmp_path / "sim.json"
     res = run_cli("simulate", source, "--frames", 6, "--motion", "shake:40:0.5", "--backend", "numpy",

@@ -18,7 +18,7 @@ from hair_preview.addon.frame_files import read_exr
 from hair_preview.addon.sim.params import PROFILES, blend
 from hair_preview.addon.sim.simulation import Simulation
 from hair_preview.addon.strands import HairError, StrandSet
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 from helpers import one_error_line, run_cli
 
 STRANDS, POINTS, LENGTH = 200, 8, 0.15

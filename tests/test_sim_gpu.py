@@ -21,8 +21,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hair_preview.addon.render import gl_state
-from hair_preview.addon.render.gl_context import TIER_33
+from hair_preview.addon.gpu import dispatch, gl_state
+from hair_preview.addon.gpu.gl_context import TIER_33
 from hair_preview.addon.sim import gpu as sim_gpu
 from hair_preview.addon.sim import reference
 from hair_preview.addon.sim.gpu import GpuSolver, sim_defines
@@ -166,7 +166,7 @@ def test_wind_hash_is_the_references_bit_for_bit(gpu):
                 prog["sim_noise_count"].value = len(strands)
                 prog["sim_wind_seed"].value = tuple((seed * 3 + axis) % (1 << 32) for axis in range(3))
                 prog["sim_noise_step"].value = step
-                prog.run(*sim_gpu.dispatch_groups(-(-len(strands) // 64)))
+                prog.run(*dispatch.dispatch_groups(len(strands), sim_gpu.ITEM_GROUP))
                 ctx.memory_barrier()
                 got = np.frombuffer(out.read(), np.float32).reshape(-1, 3)
                 want = reference.wind_noise(seed, strands, step)
@@ -260,8 +260,8 @@ def test_speed_limit_slows_the_same_vertices(gpu):
 def test_many_work_groups_go_along_y(gpu, monkeypatch):
     """More strands than one dispatch row holds (65535 groups) take a second dimension: the
     row made short here, every strand still simulated once."""
-    monkeypatch.setattr(sim_gpu, "MAX_GROUPS_X", 5)
-    assert sim_gpu.dispatch_groups(24) == (5, 5)
+    monkeypatch.setattr(dispatch, "MAX_GROUPS_X", 5)
+    assert dispatch.dispatch_groups(24) == (5, 5, 1)
     rest = groom()
     _, _, worst, _, moved = run_both(gpu, rest, SimParams(collisions=False), 10, posed(rest.points, moving=True))
     check(worst, moved, 2e-5)          # measured 4.6e-06

@@ -23,7 +23,7 @@ from hair_preview.addon.render.volume import voxelize
 from hair_preview.addon.render.volume.grid import VolumeError, fit_grid, to_grid
 from hair_preview.addon.render.volume.voxelize import largest_resolution
 from hair_preview.addon.strands import HairError, StrandSet, concatenate
-from hair_preview.exporters import hair_format
+from hair_preview.addon.formats import hair_format
 
 from test_render_frame import FAST, framed, image_error, sphere_hair, straight_strands, sun
 

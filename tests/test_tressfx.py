@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.strands import HairError
-from hair_preview.exporters import tressfx
+from hair_preview.addon.formats import tressfx
 
 ASSETS = [  # (file, version, guides, vertices per strand) as DESIGN.md gives them
     ("ponytail/front_top.tfx", 3, 876, 16),

@@ -17,7 +17,8 @@ import pytest
 
 import hair_preview
 from hair_preview.addon.blender import attached, hair_io, live_updates, offscreen, viewport
-from hair_preview.addon.render import HostTarget, Light, Renderer, Settings, View, gl_context, gl_state
+from hair_preview.addon.gpu import gl_context, gl_state
+from hair_preview.addon.render import HostTarget, Light, Renderer, Settings, View
 from hair_preview.addon.render.passes.lod_composite import depth_projection
 from hair_preview.addon.strands import StrandSet
 from test_render_frame import sphere_hair

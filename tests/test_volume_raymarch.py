@@ -7,7 +7,7 @@ import pytest
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.strands import StrandSet
 from hair_preview.addon.render import TIER_33, Settings, render_frame
-from hair_preview.addon.render.gpu_resources import FallbackTextures
+from hair_preview.addon.render.fallback_textures import FallbackTextures
 from hair_preview.addon.render.lights import Light
 from hair_preview.addon.render.passes.volume_raymarch import RaymarchPass, camera_inside_box, screen_rect
 from hair_preview.addon.render.settings import MAX_LIGHTS

@@ -19,7 +19,8 @@ from typing import Optional
 import moderngl
 from _moderngl import DefaultLoader
 
-from ..render import HostTarget, Renderer, gl_state
+from ..gpu import gl_state
+from ..render import HostTarget, Renderer
 
 EGL_DRAW, EGL_READ = 0x3059, 0x305A
 

@@ -8,8 +8,8 @@ import os
 import bpy
 import numpy as np
 
-from ...exporters.atomic_write import replaced_on_success
-from ...exporters.safe_input import checked_values
+from ..files.atomic_write import replaced_on_success
+from ..files.safe_input import checked_values
 from ..strands import HairError
 from . import hair_export
 from .scene_builder import build_demo_scene
@@ -128,7 +128,7 @@ def _render_blend(args, thresholds: dict) -> int:
     report = render_job.render_to_files(sets, view, lights, settings, args.out, args.report,
                                         lambda path, rgba: write_png(path, rgba, scene), args.png, settings.lod,
                                         source=args.input, size_labels=labels, looks=looks)
-    from ..cli import warn
+    from ..notices import warn
     for s in sets:
         for message in s.meta.get("warnings", ()):
             warn(f"object {s.name!r}: {message}", args.input)

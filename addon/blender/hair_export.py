@@ -1,5 +1,6 @@
-"""Scene hair → .hair file and .hair/.tfx file → Curves objects: the work
-behind the File menu operators and the CLI verbs, shared by both."""
+"""Scene hair → hair file and hair file → Curves objects: the work behind the File menu
+operators and the CLI verbs, shared by both. Which format a file is, and its reader and
+writer, come from the format registry (addon/formats/registry.py)."""
 from __future__ import annotations
 
 import os
@@ -7,8 +8,9 @@ import os
 import bpy
 import numpy as np
 
-from ...exporters import hair_format, tressfx
-from ...exporters.safe_input import regular_file
+from ..files.safe_input import regular_file
+from ..formats import registry
+from ..formats.base import ReadOptions, WriteOptions
 from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
 from ..strands import HairError, StrandSet, concatenate
 from . import sim_runtime
@@ -44,11 +46,18 @@ def collect_strands(objects, evaluated: bool = True, progress=None):
 
 
 def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", extended: bool = True,
-                tangents: bool = False, window_manager=None, thickness: float | None = None) -> dict:
-    """Write the objects' hair to ``path``; returns counts for the report.
+                tangents: bool = False, window_manager=None, thickness: float | None = None,
+                kind: str | None = None) -> dict:
+    """Write the objects' hair to ``path`` in format ``kind`` (None: the one the path's
+    extension names, else .hair: registry.for_output), ``up`` unless the format has an axis of
+    its own; returns counts for the report.
     ``thickness``: every strand's diameter instead of the curves' own."""
     if up not in UP_AXES:
         raise HairError(f"up axis must be Z or Y, not {up!r}")
+    fmt = registry.get(kind) if kind else registry.for_output(path)
+    if fmt.write is None:
+        raise HairError(f"{fmt.name} files ({fmt.label}) are read here, not written", path)
+    up = fmt.up or up   # a format with an axis of its own is written in it
     objects = list(objects)
     wm = window_manager
     if wm:
@@ -60,8 +69,8 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
         options = {}
         if thickness is not None:
             strands.thickness, options["default_thickness"] = None, thickness
-        size = hair_format.write(path, strands, extended=extended, tangents=tangents,
-                                 info=f"Hair Preview, {up} up", **options)
+        size = fmt.write(path, strands, WriteOptions(extended=extended, tangents=tangents,
+                                                     info=f"Hair Preview, {up} up", **options))
     finally:
         if wm:
             wm.progress_end()
@@ -105,18 +114,21 @@ def open_blend(path: str) -> None:
 
 
 def import_hair_file(path: str, scale: float = 1.0, up: str = "Z", collection=None,
-                     allow_outside: bool = False) -> list:
-    """A .hair, .tfx or .tfxproj file as new Curves objects (one per group).
+                     allow_outside: bool = False, expected=()) -> list:
+    """A hair file (.hair, .tfx, .tfxproj or any registered format) as new Curves objects,
+    one per group. What the file is, the registry says (registry.detect); ``expected``: the
+    kinds the caller was asked for, read when the bytes name no format (so that reader says
+    what is wrong with them).
 
-    TressFX assets are Y-up; .hair files follow ``up``. A .tfxproj naming files outside its
-    folder is refused unless ``allow_outside`` (project files travel between studios).
+    A format's own axis wins (TressFX assets are Y-up); other files follow ``up``. A .tfxproj
+    naming files outside its folder is refused unless ``allow_outside`` (project files travel
+    between studios).
     """
-    lower = path.lower()
-    if lower.endswith((".tfx", ".tfxproj")):
-        sets, matrix = tressfx.read_any(path, allow_outside=allow_outside), Y_UP_TO_Z_UP
-    else:
-        sets = [hair_format.read(path).strands]
-        matrix = Y_UP_TO_Z_UP if up == "Y" else np.eye(4)
+    fmt = registry.get(registry.detect(path, expected))
+    if fmt.opened_by_blender:
+        raise HairError(f"a {fmt.label} file is no hair file to import (open or append it instead)", path)
+    sets = fmt.read(path, ReadOptions(allow_outside=allow_outside)).sets
+    matrix = Y_UP_TO_Z_UP if (fmt.up or up) == "Y" else np.eye(4)
     matrix = scaled(matrix, scale)
     objects = []
     for strands in sets:

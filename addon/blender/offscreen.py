@@ -16,7 +16,7 @@ import gpu
 import numpy as np
 from gpu_extras.batch import batch_for_shader
 
-from ..render import gl_context, shader_source
+from ..gpu import gl_context, shader_source
 from ..render.passes.lod_composite import depth_projection
 from ..render.renderer import Renderer
 

@@ -1,7 +1,11 @@
-"""File > Import / Export operators. Errors go to self.report, never a traceback."""
+"""File > Import / Export operators, one per format (or family of formats), each naming its
+``kinds``: its file filter, extension and menu entry come from the format registry
+(addon/formats/registry.py), and the file it is given is read as what the registry says it is.
+Errors go to self.report, never a traceback."""
 import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
+from ..formats import registry
 from ..strands import HairError
 from . import hair_export
 from .hair_io import hair_objects
@@ -9,27 +13,48 @@ from .hair_io import hair_objects
 UP_ITEMS = (("Z", "Z Up", "Blender's convention"), ("Y", "Y Up", "Y-up engines and assets"))
 
 
-class HAIRPREVIEW_OT_import_hair(bpy.types.Operator, ImportHelper):
+def glob_property(kinds):
+    """The file browser's filter for ``kinds`` ("*.tfx;*.tfxproj"), from the registry."""
+    return bpy.props.StringProperty(default=registry.glob(kinds), options={"HIDDEN"})
+
+
+def menu_text(kinds) -> str:
+    """"TressFX (.tfx, .tfxproj)": the first kind's name and every kind's extensions."""
+    return f"{registry.get(kinds[0]).name} ({', '.join(e for k in kinds for e in registry.get(k).extensions)})"
+
+
+class ImportHairFile(ImportHelper):
+    """What every import operator shares: ``kinds`` (set ``filename_ext`` and
+    ``filter_glob: glob_property(kinds)`` beside it) and an ``execute`` that imports the
+    file with the operator's ``scale`` and, where it has them, ``up_axis`` and ``allow_outside``."""
+
+    kinds = ()  # the registry kinds this operator imports
+
+    def execute(self, context):
+        return _import(self, context, up=getattr(self, "up_axis", "Z"),
+                       allow_outside=getattr(self, "allow_outside", False))
+
+
+class HAIRPREVIEW_OT_import_hair(bpy.types.Operator, ImportHairFile):
     """Import a Cem Yuksel .hair file as a Curves object"""
     bl_idname = "import_scene.cem_yuksel_hair"
     bl_label = "Import Cem Yuksel Hair"
     bl_options = {"REGISTER", "UNDO"}
-    filename_ext = ".hair"
-    filter_glob: bpy.props.StringProperty(default="*.hair", options={"HIDDEN"})
+    kinds = ("hair",)
+    filename_ext = registry.get("hair").label
+    filter_glob: glob_property(kinds)
     scale: bpy.props.FloatProperty(name="Scale", default=1.0, min=1e-6)
     up_axis: bpy.props.EnumProperty(name="Up Axis", items=UP_ITEMS, default="Z")
 
-    def execute(self, context):
-        return _import(self, context, up=self.up_axis)
 
-
-class HAIRPREVIEW_OT_import_tressfx(bpy.types.Operator, ImportHelper):
+class HAIRPREVIEW_OT_import_tressfx(bpy.types.Operator, ImportHairFile):
     """Import a TressFX .tfx or .tfxproj asset (Y up) as Curves objects, one per group"""
     bl_idname = "import_scene.tressfx"
     bl_label = "Import TressFX"
     bl_options = {"REGISTER", "UNDO"}
-    filename_ext = ".tfx"
-    filter_glob: bpy.props.StringProperty(default="*.tfx;*.tfxproj", options={"HIDDEN"})
+    kinds = ("tfx", "tfxproj")
+    filename_ext = registry.get("tfx").label
+    filter_glob: glob_property(kinds)
     scale: bpy.props.FloatProperty(name="Scale", default=0.01, min=1e-6,
                                    description="TressFX assets are in centimetres")
     allow_outside: bpy.props.BoolProperty(
@@ -43,7 +68,8 @@ class HAIRPREVIEW_OT_import_tressfx(bpy.types.Operator, ImportHelper):
 
 def _import(op, context, up, allow_outside=False):
     try:
-        objects = hair_export.import_hair_file(op.filepath, op.scale, up, context.collection, allow_outside)
+        objects = hair_export.import_hair_file(op.filepath, op.scale, up, context.collection, allow_outside,
+                                               expected=op.kinds)
     except HairError as exc:
         op.report({"ERROR"}, str(exc))
         return {"CANCELLED"}
@@ -60,8 +86,9 @@ class HAIRPREVIEW_OT_export_hair(bpy.types.Operator, ExportHelper):
     """Export hair curves and particle hair to a Cem Yuksel .hair file"""
     bl_idname = "export_scene.cem_yuksel_hair"
     bl_label = "Export Cem Yuksel Hair"
-    filename_ext = ".hair"
-    filter_glob: bpy.props.StringProperty(default="*.hair", options={"HIDDEN"})
+    kind = "hair"
+    filename_ext = registry.get(kind).label
+    filter_glob: glob_property((kind,))
     selected_only: bpy.props.BoolProperty(name="Selected Only", default=False)
     evaluated: bpy.props.BoolProperty(name="Evaluated", default=True,
                                       description="Apply modifiers and animation (the evaluated depsgraph)")
@@ -77,7 +104,7 @@ class HAIRPREVIEW_OT_export_hair(bpy.types.Operator, ExportHelper):
             if self.tangents and not self.extended:
                 raise HairError("tangents need the extended format")
             result = hair_export.export_hair(self.filepath, objects, self.evaluated, self.up_axis,
-                                             self.extended, self.tangents, context.window_manager)
+                                             self.extended, self.tangents, context.window_manager, kind=self.kind)
         except HairError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
@@ -85,16 +112,21 @@ class HAIRPREVIEW_OT_export_hair(bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
+IMPORTERS = (HAIRPREVIEW_OT_import_hair, HAIRPREVIEW_OT_import_tressfx)
+EXPORTERS = (HAIRPREVIEW_OT_export_hair,)
+
+
 def menu_import(self, context):
-    self.layout.operator(HAIRPREVIEW_OT_import_hair.bl_idname, text="Cem Yuksel Hair (.hair)")
-    self.layout.operator(HAIRPREVIEW_OT_import_tressfx.bl_idname, text="TressFX (.tfx, .tfxproj)")
+    for op in IMPORTERS:
+        self.layout.operator(op.bl_idname, text=menu_text(op.kinds))
 
 
 def menu_export(self, context):
-    self.layout.operator(HAIRPREVIEW_OT_export_hair.bl_idname, text="Cem Yuksel Hair (.hair)")
+    for op in EXPORTERS:
+        self.layout.operator(op.bl_idname, text=menu_text((op.kind,)))
 
 
-classes = (HAIRPREVIEW_OT_import_hair, HAIRPREVIEW_OT_import_tressfx, HAIRPREVIEW_OT_export_hair)
+classes = IMPORTERS + EXPORTERS
 
 
 def register():

@@ -6,7 +6,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ...exporters.atomic_write import replaced_on_success
+from ..files.atomic_write import replaced_on_success
 from ..strands import HairError
 
 

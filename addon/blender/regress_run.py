@@ -12,7 +12,7 @@ from itertools import groupby
 
 import bpy
 
-from ...exporters.atomic_write import check_folder, check_target, staged_outputs
+from ..files.atomic_write import check_folder, check_target, staged_outputs
 from .. import regress
 from ..render import HairObject, Renderer
 from ..strands import HairError

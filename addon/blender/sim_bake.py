@@ -9,7 +9,7 @@ import os
 
 import bpy
 
-from ...exporters.atomic_write import staged_outputs
+from ..files.atomic_write import staged_outputs
 from ..sim_cache import frame_files, frame_path, write_frame
 from ..strands import HairError
 from . import sim_runtime

@@ -21,7 +21,7 @@ import secrets
 import signal
 import stat
 
-from ..addon.strands import HairError
+from ..strands import HairError
 from .safe_input import kind_of
 
 TEMP_PREFIX = ".~"

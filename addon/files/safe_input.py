@@ -20,7 +20,7 @@ import stat
 
 import numpy as np
 
-from ..addon.strands import HairError, StrandSet
+from ..strands import HairError, StrandSet
 
 MAX_POINTS_ENV = "HAIR_PREVIEW_MAX_POINTS"
 DEFAULT_MAX_POINTS = 200_000_000

@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..addon.strands import DEFAULT_STRAND_DIAMETER, HairError, StrandSet
-from .atomic_write import atomic_open
-from .safe_input import check_point_count, checked_values, read_file
+from ..files.atomic_write import atomic_open
+from ..files.safe_input import check_point_count, checked_values, read_file
+from ..strands import DEFAULT_STRAND_DIAMETER, HairError, StrandSet
+from .base import Format, Read, ReadOptions, WriteOptions
 
 MAGIC = b"HAIR"
 HEADER_SIZE = 128
@@ -236,3 +237,17 @@ def decode(data: bytes, path: str = "<bytes>") -> HairFile:
 
 def read(path: str) -> HairFile:
     return decode(read_file(path), path)
+
+
+def _read_format(path: str, options: ReadOptions) -> Read:
+    hf = read(path)
+    return Read([hf.strands], {"format": hf.format, "arrays": hf.arrays, "notes": hf.notes})
+
+
+def _write_format(path: str, strands: StrandSet, options: WriteOptions) -> int:
+    return write(path, strands, extended=options.extended, tangents=options.tangents, info=options.info,
+                 default_thickness=options.default_thickness)
+
+
+FORMAT = Format("hair", "Cem Yuksel Hair", (".hair",), detect=lambda head: head[:4] == MAGIC,
+                read=_read_format, write=_write_format)

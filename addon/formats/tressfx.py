@@ -19,11 +19,14 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ..addon.strands import HairError, StrandSet, concatenate
-from .safe_input import MAX_TEXT_BYTES, check_point_count, checked_values, read_file
+from ..files.safe_input import MAX_TEXT_BYTES, check_point_count, checked_values, read_file
+from ..strands import HairError, StrandSet, concatenate
+from .base import Format, Read, ReadOptions
 
 V3_HEADER = 296
 V4_HEADER = 160
+UNITS_PER_METRE = 100.0  # TressFX assets are in centimetres (the importer scales them by 0.01)
+VERSIONS = (3.0, 4.0)
 
 
 @dataclass
@@ -52,6 +55,11 @@ def decode_tfx(data: bytes, path: str = "<bytes>") -> TfxAsset:
     if version == 4.0:
         return _decode_v4(data, path)
     raise HairError(f"not a .tfx file (version field {version!r}, expected 3.0 or 4.0)", path)
+
+
+def is_tfx(head: bytes) -> bool:
+    """A .tfx file's first bytes: its f32 version field, 3.0 or 4.0."""
+    return len(head) >= 4 and struct.unpack_from("<f", head)[0] in VERSIONS
 
 
 def _check_counts(strands: int, verts: int, path: str) -> None:
@@ -320,3 +328,19 @@ def read_tfxsim(path: str) -> SimSettings:
                 raise HairError(f"line {lineno}: {parts[0]} needs a whole number, got {parts[1]}", path)
             setattr(settings, parts[0], int(value) if whole else value)
     return settings
+
+
+def _read_tfx_format(path: str, options: ReadOptions) -> Read:
+    asset = read_tfx(path)
+    return Read([asset.strands], {"format": f"tfx{asset.version}", "arrays": asset.arrays})
+
+
+def _read_tfxproj_format(path: str, options: ReadOptions) -> Read:
+    sets = read_tfxproj(path, options.follow, options.seed or 0, options.allow_outside)
+    return Read(sets, {"format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}, grouped=True)
+
+
+TFX = Format("tfx", "TressFX", (".tfx",), detect=is_tfx, read=_read_tfx_format, up="Y",
+             units_per_metre=UNITS_PER_METRE)
+TFXPROJ = Format("tfxproj", "TressFX project", (".tfxproj",), detect=None, read=_read_tfxproj_format, up="Y",
+                 units_per_metre=UNITS_PER_METRE, options=("follow", "seed", "allow_outside"))

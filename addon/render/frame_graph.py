@@ -14,7 +14,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .gl_context import GpuContext, Tier
+from ..gpu.gl_context import GpuContext, Tier
 from .lod import LodChoice
 from .passes import (AmbientOcclusionPass, FragmentListBuildPass, FragmentListResolvePass, LightDepthPass,
                      LodCompositePass, OpaqueStrandPass, RaymarchPass, RenderPass, ShortCutAccumulationPass,
@@ -96,7 +96,8 @@ class FrameState:
     target_viewport: tuple
     raster_layer: object             # targets.FrameTargets
     volume_layer: object             # targets.ColorDepthTarget
-    fallbacks: object                # gpu_resources.FallbackTextures
+    fallbacks: object                # fallback_textures.FallbackTextures
+    shading_block: object = None     # the frame's shading parameters (gpu.uniforms.UniformBlock, SHADING_BLOCK)
     last_volume_rect: Optional[tuple] = None
     volume_rect: Optional[tuple] = None
     composite_rect: tuple = ()

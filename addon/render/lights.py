@@ -10,15 +10,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .view import look_at_matrix, orthographic_matrix, perspective_matrix, _unit
-
 from ..strands import HairError
+from .shader_interface import LIGHT_KINDS  # kind -> the code the shaders read (HP_LIGHT_<KIND>)
+from .view import look_at_matrix, orthographic_matrix, perspective_matrix, _unit
 
 
 class LightError(HairError):
     """A light with an unknown kind or non-finite parameters."""
 
-LIGHT_KINDS = {"sun": 0, "point": 1, "spot": 2}  # value = the kind code the shaders read
 
 
 @dataclass

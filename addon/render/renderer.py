@@ -19,16 +19,19 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..gpu import gl_state
+from ..gpu.gl_context import GpuContext, as_gpu_context
+from ..gpu.timers import TimerPool
+from ..gpu.uniforms import UniformBlock
 from ..strands import StrandSet
-from . import gl_state
 from .frame_graph import DEFAULT_PASSES, Frame, FrameObject, FramePlan, FrameState, PassSpec, run_passes, with_pass
-from .gl_context import GpuContext, as_gpu_context
-from .gpu_resources import FallbackTextures, TimerPool
+from .fallback_textures import FallbackTextures
 from .lights import Light
 from .lod import choose_lod, projected_size_px
 from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
+from .shader_interface import SHADING_BLOCK, SHADING_BLOCK_NAME, UBO
 from .strand_buffers import StrandBuffers
 from .targets import ColorDepthTarget, FrameTargets, HostTarget, Readback, union
 from .view import View, ViewError
@@ -179,6 +182,7 @@ class Renderer:
         self.passes = tuple(DEFAULT_PASSES if passes is None else passes)
         self.timers = TimerPool(self.gpu.ctx, wall=self.gpu.software)
         self.fallbacks = FallbackTextures(self.gpu.ctx)
+        self._shading_block: Optional[UniformBlock] = None      # made in the first frame (context current)
         self._states: dict = {}
         self._pass_objects: dict = {}
         self._layers: dict = {}
@@ -382,7 +386,10 @@ class Renderer:
             viewport = (0, 0, *size)
             if plan.raster and plan.volume:
                 target = self._layer("target", ColorDepthTarget, size)
+        if self._shading_block is None:
+            self._shading_block = UniformBlock(self.gpu.ctx, SHADING_BLOCK_NAME, SHADING_BLOCK, UBO["SHADING"])
         return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
+                          shading_block=self._shading_block,
                           last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size))
 
     def _clear_layers(self, frame: FrameState) -> None:
@@ -457,6 +464,9 @@ class Renderer:
         self._last_rects.clear()
         self._last_host = None
         self.fallbacks.release()
+        if self._shading_block is not None:
+            self._shading_block.release()
+            self._shading_block = None
 
 
 def _hair_colour(strands: StrandSet, look: ObjectLook) -> tuple:

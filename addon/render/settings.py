@@ -7,14 +7,15 @@ from typing import Optional
 
 import numpy as np
 
+from ..gpu.gl_context import parse_tier
 from ..strands import DEFAULT_HAIR_COLOR, DEFAULT_STRAND_DIAMETER, HairError
-from .gl_context import parse_tier
-from .shader_interface import FAR_DEPTH, MAX_LIGHTS  # noqa: F401 (MAX_LIGHTS: the frame's light cap)
+from .shader_interface import DEFERRED_NODE_WORDS, FAR_DEPTH, NODE_WORDS
+from .shader_interface import MAX_LIGHTS  # noqa: F401 (the frame's light cap)
 
 LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in metres
 MAX_SORTED_FRAGMENTS = 32
-NODE_BYTES = 16          # one shaded fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
-DEFERRED_NODE_BYTES = 20  # one deferred node: depth, next, tangent + object, colour + alpha, offsets
+NODE_BYTES = 4 * NODE_WORDS    # one shaded fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
+DEFERRED_NODE_BYTES = 4 * DEFERRED_NODE_WORDS  # one deferred node: depth, next, tangent + object, colour, offsets
 TRANSPARENCY_MODES = ("lists", "shortcut", "opaque")
 MAX_SHORTCUT_LAYERS = 8  # ShortCut composites at most this many nearest layers in order (4 bytes a pixel each)
 

@@ -1,7 +1,12 @@
-"""The numbers Python and GLSL must agree on, written once: every program is compiled with
-``shader_defines()`` (as ``#define HP_<NAME> value``), so the shaders use the names and never
-a literal. Change a binding here and both sides follow."""
+"""The numbers the renderer's Python and its GLSL must agree on, written once: every render
+program is compiled with ``render_defines()`` (these as ``#define HP_<NAME> value``, then the
+pass's own), so the shaders use the names and never a literal, and have no fallback values (a
+define a program lacks is a compile error naming it). Change a number here and both sides
+follow. The machinery (literals, block layouts) is addon/gpu/shader_interface.py; the solver's
+kernels have their own interface (addon/sim/gpu.py sim_defines)."""
 from __future__ import annotations
+
+from ..gpu.shader_interface import BlockLayout, Member, prefixed
 
 MAX_LIGHTS = 4                 # lights shaded per frame (the rest are ignored and reported)
 DATA_TEXTURE_WIDTH = 2048      # texels per row of the GL 3.3 strand data textures
@@ -9,6 +14,50 @@ FAR_DEPTH = 1e10               # camera depth where no hair is (finite, like Ble
 MAX_MIP_LEVELS = 12            # min/max mip levels of a volume grid (4096^3 would need 12)
 TENSOR_SCALE = 1024.0          # fixed point of the voxel tangent tensor (t t^T * scale)
 ACCUMULATOR_COMPONENTS = 6     # per voxel: count, then the tensor's xx, yy, xy, xz, yz
+
+# Compute work group sizes (HP_GROUP_<NAME>): the kernels' local size, the dispatches' divisor.
+GROUP = {
+    "SHORTCUT_CLEAR": 8,   # 8 x 8 pixels: shortcut/nearest_depths_clear.comp
+    "LIST_CLEAR": 8,       # 8 x 8 pixels: transparency/fragment_list_clear.comp
+    "VOLUME": 64,          # voxels or segment chunks: volume/{clear,filter,tangent_resolve,voxelize_*}.comp
+    "MIP": 4,              # 4 x 4 x 4 cells: volume/minmax_mip.comp
+}
+
+# Per-pixel linked lists (transparency/fragment_list.glsl, deferred_node.glsl).
+LIST_END = 0xFFFFFFFF          # an empty list's head and the last node's next (HP_LIST_END)
+NODE_WORDS = 4                 # a shaded node: one uvec4 (rgb + alpha + shadow, depth, next)
+DEFERRED_NODE_WORDS = 5        # a deferred node: depth, next, tangent + object, colour, offsets
+
+# Codes the shaders read (HP_LIGHT_<KIND>, HP_FILTER_<MODE>).
+LIGHT_KINDS = {"sun": 0, "point": 1, "spot": 2}   # hp_light_position[i].w
+FILTER_MODES = {"none": 0, "mean": 1, "max": 2}   # volume/filter.comp's hp_filter_mode
+
+# The occupied-voxel list's header (volume/voxel_list.glsl, members HP_VOXEL_LIST_HEADER): the
+# indirect dispatch size of a walk, then the count of voxels appended; the voxels follow.
+VOXEL_LIST_HEADER = BlockLayout([Member("hp_list_groups", "uint", 3), Member("hp_list_count", "uint")], "std430")
+
+# The frame's shading parameters, one uniform block per frame (raster/frame_shading.glsl: block
+# HpShading, members HP_SHADING_BLOCK): what every strand-shading program reads alike, written
+# once a frame (passes/strand_shading.py shading_values) and bound on UBO["SHADING"].
+SHADING_BLOCK_NAME = "HpShading"
+SHADING_BLOCK = BlockLayout([
+    Member("hp_light_position", "vec4", MAX_LIGHTS),       # xyz position (point/spot), w kind (HP_LIGHT_*)
+    Member("hp_light_direction", "vec4", MAX_LIGHTS),      # xyz from the light toward the scene, w cos(outer)
+    Member("hp_light_radiance", "vec4", MAX_LIGHTS),       # rgb colour * intensity, w cos(inner half angle)
+    Member("hp_light_shadow_matrix", "mat4", MAX_LIGHTS),  # world -> light clip
+    Member("hp_light_shadow_view", "mat4", MAX_LIGHTS),    # world -> light camera (linear depth)
+    Member("hp_light_shadow_tile", "vec4", MAX_LIGHTS),    # atlas uv offset.xy, size.zw
+    Member("hp_ambient", "vec3"),
+    Member("hp_kk_diffuse", "float"),
+    Member("hp_light_count", "int"),
+    Member("hp_shadow_tile_texels", "float"),
+    Member("hp_pcf_stride", "float"),
+    Member("hp_inv_strand_spacing", "float"),
+    Member("hp_shadow_opacity", "float"),
+    Member("hp_shadow_epsilon", "float"),
+], "std140")
+# Uniform block binding points (set from the host: GLSL 3.30 has no binding qualifier).
+UBO = {"SHADING": 0}
 
 # Shader storage buffer bindings.
 SSBO = {
@@ -28,10 +77,21 @@ TEXTURE = {
 
 
 def shader_defines() -> dict:
-    """The defines every program gets (before its own)."""
+    """The defines every render program gets (before its own)."""
     out = {"HP_MAX_LIGHTS": MAX_LIGHTS, "HP_DATA_TEXTURE_WIDTH": DATA_TEXTURE_WIDTH,
-           "HP_FAR_DEPTH": f"{FAR_DEPTH:.1e}", "HP_MAX_MIP_LEVELS": MAX_MIP_LEVELS,
-           "HP_TENSOR_SCALE": f"{TENSOR_SCALE:.1f}", "HP_ACCUMULATOR_COMPONENTS": ACCUMULATOR_COMPONENTS}
-    out.update({f"HP_SSBO_{name}": value for name, value in SSBO.items()})
-    out.update({f"HP_IMAGE_{name}": value for name, value in IMAGE.items()})
+           "HP_FAR_DEPTH": FAR_DEPTH, "HP_MAX_MIP_LEVELS": MAX_MIP_LEVELS,
+           "HP_TENSOR_SCALE": TENSOR_SCALE, "HP_ACCUMULATOR_COMPONENTS": ACCUMULATOR_COMPONENTS,
+           "HP_LIST_END": LIST_END, "HP_NODE_WORDS": NODE_WORDS, "HP_DEFERRED_NODE_WORDS": DEFERRED_NODE_WORDS,
+           "HP_VOXEL_LIST_HEADER": VOXEL_LIST_HEADER.glsl_members(),
+           "HP_SHADING_BLOCK": SHADING_BLOCK.glsl_members()}
+    out.update(prefixed("HP_SSBO_", SSBO))
+    out.update(prefixed("HP_IMAGE_", IMAGE))
+    out.update(prefixed("HP_GROUP_", GROUP))
+    out.update(prefixed("HP_LIGHT_", {kind.upper(): code for kind, code in LIGHT_KINDS.items()}))
+    out.update(prefixed("HP_FILTER_", {mode.upper(): code for mode, code in FILTER_MODES.items()}))
     return out
+
+
+def render_defines(defines=None) -> dict:
+    """What a render program is built with: shader_defines() and the pass's own ``defines``."""
+    return {**shader_defines(), **(defines or {})}

@@ -9,8 +9,8 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
+from ..gpu.gl_context import GpuContext, Tier
 from ..strands import HairError, StrandSet
-from .gl_context import GpuContext, Tier
 from .shader_interface import DATA_TEXTURE_WIDTH, SSBO, TEXTURE
 
 SSBO_BINDINGS = {"positions": SSBO["STRAND_POSITIONS"], "colors": SSBO["STRAND_COLORS"],

@@ -10,8 +10,8 @@ from typing import Optional
 import moderngl
 import numpy as np
 
+from ..gpu.gl_context import GpuContext
 from ..strands import _all_finite
-from .gl_context import GpuContext
 
 Rect = Optional[tuple]   # (x, y, w, h), y up from the bottom row as GL counts; None: everything
 

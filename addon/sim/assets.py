@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...exporters import tressfx
+from ..formats import tressfx
 from ..strands import HairError, StrandSet
 from .params import MAX_COORDINATE, SimError, SimParams, colliders_from_spheres, from_tfxsim, with_project_settings
 from .simulation import SimGroup, group_from_interleaved

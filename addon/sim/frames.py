@@ -64,3 +64,16 @@ def transported(frame: np.ndarray, direction: np.ndarray) -> np.ndarray:
     y = safe_normalize(turned_y - np.einsum("...i,...i->...", turned_y, d)[..., None] * d, any_perpendicular(d))
     z = np.cross(d, y)
     return np.stack([d, y, z], axis=-1).astype(np.float32)
+
+
+def rest_frames_and_vectors(rest: np.ndarray) -> tuple:
+    """(root frames (S, 3, 3), rest vectors (S, n - 1, 3)): segment j's rest vector in the
+    frame of segment j - 1 (the root frame for j = 0), frames carried along the rest strand."""
+    frames0 = root_frames(rest[:, 1] - rest[:, 0])
+    frame = frames0
+    vectors = np.empty((rest.shape[0], rest.shape[1] - 1, 3), np.float32)
+    for j in range(rest.shape[1] - 1):
+        seg = rest[:, j + 1] - rest[:, j]
+        vectors[:, j] = np.einsum("sji,sj->si", frame, seg)
+        frame = transported(frame, seg)
+    return frames0, vectors

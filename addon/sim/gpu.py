@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..render import gl_state
-from ..render.gl_context import GpuContext
-from ..render.gpu_resources import TimerPool
-from ..render.uniforms import set_uniforms
+from ..gpu import gl_state
+from ..gpu.dispatch import dispatch_groups
+from ..gpu.gl_context import GpuContext
+from ..gpu.shader_interface import prefixed
+from ..gpu.timers import TimerPool
+from ..gpu.uniforms import set_uniforms
 from .frames import safe_normalize
 from .hair import FollowMap, SimHair, Targets
 from .params import MAX_VERTICES, SimError, SimParams
@@ -34,22 +36,17 @@ SIM_SSBO = {"OFFSETS": 0, "REST_FRAMES": 1, "REST_SEGMENTS": 2, "STATE": 3, "TAR
             "FOLLOW_POINTS": 11, "SLACK": 12, "MOTION": 13}
 SUBSTEP_VEC4S = 7       # per substep: rotation before (3 columns), after (3), the lerp factors
 MOTION_VEC4S = 8        # per strand: turn (3 columns), root before + share, root after, root frame (3)
-MAX_GROUPS_X = 65535    # the GL minimum of GL_MAX_COMPUTE_WORK_GROUP_COUNT[0]: more go along y
+ITEM_GROUP = 64         # the work group of the one-item-per-thread kernels (all but step_strands)
 _NO_POINTS = np.zeros((0, 3), np.float32)
 
 
 def sim_defines() -> dict:
-    """The defines every sim kernel is built with."""
-    out = {"HP_SIM_GROUP_SIZE": MAX_VERTICES}
-    out.update({f"HP_SIM_SSBO_{name}": value for name, value in SIM_SSBO.items()})
+    """The defines every sim kernel is built with (the solver's shader interface: the kernels use
+    these names, never the numbers)."""
+    out = {"HP_SIM_GROUP_SIZE": MAX_VERTICES, "HP_SIM_ITEM_GROUP": ITEM_GROUP,
+           "HP_SIM_SUBSTEP_VEC4S": SUBSTEP_VEC4S, "HP_SIM_MOTION_VEC4S": MOTION_VEC4S}
+    out.update(prefixed("HP_SIM_SSBO_", SIM_SSBO))
     return out
-
-
-def dispatch_groups(groups: int) -> tuple:
-    """(x, y) work groups covering ``groups`` (the kernels number them y * x_count + x)."""
-    groups = max(int(groups), 1)
-    gx = min(groups, MAX_GROUPS_X)
-    return gx, -(-groups // gx)
 
 
 def global_reach(global_range: float) -> np.ndarray:
@@ -223,8 +220,10 @@ class GpuSolver:
             self._reach_cache[key] = global_reach(key).tobytes()
         return self._reach_cache[key]
 
-    def _uniforms(self, params: SimParams, dt: float, n_sub: int, step_index: int, colliders: int) -> dict:
-        """The kernels' uniforms, each computed as reference.substep computes it (float32)."""
+    def _uniforms(self, params: SimParams, dt: float, n_sub: int, step_index: int, colliders: int) -> tuple:
+        """The kernels' uniforms, each computed as reference.substep computes it (float32):
+        (head_motion.comp's, which sim_common.glsl and sim_step.glsl declare; step_strands.comp's,
+        those and its own)."""
         h = F32(dt / n_sub)
         upm = F32(params.units_per_metre)
         gravity = safe_normalize(np.asarray(params.gravity_direction, np.float32), F32([0, 0, -1])) \
@@ -232,14 +231,17 @@ class GpuSolver:
         wind_dir = safe_normalize(np.asarray(params.wind_direction, np.float32), F32([1, 0, 0]))
         max_move = F32(params.max_speed) * upm * h      # float64 in numpy 1.x; compared as float32
         seed = int(params.wind_seed)
-        return {
+        motion = {
             "sim_point_count": self.point_count, "sim_strand_count": self.strand_count,
-            "sim_collider_count": colliders,
-            "sim_h": float(h), "sim_h2": float(h * h), "sim_keep": float(F32(1.0 - params.damping)),
-            "sim_gravity": tuple(float(x) for x in gravity),
+            "sim_collider_count": colliders, "sim_h": float(h),
             "sim_vsp_threshold": float(F32(params.vsp_threshold * params.units_per_metre)),
             "sim_vsp_speed": float(F32(params.vsp_speed * params.units_per_metre)),
             "sim_vsp_share": float(F32(params.vsp_coefficient)),
+        }
+        return motion, {
+            **motion,
+            "sim_h2": float(h * h), "sim_keep": float(F32(1.0 - params.damping)),
+            "sim_gravity": tuple(float(x) for x in gravity),
             "sim_global_stiffness": float(F32(params.global_stiffness)),
             "sim_global_reach": self._reach(params.global_range),
             "sim_local_stiffness": float(F32(params.local_stiffness)),
@@ -291,7 +293,7 @@ class GpuSolver:
         start_points = self._targets_points(start, "start")
         end_points = self._targets_points(end, "end")
         table, colliders = self._substep_table(params, start, end, n_sub)
-        uniforms = self._uniforms(params, dt, n_sub, step_index, colliders)
+        motion_uniforms, step_uniforms = self._uniforms(params, dt, n_sub, step_index, colliders)
         ctx, buffers = self.gpu.ctx, self.buffers
         with gl_state.preserved():
             program = self._step_program(params, colliders)
@@ -302,11 +304,11 @@ class GpuSolver:
                 buffers["substeps"] = ctx.buffer(reserve=table.nbytes)
             buffers["substeps"].write(table.tobytes())
             buffers["counter"].write(b"\0\0\0\0")
-            _set_uniforms(self._motion_program, uniforms)
-            _set_uniforms(program, uniforms)
+            _set_uniforms(self._motion_program, motion_uniforms)
+            _set_uniforms(program, step_uniforms)
             self._bind("offsets", "rest_frames", "rest_segments", "state", "targets", "substeps", "counter", "slack",
                        "motion")
-            motion_groups = dispatch_groups(-(-self.strand_count // 64))
+            motion_groups = dispatch_groups(self.strand_count, ITEM_GROUP)
             strand_groups = dispatch_groups(self.strand_count)
 
             def substeps():
@@ -382,9 +384,9 @@ class GpuSolver:
             self._bind("offsets", "rest_frames", "state", "follow_roots", "follow_frames", "follow_guides",
                        "follow_offsets", "follow_points")
             ctx.memory_barrier()
-            self._frames_program.run(*dispatch_groups(-(-guides // 64)))
+            self._frames_program.run(*dispatch_groups(guides, ITEM_GROUP))
             ctx.memory_barrier()
-            self._follow_program.run(*dispatch_groups(-(-(count * n) // 64)))
+            self._follow_program.run(*dispatch_groups(count * n, ITEM_GROUP))
             ctx.memory_barrier()
             self.buffers["follow_points"].read_into(out, size=out.nbytes)
         return out

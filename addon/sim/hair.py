@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..strands import StrandSet
-from .frames import root_frames, transported
+from .frames import rest_frames_and_vectors, root_frames, transported
 from .params import MAX_VERTICES, SimError
 
 
@@ -64,7 +64,6 @@ class SimHair:
     puts it."""
 
     def __init__(self, rest: StrandSet, targets: Targets | None = None):
-        from .reference import rest_frames_and_vectors
         counts = rest.points_per_strand
         if rest.strand_count == 0:
             raise SimError("no strands to simulate")

@@ -124,7 +124,7 @@ def file_value(name: str, value) -> float | int:
 
 
 def from_tfxsim(sim, base: SimParams = SimParams(), project_settings: dict | None = None) -> SimParams:
-    """SimParams from a parsed .tfxsim (exporters.tressfx.SimSettings) over ``base``; the
+    """SimParams from a parsed .tfxsim (formats.tressfx.SimSettings) over ``base``; the
     project's own lines (iterations in a .tfxproj) override the file's. Each value is checked
     (file_value): SimError naming the setting."""
     params = replace(base, **{TFXSIM_NAMES[f.name]: file_value(f.name, getattr(sim, f.name))

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .frames import any_perpendicular, root_frames, safe_normalize, transported
+from .frames import any_perpendicular, safe_normalize, transported
 from .hair import SimHair, Targets
 from .params import SimParams
 
@@ -290,16 +290,3 @@ def limit_speed(p, q, max_move):
         scale = np.where(fast, max_move / np.maximum(speed, F32(1e-30)), F32(1.0))[..., None]
         q = (p - v * scale).astype(np.float32)
     return p, q, count
-
-
-def rest_frames_and_vectors(rest: np.ndarray) -> tuple:
-    """(root frames (S, 3, 3), rest vectors (S, n - 1, 3)): segment j's rest vector in the
-    frame of segment j - 1 (the root frame for j = 0), frames carried along the rest strand."""
-    frames0 = root_frames(rest[:, 1] - rest[:, 0])
-    frame = frames0
-    vectors = np.empty((rest.shape[0], rest.shape[1] - 1, 3), np.float32)
-    for j in range(rest.shape[1] - 1):
-        seg = rest[:, j + 1] - rest[:, j]
-        vectors[:, j] = np.einsum("sji,sj->si", frame, seg)
-        frame = transported(frame, seg)
-    return frames0, vectors

@@ -49,7 +49,7 @@ class HeadPose:
 
 def group_from_interleaved(name: str, strands: StrandSet, follow: int, params: SimParams) -> SimGroup:
     """A group from strands laid out guide-first (each guide then its ``follow`` follow hairs,
-    as exporters.tressfx.generate_follow_hairs makes them)."""
+    as formats.tressfx.generate_follow_hairs makes them)."""
     counts = strands.points_per_strand
     if follow <= 0:
         return SimGroup(name, strands, params)
@@ -131,7 +131,7 @@ class Simulation:
     def _backend(self, backend: str, gpu):
         if backend == "numpy":
             return None, "numpy"
-        from ..render.gl_context import as_gpu_context
+        from ..gpu.gl_context import as_gpu_context
         try:
             context = as_gpu_context(gpu)
         except Exception as exc:  # noqa: BLE001 - no GL at all: the reference, said in the notes

@@ -10,12 +10,9 @@
 #include "shadow/light_visibility.glsl"
 #include "raster/strand_ao.glsl"
 
-uniform int hp_light_count;
-uniform vec4 hp_light_position[HP_MAX_LIGHTS];   // xyz position (point/spot), w kind: 0 sun, 1 point, 2 spot
-uniform vec4 hp_light_direction[HP_MAX_LIGHTS];  // xyz from the light toward the scene, w cos(outer half angle)
-uniform vec4 hp_light_radiance[HP_MAX_LIGHTS];   // rgb colour * intensity, w cos(inner half angle)
-uniform vec3 hp_ambient;
-uniform float hp_kk_diffuse;
+#include "raster/frame_shading.glsl"
+
+// The lights, the ambient and hp_kk_diffuse: the frame's shading block; the look, per object:
 uniform vec3 hp_kk_primary;    // shift, exponent, strength
 uniform vec3 hp_kk_secondary;  // shift, exponent, strength
 uniform vec3 hp_kk_primary_tint;
@@ -52,10 +49,10 @@ StrandShading shade_strand_with(vec3 world, vec3 center, vec3 tangent, vec3 base
     for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
         if (i >= hp_light_count) break;
         int kind = int(hp_light_position[i].w + 0.5);
-        vec3 L = kind == 0 ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
+        vec3 L = kind == HP_LIGHT_SUN ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
         L = safe_normalize(L, -hp_light_direction[i].xyz);
         float cone = 1.0;
-        if (kind == 2) {
+        if (kind == HP_LIGHT_SPOT) {
             float c = dot(-L, safe_normalize(hp_light_direction[i].xyz, vec3(0.0, 0.0, -1.0)));
             float outer = hp_light_direction[i].w;
             float inner = max(hp_light_radiance[i].w, outer + 1e-4);

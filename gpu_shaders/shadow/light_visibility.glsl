@@ -3,18 +3,13 @@
 #define HP_SHADOW_LIGHT_VISIBILITY_GLSL
 
 #include "common/math.glsl"
-#include "shadow/adsm.glsl"
+#include "raster/frame_shading.glsl"
+#include "shadow/adsm_pcf.glsl"
 
+// The shadow cameras, atlas tiles and ADSM parameters: the frame's shading block. Which lights an
+// object's fragments read the maps of is its own (an object's look may turn shadows off).
 uniform sampler2D hp_shadow_atlas;
-uniform mat4 hp_light_shadow_matrix[HP_MAX_LIGHTS];  // world -> light clip
-uniform mat4 hp_light_shadow_view[HP_MAX_LIGHTS];    // world -> light camera (linear depth)
-uniform vec4 hp_light_shadow_tile[HP_MAX_LIGHTS];    // atlas uv offset.xy, size.zw
 uniform int hp_light_shadowed[HP_MAX_LIGHTS];
-uniform float hp_shadow_tile_texels;
-uniform float hp_pcf_stride;
-uniform float hp_inv_strand_spacing;
-uniform float hp_shadow_opacity;
-uniform float hp_shadow_epsilon;
 
 // filtered: the (2r+1)^2 PCF kernel (HP_PCF_RADIUS); else one tap (the deferred tail's term).
 float light_visibility_taps(int i, vec3 world, bool filtered) {

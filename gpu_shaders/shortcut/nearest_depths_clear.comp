@@ -3,7 +3,7 @@
 #define HP_SHORTCUT_BUILD
 #include "shortcut/shortcut.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = HP_GROUP_SHORTCUT_CLEAR, local_size_y = HP_GROUP_SHORTCUT_CLEAR) in;
 
 uniform ivec2 hp_layer_size;
 

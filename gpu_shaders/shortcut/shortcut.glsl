@@ -9,10 +9,6 @@
 
 #include "common/math.glsl"
 
-#ifndef HP_SHORTCUT_LAYERS
-#define HP_SHORTCUT_LAYERS 4
-#endif
-
 #define HP_SHORTCUT_EMPTY 0xFFFFFFFFu   // a cleared near layer; no key reaches it (its sign bit is 0)
 #define HP_SHORTCUT_COUNT HP_SHORTCUT_LAYERS   // the pixel's fragment count (cleared to 0)
 #define HP_SHORTCUT_FARTHEST (HP_SHORTCUT_LAYERS + 1)  // the farthest key (cleared to 0)

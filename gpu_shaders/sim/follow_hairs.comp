@@ -3,7 +3,7 @@
 // vertex per thread.
 #include "sim/sim_common.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_SIM_ITEM_GROUP) in;
 
 // Per guide vertex: its frame's three columns, w its position's x, y, z (guide_frames.comp).
 layout(std430, binding = HP_SIM_SSBO_FOLLOW_FRAMES) readonly buffer SimFollowFrames { vec4 sim_follow_frames[]; };
@@ -18,7 +18,7 @@ uniform uint sim_follow_vertex_count;   // F * n
 uniform uint sim_guide_points;          // n
 
 void main() {
-    uint v = sim_group_index() * 64u + gl_LocalInvocationID.x;
+    uint v = sim_group_index() * uint(HP_SIM_ITEM_GROUP) + gl_LocalInvocationID.x;
     if (v >= sim_follow_vertex_count) return;
     uint f = v / sim_guide_points;
     uint j = v - f * sim_guide_points;

@@ -4,7 +4,7 @@
 // guide per thread (the carry is sequential along the strand); all guides of one vertex count.
 #include "sim/sim_common.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_SIM_ITEM_GROUP) in;
 
 // Per guide: the rotation targets' first two points (root, second), 6 floats.
 layout(std430, binding = HP_SIM_SSBO_FOLLOW_ROOTS) readonly buffer SimFollowRoots { float sim_follow_roots[]; };
@@ -22,7 +22,7 @@ void write_vertex(uint k, mat3 frame, vec3 at) {
 }
 
 void main() {
-    uint g = sim_group_index() * 64u + gl_LocalInvocationID.x;
+    uint g = sim_group_index() * uint(HP_SIM_ITEM_GROUP) + gl_LocalInvocationID.x;
     if (g >= sim_guide_count) return;
     uint k = 6u * g;
     vec3 r0 = vec3(sim_follow_roots[k], sim_follow_roots[k + 1u], sim_follow_roots[k + 2u]);

@@ -6,10 +6,10 @@
 #include "sim/sim_common.glsl"
 #include "sim/sim_step.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_SIM_ITEM_GROUP) in;
 
 void main() {
-    uint strand = sim_group_index() * 64u + gl_LocalInvocationID.x;
+    uint strand = sim_group_index() * uint(HP_SIM_ITEM_GROUP) + gl_LocalInvocationID.x;
     if (strand >= sim_strand_count) return;
     uint first = sim_offsets[strand];
     uint base = sim_substep_base();

@@ -13,8 +13,8 @@ layout(std430, binding = HP_SIM_SSBO_SUBSTEPS) readonly buffer SimSubsteps { vec
 // shock share), (root after, 0), the root frame after (3 columns).
 layout(std430, binding = HP_SIM_SSBO_MOTION) buffer SimMotion { vec4 sim_motion[]; };
 
-const uint SIM_SUBSTEP_VEC4S = 7u;
-const uint SIM_MOTION_VEC4S = 8u;
+const uint SIM_SUBSTEP_VEC4S = uint(HP_SIM_SUBSTEP_VEC4S);
+const uint SIM_MOTION_VEC4S = uint(HP_SIM_MOTION_VEC4S);
 
 uniform uint sim_strand_count;
 uniform uint sim_substep;             // this substep, 0 .. substeps - 1

@@ -12,7 +12,9 @@
 
 #include "common/math.glsl"
 
-#define HP_NODE_WORDS 5u
+#if HP_DEFERRED_NODE_WORDS != 5
+#error "HP_DEFERRED_NODE_WORDS must be 5: the five words listed above"
+#endif
 
 layout(std430, binding = HP_SSBO_FRAGMENT_NODES) coherent buffer FragmentWords { uint hp_fragment_words[]; };
 
@@ -44,7 +46,7 @@ struct DeferredFragment {
 void store_deferred(uint index, DeferredFragment f) {
     vec2 oct = octahedral_encode(safe_normalize(f.tangent, vec3(0.0, 0.0, 1.0))) * 0.5 + 0.5;
     uvec2 q = uvec2(oct * 4095.0 + 0.5);
-    uint base = index * HP_NODE_WORDS;
+    uint base = index * uint(HP_DEFERRED_NODE_WORDS);
     hp_fragment_words[base] = floatBitsToUint(max(f.depth, 0.0));
     hp_fragment_words[base + 1u] = f.next;
     hp_fragment_words[base + 2u] = q.x | (q.y << 12) | (min(f.object, 255u) << 24);
@@ -57,7 +59,7 @@ void store_deferred(uint index, DeferredFragment f) {
 }
 
 DeferredFragment load_deferred(uint index) {
-    uint base = index * HP_NODE_WORDS;
+    uint base = index * uint(HP_DEFERRED_NODE_WORDS);
     DeferredFragment f;
     f.depth = uintBitsToFloat(hp_fragment_words[base]);
     f.next = hp_fragment_words[base + 1u];

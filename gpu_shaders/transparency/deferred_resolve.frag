@@ -8,10 +8,6 @@
 #include "transparency/deferred_node.glsl"
 #include "transparency/pixel_ray.glsl"
 
-#ifndef HP_SORTED_FRAGMENTS
-#define HP_SORTED_FRAGMENTS 8
-#endif
-
 uniform float hp_background_depth;
 uniform vec3 hp_object_primary[HP_DEFERRED_OBJECTS];      // shift, exponent, strength
 uniform vec3 hp_object_secondary[HP_DEFERRED_OBJECTS];

@@ -8,7 +8,11 @@
 
 #include "common/math.glsl"
 
-#define HP_LIST_END 0xFFFFFFFFu
+// HP_LIST_END (an empty list's head, the last node's next) and HP_NODE_WORDS come from
+// addon/render/shader_interface.py; a shaded node is one uvec4.
+#if HP_NODE_WORDS != 4
+#error "HP_NODE_WORDS must be 4: a shaded fragment-list node is one uvec4"
+#endif
 
 layout(r32ui, binding = HP_IMAGE_FRAGMENT_HEADS) uniform coherent uimage2D hp_fragment_heads;
 #ifndef HP_DEFERRED

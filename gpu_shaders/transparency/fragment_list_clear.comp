@@ -3,7 +3,7 @@
 // head image.
 #include "transparency/fragment_list.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = HP_GROUP_LIST_CLEAR, local_size_y = HP_GROUP_LIST_CLEAR) in;
 
 uniform ivec2 hp_head_size;
 uniform uint hp_head_clear;

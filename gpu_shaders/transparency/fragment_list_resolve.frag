@@ -2,10 +2,6 @@
 // blended back to front; the rest are blended in list order beneath them. Premultiplied out.
 #include "transparency/fragment_list.glsl"
 
-#ifndef HP_SORTED_FRAGMENTS
-#define HP_SORTED_FRAGMENTS 8
-#endif
-
 uniform float hp_background_depth;
 
 layout(location = 0) out vec4 o_color;  // premultiplied rgba; alpha = coverage

@@ -6,7 +6,7 @@
 #define HP_VOLUME_ACCUMULATE 1
 #include "volume/volume_common.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_GROUP_VOLUME) in;
 #ifdef HP_VOLUME_TANGENTS
 layout(rgba16f, binding = HP_IMAGE_VOLUME_TANGENT) uniform writeonly image3D hp_tangent_image;
 #endif
@@ -14,7 +14,7 @@ layout(r16f, binding = HP_IMAGE_VOLUME_FILTERED) uniform writeonly image3D hp_fi
 
 void main() {
     ivec3 v;
-    if (!walk_voxel(linear_invocation(64u), v)) return;
+    if (!walk_voxel(linear_invocation(uint(HP_GROUP_VOLUME)), v)) return;
     hp_accumulators[accumulator_index(v, 0)] = 0;
     if (walk_every_voxel()) tensor_clear(v);
     imageStore(hp_filtered_image, v, vec4(0.0));

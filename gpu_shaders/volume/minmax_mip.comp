@@ -5,7 +5,7 @@
 // level k - 1. Storage: one vec2(min, max) per cell, levels packed one after another.
 #include "volume/volume_common.glsl"
 
-layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+layout(local_size_x = HP_GROUP_MIP, local_size_y = HP_GROUP_MIP, local_size_z = HP_GROUP_MIP) in;
 layout(std430, binding = HP_SSBO_VOLUME_MIP) buffer VolumeMip { vec2 hp_mip[]; };
 layout(r16f, binding = HP_IMAGE_VOLUME_FILTERED) uniform readonly image3D hp_filtered_image;
 uniform int hp_mip_level;       // level being written (>= 1)

@@ -44,7 +44,7 @@ uniform float hp_ao_radius;
 uniform float hp_ao_strength;
 uniform float hp_strand_layers;     // optical depth of one density count per voxel of path (0: opaque)
 uniform int hp_light_count;
-uniform vec4 hp_light_position[HP_MAX_LIGHTS];   // xyz, w kind (0 sun, 1 point, 2 spot)
+uniform vec4 hp_light_position[HP_MAX_LIGHTS];   // xyz, w kind (HP_LIGHT_SUN, _POINT, _SPOT)
 uniform vec4 hp_light_direction[HP_MAX_LIGHTS];  // xyz light -> scene, w cos(outer half angle)
 uniform vec4 hp_light_radiance[HP_MAX_LIGHTS];   // rgb, w cos(inner half angle)
 
@@ -219,11 +219,11 @@ void main() {
     for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
         if (i >= hp_light_count) break;
         int kind = int(hp_light_position[i].w + 0.5);
-        vec3 to_light = kind == 0 ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
-        float light_distance = kind == 0 ? 1e30 : length(to_light);
+        vec3 to_light = kind == HP_LIGHT_SUN ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
+        float light_distance = kind == HP_LIGHT_SUN ? 1e30 : length(to_light);
         vec3 L = safe_normalize(to_light, -hp_light_direction[i].xyz);
         float cone = 1.0;
-        if (kind == 2) {
+        if (kind == HP_LIGHT_SPOT) {
             float c = dot(-L, safe_normalize(hp_light_direction[i].xyz, vec3(0.0, 0.0, -1.0)));
             float outer = hp_light_direction[i].w;
             float inner = max(hp_light_radiance[i].w, outer + 1e-4);

@@ -6,7 +6,7 @@
 #define HP_VOLUME_TANGENTS 1
 #include "volume/volume_common.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_GROUP_VOLUME) in;
 layout(rgba16f, binding = HP_IMAGE_VOLUME_TANGENT) uniform writeonly image3D hp_tangent_image;
 
 // Eigenvector of the largest eigenvalue of a symmetric 3x3 m with trace 1, in closed form: the
@@ -36,7 +36,7 @@ vec3 principal_axis(mat3 m, vec3 fallback) {
 
 void main() {
     ivec3 v;
-    if (!walk_voxel(linear_invocation(64u), v)) return;
+    if (!walk_voxel(linear_invocation(uint(HP_GROUP_VOLUME)), v)) return;
     uint count = voxel_count(v);
     if (count == 0u) { imageStore(hp_tangent_image, v, vec4(0.0)); return; }
     float xx = float(accumulator_load(v, 1));

@@ -7,9 +7,12 @@
 #ifndef HP_VOLUME_VOXEL_LIST_GLSL
 #define HP_VOLUME_VOXEL_LIST_GLSL
 
+// The header, HP_VOXEL_LIST_HEADER (addon/render/shader_interface.py VOXEL_LIST_HEADER, which
+// the host writes and reads by): uint hp_list_groups[3], the indirect dispatch size of a walk
+// (written by voxel_list_dispatch); uint hp_list_count, the voxels appended this frame (may
+// exceed the capacity).
 layout(std430, binding = HP_SSBO_VOXEL_LIST) coherent buffer VoxelList {
-    uint hp_list_groups[3];     // indirect dispatch size of a walk (written by voxel_list_dispatch)
-    uint hp_list_count;         // voxels appended this frame; may exceed the capacity
+    HP_VOXEL_LIST_HEADER
     uint hp_list_voxels[];      // x | y << 10 | z << 20
 };
 uniform uint hp_list_capacity;

@@ -15,7 +15,7 @@
 #include "volume/volume_common.glsl"
 #include "volume/strand_tangent.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_GROUP_VOLUME) in;
 
 const float HP_NO_CROSSING = 3.0e38;
 
@@ -84,7 +84,7 @@ void voxelize_segment(uint s) {
 }
 
 void main() {
-    uvec2 range = invocation_segments(64u);
+    uvec2 range = invocation_segments(uint(HP_GROUP_VOLUME));
     for (uint s = range.x; s < range.y; ++s) voxelize_segment(s);
     flush_run();
 }

@@ -8,7 +8,7 @@
 #include "volume/volume_common.glsl"
 #include "volume/strand_tangent.glsl"
 
-layout(local_size_x = 64) in;
+layout(local_size_x = HP_GROUP_VOLUME) in;
 
 void bin_point(int i) {
     vec3 g = world_to_grid(point_position(i).xyz);
@@ -16,7 +16,7 @@ void bin_point(int i) {
 }
 
 void main() {
-    uvec2 range = invocation_segments(64u);
+    uvec2 range = invocation_segments(uint(HP_GROUP_VOLUME));
     for (uint s = range.x; s < range.y; ++s) {
         int first = segment_first_point(int(s));
         bin_point(first);

@@ -28,8 +28,8 @@ import numpy as np
 
 from hair_preview.addon.blender import hair_export, hair_io
 from hair_preview.addon.groom import scalp_groom
-from hair_preview.exporters import hair_format, tressfx
-from hair_preview.exporters.atomic_write import atomic_open
+from hair_preview.addon.formats import hair_format, tressfx
+from hair_preview.addon.files.atomic_write import atomic_open
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
 

@@ -29,11 +29,11 @@ from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
 from hair_preview.addon.metrics import block_tone_error
 from hair_preview.addon.render import HairObject, Renderer, Settings, View
 from hair_preview.addon.render.renderer import READABLE
-from hair_preview.addon.render.gl_context import as_gpu_context
+from hair_preview.addon.gpu.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import projected_size_px
 from hair_preview.addon.render.volume import Voxelizer
 from hair_preview.addon.strands import concatenate
-from hair_preview.exporters import tressfx
+from hair_preview.addon.formats import tressfx
 from poses import animated
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")

@@ -38,10 +38,10 @@ from hair_preview.addon.blender.scene_builder import build_demo_scene  # noqa: E
 from hair_preview.addon.blender.scene_view import camera_view, scene_lights  # noqa: E402
 from hair_preview.addon.metrics import image_error as measured_error  # noqa: E402
 from hair_preview.addon.render import HairObject, Renderer, View  # noqa: E402
-from hair_preview.addon.render.gl_context import create_headless_context  # noqa: E402
+from hair_preview.addon.gpu.gl_context import create_headless_context  # noqa: E402
 from hair_preview.addon.render.settings import Settings  # noqa: E402
 from hair_preview.addon.strands import concatenate  # noqa: E402
-from hair_preview.exporters import tressfx  # noqa: E402
+from hair_preview.addon.formats import tressfx  # noqa: E402
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
 SHADERS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "shaders")

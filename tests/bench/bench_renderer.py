@@ -317,7 +317,7 @@ def main(argv):
     if args.floor_only:
         ctx = moderngl.create_standalone_context(backend="egl", require=430)
     else:
-        from hair_preview.addon.render.gl_context import create_headless_context
+        from hair_preview.addon.gpu.gl_context import create_headless_context
         gpu = create_headless_context()
         ctx = gpu.ctx
     print(f"GL: {ctx.info['GL_RENDERER']}")

@@ -26,7 +26,7 @@ def measure(strands: int) -> dict:
     """One size, in this process: best of 2 after a warm-up, each kind of work."""
     from hair_preview.addon.groom import scalp_groom
     from hair_preview.addon.render import HairObject, Renderer, Settings, View
-    from hair_preview.addon.render.gl_context import create_headless_context
+    from hair_preview.addon.gpu.gl_context import create_headless_context
     from hair_preview.addon.render.lights import Light
     from hair_preview.addon.render.volume.voxelize import Voxelizer
 

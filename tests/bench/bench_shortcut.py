@@ -23,10 +23,10 @@ import numpy as np
 
 from bench_renderer import EYE, HEIGHT, SUN_DIRECTION, SUN_RADIANCE, WIDTH, demo_groom, demo_projection, look_at
 from hair_preview.addon import render_job
-from hair_preview.addon.cli import load_strands, units_per_metre
+from hair_preview.addon.formats.loading import load_strands, units_per_metre
 from hair_preview.addon.metrics import flip_map
 from hair_preview.addon.render import HairObject, Light, Renderer, Settings, View
-from hair_preview.addon.render.gl_context import as_gpu_context
+from hair_preview.addon.gpu.gl_context import as_gpu_context
 from hair_preview.addon.render.settings import MAX_SORTED_FRAGMENTS
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")

@@ -17,8 +17,9 @@ import numpy as np
 def main(argv=None) -> int:
     from hair_preview.addon.groom import scalp_groom
     from hair_preview.addon.render import Settings
-    from hair_preview.addon.render.gl_context import create_headless_context
-    from hair_preview.addon.render.gpu_resources import FallbackTextures, TimerPool
+    from hair_preview.addon.gpu.gl_context import create_headless_context
+    from hair_preview.addon.gpu.timers import TimerPool
+    from hair_preview.addon.render.fallback_textures import FallbackTextures
     from hair_preview.addon.render.lights import Light
     from hair_preview.addon.render.passes.volume_raymarch import RaymarchPass
     from hair_preview.addon.render.targets import ColorDepthTarget, Readback

@@ -32,7 +32,7 @@ NOISE = ("Warning", "EGL Error", "Fra:", "Saved:", "Time:", "Blender quit", "Rea
 
 
 def renderer_string() -> str:
-    from hair_preview.addon.render.gl_context import create_headless_context
+    from hair_preview.addon.gpu.gl_context import create_headless_context
     try:
         gpu = create_headless_context()
     except Exception as exc:  # noqa: BLE001 - the book says it

@@ -74,7 +74,7 @@ class Check:
         base = self.package.__name__
         self.viewport = import_module(base + ".addon.blender.viewport")
         self.attached = import_module(base + ".addon.blender.attached")
-        self.gl_state = import_module(base + ".addon.render.gl_state")
+        self.gl_state = import_module(base + ".addon.gpu.gl_state")
         self.groom = import_module(base + ".addon.groom")
         self.hair_io = import_module(base + ".addon.blender.hair_io")
         self.results = {"blender": bpy.app.version_string, "failures": [], "timings_ms": {}, "counts": {}}

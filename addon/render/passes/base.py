@@ -4,8 +4,9 @@ from __future__ import annotations
 import abc
 from typing import Optional
 
-from ..gl_context import GpuContext, Tier
-from ..uniforms import mat4_bytes, set_uniforms  # noqa: F401 (the passes' helpers)
+from ...gpu.gl_context import GpuContext, Tier
+from ...gpu.uniforms import mat4_bytes, set_uniforms  # noqa: F401 (the passes' helpers)
+from ..shader_interface import render_defines
 
 
 class ProgramVariants:
@@ -20,7 +21,8 @@ class ProgramVariants:
     def get(self, **extra) -> tuple:
         key = tuple(sorted(extra.items()))
         if key not in self._built:
-            program = self.gpu.programs.program(self.vertex, self.fragment, self.tier, {**self.defines, **extra})
+            program = self.gpu.programs.program(self.vertex, self.fragment, self.tier,
+                                                render_defines({**self.defines, **extra}))
             self._built[key] = (program, self.gpu.ctx.vertex_array(program, []))
         return self._built[key]
 

@@ -13,16 +13,17 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..settings import DEFERRED_NODE_BYTES, NODE_BYTES
-from ..shader_interface import IMAGE, SSBO
+from ...gpu.dispatch import grid_groups
+from ..settings import DEFERRED_NODE_BYTES, NODE_BYTES, Settings
+from ..shader_interface import GROUP, IMAGE, LIST_END, SSBO, render_defines
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
-from .strand_shading import EXPANSION_VERTEX, bind_shadow_atlas, bind_strand_program, look_arrays, strand_uniforms
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, camera_uniforms, look_arrays,
+                             shading_uniforms, strand_uniforms)
 
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
 HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
-EMPTY_HEADS_GROUP = 8          # transparency/fragment_list_clear.comp's local size
-LIST_END = 0xFFFFFFFF          # HP_LIST_END: an empty list's head
+EMPTY_HEADS_GROUP = GROUP["LIST_CLEAR"]   # transparency/fragment_list_clear.comp's local size (x and y)
 MAX_TILES = 64                 # more would redraw the geometry too often: the pool grows instead
 DEFERRED_OBJECTS = 16          # raster objects whose looks the deferred resolve holds (more: shaded at build)
 
@@ -39,7 +40,7 @@ class FragmentListStorage:
         self.capacity = 0
         self.node_bytes = NODE_BYTES
         self._head_size = None
-        self._clear = gpu.programs.compute("transparency/fragment_list_clear.comp", tier)
+        self._clear = gpu.programs.compute("transparency/fragment_list_clear.comp", tier, render_defines())
 
     def reserve(self, capacity: int, node_bytes: int) -> int:
         """A pool of ``capacity`` nodes of ``node_bytes`` (at most the GL block size)."""
@@ -63,7 +64,7 @@ class FragmentListStorage:
         self.heads.bind_to_image(HEAD_IMAGE_UNIT, read=False, write=True)
         self.counter.bind_to_storage_buffer(COUNTER_BINDING)
         set_uniforms(self._clear, {"hp_head_size": (width, height), "hp_head_clear": int(head_clear)})
-        self._clear.run(-(-width // EMPTY_HEADS_GROUP), -(-height // EMPTY_HEADS_GROUP), 1)
+        self._clear.run(*grid_groups((width, height), EMPTY_HEADS_GROUP))
         self.gpu.ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT | moderngl.SHADER_STORAGE_BARRIER_BIT)
 
     def bind(self, program):
@@ -165,7 +166,7 @@ class FragmentListBuildPass(RenderPass):
         self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag")
         self.counting = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
                                         {"HP_COUNT_ONLY": 1})
-        self.programs.get()
+        self.programs.get(HP_PCF_RADIUS=Settings.pcf_radius)     # built now: the default kernel
         self.storage = FragmentListStorage(gpu, tier)
         self._tiled_size = None
         self.deferred = False
@@ -209,7 +210,8 @@ class FragmentListBuildPass(RenderPass):
         for index, hair in enumerate(plan.raster):
             program, vao = programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
             bind_strand_program(frame, hair, program, values)
-            set_uniforms(program, {"hp_object_index": index})
+            if extra:                                   # HP_DEFERRED: the node holds the object's index
+                set_uniforms(program, {"hp_object_index": index})
             self.storage.bind(program)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
         ctx.scissor = None
@@ -255,15 +257,20 @@ class FragmentListResolvePass(RenderPass):
         extra = {"HP_AO": 1} if ao is not None else {}
         view = plan.view
         inv = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
-        values = {"hp_background_depth": plan.settings.background_depth, "hp_inv_view_projection": mat4_bytes(inv)}
+        values = {"hp_background_depth": plan.settings.background_depth}
+        pixel_ray = {"hp_inv_view_projection": mat4_bytes(inv)}     # transparency/pixel_ray.glsl
         if lists.deferred:
             program, vao = self.deferred.get(HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
-            values.update(strand_uniforms(frame, aa=plan.settings.coverage_aa))
+            values.update(pixel_ray)
+            values.update(camera_uniforms(view))
+            values.update(shading_uniforms(frame))
             values.update(look_arrays(plan.raster, DEFERRED_OBJECTS))
         else:
             program, vao = self.programs.get(**extra)
-            values.update({"hp_view": mat4_bytes(view.view_matrix),
-                           "hp_viewport": (float(view.width), float(view.height))})
+            if ao is not None:                          # the AO AOV samples at the nearest's point
+                values.update(pixel_ray)
+                values.update({"hp_view": mat4_bytes(view.view_matrix),
+                               "hp_viewport": (float(view.width), float(view.height))})
         fbo = targets.ao_framebuffer(depth=False) if ao is not None else targets.fbo_no_depth
         for tile in lists.tiles:
             lists.hold(tile)
@@ -273,7 +280,7 @@ class FragmentListResolvePass(RenderPass):
             ctx.scissor = tile
             set_uniforms(program, values)
             if lists.deferred:
-                bind_shadow_atlas(frame, program)
+                bind_shading(frame, program)
             if ao is not None:
                 bind_ambient_occlusion(ao, program)
             lists.bind(program)

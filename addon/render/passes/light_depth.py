@@ -11,7 +11,7 @@ from typing import Optional
 import moderngl
 
 from ..lights import light_camera
-from ..shader_interface import FAR_DEPTH
+from ..shader_interface import FAR_DEPTH, render_defines
 from .base import RenderPass, mat4_bytes, set_uniforms
 
 
@@ -45,7 +45,8 @@ class LightDepthPass(RenderPass):
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
-        self.program = gpu.programs.program("shadow/light_depth.vert", "shadow/light_depth.frag", tier)
+        self.program = gpu.programs.program("shadow/light_depth.vert", "shadow/light_depth.frag", tier,
+                                            render_defines())
         self.vao = gpu.ctx.vertex_array(self.program, [])
         self._atlas_key = None
         self._kept_for = None

@@ -47,13 +47,14 @@ class LodCompositePass(RenderPass):
         x0, y0, w, h = frame.target_viewport
         set_uniforms(program, {**units, "hp_has_raster": int(raster is not None),
                                "hp_has_volume": int(volume is not None), "hp_layer_offset": (x0, y0),
-                               "hp_background_depth": plan.settings.background_depth,
-                               "hp_depth_projection": depth_projection(plan.view.projection)})
-        if host:
+                               "hp_background_depth": plan.settings.background_depth})
+        if host:                                        # the HP_HOST_DEPTH variants
             box, alpha = frame.target.passepartout_uniforms
-            set_uniforms(program, {"hp_depth_bias": frame.target.depth_bias,
-                                   "hp_display": frame.target.display_uniform,
+            set_uniforms(program, {"hp_depth_projection": depth_projection(plan.view.projection),
+                                   "hp_depth_bias": frame.target.depth_bias,
                                    "hp_passepartout": box, "hp_passepartout_alpha": alpha})
+            if frame.target.encodes:                    # HP_HOST_DISPLAY
+                set_uniforms(program, {"hp_display": frame.target.display_uniform})
         fbo = frame.target.framebuffer if host else frame.target.fbo
         fbo.use()
         rect = frame.volume_rect if not plan.raster and frame.volume_rect else frame.composite_rect

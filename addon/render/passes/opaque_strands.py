@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import moderngl
 
+from ..settings import Settings
 from .base import ProgramVariants, RenderPass
 from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_uniforms
 
@@ -17,7 +18,7 @@ class OpaqueStrandPass(RenderPass):
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
         self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "raster/strand_opaque.frag")
-        self.programs.get()
+        self.programs.get(HP_PCF_RADIUS=Settings.pcf_radius)     # built now: the default kernel
         self.depth_programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "raster/strand_depth.frag")
 
     def run(self, frame, obj=None) -> None:
@@ -30,11 +31,11 @@ class OpaqueStrandPass(RenderPass):
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.BLEND | moderngl.CULL_FACE)
         ctx.depth_func = "<"
-        values = strand_uniforms(frame, aa=False)
+        values = strand_uniforms(frame, aa=None)
         prepass = frame.shadow is not None and frame.plan.settings.pcf_radius > 0
         frame.stats["opaque_depth_prepass"] = prepass
         if prepass:
-            self._draw_depth(frame, fbo, values)
+            self._draw_depth(frame, fbo, strand_uniforms(frame, aa=None, shaded=False))
             ctx.depth_func = "<="
         for hair in frame.plan.raster:
             program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
@@ -50,7 +51,7 @@ class OpaqueStrandPass(RenderPass):
         fbo.color_mask = tuple((False,) * 4 for _ in mask)
         for hair in frame.plan.raster:
             program, vao = self.depth_programs.for_object(hair)
-            bind_strand_program(frame, hair, program, values)
+            bind_strand_program(frame, hair, program, values, shaded=False)
             vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
         fbo.color_mask = mask
 

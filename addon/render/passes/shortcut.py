@@ -23,13 +23,15 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..shader_interface import IMAGE, TEXTURE
+from ...gpu.dispatch import grid_groups
+from ..shader_interface import GROUP, IMAGE, TEXTURE, render_defines
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
-from .strand_shading import EXPANSION_VERTEX, bind_shadow_atlas, bind_strand_program, strand_uniforms
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, camera_uniforms,
+                             shading_uniforms, strand_uniforms)
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
-CLEAR_GROUP = 8                 # shortcut/nearest_depths_clear.comp's local size
+CLEAR_GROUP = GROUP["SHORTCUT_CLEAR"]   # shortcut/nearest_depths_clear.comp's local size (x and y)
 ACCUMULATION_TARGETS = ("near", "nearest", "deepest")   # RGBA32F each, pass 2's attachments
 TARGET_BYTES_PER_PIXEL = 4 + 16 * len(ACCUMULATION_TARGETS) + 4   # transmittance R32F, those, the gate's depth
 EXTRA_LAYERS = 2                # after the K nearest: the fragment count and the farthest key
@@ -55,7 +57,7 @@ class ShortCutStorage:
         self.depths = self.transmittance = self.transmittance_fbo = self.accumulation_fbo = self.gate = None
         self.targets: dict = {}
         self._clear = gpu.programs.compute("shortcut/nearest_depths_clear.comp", tier,
-                                           {"HP_SHORTCUT_LAYERS": self.layers})
+                                           render_defines({"HP_SHORTCUT_LAYERS": self.layers}))
 
     def prepare(self, width: int, height: int) -> None:
         """Size the storage to the frame, empty the key layers (compute) and clear the targets."""
@@ -75,7 +77,7 @@ class ShortCutStorage:
             self.size = (width, height)
         self.depths.bind_to_image(DEPTH_IMAGE_UNIT, read=False, write=True)
         set_uniforms(self._clear, {"hp_layer_size": (width, height)})
-        self._clear.run(-(-width // CLEAR_GROUP), -(-height // CLEAR_GROUP), 1)
+        self._clear.run(*grid_groups((width, height), CLEAR_GROUP))
         self.transmittance_fbo.clear(1.0, 1.0, 1.0, 1.0)
         self.accumulation_fbo.clear(0.0, 0.0, 0.0, 0.0)
         self.gpu.ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
@@ -112,11 +114,13 @@ class ShortCutStorage:
         self._release_targets()
 
 
-def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, **defines) -> None:
-    """Every raster object with its variant of ``programs``; ``bind(program)`` adds the pass's own."""
+def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, shaded: bool = True,
+                  **defines) -> None:
+    """Every raster object with its variant of ``programs``; ``bind(program)`` adds the pass's own;
+    ``shaded``: bind_strand_program's."""
     for hair in frame.plan.raster:
         program, vao = programs.for_object(hair, **defines)
-        bind_strand_program(frame, hair, program, values)
+        bind_strand_program(frame, hair, program, values, shaded)
         if bind is not None:
             bind(program)
         vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
@@ -143,7 +147,8 @@ class ShortCutNearestDepthsPass(RenderPass):
         ctx.enable(moderngl.BLEND)
         ctx.blend_func = moderngl.ZERO, moderngl.SRC_COLOR      # transmittance *= 1 - alpha
         self.storage.bind_depths(write=True)
-        _draw_strands(frame, self.programs, strand_uniforms(frame, aa=frame.plan.settings.coverage_aa))
+        _draw_strands(frame, self.programs, strand_uniforms(frame, aa=frame.plan.settings.coverage_aa, shaded=False),
+                      shaded=False)
         ctx.disable(moderngl.BLEND)
         ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         frame.shortcut = self.storage
@@ -199,8 +204,9 @@ class ShortCutResolvePass(RenderPass):
 
     def __init__(self, gpu, tier, layers: int):
         super().__init__(gpu, tier)
+        # One shadow tap per light (lights_visibility): the PCF kernel is compiled, never run.
         self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert", "shortcut/resolve.frag",
-                                        {"HP_SHORTCUT_LAYERS": int(layers)})
+                                        {"HP_SHORTCUT_LAYERS": int(layers), "HP_PCF_RADIUS": 0})
         self.programs.get()
 
     def run(self, frame, obj=None) -> None:
@@ -216,9 +222,9 @@ class ShortCutResolvePass(RenderPass):
         frame.shortcut.bind_targets(program)
         view = frame.plan.view
         inverse = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
-        set_uniforms(program, {**strand_uniforms(frame, aa=frame.plan.settings.coverage_aa),
+        set_uniforms(program, {**camera_uniforms(view), **shading_uniforms(frame),
                                "hp_inv_view_projection": mat4_bytes(inverse)})
-        bind_shadow_atlas(frame, program)
+        bind_shading(frame, program)
         vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self):

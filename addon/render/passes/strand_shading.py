@@ -2,6 +2,8 @@
 frame's (camera, lights, shadow atlas, ambient) once, each object's look per object."""
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from ..lights import light_uniforms, vec4_array
@@ -19,19 +21,49 @@ def look_uniforms(look) -> dict:
             "hp_kk_primary_tint": look.primary_tint, "hp_kk_secondary_tint": look.secondary_tint}
 
 
-def strand_uniforms(frame, aa: bool) -> dict:
-    """The frame's camera, shading, lights and shadow uniforms (the same for every object)."""
-    plan = frame.plan
-    view, s = plan.view, plan.settings
-    values = {
+def camera_uniforms(view) -> dict:
+    """common/camera.glsl's uniforms."""
+    return {
         "hp_view": mat4_bytes(view.view_matrix),
         "hp_projection": mat4_bytes(view.projection),
         "hp_eye": tuple(float(x) for x in view.camera_position),
         "hp_eye_forward": tuple(float(x) for x in view.forward),
         "hp_orthographic": 1 if view.is_orthographic else 0,
         "hp_viewport": (float(view.width), float(view.height)),
-        "hp_aa_pad_px": s.aa_pad_px if aa else 0.0,
-        "hp_coverage_aa": 1 if aa else 0,
+    }
+
+
+def strand_uniforms(frame, aa: Optional[bool], shaded: bool = True) -> dict:
+    """The frame's uniforms of a strand-drawing program (the same for every object): the camera,
+    the quad's AA padding and, with ``aa`` a bool, the coverage AA switch of the programs that
+    have one (None: the opaque ones, unpadded); ``shaded``: the shading, lights and shadows
+    too (False: the programs that only rasterize, ShortCut's depths and the opaque pre-pass)."""
+    s = frame.plan.settings
+    values = camera_uniforms(frame.plan.view)
+    values["hp_aa_pad_px"] = s.aa_pad_px if aa else 0.0
+    if aa is not None:
+        values["hp_coverage_aa"] = 1 if aa else 0
+    if shaded:
+        values.update(shading_uniforms(frame))
+    return values
+
+
+def shading_uniforms(frame) -> dict:
+    """Write the frame's shading block (frame.shading_block: uploaded when it changed; bound by
+    bind_shading) and return the plain shading uniform every shading program gets alike: which
+    lights have a shadow map (an object may turn its own off: bind_strand_program)."""
+    values = shading_values(frame)
+    shadowed = values.pop("hp_light_shadowed")
+    frame.shading_block.write(values)
+    return {"hp_light_shadowed": shadowed}
+
+
+def shading_values(frame) -> dict:
+    """The frame's shading, lights and shadow parameters (raster/frame_shading.glsl's block,
+    SHADING_BLOCK) and hp_light_shadowed."""
+    plan = frame.plan
+    s = plan.settings
+    values = {
         "hp_ambient": s.ambient,
         "hp_kk_diffuse": s.diffuse,
         "hp_inv_strand_spacing": 1.0 / s.strand_spacing,
@@ -44,6 +76,7 @@ def strand_uniforms(frame, aa: bool) -> dict:
     matrices = [np.eye(4)] * MAX_LIGHTS
     light_views = [np.eye(4)] * MAX_LIGHTS
     tiles = [(0.0, 0.0, 1.0, 1.0)] * MAX_LIGHTS
+    values["hp_shadow_tile_texels"] = 0.0          # read only for a light with a map
     atlas = frame.shadow
     if atlas is not None:
         for i, cam in atlas.cameras.items():
@@ -59,8 +92,10 @@ def strand_uniforms(frame, aa: bool) -> dict:
     return values
 
 
-def bind_shadow_atlas(frame, program) -> None:
-    """The shadow atlas (or the far fallback: no shadow) on its unit for ``program``."""
+def bind_shading(frame, program) -> None:
+    """The frame's shading block (written by shading_uniforms) and the shadow atlas (or the far
+    fallback: no shadow) on its unit for a shading ``program``."""
+    frame.shading_block.bind(program)
     unit = TEXTURE["SHADOW_ATLAS"]
     atlas = frame.shadow.texture if frame.shadow is not None else frame.fallbacks.far_depth_map()
     atlas.use(unit)
@@ -83,16 +118,20 @@ def look_arrays(objects, length: int) -> dict:
             "hp_object_shadowed": shadowed.tobytes()}
 
 
-def bind_strand_program(frame, obj, program, values: dict):
-    """One hair object's buffers, look, AO grid and LoD weight, the shadow atlas (or the far
-    fallback) and the frame's ``values`` for a strand-drawing program. An object whose look has
-    shadows off reads no light's map."""
+def bind_strand_program(frame, obj, program, values: dict, shaded: bool = True):
+    """One hair object's buffers, its LoD weight (the LoD dither variant: ProgramVariants.for_object)
+    and the frame's ``values`` for a strand-drawing program; ``shaded``: its look and AO grid and
+    the shadow atlas (or the far fallback) too. An object whose look has shadows off reads no
+    light's map."""
     obj.state.buffers.bind(program)
-    bind_shadow_atlas(frame, program)
-    own = {**look_uniforms(obj.look), "hp_min_half_width_px": 0.5 * obj.look.min_width_px,
-           "hp_lod_raster_weight": obj.lod.raster_weight}
-    if not obj.look.shadows:
-        own["hp_light_shadowed"] = np.zeros(MAX_LIGHTS, np.int32).tobytes()
+    own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px}
+    if obj.lod.lod == "blend":
+        own["hp_lod_raster_weight"] = obj.lod.raster_weight
+    if shaded:
+        bind_shading(frame, program)
+        own.update(look_uniforms(obj.look))
+        if not obj.look.shadows:
+            own["hp_light_shadowed"] = np.zeros(MAX_LIGHTS, np.int32).tobytes()
     set_uniforms(program, {**values, **own})
-    if obj.ambient_occlusion is not None:
+    if shaded and obj.ambient_occlusion is not None:
         bind_ambient_occlusion(obj.ambient_occlusion, program)

@@ -167,7 +167,8 @@ class RaymarchPass(RenderPass):
                        and self.tier.storage_buffers and grid.mip_levels)
         program, vao = self.programs.get(HP_LOD_DITHER=1) if raster_weight is not None else self.programs.get()
         values = raymarch_uniforms(grid, view, lights, settings, hair_color, strand_layers, use_mip, look)
-        values["hp_lod_raster_weight"] = float(raster_weight or 0.0)
+        if raster_weight is not None:                   # the HP_LOD_DITHER variant
+            values["hp_lod_raster_weight"] = float(raster_weight)
         set_uniforms(program, values)
         grid.filtered_texture.use(DENSITY_UNIT)
         (grid.tangent_texture or fallbacks.zero_tangent()).use(TANGENT_UNIT)

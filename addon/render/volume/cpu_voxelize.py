@@ -16,8 +16,8 @@ from typing import Optional
 import moderngl
 import numpy as np
 
+from ...gpu.gl_context import as_gpu_context
 from ...strands import StrandSet
-from ..gl_context import as_gpu_context
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, VoxelGrid, check_method, check_resolution,
                    check_strand_stride, fit_grid, grid_from_bounds, resolve_filter, to_grid,
                    xyz_to_texture)

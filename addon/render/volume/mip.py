@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..gl_context import TIER_43, as_gpu_context
-from ..shader_interface import IMAGE, SSBO
-from ..uniforms import set_uniforms
+from ...gpu.dispatch import grid_groups
+from ...gpu.gl_context import TIER_43, as_gpu_context
+from ...gpu.uniforms import set_uniforms
+from ..shader_interface import GROUP, IMAGE, SSBO, render_defines
 from .grid import MipLevel
 
 MIP_BINDING = SSBO["VOLUME_MIP"]
@@ -29,10 +30,6 @@ def mip_layout(n: int) -> list:
         if size == 1:
             return levels
         k += 1
-
-
-def _groups(size: int) -> int:
-    return max(1, -(-size // 4))
 
 
 class MinMaxMip:
@@ -57,7 +54,7 @@ class MinMaxMip:
         """Rebuild the chain; ``timed(name, work)`` (optional) times each level's dispatch."""
         self.ensure(n)
         ctx = self.gpu.ctx
-        prog = self.gpu.programs.compute("volume/minmax_mip.comp", TIER_43)
+        prog = self.gpu.programs.compute("volume/minmax_mip.comp", TIER_43, render_defines())
         filtered_texture.bind_to_image(FILTERED_IMAGE_BINDING, read=True, write=False)
         self.buffer.bind_to_storage_buffer(MIP_BINDING)
         prev = None
@@ -67,11 +64,11 @@ class MinMaxMip:
                 "hp_mip_dst_offset": level.offset, "hp_mip_dst_size": level.size,
                 "hp_mip_src_offset": prev.offset if prev else 0,
                 "hp_mip_src_size": prev.size if prev else n})
-            g = _groups(level.size)
+            groups = grid_groups((level.size,) * 3, GROUP["MIP"])
             if timed is not None:
-                timed("mip", lambda: prog.run(g, g, g))
+                timed("mip", lambda: prog.run(*groups))
             else:
-                prog.run(g, g, g)
+                prog.run(*groups)
             ctx.memory_barrier()
             prev = level
         return self.buffer

@@ -34,26 +34,27 @@ from typing import Optional
 import moderngl
 import numpy as np
 
+from ...gpu.dispatch import dispatch_groups
+from ...gpu.gl_context import TIER_43, as_gpu_context
+from ...gpu.timers import TimerPool
+from ...gpu.uniforms import set_uniforms
 from ...strands import StrandSet, segment_starts
-from ..gl_context import TIER_43, as_gpu_context
-from ..gpu_resources import TimerPool
-from ..shader_interface import ACCUMULATOR_COMPONENTS, IMAGE, SSBO
-from ..uniforms import set_uniforms
+from ..shader_interface import (ACCUMULATOR_COMPONENTS, FILTER_MODES, GROUP, IMAGE, SSBO, VOXEL_LIST_HEADER,
+                                render_defines)
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, MAX_RESOLUTION, VolumeError, VoxelGrid, check_method,
                    check_strand_stride,
                    check_resolution, fit_grid, grid_from_bounds, resolve_filter)
 from .mip import FILTERED_IMAGE_BINDING, MinMaxMip
 
-FILTER_MODES = {"none": 0, "mean": 1, "max": 2}
 TANGENT_BINDING = IMAGE["VOLUME_TANGENT"]
 ACCUMULATOR_SSBO = SSBO["ACCUMULATORS"]
 POSITION_SSBO, TANGENT_SSBO, SEGMENT_SSBO = SSBO["STRAND_POSITIONS"], SSBO["STRAND_TANGENTS"], SSBO["STRAND_SEGMENTS"]
 VOXEL_LIST_SSBO = SSBO["VOXEL_LIST"]
 POINT_ENDS_SSBO = SSBO["POINT_ENDS"]
-LIST_HEADER_BYTES = 16                                  # uint groups[3], uint count
-LIST_COUNT_OFFSET = 12
+LIST_HEADER_BYTES = VOXEL_LIST_HEADER.size              # uint groups[3], uint count
+LIST_COUNT_OFFSET = VOXEL_LIST_HEADER.offsets["hp_list_count"]
+VOLUME_GROUP = GROUP["VOLUME"]                          # invocations per work group of the volume kernels
 MAX_LIST_CAPACITY = 1 << 24                             # 64 MiB of voxel indices
-MAX_GROUPS_X = 65535
 CHANGE_SAMPLE_STRIDE = 997                              # rows compared first for a change
 # Consecutive segments per voxelize invocation: samples in the same voxel merge into one atomic
 # add (volume_common.glsl's runs). Measured on llvmpipe (ponytail, 128^3): 4 -> 8 -> 16 saves
@@ -75,12 +76,6 @@ def largest_resolution(tangents: bool) -> int:
     while accumulator_bytes(n, tangents) > MAX_ACCUMULATOR_BYTES:
         n -= 1
     return n
-
-
-def _groups_1d(count: int, local: int = 64) -> tuple:
-    groups = max(1, -(-count // local))
-    gx = min(groups, MAX_GROUPS_X)
-    return gx, -(-groups // gx), 1
 
 
 def point_end_bits(offsets: np.ndarray, point_count: int) -> np.ndarray:
@@ -157,7 +152,8 @@ class Voxelizer:
         self.list_capacity = int(min(n ** 3, MAX_LIST_CAPACITY if cap is None else max(int(cap), 1)))
         self.voxel_list = ctx.buffer(reserve=LIST_HEADER_BYTES + 4 * self.list_capacity)
         # New buffers hold garbage: a "full" list makes the first clear walk every voxel.
-        self.voxel_list.write(struct.pack("4I", *_groups_1d(n ** 3), 0xFFFFFFFF))
+        self.voxel_list.write(VOXEL_LIST_HEADER.pack({"hp_list_groups": dispatch_groups(n ** 3, VOLUME_GROUP),
+                                                      "hp_list_count": 0xFFFFFFFF}))
         self._filtered_outside_list = False
         self._inputs_changed = True
         self.resolution = n
@@ -252,7 +248,7 @@ class Voxelizer:
         set_uniforms(prog, {**uniforms, "hp_list_capacity": self.list_capacity,
                                     "hp_list_dense": int(every_voxel)})
         if every_voxel:
-            prog.run(*_groups_1d(self.resolution ** 3))
+            prog.run(*dispatch_groups(self.resolution ** 3, VOLUME_GROUP))
         else:
             prog.run_indirect(self.voxel_list)
 
@@ -261,7 +257,7 @@ class Voxelizer:
         self._timings[name] = self._timings.get(name, 0.0) + self.timers.measure(name, work)
 
     def _program(self, rel: str, defines: dict):
-        return self.gpu.programs.compute(rel, TIER_43, defines)
+        return self.gpu.programs.compute(rel, TIER_43, render_defines(defines))
 
     def run(self, strands: StrandSet, resolution: int = DEFAULT_RESOLUTION,
             method: str = "segment", filter: Optional[str] = None, bounds=None,
@@ -357,7 +353,7 @@ class Voxelizer:
                             "hp_list_capacity": self.list_capacity, "hp_sample_weight": strand_stride})
         if segment_count:
             self._timed(f"voxelize_{method}",
-                        lambda: prog.run(*_groups_1d(-(-segment_count // SEGMENTS_PER_INVOCATION))))
+                        lambda: prog.run(*dispatch_groups(-(-segment_count // SEGMENTS_PER_INVOCATION), VOLUME_GROUP)))
         ctx.memory_barrier()
         self._walk(self._program("volume/voxel_list_dispatch.comp", defines), grid_uniforms)
         ctx.memory_barrier()
