@@ -19,18 +19,41 @@ import numpy as np
 
 from . import notices
 from .files import safe_input
-from .files.atomic_write import check_distinct, check_target, interrupts_unwind, replaced_on_success
+from .files.atomic_write import check_distinct, check_target, interrupts_unwind
 from .formats import registry
 from .formats.base import WriteOptions
 from .formats.loading import check_read_options, load_strands, units_per_metre, y_up
+from .jobs.calibration import lod_thresholds, with_lod_thresholds
+from .jobs.limits import MAX_FRAME
 from .notices import warn
-from .strands import DEFAULT_STRAND_DIAMETER, HairError, StrandSet
+from .strands import DEFAULT_STRAND_DIAMETER, HairError
 
 
 DEFAULT_SIZE = (1280, 720)  # render size for hair files (a .blend brings its own)
 REPORT_SIZE = (640, 360)    # a report renders every configuration and a supersampled reference of each
 MAX_REPORT_SIZE = 2048
-MAX_FRAME = 1_048_574        # Blender's MAXFRAME (and -MAXFRAME its lowest)
+
+
+class _Techniques:
+    """The --oit-technique choices, read from the technique registry (addon/render/techniques)
+    when first asked, so verbs that render nothing never load the renderer."""
+
+    def _names(self) -> tuple:
+        from .render import techniques
+        return techniques.names()
+
+    def __contains__(self, value) -> bool:
+        return value in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+
+OIT_CHOICES = _Techniques()
+OIT_FLAGS = ("--oit-technique", "--transparency")   # --transparency: the earlier name, kept
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,6 +65,15 @@ def _at_least(args, name: str, minimum: int) -> None:
     value = getattr(args, name, None)
     if value is not None and value < minimum:
         raise HairError(f"must be {minimum} or more (got {value})", "--" + name.replace("_", "-"))
+
+
+def _check_size(args, cap: int, what: str, why: str = "") -> None:
+    """--width / --height: 1 or more, at most ``cap`` (``what``, ``why`` in the message)."""
+    for name in ("width", "height"):
+        _at_least(args, name, 1)
+        value = getattr(args, name)
+        if value is not None and value > cap:
+            raise HairError(f"{value} pixels is more than {what} of {cap}{why}", f"--{name}")
 
 
 def _diameter(args) -> float | None:
@@ -93,12 +125,8 @@ def cmd_convert(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from . import render_job
-    for name in ("width", "height"):
-        _at_least(args, name, 1)
-        value = getattr(args, name)
-        if value is not None and value > render_job.MAX_RENDER_SIZE:
-            raise HairError(f"{value} pixels is more than the cap of {render_job.MAX_RENDER_SIZE}", f"--{name}")
+    from .jobs import render_job
+    _check_size(args, render_job.MAX_RENDER_SIZE, "the cap")
     outputs = [(args.out, "--out"), (args.png, "--png"), (args.report, "--report")]
     for path, label in outputs:
         if path is not None:
@@ -124,7 +152,7 @@ def cmd_render(args) -> int:
         png_writer = write_png
     # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
     # spacing are lengths in those units, not 2e-4 cm.
-    settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists",
+    settings = Settings(lod=args.lod or "raster", oit_technique=args.oit_technique or "lists",
                         **with_lod_thresholds(thresholds, Settings.lod_volume_px, Settings.lod_raster_px,
                                               args.lod_thresholds, "the default"))
     settings = settings.in_scene_units(units_per_metre(kind))
@@ -136,15 +164,10 @@ def cmd_render(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from . import render_job
-    from .report_page import check_report_folder
+    from .jobs import render_job, report_job
+    from .jobs.report_page import check_report_folder
     from .render.settings import Settings
-    for name in ("width", "height"):
-        _at_least(args, name, 1)
-        value = getattr(args, name)
-        if value is not None and value > MAX_REPORT_SIZE:
-            raise HairError(f"{value} pixels is more than a report's cap of {MAX_REPORT_SIZE} (the reference "
-                            f"renders {MAX_REPORT_SIZE * 4} per side)", f"--{name}")
+    _check_size(args, MAX_REPORT_SIZE, "a report's cap", f" (the reference renders {MAX_REPORT_SIZE * 4} per side)")
     _at_least(args, "follow", 0)
     _at_least(args, "seed", 0)
     check_report_folder(args.out)
@@ -156,77 +179,16 @@ def cmd_report(args) -> int:
         return cli_verbs.report_blend(args)
     if args.camera:
         raise HairError("--camera needs a .blend input", args.input)
-    from .quality_report import ReportScene
+    from .jobs.quality_report import ReportScene
     loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
     render_job.check_hair_scale([loaded.strands], args.input)
     view = render_job.auto_view(loaded.strands, args.width or REPORT_SIZE[0], args.height or REPORT_SIZE[1],
                                 y_up=y_up(kind))
-    settings = Settings(lod=args.lod or "raster", transparency=args.transparency or "lists")
+    settings = Settings(lod=args.lod or "raster", oit_technique=args.oit_technique or "lists")
     settings = settings.in_scene_units(units_per_metre(kind))
     scene = ReportScene(os.path.basename(args.input), [loaded.strands], view, render_job.default_lights(view),
                         settings)
-    return write_quality_report(args, scene)
-
-
-def write_quality_report(args, scene) -> int:
-    """Run the sweep with progress lines on stderr and write the report folder (with
-    ``--calibrate``, its LoD thresholds as ``calibration.json`` too, for ``render
-    --lod-thresholds``)."""
-    from .quality_report import run_report
-    from .report_page import write_report_folder
-
-    def progress(line: str) -> None:
-        print(f"report: {line}", file=sys.stderr, flush=True)
-    report, images = run_report(scene, quick=args.quick, progress=progress)
-    write_report_folder(args.out, report, images, calibration=args.calibrate)
-    found = report["calibration"]
-    progress(f"LoD thresholds (the volume within mean FLIP {found['flip_budget']} of the reference): "
-             f"volume at or below {found['lod_volume_px']} px, strands from {found['lod_raster_px']} px (defaults "
-             f"{found['defaults']['lod_volume_px']:g} / {found['defaults']['lod_raster_px']:g})")
-    progress(f"wrote {os.path.join(args.out, 'index.html')}")
-    return 0
-
-
-LOD_THRESHOLD_KEYS = ("lod_volume_px", "lod_raster_px")
-MAX_LOD_PX = 1e6      # a projected size in pixels: 100 times the largest render, and no more
-
-
-def lod_thresholds(path: str | None) -> dict:
-    """``lod_raster_px`` and ``lod_volume_px`` from a report's calibration.json (those it found),
-    checked alike for every input: an object holding at least one of them, each a number of
-    pixels in [0, MAX_LOD_PX] or null, not both null."""
-    if path is None:
-        return {}
-    found = safe_input.read_json(path, "a report's calibration.json", 1 << 20)
-    if not isinstance(found, dict):
-        kind = {list: "a list", str: "a string"}.get(type(found)) or json.dumps(found)
-        raise HairError(f"expected a report's calibration.json (an object), found {kind}", path)
-    if not any(key in found for key in LOD_THRESHOLD_KEYS):
-        raise HairError("holds neither lod_volume_px nor lod_raster_px: not a report's calibration.json", path)
-    values = {}
-    for key in LOD_THRESHOLD_KEYS:
-        value = safe_input.json_value(found, key, (int, float), path, 0.0, MAX_LOD_PX, required=False)
-        if value is not None:
-            values[key] = float(value)
-    if not values:
-        raise HairError("the report found no LoD thresholds (both are null): nothing to apply; render "
-                        "without --lod-thresholds", path)
-    with_lod_thresholds(values, 0.0, MAX_LOD_PX, path, "")
-    return values
-
-
-def with_lod_thresholds(values: dict, volume_px: float, raster_px: float, path: str | None, what: str) -> dict:
-    """The thresholds ``values`` (from ``lod_thresholds``) over ``volume_px`` / ``raster_px``
-    (``what``'s: the default's, an object's), refused naming ``path`` unless the volume's stays
-    below the strands'."""
-    merged = {"lod_volume_px": float(volume_px), "lod_raster_px": float(raster_px), **values}
-    if not merged["lod_volume_px"] < merged["lod_raster_px"]:
-        given = [key for key in LOD_THRESHOLD_KEYS if key not in values]
-        meets = f" ({what} {given[0]})" if given and what else ""
-        raise HairError(f"lod_volume_px {merged['lod_volume_px']:g} is at or above lod_raster_px "
-                        f"{merged['lod_raster_px']:g}{meets}: the volume must stop below where the strands start",
-                        path)
-    return merged
+    return report_job.write_quality_report(args, scene)
 
 
 def cmd_regress(args) -> int:
@@ -235,13 +197,9 @@ def cmd_regress(args) -> int:
         args.input = cli_verbs.opened_blend()
     if registry.detect(args.input) != "blend":
         raise HairError("regress renders a .blend scene", args.input)
-    from . import regress
-    from .render_job import MAX_RENDER_SIZE
-    for name in ("width", "height"):
-        _at_least(args, name, 1)
-        value = getattr(args, name)
-        if value is not None and value > MAX_RENDER_SIZE:
-            raise HairError(f"{value} pixels is more than the cap of {MAX_RENDER_SIZE}", f"--{name}")
+    from .jobs import regress
+    from .jobs.render_job import MAX_RENDER_SIZE
+    _check_size(args, MAX_RENDER_SIZE, "the cap")
     for frame in args.frame or ():
         _check_frame(frame, "blend", args.input)
     for text in args.frames or ():
@@ -253,14 +211,14 @@ def cmd_regress(args) -> int:
 
 
 def cmd_regress_merge(args) -> int:
-    from . import regress
+    from .jobs import regress
     outputs = [(args.junit, "--junit"), (args.html, "--html"), (args.result, "--result")]
     check_distinct(outputs, args.results)
     return regress.merge_files(args.results, args.junit, args.html, args.result)
 
 
 def cmd_simulate(args) -> int:
-    from . import sim_job
+    from .jobs import sim_job
     kind = registry.detect(args.input)
     if kind == "blend":
         raise HairError("simulate a .blend in Blender (the panel's Bake), or export its hair first", args.input)
@@ -276,6 +234,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_voxelize(args) -> int:
     from .render.volume import VolumeError, voxelize
+    from .jobs.voxel_job import check_grid_range, points_lost, write_grid
     if not 32 <= args.res <= 512:
         raise HairError(f"{args.res} voxels per side is outside 32..512", "--res")
     check_target(args.out, "--out")
@@ -285,7 +244,7 @@ def cmd_voxelize(args) -> int:
     loaded = load_strands(args.input, allow_outside=args.allow_outside)
     check_distinct([(out, "--out")], loaded.sources)
     strands = loaded.strands
-    _check_grid_range(strands, args.res, args.input)
+    check_grid_range(strands, args.res, args.input)
     try:
         grid = voxelize(strands, args.res, args.method)
     except VolumeError as exc:
@@ -294,40 +253,8 @@ def cmd_voxelize(args) -> int:
     if lost:
         raise HairError(f"{lost} of {strands.point_count} points fell in no voxel of the {args.res}^3 grid "
                         f"(float32 at this hair's scale); nothing written", args.input)
-    with replaced_on_success(out, ".npz", "--out") as tmp:
-        with open(tmp, "wb") as handle:
-            np.savez_compressed(handle, density=grid.density.astype(np.uint32),
-                                tangent=grid.tangent.astype(np.float32),
-                                origin=np.asarray(grid.origin, np.float32),
-                                voxel_size=np.asarray(grid.voxel_size, np.float32))
+    write_grid(out, grid)
     return 0
-
-
-def _check_grid_range(strands: StrandSet, res: int, path: str) -> None:
-    """Refuse hair whose grid float32 cannot hold: voxels with no finite reciprocal."""
-    from .render.volume import fit_grid
-    lo, hi = strands.bbox()
-    origin, voxel = fit_grid(lo, hi, res)
-    with np.errstate(all="ignore"):
-        inverse = np.float32(1.0) / voxel
-        far = origin + voxel * np.float32(res)
-    if not (np.isfinite(inverse).all() and np.isfinite(far).all() and (voxel > 0).all()):
-        size = float(np.linalg.norm(np.asarray(hi, np.float64) - lo))
-        raise HairError(f"the hair is {size:.3g} units across: its {res}^3 voxels do not fit float32", path)
-
-
-def points_lost(strands: StrandSet, grid) -> int:
-    """Points whose voxel (found as the shaders find it) the grid left at zero."""
-    from .render.volume.grid import to_grid
-    if not strands.point_count:
-        return 0
-    n = grid.density.shape[0]
-    with np.errstate(all="ignore"):
-        g = to_grid(strands.points, grid.origin, grid.voxel_size)
-    inside = np.isfinite(g).all(axis=1) & ((g >= 0.0) & (g <= np.float32(n))).all(axis=1)
-    v = np.clip(np.floor(np.where(np.isfinite(g), g, 0.0)).astype(np.int64), 0, n - 1)
-    counted = grid.density[v[:, 0], v[:, 1], v[:, 2]] > 0
-    return int(np.count_nonzero(~(inside & counted)))
 
 
 def cmd_demo_scene(args) -> int:
@@ -373,10 +300,20 @@ def _add_allow_outside(p) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hair_preview", description="Hair Preview command-line verbs")
     sub = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
+    for add in (_info_parser, _convert_parser, _render_parser, _report_parser, _regress_parser,
+                _regress_merge_parser, _simulate_parser, _voxelize_parser, _demo_scene_parser, _export_parser):
+        add(sub)
+    return parser
+
+
+def _info_parser(sub) -> None:
     p = sub.add_parser("info", help="print a hair file's header as JSON")
     p.add_argument("file")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_info)
+
+
+def _convert_parser(sub) -> None:
     p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair")
     p.add_argument("input")
     p.add_argument("output")
@@ -388,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plain", action="store_true", help="classic Cem Yuksel (bits 0-4 only)")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_convert)
+
+
+def _render_parser(sub) -> None:
     p = sub.add_parser("render", help="render a .blend or a hair file to EXR (+ PNG, report)")
     p.add_argument("input")
     p.add_argument("--out", required=True, help="FRAME.exr")
@@ -397,8 +337,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None,
                    help="level of detail: strands, volume raymarch, or per object by screen size "
                         "(default: raster for a hair file, the objects' own for a .blend)")
-    p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None,
-                   help="order-independent transparency: per-pixel linked lists, ShortCut (bounded "
+    p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None,
+                   help="order-independent transparency technique: per-pixel linked lists, ShortCut (bounded "
                         "memory) or opaque strands (default: lists for a hair file, the scene's for a .blend)")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
@@ -408,6 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_frame(p, "render")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_render)
+
+
+def _report_parser(sub) -> None:
     p = sub.add_parser("report", help="error against time of every quality knob: report.json, a plot, a page")
     p.add_argument("input")
     p.add_argument("--out", required=True, help="DIR (made, or an earlier report replaced)")
@@ -415,7 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
     p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
-    p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None)
+    p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None)
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     p.add_argument("--calibrate", action="store_true",
                    help="also write calibration.json: the LoD thresholds the distance sweep supports")
@@ -424,6 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_frame(p, "report on")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_report)
+
+
+def _regress_parser(sub) -> None:
     p = sub.add_parser("regress", help="render a .blend's frames x cameras and compare them with baselines "
                                         "(exit 1 when any fails)")
     p.add_argument("input", nargs="?", default=None,
@@ -434,7 +380,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", action="append", default=None, metavar="NAME",
                    help="a camera object (repeatable; default: the scene camera)")
     p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
-    p.add_argument("--transparency", choices=("lists", "shortcut", "opaque"), default=None)
+    p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None)
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
     p.add_argument("--threshold", type=float, default=0.05, metavar="FLIP", help="the largest mean FLIP that passes")
@@ -451,12 +397,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tier", choices=("4.3", "3.3"), default=None, help="render at this GL tier (default: the context's)")
     p.add_argument("--allow-tier-change", action="store_true", help="compare with baselines of another GL tier")
     p.set_defaults(run=cmd_regress)
+
+
+def _regress_merge_parser(sub) -> None:
     p = sub.add_parser("regress-merge", help="join regress shards' RESULT.json files: one summary, JUnit, exit status")
     p.add_argument("results", nargs="+", metavar="RESULT.json")
     p.add_argument("--junit", default=None, metavar="RESULTS.xml")
     p.add_argument("--html", default=None, metavar="REPORT.html")
     p.add_argument("--result", default=None, metavar="MERGED.json")
     p.set_defaults(run=cmd_regress_merge)
+
+
+def _simulate_parser(sub) -> None:
     p = sub.add_parser("simulate", help="step a groom's guides through frames while the head moves (SIM.npz, report)")
     p.add_argument("input")
     p.add_argument("--frames", type=int, required=True, help="frames to step (frame 0 is the rest pose)")
@@ -477,6 +429,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="follow hair seed (.tfxproj; default 0)")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_simulate)
+
+
+def _voxelize_parser(sub) -> None:
     p = sub.add_parser("voxelize", help="strand density and tangent grid of a hair file (.npz)")
     p.add_argument("input")
     p.add_argument("--res", type=int, default=256, help="voxels per side, 32..512")
@@ -484,6 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="GRID.npz")
     _add_allow_outside(p)
     p.set_defaults(run=cmd_voxelize)
+
+
+def _demo_scene_parser(sub) -> None:
     p = sub.add_parser("demo-scene", help="build the procedural demo groom into a .blend")
     p.add_argument("output")
     p.add_argument("--strands", type=int, default=20000)
@@ -491,6 +449,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--style", choices=("straight", "wavy", "curly"), default="wavy")
     p.add_argument("--seed", type=int, default=1)
     p.set_defaults(run=cmd_demo_scene)
+
+
+def _export_parser(sub) -> None:
     p = sub.add_parser("export", help="export a .blend's hair to .hair")
     p.add_argument("scene")
     p.add_argument("output")
@@ -501,7 +462,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="every strand's diameter, in scene units (default: the curves' radius x 2)")
     _add_frame(p, "export")
     p.set_defaults(run=cmd_export)
-    return parser
 
 
 def _subject(args) -> str | None:

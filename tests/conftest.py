@@ -1,8 +1,8 @@
-"""Shared fixtures: the shared TressFX assets, a small random StrandSet."""
+"""Shared fixtures: the shared TressFX assets, a small random StrandSet. moderngl is imported
+by the GPU fixtures only, which skip without it: the pure-format tests collect and run without it."""
 import os
 import sys
 
-import moderngl
 import pytest
 
 from helpers import DATA, random_strands
@@ -18,6 +18,7 @@ def tressfx_dir():
 @pytest.fixture(scope="module")
 def gpu():
     """One headless EGL context per test module (Mesa llvmpipe here, any EGL driver elsewhere)."""
+    pytest.importorskip("moderngl", reason="moderngl is not installed")
     from hair_preview.addon.gpu.gl_context import create_headless_context
     try:
         context = create_headless_context()
@@ -59,6 +60,7 @@ def attached(gpu):
     and the x11 one answers with GLX only. Handing the same loader over as ``context=`` attaches
     in either case.
     """
+    moderngl = pytest.importorskip("moderngl", reason="moderngl is not installed")
     from _moderngl import DefaultLoader
     gpu.make_current()
     ctx = moderngl.create_context(context=DefaultLoader(), require=430)

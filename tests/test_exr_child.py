@@ -8,8 +8,8 @@ import numpy as np
 import OpenEXR
 import pytest
 
-from hair_preview.addon import exr_child
-from hair_preview.addon.frame_files import read_exr, write_exr
+from hair_preview.addon.jobs import exr_child
+from hair_preview.addon.jobs.frame_files import read_exr, write_exr
 from hair_preview.addon.strands import HairError
 
 

@@ -20,7 +20,7 @@ import bpy
 import numpy as np
 import pytest
 
-from hair_preview.addon.frame_files import read_exr
+from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.formats import hair_format
 from helpers import BUNDLED_WHEELS, MAX_ZIP_BYTES, REPO
 
@@ -131,7 +131,7 @@ def test_each_platform_zip_holds_the_add_on_and_that_platforms_unmodified_wheels
             with open(os.path.join(REPO, name), "rb") as handle:
                 assert hashlib.sha256(handle.read()).hexdigest() == digest, name
         for needed in ("__init__.py", "addon/blender/registration.py", "addon/formats/hair_format.py",
-                       "gpu_shaders/common/strand_layout.glsl", "addon/sim_cache.py", "addon/blender/sim_runtime.py",
+                       "gpu_shaders/common/strand_layout.glsl", "addon/jobs/sim_cache.py", "addon/blender/sim_runtime.py",
                        *_source_files("addon/sim", "gpu_shaders/sim")):
             assert needed in names, needed
         left_out = [n for n in names if n.startswith(("tests/", "tools/", ".", "docs/", "farm/", "out/", "dist/", "requirements"))

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hair_preview.addon import regress
+from hair_preview.addon.jobs import regress
 from hair_preview.addon.metrics import flip_implementation, flip_ldr, flip_map, image_error, srgb_composite
 from hair_preview.addon.metrics.image_error import NUMPY_FLIP as NUMPY
 from hair_preview.addon.metrics.flip_ldr import PPD, csf_filters, feature_filters, pixels_per_degree

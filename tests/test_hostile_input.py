@@ -12,7 +12,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from hair_preview.addon.frame_files import read_exr
+from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.strands import HairError, StrandSet
 from hair_preview.addon.render.settings import Settings
@@ -120,7 +120,7 @@ def test_arguments_out_of_range_name_their_flag(tmp_path, tressfx_dir, args, fla
 def test_render_size_is_checked_against_the_gpu_limit():
     from types import SimpleNamespace
 
-    from hair_preview.addon import render_job
+    from hair_preview.addon.jobs import render_job
     small_gpu = SimpleNamespace(max_texture_size=4096)
     render_job.check_size(4096, 100, small_gpu)
     with pytest.raises(HairError, match="5000 pixels is more than the 4096") as err:
@@ -255,7 +255,7 @@ def test_voxelize_never_loses_points_silently(tmp_path, scale, ok):
 def test_points_lost_counts_points_the_grid_left_empty():
     from types import SimpleNamespace
 
-    from hair_preview.addon.cli import points_lost
+    from hair_preview.addon.jobs.voxel_job import points_lost
     s = StrandSet.from_counts([[0.1, 0.1, 0.1], [0.9, 0.9, 0.9], [0.5, 0.5, 0.5], [0.1, 0.1, 0.9]], 2)
     density = np.zeros((2, 2, 2), np.uint32)
     grid = SimpleNamespace(density=density, origin=np.zeros(3, np.float32), voxel_size=np.full(3, 0.5, np.float32))

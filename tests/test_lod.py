@@ -12,7 +12,7 @@ from hair_preview.addon.gpu.gl_context import as_gpu_context
 from hair_preview.addon.render.lod import choose_lod, projected_size_px
 from hair_preview.addon.render.passes import LodCompositePass
 from hair_preview.addon.render.targets import ColorDepthTarget, FrameTargets, Readback
-from hair_preview.addon import render_job
+from hair_preview.addon.jobs import render_job
 from hair_preview.addon.metrics import block_tone_error
 from hair_preview.addon.formats import hair_format
 from helpers import run_cli

@@ -120,7 +120,7 @@ def test_a_bad_png_or_report_path_leaves_the_existing_exr(tmp_path, small_hair, 
 def test_a_png_that_fails_while_writing_leaves_the_existing_exr(tmp_path, gpu):
     """The failure the checks before the render cannot see (a full disk, say): the EXR
     already written is a temporary until every file is, and goes with the rest."""
-    from hair_preview.addon import render_job
+    from hair_preview.addon.jobs import render_job
     from hair_preview.addon.groom import scalp_groom
     from hair_preview.addon.render.settings import Settings
     strands = scalp_groom(200, 4)

@@ -208,7 +208,7 @@ def fake_report(scene="earlier.hair") -> tuple:
 @pytest.fixture
 def earlier(tmp_path):
     """tmp_path/earlier: a report folder written by write_report_folder."""
-    from hair_preview.addon.report_page import write_report_folder
+    from hair_preview.addon.jobs.report_page import write_report_folder
     folder = tmp_path / "earlier"
     write_report_folder(str(folder), *fake_report(), calibration=True)
     return folder
@@ -265,7 +265,7 @@ def test_report_refuses_a_report_json_that_is_no_report(hair, tmp_path):
 
 
 def test_an_earlier_report_is_replaced_and_a_failed_one_leaves_everything_as_it_was(tmp_path, earlier):
-    from hair_preview.addon.report_page import write_report_folder
+    from hair_preview.addon.jobs.report_page import write_report_folder
     report, images = fake_report("new.hair")
     write_report_folder(str(earlier), report, images)                # its own files only: replaced
     assert json.loads((earlier / "report.json").read_text())["scene"] == "new.hair"

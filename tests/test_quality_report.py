@@ -9,7 +9,7 @@ import pytest
 
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.metrics import composite, downsample, image_error
-from hair_preview.addon.quality_report import knob_sweep, pareto
+from hair_preview.addon.jobs.quality_report import knob_sweep, pareto
 from hair_preview.addon.render.settings import Settings
 from hair_preview.addon.formats import hair_format
 from helpers import one_error_line, run_cli
@@ -62,7 +62,7 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
         assert (out / "img" / f"{row['id']}_flip.png").stat().st_size > 0
         assert (out / "img" / f"{row['id']}_ref.png").stat().st_size > 0
     assert _finite_numbers(report)
-    assert {r["knob"] for r in rows} >= {"default", "transparency", "shadow_map_size", "lod", "navigation"}
+    assert {r["knob"] for r in rows} >= {"default", "oit_technique", "shadow_map_size", "lod", "navigation"}
     volume = [r for r in rows if r["knob"] == "lod" and r["label"] == "volume"]
     assert {r["distance"] for r in volume} == {3.0, 12.0} and all(r["lod"] == ["volume"] for r in volume)
     plot = ElementTree.fromstring((out / "error_vs_time.svg").read_text())
@@ -172,7 +172,7 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
 
 
 def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
-    from hair_preview.addon.quality_report import calibrate
+    from hair_preview.addon.jobs.quality_report import calibrate
 
     def pair(distance, px, volume_flip, volume_ms=10.0, raster_ms=100.0):
         return [{"knob": "lod", "label": "volume", "distance": distance, "projected_px": px, "flip": volume_flip,
@@ -190,7 +190,7 @@ def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
 
 
 def test_errors_count_the_hairs_crop_not_the_empty_frame():
-    from hair_preview.addon.quality_report import hair_crop
+    from hair_preview.addon.jobs.quality_report import hair_crop
     frame = np.zeros((100, 200, 4), np.float32)
     frame[40:50, 60:70, 3] = 1.0
     rows, cols = hair_crop(frame, np.zeros_like(frame))
@@ -199,7 +199,7 @@ def test_errors_count_the_hairs_crop_not_the_empty_frame():
 
 
 def test_the_reference_samples_the_scenes_shadow_kernel_finer_not_wider():
-    from hair_preview.addon.quality_report import reference_settings, same_kernel
+    from hair_preview.addon.jobs.quality_report import reference_settings, same_kernel
 
     class Gpu:
         max_texture_size = 16384

@@ -15,7 +15,7 @@ import tempfile
 import numpy as np
 import pytest
 
-from hair_preview.addon.frame_files import read_exr
+from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.formats import hair_format
 from helpers import REPO
 

@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from hair_preview.addon import regress
+from hair_preview.addon.jobs import regress
 from hair_preview.addon.files.atomic_write import TEMP_PREFIX
 from helpers import REPO, one_error_line, run_cli
 
@@ -205,7 +205,7 @@ def test_shards_are_deterministic_slices_that_cover_every_shot_once():
 
 def test_png_files_decode_to_their_pixels(tmp_path):
     import zlib
-    from hair_preview.addon.png_file import png_bytes
+    from hair_preview.addon.jobs.png_file import png_bytes
     image = np.random.default_rng(1).random((5, 7, 3))
     data = png_bytes(image)
     raw = zlib.decompress(data[data.index(b"IDAT") + 4:data.index(b"IEND") - 8])

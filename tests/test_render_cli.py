@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 
-from hair_preview.addon.frame_files import read_exr
+from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.formats import hair_format
 from helpers import run_cli

@@ -53,14 +53,14 @@ def _fresh_report_page(monkeypatch):
     """report_page imported anew with matplotlib and flip_evaluator unimportable."""
     for name in ("matplotlib", "matplotlib.pyplot", "flip_evaluator"):
         monkeypatch.setitem(sys.modules, name, None)
-    for name in ("hair_preview.addon.report_page", "hair_preview.addon.svg_plot", "hair_preview.addon.png_file"):
+    for name in ("hair_preview.addon.jobs.report_page", "hair_preview.addon.jobs.svg_plot", "hair_preview.addon.jobs.png_file"):
         monkeypatch.delitem(sys.modules, name, raising=False)
-    return importlib.import_module("hair_preview.addon.report_page")
+    return importlib.import_module("hair_preview.addon.jobs.report_page")
 
 
 def test_the_report_folder_is_written_without_matplotlib(tmp_path, monkeypatch):
     report_page = _fresh_report_page(monkeypatch)
-    from hair_preview.addon.png_file import error_colours
+    from hair_preview.addon.jobs.png_file import error_colours
     rng = np.random.default_rng(0)
     frame = rng.random((30, 700, 4)).astype(np.float32)
     errors = np.zeros((30, 700), np.float32)
@@ -88,7 +88,7 @@ def test_the_report_folder_is_written_without_matplotlib(tmp_path, monkeypatch):
 
 
 def test_the_page_names_the_flip_implementation_only_when_the_report_has_one():
-    from hair_preview.addon.report_page import page
+    from hair_preview.addon.jobs.report_page import page
     assert "FLIP by" not in page(_report(_rows()))
     assert "FLIP by flip-evaluator &lt;1.6&gt;." in page(_report(_rows(), flip_implementation="flip-evaluator <1.6>"))
 
@@ -108,8 +108,8 @@ def _series(panel, shapes=("circle",)) -> dict:
 
 
 def test_the_plot_draws_each_knob_the_front_and_the_lod_paths():
-    from hair_preview.addon import svg_plot
-    from hair_preview.addon.report_page import plot
+    from hair_preview.addon.jobs import svg_plot
+    from hair_preview.addon.jobs.report_page import plot
     rows = _rows()
     text = plot(rows, 0.1)
     root = ET.fromstring(text)
@@ -145,7 +145,7 @@ def test_the_plot_draws_each_knob_the_front_and_the_lod_paths():
 
 
 def test_a_plot_of_no_rows_or_of_nan_rows_is_valid_svg():
-    from hair_preview.addon.report_page import plot
+    from hair_preview.addon.jobs.report_page import plot
     empty = ET.fromstring(plot([], 0.1))
     assert len([g for g in empty if g.get("class") == "panel"]) == 2
     assert not [g for g in empty.iter(SVG + "g") if g.get("class") == "series"]
@@ -162,7 +162,7 @@ def test_a_plot_of_no_rows_or_of_nan_rows_is_valid_svg():
 
 
 def test_ticks_and_ranges():
-    from hair_preview.addon.svg_plot import data_range, ticks
+    from hair_preview.addon.jobs.svg_plot import data_range, ticks
     assert ticks(3.0, 300.0, True)[0] == [10.0, 100.0] and 20.0 in ticks(3.0, 300.0, True)[1]
     assert ticks(110.0, 990.0, True)[0] == [200.0, 500.0]                 # under one decade: 2x and 5x
     assert ticks(1.5, 1.9, True)[0] == [1.5, 1.6, 1.7, 1.8, 1.9]          # narrower still: linear steps

@@ -16,7 +16,7 @@ import hair_preview
 from hair_preview.addon.blender import hair_export, hair_io, panel, properties, settings_map, sim_scene
 from hair_preview.addon.blender.scene_builder import build_demo_scene
 from hair_preview.addon.blender.scene_view import camera_view, scene_lights
-from hair_preview.addon.frame_files import read_exr
+from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.render import HairObject, ObjectLook, Settings, render_frame
 from hair_preview.addon.sim.params import PROFILES
 from hair_preview.addon.strands import HairError, StrandSet

@@ -22,7 +22,7 @@ from test_render_frame import FAST, assert_finite, framed, passes, sphere_hair, 
 
 SHORTCUT_PASSES = ("shortcut_nearest_depths", "shortcut_shaded_accumulation", "shortcut_resolve")
 LIST_PASSES = ("strand_fragment_lists", "fragment_list_resolve")
-SHORTCUT = dict(transparency="shortcut", **FAST)
+SHORTCUT = dict(oit_technique="shortcut", **FAST)
 
 
 @pytest.fixture(scope="module")
@@ -74,13 +74,13 @@ def test_report_names_the_shortcut_passes_and_leaves_the_lists_out(renderer):
     p = passes(f)
     assert f.report["mode"] == "fragment_lists" and "shortcut" not in f.report
     for name in SHORTCUT_PASSES:
-        assert not p[name]["ran"] and "transparency is lists" in p[name]["reason"], name
+        assert not p[name]["ran"] and "fragment lists draw the strands" in p[name]["reason"], name
     assert all(p[name]["ran"] for name in LIST_PASSES)
 
-    f = draw(renderer, hair, view, Settings(transparency="opaque", **FAST))
+    f = draw(renderer, hair, view, Settings(oit_technique="opaque", **FAST))
     p = passes(f)
     assert f.report["mode"] == "opaque" and p["opaque_strands"]["ran"]
-    assert "Settings.transparency is opaque" in p["opaque_strands"]["reason"]
+    assert "Settings.oit_technique is opaque" in p["opaque_strands"]["reason"]
     for name in SHORTCUT_PASSES + LIST_PASSES:
         assert not p[name]["ran"], name
     same = draw(renderer, hair, view, Settings(opaque=True, coverage_aa=False, **FAST))
@@ -114,7 +114,7 @@ def test_few_fragments_per_pixel_give_the_lists_image(renderer, layers):
     lists = draw(renderer, hair, view, settings)
     fragments = lists.aovs["fragments"]
     assert fragments.max() >= 2 and (fragments == 2).sum() > 50
-    shortcut = draw(renderer, hair, view, settings.replace(transparency="shortcut", shortcut_layers=layers))
+    shortcut = draw(renderer, hair, view, settings.replace(oit_technique="shortcut", shortcut_layers=layers))
     assert_finite(shortcut)
     diff = np.abs(shortcut.color - lists.color)
     if layers > 1:
@@ -162,7 +162,7 @@ def test_lod_band_and_ambient_occlusion_variants(renderer):
     settings = Settings(lod="auto", ambient_occlusion=True, ao_resolution=32, ao_strength=4.0, volume_resolution=32,
                         **FAST)
     lists = draw(renderer, obj, view, settings)
-    shortcut = draw(renderer, obj, view, settings.replace(transparency="shortcut"))
+    shortcut = draw(renderer, obj, view, settings.replace(oit_technique="shortcut"))
     assert shortcut.report["objects"][0]["lod"] == "blend"
     assert passes(shortcut)["shortcut_resolve"]["ran"] and passes(shortcut)["volume_raymarch"]["ran"]
     assert all(np.isfinite(image).all() for image in (shortcut.color, shortcut.depth, *shortcut.aovs.values()))
@@ -208,9 +208,9 @@ def test_a_shortcut_frame_leaves_the_host_gl_state(gpu, attached):
 # ---- settings, Blender, CLI ------------------------------------------------------------------
 
 def test_settings_are_checked():
-    assert Settings().transparency == "lists" and Settings().shortcut_layers == 4
-    with pytest.raises(SettingsError, match="Settings.transparency must be lists, shortcut or opaque"):
-        Settings(transparency="weighted")
+    assert Settings().oit_technique == "lists" and Settings().shortcut_layers == 4
+    with pytest.raises(SettingsError, match="Settings.oit_technique must be lists, shortcut or opaque"):
+        Settings(oit_technique="weighted")
     for k in (0, 9):
         with pytest.raises(SettingsError, match="Settings.shortcut_layers must be 1..8"):
             Settings(shortcut_layers=k)
@@ -221,15 +221,15 @@ def test_the_scene_technique_maps_to_settings(empty_scene):
     from hair_preview.addon.blender import hair_io, properties, settings_map
     hair = hair_io.add_curves_object(sphere_hair(200, seed=37), "Hair")
     preview = empty_scene.hair_preview
-    assert settings_map.frame_settings(empty_scene).transparency == "lists"
+    assert settings_map.frame_settings(empty_scene).oit_technique == "lists"
     items = {i.identifier: i for i in properties.HairPreviewSceneSettings.bl_rna.properties["oit_technique"].enum_items}
     assert set(items) == {"LISTS", "SHORTCUT"} and all(len(i.description) > 30 for i in items.values())
     preview.oit_technique, preview.shortcut_layers = "SHORTCUT", 6
     s = settings_map.frame_settings(empty_scene)
-    assert (s.transparency, s.shortcut_layers) == ("shortcut", 6)
+    assert (s.oit_technique, s.shortcut_layers) == ("shortcut", 6)
     hair.hair_preview.transparency = "OPAQUE"
     s = settings_map.frame_settings(empty_scene)
-    assert (s.transparency, s.opaque, s.coverage_aa) == ("shortcut", True, False), "Opaque objects stay opaque"
+    assert (s.oit_technique, s.opaque, s.coverage_aa) == ("shortcut", True, False), "Opaque objects stay opaque"
 
 
 def test_cli_render_takes_the_technique(tmp_path):
@@ -244,3 +244,10 @@ def test_cli_render_takes_the_technique(tmp_path):
     r = json.loads(report.read_text())
     assert r["mode"] == "shortcut" and r["shortcut"]["layers"] == 4
     assert {p["name"] for p in r["passes"] if p["ran"]} >= set(SHORTCUT_PASSES)
+    # the new flag name, and the old one's wrong value named with the registered choices
+    res = run_cli("render", path, "--out", tmp_path / "g.exr", "--report", report, "--width", 48, "--height", 32,
+                  "--oit-technique", "opaque")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(report.read_text())["mode"] == "opaque"
+    res = run_cli("render", path, "--out", tmp_path / "h.exr", "--transparency", "weighted")
+    assert res.returncode != 0 and "'lists', 'shortcut', 'opaque'" in res.stderr

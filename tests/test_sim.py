@@ -310,7 +310,7 @@ def test_motion_specs():
 
 
 def test_simulate_cli_writes_the_cache_and_the_report(tmp_path):
-    from hair_preview.addon.sim_job import read_cache
+    from hair_preview.addon.jobs.sim_job import read_cache
     source = tmp_path / "g.hair"
     from hair_preview.addon.formats import hair_format
     hair_format.write(str(source), comb(strands=20))

@@ -12,9 +12,9 @@ import bpy
 import numpy as np
 import pytest
 
-from hair_preview.addon import sim_cache
+from hair_preview.addon.jobs import sim_cache
 from hair_preview.addon.blender import hair_export, hair_io, live_updates, sim_bake, sim_runtime, sim_scene
-from hair_preview.addon.frame_files import read_exr
+from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.sim.params import PROFILES, blend
 from hair_preview.addon.sim.simulation import Simulation
 from hair_preview.addon.strands import HairError, StrandSet

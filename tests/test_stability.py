@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from hair_preview.addon import render_job
+from hair_preview.addon.jobs import render_job
 from hair_preview.addon.render import Light, Settings, View, render_frame
 from hair_preview.addon.render.passes.volume_raymarch import camera_inside_box
 from hair_preview.addon.render.view import ViewError
@@ -29,8 +29,8 @@ from test_render_frame import FAST, framed, image_error, sphere_hair, straight_s
 
 SIZE = 64
 BACKGROUND = Settings().background_depth
-RASTER = {"lists": Settings(**FAST), "shortcut": Settings(transparency="shortcut", **FAST),
-          "opaque": Settings(transparency="opaque", **FAST)}
+RASTER = {"lists": Settings(**FAST), "shortcut": Settings(oit_technique="shortcut", **FAST),
+          "opaque": Settings(oit_technique="opaque", **FAST)}
 VOLUME = Settings(lod="volume", volume_resolution=32, **FAST)
 PATHS = {**RASTER, "volume": VOLUME}
 

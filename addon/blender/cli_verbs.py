@@ -6,13 +6,13 @@ import contextlib
 import os
 
 import bpy
-import numpy as np
 
 from ..files.atomic_write import replaced_on_success
-from ..files.safe_input import checked_values
 from ..strands import HairError
 from . import hair_export
+from ..jobs.calibration import with_lod_thresholds
 from .scene_builder import build_demo_scene
+from .scene_frame import scene_frame
 
 
 def save_blend_atomic(path: str) -> None:
@@ -47,7 +47,7 @@ def render_blend(args, thresholds: dict | None = None) -> int:
     """Render a .blend's previewed hair from its camera with its lights, in the Settings and
     looks its Hair Preview settings give (settings_map: the viewport's own); ``--lod`` given
     sets the frame's level of detail, which an object's own Strands / Volume still overrides;
-    ``--transparency`` the frame's technique over the scene's; ``thresholds`` (cli.lod_thresholds,
+    ``--oit-technique`` the frame's technique over the scene's; ``thresholds`` (jobs.calibration.lod_thresholds,
     from ``--lod-thresholds``) the LoD thresholds of the scene and of every object."""
     from .properties import registered
     with registered():
@@ -56,7 +56,7 @@ def render_blend(args, thresholds: dict | None = None) -> int:
 
 def _blend_frame(args) -> tuple:
     """The opened .blend's previewed hair (StrandSets and looks), camera view, lights and frame
-    Settings at ``--frame``, as its viewport shows them; ``--lod`` and ``--transparency`` over
+    Settings at ``--frame``, as its viewport shows them; ``--lod`` and ``--oit-technique`` over
     the scene's."""
     hair_export.open_blend(args.input)
     scene = bpy.context.scene
@@ -64,51 +64,9 @@ def _blend_frame(args) -> tuple:
     return scene_frame(scene, args.camera, args) + (scene,)
 
 
-def scene_frame(scene, camera_name: str, args) -> tuple:
-    """(StrandSets, looks, view, lights, Settings) of the scene as it is evaluated now, seen
-    from ``camera_name`` (the scene camera when empty); the size from ``args.width`` /
-    ``args.height`` or the scene's render size; ``args.lod`` / ``args.transparency`` over the
-    scene's."""
-    from .hair_io import hair_objects
-    from .scene_view import camera_view, scene_lights
-    from .settings_map import frame_settings, object_look, previewed
-
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    every = hair_objects(scene)
-    if not every:
-        raise HairError("the scene holds no hair objects", args.input)
-    objects = previewed(every)
-    if not objects:
-        raise HairError("no hair object has its preview on (Object > Hair Preview > Preview)", args.input)
-    try:
-        settings = frame_settings(scene, objects=objects)
-        looks = [object_look(o) for o in objects]
-    except HairError as exc:
-        raise HairError(exc.message, args.input) from None
-    if getattr(args, "lod", None):
-        settings = settings.replace(lod=args.lod)
-    if getattr(args, "transparency", None):
-        settings = settings.replace(transparency=args.transparency)
-    sets = [checked_values(hair_export.object_strands(o, depsgraph), args.input) for o in objects]
-    camera = scene.objects.get(camera_name) if camera_name else scene.camera
-    if camera_name and camera is None:
-        raise HairError(f"no object named {camera_name!r}", args.input)
-    scale = scene.render.resolution_percentage / 100.0
-    width = getattr(args, "width", None) or max(int(scene.render.resolution_x * scale), 1)
-    height = getattr(args, "height", None) or max(int(scene.render.resolution_y * scale), 1)
-    try:
-        view = camera_view(scene, camera, width, height, depsgraph)
-    except HairError as exc:
-        raise HairError(exc.message, args.input) from None
-    boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
-    lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
-    return sets, looks, view, lights, settings
-
-
 def with_thresholds(settings, looks: list, sets: list, thresholds: dict, path: str) -> tuple:
     """(settings, looks) with the calibration's LoD thresholds over the scene's and each object's."""
     from dataclasses import replace
-    from ..cli import with_lod_thresholds
     if not thresholds:
         return settings, looks
     settings = settings.replace(**with_lod_thresholds(thresholds, settings.lod_volume_px, settings.lod_raster_px,
@@ -119,7 +77,7 @@ def with_thresholds(settings, looks: list, sets: list, thresholds: dict, path: s
 
 
 def _render_blend(args, thresholds: dict) -> int:
-    from .. import render_job
+    from ..jobs import render_job
     from .png_output import write_png
 
     sets, looks, view, lights, settings, scene = _blend_frame(args)
@@ -140,14 +98,14 @@ def _render_blend(args, thresholds: dict) -> int:
 def report_blend(args) -> int:
     """The quality report of a .blend's previewed hair from its camera (quality_report)."""
     from .properties import registered
-    from ..quality_report import ReportScene
+    from ..jobs.quality_report import ReportScene
     from ..render import HairObject
-    from ..render_job import check_hair_scale
+    from ..jobs.render_job import check_hair_scale
     with registered():
         sets, looks, view, lights, settings, _scene = _blend_frame(args)
     check_hair_scale(sets, args.input)
     hair = [HairObject(s.name or f"hair {i}", s, version=1, look=look) for i, (s, look) in enumerate(zip(sets, looks))]
-    from ..cli import write_quality_report
+    from ..jobs.report_job import write_quality_report
     return write_quality_report(args, ReportScene(os.path.basename(args.input), hair, view, lights, settings))
 
 

@@ -14,6 +14,7 @@ import contextlib
 import bpy
 
 from ..render.object_look import ObjectLook
+from ..render import techniques
 from ..render.settings import MAX_SHORTCUT_LAYERS, Settings
 from ..sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES
 
@@ -60,14 +61,10 @@ class HairPreviewSceneSettings(bpy.types.PropertyGroup):
         ("FINAL", "Final", "Twice the sorted fragments per pixel and the fragment memory, double-size "
                            "shadow maps, a wider shadow filter: the slowest")),
         "BALANCED", "Speed against quality for the whole frame")
-    oit_technique: _enum("Transparency Technique", (
-        ("LISTS", "Linked Lists", "Per-pixel linked lists: every fragment kept, the nearest sorted; memory "
-                                  "grows with how many strands overlap (drawn in tiles past the node budget)"),
-        ("SHORTCUT", "ShortCut (bounded memory)", "TressFX 3's ShortCut: the nearest layers of each pixel "
-                                                  "in order, the rest averaged beneath them; fixed memory "
-                                                  "(width x height x layers), a small error where many "
-                                                  "strands overlap")),
-        "LISTS", "How transparent frames (and coverage anti-aliasing) blend the strands; objects set to "
+    # the registered OIT techniques that have a scene identifier (techniques/, blender_id: stored in
+    # .blend files by that identifier, so never renamed)
+    oit_technique: _enum("Transparency Technique", techniques.blender_items(),
+        techniques.get(FRAME.oit_technique).blender_id, "How transparent frames (and coverage anti-aliasing) blend the strands; objects set to "
                  "Opaque are drawn opaque either way")
     shortcut_layers: bpy.props.IntProperty(
         name="ShortCut Layers", default=FRAME.shortcut_layers, min=1, max=MAX_SHORTCUT_LAYERS,
@@ -205,8 +202,8 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
                              + [(str(n), f"{n}\u00b3", f"{n} voxels per side") for n in VOLUME_RESOLUTIONS[1:]],
                              str(LOOK.volume_resolution), "Voxels per side of the far level of detail's grid")
 
-    # transparency
-    transparency: _enum("Transparency", (
+    # the object's blend mode (stored as ``transparency`` in .blend files: the identifier stays)
+    transparency: _enum("Blend Mode", (
         ("AUTO", "Automatic", "Per-pixel linked lists when the hair has an opacity attribute below 1 "
                               "or coverage anti-aliasing is on"),
         ("OPAQUE", "Opaque", "Depth-tested opaque strands: no linked lists, no coverage anti-aliasing"),

@@ -1,7 +1,7 @@
-"""The Blender half of ``regress``: open the scene, plan its shots (addon/regress.py), render
+"""The Blender half of ``regress``: open the scene, plan its shots (addon/jobs/regress/), render
 this shard's shots frame by frame with one Renderer, and hand each image to the comparison or
 the baseline writer; everything the run writes is staged and renamed together. Every input and
-output is checked before the first render (regress.py), and the folders a failed or
+output is checked before the first render (jobs/regress/), and the folders a failed or
 interrupted run made (--out, its picture folders, a new --baseline) go with its temporaries."""
 from __future__ import annotations
 
@@ -13,11 +13,11 @@ from itertools import groupby
 import bpy
 
 from ..files.atomic_write import check_folder, check_target, staged_outputs
-from .. import regress
+from ..jobs import regress
 from ..render import HairObject, Renderer
 from ..strands import HairError
 from . import hair_export
-from .cli_verbs import scene_frame
+from .scene_frame import scene_frame
 
 
 def cameras_of(scene, names: list, path: str) -> list:
@@ -49,14 +49,7 @@ def run_regress(args) -> int:
     cameras = cameras_of(scene, args.camera, args.input)
     shots = regress.plan(frames, cameras)
     mine = regress.shard(shots, index, count)
-    if not args.update:
-        missing = regress.missing_baselines(folder, mine)
-        if missing:
-            shown = ", ".join(os.path.basename(m) for m in missing[:8]) + (" ..." if len(missing) > 8 else "")
-            raise HairError(f"{len(missing)} baseline(s) missing: {shown} (make them with --update)", folder)
-        meta = regress.read_meta(folder)
-    else:
-        regress.check_baseline_targets(folder, mine, [args.input])
+    meta = _baselines_meta(args, folder, mine)
     renderer = Renderer()
     tier = renderer.gpu.effective_tier(args.tier).name
     start, rows = time.perf_counter(), []
@@ -71,17 +64,7 @@ def run_regress(args) -> int:
                 for shot in group:
                     began = time.perf_counter()
                     image = render_shot(renderer, scene, shot, args)
-                    if writer is not None:
-                        writer.add(shot, image)
-                        rows.append({"name": shot.name, "camera": shot.camera, "frame": shot.frame, "passed": True,
-                                     "mean_flip": None, "share_above": None, "reason": "baseline written",
-                                     "files": regress.shot_pictures(args.out, batch, shot, image, None, None)})
-                    else:
-                        baseline = regress.read_baseline(folder, shot, image.shape)
-                        row, errors = regress.judge(shot, baseline, image, limits)
-                        failed = errors if not row["passed"] and errors is not None else None
-                        row["files"] = regress.shot_pictures(args.out, batch, shot, image, baseline, failed)
-                        rows.append(row)
+                    rows.append(_shot_row(args, batch, writer, shot, image, limits))
                     rows[-1]["seconds"] = round(time.perf_counter() - began, 3)
             rows.sort(key=lambda r: (r["camera"], r["frame"]))
             result = {"version": regress.RESULT_VERSION, "scene": os.path.basename(args.input), "baseline": folder,
@@ -101,6 +84,34 @@ def run_regress(args) -> int:
     print(f"{sum(r['passed'] for r in rows)} of {len(rows)} shots passed"
           + (f" (shard {index}/{count} of {len(shots)})" if count > 1 else ""))
     return 0 if args.update or args.keep_going else regress.exit_status(result)
+
+
+def _baselines_meta(args, folder: str, mine: list):
+    """baseline.json of a comparing run, every baseline of this shard there (None with --update:
+    the baselines' targets checked instead)."""
+    if args.update:
+        regress.check_baseline_targets(folder, mine, [args.input])
+        return None
+    missing = regress.missing_baselines(folder, mine)
+    if missing:
+        shown = ", ".join(os.path.basename(m) for m in missing[:8]) + (" ..." if len(missing) > 8 else "")
+        raise HairError(f"{len(missing)} baseline(s) missing: {shown} (make them with --update)", folder)
+    return regress.read_meta(folder)
+
+
+def _shot_row(args, batch, writer, shot, image, limits) -> dict:
+    """The shot's row of the result: its baseline written (``writer``, --update) or its verdict
+    against the baseline, with its pictures."""
+    if writer is not None:
+        writer.add(shot, image)
+        return {"name": shot.name, "camera": shot.camera, "frame": shot.frame, "passed": True,
+                "mean_flip": None, "share_above": None, "reason": "baseline written",
+                "files": regress.shot_pictures(args.out, batch, shot, image, None, None)}
+    baseline = regress.read_baseline(args.baseline, shot, image.shape)
+    row, errors = regress.judge(shot, baseline, image, limits)
+    failed = errors if not row["passed"] and errors is not None else None
+    row["files"] = regress.shot_pictures(args.out, batch, shot, image, baseline, failed)
+    return row
 
 
 def render_shot(renderer: Renderer, scene, shot, args):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 
+from ..render import techniques
 from ..render.object_look import ObjectLook
 from ..render.settings import Settings, SettingsError
 from ..strands import HairError
@@ -28,9 +29,9 @@ SHADOW_MAP_SCALE = {"DRAFT": 0.5, "BALANCED": 1.0, "FINAL": 2.0}
 # While the view moves: no lists, no coverage AA, grids kept at their size (the shadow maps
 # do not depend on the view and hold by themselves).
 NAVIGATION = {"opaque": True, "coverage_aa": False, "hold_volume_grids": True}
-TRANSPARENCY = {"OPAQUE": {"opaque": True, "coverage_aa": False}, "AUTO": {}, "TRANSPARENT": {"opaque": False}}
-TRANSPARENCY_ORDER = ("OPAQUE", "AUTO", "TRANSPARENT")    # the frame takes the latest asked
-OIT_TECHNIQUES = {"LISTS": "lists", "SHORTCUT": "shortcut"}   # the scene's, as Settings.transparency
+# An object's blend mode (its property is stored as ``transparency``, the name .blend files keep).
+BLEND_MODES = {"OPAQUE": {"opaque": True, "coverage_aa": False}, "AUTO": {}, "TRANSPARENT": {"opaque": False}}
+BLEND_MODE_ORDER = ("OPAQUE", "AUTO", "TRANSPARENT")    # the frame takes the latest asked
 LOD_MODES = {"AUTO": "auto", "RASTER": "raster", "VOLUME": "volume"}
 # ObjectLook fields read from the property of the same name, through a converter where the
 # property is an enum or a vector. Blender hair always carries its radius: no strand diameter.
@@ -52,12 +53,12 @@ def frame_settings(scene, navigating: bool = False, objects=None) -> Settings:
     asked = [o.hair_preview for o in (previewed(hair_objects(scene)) if objects is None else objects)]
     shadowed = [a for a in asked if a.shadows]
     size = max((int(a.shadow_map_size) for a in shadowed), default=Settings.shadow_map_size)
-    mode = max((a.transparency for a in asked), key=TRANSPARENCY_ORDER.index, default="AUTO")
+    blend_mode = max((a.transparency for a in asked), key=BLEND_MODE_ORDER.index, default="AUTO")
     knobs = {"lod": "auto", "shadows": bool(shadowed) or not asked,
              "shadow_map_size": int(size * SHADOW_MAP_SCALE[preview.quality]),
              "ambient_occlusion": any(a.ambient_occlusion for a in asked),
-             "transparency": OIT_TECHNIQUES[preview.oit_technique], "shortcut_layers": preview.shortcut_layers,
-             **TRANSPARENCY[mode], **QUALITY[preview.quality]}
+             "oit_technique": techniques.from_blender(preview.oit_technique), "shortcut_layers": preview.shortcut_layers,
+             **BLEND_MODES[blend_mode], **QUALITY[preview.quality]}
     if navigating and preview.navigation_mode:
         knobs.update(NAVIGATION)
     return Settings(**knobs)

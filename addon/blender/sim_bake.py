@@ -10,7 +10,7 @@ import os
 import bpy
 
 from ..files.atomic_write import staged_outputs
-from ..sim_cache import frame_files, frame_path, write_frame
+from ..jobs.sim_cache import frame_files, frame_path, write_frame
 from ..strands import HairError
 from . import sim_runtime
 from .hair_io import curve_positions

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..sim.params import SimError
 from ..sim.simulation import HeadPose, SimGroup, Simulation
-from ..sim_cache import frame_files, frame_path, read_frame
+from ..jobs.sim_cache import frame_files, frame_path, read_frame
 from ..strands import HairError, StrandSet
 from .hair_io import curve_positions
 from .sim_scene import (cache_folder, collider_objects, collider_rows, frames_per_second, sim_params,

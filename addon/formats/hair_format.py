@@ -164,6 +164,23 @@ class _Cursor:
         return len(self.data) - self.pos
 
 
+def _read_bit5(cur: "_Cursor", bits: int, n_points: int, n_segments: int, arrays: dict, names: list,
+               notes: list) -> None:
+    """Bit 5's array, told apart by its size: vkhr tangents (12 bytes a point) or LuxCore UVs (8)."""
+    index_bytes = 8 * n_segments if bits & BIT_INDICES else 0
+    per_point = (cur.left - index_bytes) / n_points if n_points else 12
+    if per_point == 12:
+        arrays["tangents"] = cur.take("tangents", "<f4", n_points, 3)
+        notes.append("bit 5 read as vkhr tangents (12 bytes per point)")
+    elif per_point == 8:
+        arrays["uv"] = cur.take("uv", "<f4", n_points, 2)
+        names[names.index("tangents")] = "uv"
+        notes.append("bit 5 read as LuxCore per-point UVs (8 bytes per point)")
+    else:
+        raise HairError(f"bit 5 is set but the {cur.left} bytes after the colour array fit neither "
+                        f"tangents (12 per point) nor UVs (8 per point)", cur.path)
+
+
 def decode(data: bytes, path: str = "<bytes>") -> HairFile:
     """Parse .hair bytes. Errors say what is wrong and at which offset."""
     if len(data) < HEADER_SIZE:
@@ -196,18 +213,7 @@ def decode(data: bytes, path: str = "<bytes>") -> HairFile:
     names = [ARRAY_NAMES[b] for b in ARRAY_NAMES if bits & b and b != BIT_BBOX]
     n_segments = n_points - n_strands
     if bits & BIT_TANGENTS:
-        index_bytes = 8 * n_segments if bits & BIT_INDICES else 0
-        per_point = (cur.left - index_bytes) / n_points if n_points else 12
-        if per_point == 12:
-            arrays["tangents"] = cur.take("tangents", "<f4", n_points, 3)
-            notes.append("bit 5 read as vkhr tangents (12 bytes per point)")
-        elif per_point == 8:
-            arrays["uv"] = cur.take("uv", "<f4", n_points, 2)
-            names[names.index("tangents")] = "uv"
-            notes.append("bit 5 read as LuxCore per-point UVs (8 bytes per point)")
-        else:
-            raise HairError(f"bit 5 is set but the {cur.left} bytes after the colour array fit neither "
-                            f"tangents (12 per point) nor UVs (8 per point)", path)
+        _read_bit5(cur, bits, n_points, n_segments, arrays, names, notes)
     indices = None
     if bits & BIT_INDICES:
         indices = cur.take("indices", "<u4", n_segments, 2)

@@ -135,6 +135,30 @@ def _condition(expr: str, macros: dict, use) -> bool:
         raise ShaderSourceError(f"#if {expr!r} does not evaluate: {exc}") from exc
 
 
+_CONDITIONALS = ("ifdef", "ifndef", "if", "elif", "else", "endif")
+
+
+def _branch(word: str, rest: str, stack: list, active: bool, macros: dict, use, what: str) -> bool:
+    """One conditional directive over ``stack`` (entries: parent active, this branch active, a
+    branch taken); returns whether the code after it is active."""
+    if word in ("ifdef", "ifndef"):
+        taken = (rest.split()[0] in macros) == (word == "ifdef")
+        stack.append((active, active and taken, taken))
+        return active and taken
+    if word == "if":
+        taken = _condition(rest, macros, use) if active else False
+        stack.append((active, active and taken, taken))
+        return active and taken
+    if not stack:
+        raise ShaderSourceError(f"{what}: #{word} without #if")
+    if word == "endif":
+        return stack.pop()[0]
+    parent, _, done = stack[-1]                 # elif, else
+    taken = not done and (word == "else" or (parent and _condition(rest, macros, use)))
+    stack[-1] = (parent, parent and taken, done or taken)
+    return parent and taken
+
+
 def check_defines(source: str, defines: Mapping[str, str], what: str = "shader",
                   files: Optional[Mapping[int, str]] = None, strict: bool = True) -> str:
     """Raise ShaderSourceError naming each HP_* name that ``source`` (an expanded stage, #line
@@ -172,25 +196,8 @@ def check_defines(source: str, defines: Mapping[str, str], what: str = "shader",
         if word == "line":
             parts = rest.split()
             line, file_number = int(parts[0]) - 1, int(parts[1]) if len(parts) > 1 else file_number
-        elif word in ("ifdef", "ifndef"):
-            taken = (rest.split()[0] in macros) == (word == "ifdef")
-            stack.append((active, active and taken, taken))
-            active = active and taken
-        elif word == "if":
-            taken = _condition(rest, macros, use) if active else False
-            stack.append((active, active and taken, taken))
-            active = active and taken
-        elif word in ("elif", "else"):
-            if not stack:
-                raise ShaderSourceError(f"{what}: #{word} without #if")
-            parent, _, done = stack[-1]
-            taken = not done and (word == "else" or (parent and _condition(rest, macros, use)))
-            stack[-1] = (parent, parent and taken, done or taken)
-            active = parent and taken
-        elif word == "endif":
-            if not stack:
-                raise ShaderSourceError(f"{what}: #endif without #if")
-            active = stack.pop()[0]
+        elif word in _CONDITIONALS:
+            active = _branch(word, rest, stack, active, macros, use, what)
         elif word == "define" and active:
             name, value = re.match(r"(\w+)\s*(.*)", rest).groups()
             macros[name] = value

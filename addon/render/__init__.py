@@ -3,6 +3,7 @@
 ``Renderer(ctx).render(objects, view, lights, settings, target=None, read=())`` draws a frame
 and keeps the GPU state for the next; ``render_frame(...)`` is the one-shot convenience.
 """
+from .techniques import builtin  # noqa: F401 (registers the shipped OIT techniques before any Settings)
 from ..gpu.gl_context import (TIER_33, TIER_43, GpuContext, Tier, as_gpu_context, attach_current_context,
                               create_headless_context)
 from .frame_graph import DEFAULT_PASSES, Frame, FramePlan, PassSpec

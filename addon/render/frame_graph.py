@@ -9,18 +9,17 @@ between frames lives in the pass object or in the hair object's state, both the 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 import numpy as np
 
 from ..gpu.gl_context import GpuContext, Tier
 from .lod import LodChoice
-from .passes import (AmbientOcclusionPass, FragmentListBuildPass, FragmentListResolvePass, LightDepthPass,
-                     LodCompositePass, OpaqueStrandPass, RaymarchPass, RenderPass, ShortCutAccumulationPass,
-                     ShortCutNearestDepthsPass, ShortCutResolvePass, VoxelizePass)
+from . import techniques
+from .passes import AmbientOcclusionPass, LightDepthPass, LodCompositePass, RaymarchPass, RenderPass, VoxelizePass
 from .passes.light_depth import casters
-from .passes.voxelize import describe_voxelize, ordinal
+from .passes.voxelize import describe_voxelize
 from .settings import Settings
 from .view import View
 
@@ -76,7 +75,7 @@ class FramePlan:
     settings: Settings
     tier: Tier
     context_tier: Tier
-    mode: str                    # "fragment_lists" | "shortcut" | "opaque" | "none"
+    mode: str                    # the drawing technique's mode (techniques.by_mode) | "none"
     mode_reason: str
     raster: list                 # FrameObjects drawn as strands (band objects included)
     volume: list                 # FrameObjects raymarched, far to near (band objects included)
@@ -102,8 +101,7 @@ class FrameState:
     volume_rect: Optional[tuple] = None
     composite_rect: tuple = ()
     shadow: Optional[object] = None  # light_depth.ShadowAtlas once the depth maps ran or were kept
-    fragment_lists: Optional[object] = None
-    shortcut: Optional[object] = None  # passes.shortcut.ShortCutStorage once its depth pass ran
+    storage: dict = field(default_factory=dict)  # what a technique's passes hand on, by technique mode
     uploaded_bytes: int = 0
     stats: dict = field(default_factory=dict)
 
@@ -150,50 +148,23 @@ def _decide_ambient_occlusion(plan: FramePlan, obj) -> Decision:
     return True, reason
 
 
-DRAWN_BY = {"fragment_lists": "fragment lists draw the strands", "shortcut": "ShortCut draws the strands"}
-
-
-def _decide_opaque(plan: FramePlan) -> Decision:
-    if plan.mode == "opaque":
-        return True, plan.mode_reason
-    if plan.mode == "none":
-        return False, "no strands"
-    return False, f"{DRAWN_BY[plan.mode]}: {plan.mode_reason}"
-
-
-def _decide_list_build(plan: FramePlan) -> Decision:
-    if plan.mode == "fragment_lists":
-        return True, plan.mode_reason
-    if plan.mode == "none":
-        return False, "no strands"
-    if plan.mode == "shortcut":
-        return False, f"left out: {DRAWN_BY['shortcut']} (Settings.transparency is shortcut)"
-    return False, "no linked lists: " + plan.mode_reason
-
-
-def _decide_list_resolve(plan: FramePlan) -> Decision:
-    ran, reason = _decide_list_build(plan)
-    if ran:
-        return True, f"sort the {plan.settings.sorted_fragments} nearest fragments per pixel, blend the rest"
-    return False, reason
-
-
-def _shortcut_left_out(plan: FramePlan) -> str:
+def left_out(plan: FramePlan) -> str:
+    """Why a technique's passes are left out: no strands, or the technique that draws them."""
     if plan.mode == "none":
         return "no strands"
-    if plan.mode == "fragment_lists":
-        return f"left out: transparency is lists ({DRAWN_BY['fragment_lists']})"
-    return "left out: opaque strands: " + plan.mode_reason
+    drawing = techniques.by_mode(plan.mode)
+    who = drawing.drawn_by if drawing is not None else f"mode {plan.mode}"
+    return f"left out: {who}: {plan.mode_reason}"
 
 
-def _decide_shortcut(what: str):
-    """A ShortCut pass's decision: ``what`` it computes, once the plan is ShortCut's."""
-    def decide(plan: FramePlan) -> Decision:
-        if plan.mode != "shortcut":
-            return False, _shortcut_left_out(plan)
-        k = plan.settings.shortcut_layers
-        return True, what.format(k=k, kth=ordinal(k))
-    return decide
+def technique_decide(technique, decide: Callable) -> Callable:
+    """A technique's pass decision: its own ``decide`` while its mode draws, else left out."""
+    def decided(plan: FramePlan) -> Decision:
+        if plan.mode != technique.mode:
+            return False, left_out(plan)
+        return decide(plan)
+    decided.technique = technique.name
+    return decided
 
 
 def _no_volume_reason(plan: FramePlan) -> str:
@@ -228,39 +199,16 @@ def _decide_composite(plan: FramePlan) -> Decision:
     return False, "left out: one layer, nothing to composite (read as drawn)"
 
 
-DEFAULT_PASSES: tuple = (
+_LEADING: tuple = (
     PassSpec("light_depth_maps", _decide_light_depth, lambda g, t, p: LightDepthPass(g, t),
              description="light-space depth of the raster objects per light (approximated deep shadow maps)"),
     PassSpec("ambient_occlusion", _decide_ambient_occlusion, lambda g, t, p: AmbientOcclusionPass(g, t),
              over="raster",
              description="strand density grid per raster object (vertex voxelization, 3^3 mean) for "
                          "local AO on the ambient and diffuse terms; AOV 'ao'"),
-    PassSpec("opaque_strands", _decide_opaque, lambda g, t, p: OpaqueStrandPass(g, t),
-             description="expanded strand quads, Kajiya-Kay + ADSM, depth-tested"),
-    PassSpec("strand_fragment_lists", _decide_list_build, lambda g, t, p: FragmentListBuildPass(g, t),
-             description="expanded strand quads, shaded with coverage alpha, appended to per-pixel lists"),
-    PassSpec("fragment_list_resolve", _decide_list_resolve,
-             lambda g, t, p: FragmentListResolvePass(g, t, p.settings.sorted_fragments),
-             cache_key=lambda p: (p.settings.sorted_fragments,),
-             description="K nearest fragments sorted, the rest blended; premultiplied RGBA"),
-    PassSpec("shortcut_nearest_depths",
-             _decide_shortcut("the {k} nearest depths per pixel by atomic min into an r32ui image, the "
-                              "farthest by atomic max, the count, and the product of 1 - alpha"),
-             lambda g, t, p: ShortCutNearestDepthsPass(g, t, p.settings.shortcut_layers),
-             cache_key=lambda p: (p.settings.shortcut_layers,),
-             description="ShortCut (TressFX 3) pass 1: K nearest fragment keys per pixel, transmittance"),
-    PassSpec("shortcut_shaded_accumulation",
-             _decide_shortcut("the {kth} depth as a depth-test gate, then only fragments at or in front of it "
-                              "shaded (PCF) and summed front to back; those behind never shaded"),
-             lambda g, t, p: ShortCutAccumulationPass(g, t, p.settings.shortcut_layers),
-             cache_key=lambda p: (p.settings.shortcut_layers,),
-             description="ShortCut pass 2: K-th depth gate, additive near colour"),
-    PassSpec("shortcut_resolve",
-             _decide_shortcut("the {k} near layers over the tail in their colour, darkened by the shadow maps "
-                              "at its middle; premultiplied RGBA"),
-             lambda g, t, p: ShortCutResolvePass(g, t, p.settings.shortcut_layers),
-             cache_key=lambda p: (p.settings.shortcut_layers,),
-             description="ShortCut pass 3: near layers, tail beneath, into the strand layer"),
+)
+
+_TRAILING: tuple = (
     PassSpec("voxelize", _decide_voxelize, lambda g, t, p: VoxelizePass(g, t), over="volume",
              description="strand density and tangents per volume object (far level of detail)"),
     PassSpec("volume_raymarch", _decide_raymarch, lambda g, t, p: RaymarchPass(g, t), over="volume",
@@ -268,6 +216,29 @@ DEFAULT_PASSES: tuple = (
     PassSpec("lod_composite", _decide_composite, lambda g, t, p: LodCompositePass(g, t),
              description="strand and volume layers by depth into the frame's target"),
 )
+
+
+def technique_passes() -> tuple:
+    """Every registered technique's passes, the fallback's first, each deciding by its technique."""
+    ordered = sorted(techniques.REGISTRY.values(), key=lambda t: t.blends)
+    return tuple(replace(spec, decide=technique_decide(t, spec.decide)) for t in ordered for spec in t.passes)
+
+
+_DEFAULT_CACHE: list = [None, None]   # (registry version, pass tuple)
+
+
+def default_passes() -> tuple:
+    """The frame graph's pass list for the registered techniques (the same tuple while the
+    registry is unchanged): light depth and AO, the techniques' passes, the volume, the composite."""
+    if _DEFAULT_CACHE[0] != techniques.version():
+        _DEFAULT_CACHE[:] = [techniques.version(), _LEADING + technique_passes() + _TRAILING]
+    return _DEFAULT_CACHE[1]
+
+
+def __getattr__(name: str):
+    if name == "DEFAULT_PASSES":     # the pass list of the techniques registered now
+        return default_passes()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def with_pass(passes: tuple, spec: PassSpec, before: Optional[str] = None, after: Optional[str] = None) -> tuple:

@@ -24,7 +24,8 @@ from ..gpu.gl_context import GpuContext, as_gpu_context
 from ..gpu.timers import TimerPool
 from ..gpu.uniforms import UniformBlock
 from ..strands import StrandSet
-from .frame_graph import DEFAULT_PASSES, Frame, FrameObject, FramePlan, FrameState, PassSpec, run_passes, with_pass
+from .frame_graph import Frame, FrameObject, FramePlan, FrameState, PassSpec, default_passes, run_passes, with_pass
+from . import techniques
 from .fallback_textures import FallbackTextures
 from .lights import Light
 from .lod import choose_lod, projected_size_px
@@ -133,32 +134,24 @@ def _is_invisible(strands: StrandSet, settings: Settings) -> bool:
 
 
 def _mode(raster: list, tier, settings: Settings, notes: list) -> tuple:
-    """The frame's strand mode and why: "fragment_lists" or "shortcut" (Settings.transparency,
-    both need GL 4.3 image atomics: without them the opaque strands, with a note), "opaque" or
+    """The frame's strand mode and why: the mode of Settings.oit_technique where the tier runs it
+    (else the fallback technique's, with a note), the fallback's where nothing needs blending, or
     "none"."""
     if not raster:
         return "none", "no strands"
-    if settings.transparency == "opaque":
-        return "opaque", "Settings.transparency is opaque: depth test, no blending, no coverage AA"
+    technique, fallback = techniques.get(settings.oit_technique), techniques.fallback()
+    if not technique.blends:
+        return technique.mode, technique.chosen("", settings)
     opaque = all(o.state.memo("opaque", (o.token, settings.opaque, settings.opaque_threshold),
                               lambda o=o: _is_opaque(o.strands, settings)) for o in raster)
     if opaque and not settings.coverage_aa:
-        return "opaque", "hair fully opaque and coverage AA off: depth test, no linked lists"
+        return fallback.mode, "hair fully opaque and coverage AA off: depth test, no linked lists"
     why = "coverage AA" if opaque else "transparent hair"
-    shortcut = settings.transparency == "shortcut"
-    if tier.linked_lists:
-        if shortcut:
-            return "shortcut", (f"{why} by ShortCut: the {settings.shortcut_layers} nearest layers per pixel "
-                                f"in order, the rest averaged, in fixed memory")
-        return "fragment_lists", f"{why} needs per-pixel linked lists"
-    if shortcut:
-        reason = (f"tier {tier.name} has no image atomics (ShortCut needs GL 4.3): "
-                  f"{why} dropped, strands drawn opaque")
-    else:
-        reason = (f"tier {tier.name} has no linked lists (needs GL 4.3 image atomics and SSBOs): "
-                  f"{why} dropped, strands drawn opaque")
+    if technique.runs_on(tier):
+        return technique.mode, technique.chosen(why, settings)
+    reason = f"tier {tier.name} has no {technique.missing}: {why} dropped, strands drawn opaque"
     notes.append(reason)
-    return "opaque", reason
+    return fallback.mode, reason
 
 
 def _union_bbox(objects: list) -> tuple:
@@ -179,7 +172,7 @@ class Renderer:
 
     def __init__(self, ctx=None, passes: Optional[Sequence[PassSpec]] = None):
         self.gpu = as_gpu_context(ctx)
-        self.passes = tuple(DEFAULT_PASSES if passes is None else passes)
+        self.passes = tuple(default_passes() if passes is None else passes)
         self.timers = TimerPool(self.gpu.ctx, wall=self.gpu.software)
         self.fallbacks = FallbackTextures(self.gpu.ctx)
         self._shading_block: Optional[UniformBlock] = None      # made in the first frame (context current)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..gpu.gl_context import parse_tier
 from ..strands import DEFAULT_HAIR_COLOR, DEFAULT_STRAND_DIAMETER, HairError
+from . import techniques
 from .shader_interface import DEFERRED_NODE_WORDS, FAR_DEPTH, NODE_WORDS
 from .shader_interface import MAX_LIGHTS  # noqa: F401 (the frame's light cap)
 
@@ -16,7 +17,6 @@ LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in
 MAX_SORTED_FRAGMENTS = 32
 NODE_BYTES = 4 * NODE_WORDS    # one shaded fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
 DEFERRED_NODE_BYTES = 4 * DEFERRED_NODE_WORDS  # one deferred node: depth, next, tangent + object, colour, offsets
-TRANSPARENCY_MODES = ("lists", "shortcut", "opaque")
 MAX_SHORTCUT_LAYERS = 8  # ShortCut composites at most this many nearest layers in order (4 bytes a pixel each)
 
 
@@ -61,8 +61,8 @@ class Settings:
     pcf_radius: int = 2                    # Gaussian PCF kernel (2r+1)^2
     pcf_stride: float = 1.0                # texels between PCF taps
 
-    # --- transparency (per-pixel linked lists or ShortCut) and coverage AA -----------------
-    transparency: str = "lists"            # "lists" | "shortcut" (bounded memory) | "opaque" (forced)
+    # --- order-independent transparency (techniques/: linked lists, ShortCut, opaque) and coverage AA
+    oit_technique: str = "lists"           # a registered technique: "lists" | "shortcut" (bounded memory) | "opaque" (forced)
     shortcut_layers: int = 4               # ShortCut: K nearest layers per pixel composited in order
     opaque: Optional[bool] = None          # None: opaque when every point's transparency ~ 0
     opaque_threshold: float = 1e-3         # transparency below this counts as opaque
@@ -122,8 +122,9 @@ class Settings:
         if not 1 <= self.sorted_fragments <= MAX_SORTED_FRAGMENTS:
             raise SettingsError(f"Settings.sorted_fragments must be 1..{MAX_SORTED_FRAGMENTS}")
         self.node_budget_bytes = max(int(self.node_budget_bytes), 0)
-        if self.transparency not in TRANSPARENCY_MODES:
-            raise SettingsError(f"Settings.transparency must be lists, shortcut or opaque, not {self.transparency!r}")
+        if self.oit_technique not in techniques.REGISTRY:
+            raise SettingsError(f"Settings.oit_technique must be {techniques.choices_text()}, "
+                                f"not {self.oit_technique!r}")
         self.shortcut_layers = int(self.shortcut_layers)
         if not 1 <= self.shortcut_layers <= MAX_SHORTCUT_LAYERS:
             raise SettingsError(f"Settings.shortcut_layers must be 1..{MAX_SHORTCUT_LAYERS}, "

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from hair_preview.addon import render_job
+from hair_preview.addon.jobs import render_job
 from hair_preview.addon.axes import Y_UP_TO_Z_UP, scaled
 from hair_preview.addon.metrics import block_tone_error
 from hair_preview.addon.render import HairObject, Renderer, Settings, View

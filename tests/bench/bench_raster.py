@@ -54,7 +54,7 @@ def image_error(reference, test) -> dict:
     error, _ = measured_error(reference, test, background=BLACK)
     return {"mean_flip": round(error.mean_flip, 4),
             "max_abs": round(float(np.max(np.abs(np.asarray(reference, np.float64) - test))), 4)}
-MODES = {"lists": Settings(), "shortcut": Settings(transparency="shortcut"), "opaque": Settings(transparency="opaque"),
+MODES = {"lists": Settings(), "shortcut": Settings(oit_technique="shortcut"), "opaque": Settings(oit_technique="opaque"),
          "volume": Settings(lod="volume")}
 SHADED_AT_BUILD = Settings(deferred_shading=False)
 

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from bench_renderer import EYE, HEIGHT, SUN_DIRECTION, SUN_RADIANCE, WIDTH, demo_groom, demo_projection, look_at
-from hair_preview.addon import render_job
+from hair_preview.addon.jobs import render_job
 from hair_preview.addon.formats.loading import load_strands, units_per_metre
 from hair_preview.addon.metrics import flip_map
 from hair_preview.addon.render import HairObject, Light, Renderer, Settings, View
@@ -76,7 +76,7 @@ def compare(name, repeat, layers):
         renderer = Renderer(gpu)
         try:
             results[mode] = timed(renderer, hair, view, lights,
-                                  settings.replace(transparency=mode, shortcut_layers=layers), repeat)
+                                  settings.replace(oit_technique=mode, shortcut_layers=layers), repeat)
         finally:
             renderer.release()
     renderer = Renderer(gpu)

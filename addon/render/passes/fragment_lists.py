@@ -220,7 +220,7 @@ class FragmentListBuildPass(RenderPass):
         return self.storage.fragments_offered()
 
     def _publish(self, frame, tiles, held, fragments: int, budget: int, rebuilt: bool) -> None:
-        frame.fragment_lists = TiledFragmentLists(self.storage, tiles, held,
+        frame.storage["fragment_lists"] = TiledFragmentLists(self.storage, tiles, held,
                                                   lambda tile: self._draw(frame, self.programs, tile), self.deferred)
         frame.stats["fragment_lists"] = {
             "node_capacity": self.storage.capacity, "budget_nodes": budget,
@@ -252,7 +252,7 @@ class FragmentListResolvePass(RenderPass):
         ctx = self.gpu.ctx
         plan = frame.plan
         targets = frame.raster_layer
-        lists = frame.fragment_lists
+        lists = frame.storage["fragment_lists"]
         ao = next((o.ambient_occlusion for o in plan.raster if o.ambient_occlusion is not None), None)
         extra = {"HP_AO": 1} if ao is not None else {}
         view = plan.view

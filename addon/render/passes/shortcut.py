@@ -17,7 +17,7 @@ to overflow. Three passes over every raster object:
 
 With at most K fragments in a pixel the image is the linked lists' sorted one; the tail's
 error grows with the fragments behind the K-th (measured: tests/bench/bench_shortcut.py). The
-storage belongs to the depth pass; the other two read it from ``frame.shortcut``."""
+storage belongs to the depth pass; the other two read it from ``frame.storage["shortcut"]``."""
 from __future__ import annotations
 
 import moderngl
@@ -151,7 +151,7 @@ class ShortCutNearestDepthsPass(RenderPass):
                       shaded=False)
         ctx.disable(moderngl.BLEND)
         ctx.memory_barrier(moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
-        frame.shortcut = self.storage
+        frame.storage["shortcut"] = self.storage
         frame.stats["shortcut"] = self.storage.stats
 
     def release(self):
@@ -171,7 +171,7 @@ class ShortCutAccumulationPass(RenderPass):
     def run(self, frame, obj=None) -> None:
         """The gate (each pixel's K-th depth into the depth buffer), then the strands against it."""
         ctx = self.gpu.ctx
-        storage = frame.shortcut
+        storage = frame.storage["shortcut"]
         fbo = storage.accumulation_fbo
         fbo.use()
         fbo.viewport = (0, 0, *storage.size)
@@ -218,8 +218,8 @@ class ShortCutResolvePass(RenderPass):
         fbo.use()
         fbo.viewport = (0, 0, *targets.size)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-        frame.shortcut.bind_depths(write=False)
-        frame.shortcut.bind_targets(program)
+        frame.storage["shortcut"].bind_depths(write=False)
+        frame.storage["shortcut"].bind_targets(program)
         view = frame.plan.view
         inverse = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
         set_uniforms(program, {**camera_uniforms(view), **shading_uniforms(frame),

@@ -12,13 +12,13 @@ import time
 
 import numpy as np
 
-from .files.atomic_write import check_distinct, check_target, staged_outputs
+from ..files.atomic_write import check_distinct, check_target, staged_outputs
 from .frame_files import write_exr, write_report
-from .render import HairObject, render_frame
-from .gpu.gl_context import as_gpu_context
-from .render.lights import Light
-from .render.view import View
-from .strands import HairError, StrandSet
+from ..render import HairObject, render_frame
+from ..gpu.gl_context import as_gpu_context
+from ..render.lights import Light
+from ..render.view import View
+from ..strands import HairError, StrandSet
 
 PROGRESS_STRANDS = 50_000  # hair this big reports its progress on the terminal
 MAX_RENDER_SIZE = 8192     # pixels per side whatever the GPU allows: an 8192² frame reads back ~2 GB

@@ -13,8 +13,8 @@ import zipfile
 
 import numpy as np
 
-from .files.safe_input import read_file
-from .strands import HairError
+from ..files.safe_input import read_file
+from ..strands import HairError
 
 FRAME_FILE = re.compile(r"frame_(-?\d+)\.npz$")
 

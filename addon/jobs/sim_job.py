@@ -9,13 +9,13 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from .files.atomic_write import check_distinct, check_target, staged_outputs
-from .formats.loading import load_strands, y_up
-from .sim.assets import combined, strands_asset, tfxproj_asset
-from .sim.motion import parse_motion
-from .sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES, SimError, check_fps
-from .sim.simulation import HeadPose, Simulation
-from .strands import HairError
+from ..files.atomic_write import check_distinct, check_target, staged_outputs
+from ..formats.loading import load_strands, y_up
+from ..sim.assets import combined, strands_asset, tfxproj_asset
+from ..sim.motion import parse_motion
+from ..sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES, SimError, check_fps
+from ..sim.simulation import HeadPose, Simulation
+from ..strands import HairError
 
 MAX_CACHE_BYTES = 4 << 30     # SIM.npz holds every frame's points: refused past this before stepping
 MAX_FRAMES = 100_000
@@ -38,7 +38,7 @@ def write_cache(tmp: str, path: str, frames: np.ndarray, offsets: np.ndarray, fp
 
 def read_cache(path: str) -> dict:
     """A SIM.npz as {points, offsets, fps, frame_start}, checked (HairError naming the path)."""
-    from .files.safe_input import read_file
+    from ..files.safe_input import read_file
     import io
     try:
         with np.load(io.BytesIO(read_file(path)), allow_pickle=False) as data:
@@ -76,7 +76,7 @@ def check_reach(asset, motion, args) -> None:
     carried by the motion (and turned about a far pivot) farther from the origin than
     MAX_DISTANCE_IN_SIZES times its size, where float32 positions are coarser than its segments."""
     from .render_job import MAX_DISTANCE_IN_SIZES, check_hair_scale
-    from .strands import StrandSet, concatenate
+    from ..strands import StrandSet, concatenate
     strands = [g.guides if g.follow_rest is None else
                concatenate([g.guides, StrandSet.from_counts(g.follow_rest, g.follow_rest.shape[2])])
                for g in asset.groups]     # the follow hairs too: a .tfxproj's radius can throw them far

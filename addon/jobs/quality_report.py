@@ -29,10 +29,10 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from .metrics import downsample, flip_implementation, image_error
-from .render import HairObject, Renderer, View
-from .gpu.gl_context import as_gpu_context
-from .render.settings import MAX_SORTED_FRAGMENTS, Settings
+from ..metrics import downsample, flip_implementation, image_error
+from ..render import HairObject, Renderer, View, techniques
+from ..gpu.gl_context import as_gpu_context
+from ..render.settings import MAX_SORTED_FRAGMENTS, Settings
 
 DISTANCES = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # camera distance in bounding radii (the LoD sweep)
 QUICK_DISTANCES = (3.0, 12.0)
@@ -60,17 +60,15 @@ class Config:
 
 
 def knob_sweep(settings: Settings, quick: bool) -> list:
-    """Each knob alone from ``settings``: the transparency techniques and their sizes, coverage
+    """Each knob alone from ``settings``: the OIT techniques and their own knobs, coverage
     AA, the shadow map and its kernel, deferred shading, the volume grid and stride, and the
     viewport's navigation mode."""
     def each(knob, values, fmt=str):
         return [Config(knob, fmt(v), {knob: v}) for v in values if v != getattr(settings, knob)]
     configs = [Config("default", "scene settings")]
-    configs += [Config("transparency", t, {"transparency": t}) for t in ("lists", "shortcut", "opaque")
-                if t != settings.transparency]
-    configs += each("sorted_fragments", (2, 4) if quick else (1, 2, 4, 16))
-    configs += [Config("shortcut_layers", f"shortcut K={k}", {"transparency": "shortcut", "shortcut_layers": k})
-                for k in ((2, 8) if quick else (1, 2, 8))]
+    configs += [Config("oit_technique", t, {"oit_technique": t}) for t in techniques.names()
+                if t != settings.oit_technique]
+    configs += [Config(*knob) for t in techniques.REGISTRY.values() for knob in t.sweep(settings, quick)]
     configs += [Config("coverage_aa", "off", {"coverage_aa": False})] + each("aa_pad_px", (0.0, 1.0))
     configs += each("shadow_map_size", (256,) if quick else (256, 512, 2048))
     configs += each("pcf_radius", (0,) if quick else (0, 1, 3))
@@ -126,7 +124,7 @@ def same_kernel(settings: Settings, map_size: int, radius: int) -> dict:
 
 
 def reference_settings(settings: Settings, gpu) -> Settings:
-    return settings.replace(lod="raster", transparency="lists", sorted_fragments=MAX_SORTED_FRAGMENTS,
+    return settings.replace(lod="raster", oit_technique="lists", sorted_fragments=MAX_SORTED_FRAGMENTS,
                             deferred_shading=True,
                             ao_resolution=512 if settings.ambient_occlusion else settings.ao_resolution,
                             **same_kernel(settings, settings.shadow_map_size, REFERENCE_PCF))

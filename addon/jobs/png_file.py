@@ -8,7 +8,7 @@ import zlib
 
 import numpy as np
 
-from .files.atomic_write import replaced_on_success
+from ..files.atomic_write import replaced_on_success
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:

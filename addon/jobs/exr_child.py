@@ -20,7 +20,7 @@ import tempfile
 
 import numpy as np
 
-from .strands import HairError
+from ..strands import HairError
 
 FORCE_ENV = "HAIR_PREVIEW_EXR_CHILD"
 TIMEOUT_S = 600

@@ -17,13 +17,13 @@ import tempfile
 
 import numpy as np
 
-from .files.atomic_write import sticky_blocks
-from .files.safe_input import kind_of, read_json
+from ..files.atomic_write import sticky_blocks
+from ..files.safe_input import kind_of, read_json
 from . import svg_plot
-from .metrics import srgb_composite
+from ..metrics import srgb_composite
 from .png_file import error_colours, png_bytes
 from .quality_report import pareto
-from .strands import HairError
+from ..strands import HairError
 
 THUMB_WIDTH = 320
 

@@ -13,9 +13,9 @@ import json
 import numpy as np
 import OpenEXR
 
-from .files.atomic_write import replaced_on_success
+from ..files.atomic_write import replaced_on_success
 from . import exr_child
-from .strands import HairError
+from ..strands import HairError
 
 
 def frame_channels(frame) -> dict:

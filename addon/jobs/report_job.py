@@ -1,0 +1,24 @@
+"""One report request (``report``, a hair file's or a .blend's scene) → the report folder."""
+from __future__ import annotations
+
+import os
+import sys
+
+
+def write_quality_report(args, scene) -> int:
+    """Run the sweep with progress lines on stderr and write the report folder (with
+    ``--calibrate``, its LoD thresholds as ``calibration.json`` too, for ``render
+    --lod-thresholds``)."""
+    from .quality_report import run_report
+    from .report_page import write_report_folder
+
+    def progress(line: str) -> None:
+        print(f"report: {line}", file=sys.stderr, flush=True)
+    report, images = run_report(scene, quick=args.quick, progress=progress)
+    write_report_folder(args.out, report, images, calibration=args.calibrate)
+    found = report["calibration"]
+    progress(f"LoD thresholds (the volume within mean FLIP {found['flip_budget']} of the reference): "
+             f"volume at or below {found['lod_volume_px']} px, strands from {found['lod_raster_px']} px (defaults "
+             f"{found['defaults']['lod_volume_px']:g} / {found['defaults']['lod_raster_px']:g})")
+    progress(f"wrote {os.path.join(args.out, 'index.html')}")
+    return 0
