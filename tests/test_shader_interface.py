@@ -157,13 +157,13 @@ def test_every_stage_has_every_define_it_uses(path):
 
 
 @pytest.mark.parametrize("rel, name", [
-    ("transparency/fragment_list_resolve.frag", "HP_SORTED_FRAGMENTS"),   # was a fallback of 8
-    ("transparency/deferred_resolve.frag", "HP_SORTED_FRAGMENTS"),
+    ("linked_lists/fragment_list_resolve.frag", "HP_SORTED_FRAGMENTS"),   # was a fallback of 8
+    ("linked_lists/deferred_resolve.frag", "HP_SORTED_FRAGMENTS"),
     ("shortcut/resolve.frag", "HP_SHORTCUT_LAYERS"),                      # was 4
     ("raster/strand_opaque.frag", "HP_PCF_RADIUS"),                       # was 2
     ("volume/clear.comp", "HP_GROUP_VOLUME"),                              # a local size
     ("volume/filter.comp", "HP_FILTER_MEAN"),
-    ("transparency/fragment_list_clear.comp", "HP_NODE_WORDS"),           # read by an #if
+    ("linked_lists/fragment_list_clear.comp", "HP_NODE_WORDS"),           # read by an #if
     ("sim/step_strands.comp", "HP_SIM_WIND"),                             # an #if flag
     ("sim/head_motion.comp", "HP_SIM_SUBSTEP_VEC4S"),
 ])
@@ -201,13 +201,13 @@ def test_a_program_built_without_a_define_fails_to_compile_naming_it(gpu):
     with pytest.raises(shader_source.ShaderSourceError, match="HP_GROUP_VOLUME"):
         gpu.programs.compute("volume/clear.comp", TIER_43, {**defines, "HP_VOLUME_ACCUMULATE": 1})
     with pytest.raises(shader_source.ShaderSourceError, match="HP_SORTED_FRAGMENTS"):
-        gpu.programs.program("common/fullscreen.vert", "transparency/fragment_list_resolve.frag", gpu.tier,
+        gpu.programs.program("common/fullscreen.vert", "linked_lists/fragment_list_resolve.frag", gpu.tier,
                              render_defines())
 
 
 # -- uniforms ----------------------------------------------------------------------------------------
 def test_an_unknown_uniform_name_raises_and_a_dropped_one_is_skipped(gpu):
-    program = gpu.programs.program("common/fullscreen.vert", "transparency/fragment_list_resolve.frag", gpu.tier,
+    program = gpu.programs.program("common/fullscreen.vert", "linked_lists/fragment_list_resolve.frag", gpu.tier,
                                    render_defines({"HP_SORTED_FRAGMENTS": 4}))
     assert "hp_background_depth" in program.extra.declared_uniforms
     set_uniforms(program, {"hp_background_depth": 5.0, "hp_node_capacity": 7})
@@ -217,7 +217,7 @@ def test_an_unknown_uniform_name_raises_and_a_dropped_one_is_skipped(gpu):
     assert "fragment_list_resolve.frag" in str(err.value) and "hp_background_depth" in str(err.value)
     with pytest.raises(UniformError, match="hp_inv_view_projection"):   # declared by the HP_AO variant only
         set_uniforms(program, {"hp_inv_view_projection": bytes(64)})
-    ao = gpu.programs.program("common/fullscreen.vert", "transparency/fragment_list_resolve.frag", gpu.tier,
+    ao = gpu.programs.program("common/fullscreen.vert", "linked_lists/fragment_list_resolve.frag", gpu.tier,
                               render_defines({"HP_SORTED_FRAGMENTS": 4, "HP_AO": 1}))
     set_uniforms(ao, {"hp_inv_view_projection": bytes(64)})
     # a program made outside the cache knows only what the driver kept
@@ -229,12 +229,12 @@ def test_an_unknown_uniform_name_raises_and_a_dropped_one_is_skipped(gpu):
 
 
 def test_declared_uniforms_are_read_from_the_active_code():
-    stage = shader_source.build_stage("transparency/fragment_list_resolve.frag", 430,
-                                      {**interface_defines("transparency/fragment_list_resolve.frag")})
+    stage = shader_source.build_stage("linked_lists/fragment_list_resolve.frag", 430,
+                                      {**interface_defines("linked_lists/fragment_list_resolve.frag")})
     assert {"hp_background_depth", "hp_node_capacity", "hp_fragment_heads"} <= stage.uniforms
     assert "hp_inv_view_projection" not in stage.uniforms and "hp_ao_density" not in stage.uniforms
-    with_ao = shader_source.build_stage("transparency/fragment_list_resolve.frag", 430,
-                                        {**interface_defines("transparency/fragment_list_resolve.frag"), "HP_AO": 1})
+    with_ao = shader_source.build_stage("linked_lists/fragment_list_resolve.frag", 430,
+                                        {**interface_defines("linked_lists/fragment_list_resolve.frag"), "HP_AO": 1})
     assert {"hp_inv_view_projection", "hp_ao_density"} <= with_ao.uniforms
 
 

@@ -18,12 +18,12 @@ ACCUMULATOR_COMPONENTS = 6     # per voxel: count, then the tensor's xx, yy, xy,
 # Compute work group sizes (HP_GROUP_<NAME>): the kernels' local size, the dispatches' divisor.
 GROUP = {
     "SHORTCUT_CLEAR": 8,   # 8 x 8 pixels: shortcut/nearest_depths_clear.comp
-    "LIST_CLEAR": 8,       # 8 x 8 pixels: transparency/fragment_list_clear.comp
+    "LIST_CLEAR": 8,       # 8 x 8 pixels: linked_lists/fragment_list_clear.comp
     "VOLUME": 64,          # voxels or segment chunks: volume/{clear,filter,tangent_resolve,voxelize_*}.comp
     "MIP": 4,              # 4 x 4 x 4 cells: volume/minmax_mip.comp
 }
 
-# Per-pixel linked lists (transparency/fragment_list.glsl, deferred_node.glsl).
+# Per-pixel linked lists (linked_lists/fragment_list.glsl, deferred_node.glsl).
 LIST_END = 0xFFFFFFFF          # an empty list's head and the last node's next (HP_LIST_END)
 NODE_WORDS = 4                 # a shaded node: one uvec4 (rgb + alpha + shadow, depth, next)
 DEFERRED_NODE_WORDS = 5        # a deferred node: depth, next, tangent + object, colour, offsets

@@ -11,7 +11,7 @@
 // unorm8 alphas). Premultiplied RGBA and the aux vec4 out, as the linked-list resolve writes.
 #include "shortcut/shortcut.glsl"
 #include "raster/strand_lighting.glsl"
-#include "transparency/pixel_ray.glsl"
+#include "linked_lists/pixel_ray.glsl"
 
 uniform sampler2D hp_shortcut_near;
 uniform sampler2D hp_shortcut_nearest;

@@ -23,7 +23,7 @@ from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program
 
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
 HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
-EMPTY_HEADS_GROUP = GROUP["LIST_CLEAR"]   # transparency/fragment_list_clear.comp's local size (x and y)
+EMPTY_HEADS_GROUP = GROUP["LIST_CLEAR"]   # linked_lists/fragment_list_clear.comp's local size (x and y)
 MAX_TILES = 64                 # more would redraw the geometry too often: the pool grows instead
 DEFERRED_OBJECTS = 16          # raster objects whose looks the deferred resolve holds (more: shaded at build)
 
@@ -40,7 +40,7 @@ class FragmentListStorage:
         self.capacity = 0
         self.node_bytes = NODE_BYTES
         self._head_size = None
-        self._clear = gpu.programs.compute("transparency/fragment_list_clear.comp", tier, render_defines())
+        self._clear = gpu.programs.compute("linked_lists/fragment_list_clear.comp", tier, render_defines())
 
     def reserve(self, capacity: int, node_bytes: int) -> int:
         """A pool of ``capacity`` nodes of ``node_bytes`` (at most the GL block size)."""
@@ -163,8 +163,8 @@ class FragmentListBuildPass(RenderPass):
 
     def __init__(self, gpu, tier):
         super().__init__(gpu, tier)
-        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag")
-        self.counting = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "transparency/fragment_list_build.frag",
+        self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "linked_lists/fragment_list_build.frag")
+        self.counting = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "linked_lists/fragment_list_build.frag",
                                         {"HP_COUNT_ONLY": 1})
         self.programs.get(HP_PCF_RADIUS=Settings.pcf_radius)     # built now: the default kernel
         self.storage = FragmentListStorage(gpu, tier)
@@ -241,9 +241,9 @@ class FragmentListResolvePass(RenderPass):
         super().__init__(gpu, tier)
         self.sorted_fragments = int(sorted_fragments)
         self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert",
-                                        "transparency/fragment_list_resolve.frag",
+                                        "linked_lists/fragment_list_resolve.frag",
                                         {"HP_SORTED_FRAGMENTS": self.sorted_fragments})
-        self.deferred = ProgramVariants(gpu, tier, "common/fullscreen.vert", "transparency/deferred_resolve.frag",
+        self.deferred = ProgramVariants(gpu, tier, "common/fullscreen.vert", "linked_lists/deferred_resolve.frag",
                                         {"HP_SORTED_FRAGMENTS": self.sorted_fragments, "HP_DEFERRED": 1,
                                          "HP_DEFERRED_OBJECTS": DEFERRED_OBJECTS})
         self.programs.get()
@@ -258,7 +258,7 @@ class FragmentListResolvePass(RenderPass):
         view = plan.view
         inv = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
         values = {"hp_background_depth": plan.settings.background_depth}
-        pixel_ray = {"hp_inv_view_projection": mat4_bytes(inv)}     # transparency/pixel_ray.glsl
+        pixel_ray = {"hp_inv_view_projection": mat4_bytes(inv)}     # linked_lists/pixel_ray.glsl
         if lists.deferred:
             program, vao = self.deferred.get(HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
             values.update(pixel_ray)

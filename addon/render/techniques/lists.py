@@ -1,6 +1,6 @@
 """Per-pixel linked lists (TressFX's PPLL): every fragment appended to its pixel's list, the K
 nearest sorted at the resolve, the rest blended in arrival order (passes/fragment_lists.py,
-gpu_shaders/transparency/)."""
+gpu_shaders/linked_lists/)."""
 from __future__ import annotations
 
 from ..frame_graph import PassSpec

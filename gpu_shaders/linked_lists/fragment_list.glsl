@@ -2,7 +2,7 @@
 // GPU", EGSR 2010) as in TressFX: head-pointer image, node pool, atomic counter.
 // Shaded node (16 bytes): packHalf2x16(r, g); half(b) | alpha unorm8 << 16 | shadow unorm8 << 24;
 // camera depth (float bits); next node index. HP_DEFERRED: what shading needs instead
-// (transparency/deferred_node.glsl).
+// (linked_lists/deferred_node.glsl).
 #ifndef HP_TRANSPARENCY_FRAGMENT_LIST_GLSL
 #define HP_TRANSPARENCY_FRAGMENT_LIST_GLSL
 

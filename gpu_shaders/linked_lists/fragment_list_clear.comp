@@ -1,7 +1,7 @@
 // Empty every per-pixel list and the node counter before a build (hp_head_clear = the list
 // end), or zero the per-pixel counts before a count pass (0): on the GPU, so a frame uploads no
 // head image.
-#include "transparency/fragment_list.glsl"
+#include "linked_lists/fragment_list.glsl"
 
 layout(local_size_x = HP_GROUP_LIST_CLEAR, local_size_y = HP_GROUP_LIST_CLEAR) in;
 

@@ -4,9 +4,9 @@
 // HP_DEFERRED: store what shading needs, unshaded (the resolve shades the nearest).
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
-#include "transparency/fragment_list.glsl"
+#include "linked_lists/fragment_list.glsl"
 #ifdef HP_DEFERRED
-#include "transparency/deferred_node.glsl"
+#include "linked_lists/deferred_node.glsl"
 uniform uint hp_object_index;
 #endif
 #ifdef HP_LOD_DITHER

@@ -1,6 +1,6 @@
 // Fragment-list resolve (TressFX "blend & sort"): the K nearest fragments are kept sorted and
 // blended back to front; the rest are blended in list order beneath them. Premultiplied out.
-#include "transparency/fragment_list.glsl"
+#include "linked_lists/fragment_list.glsl"
 
 uniform float hp_background_depth;
 
@@ -10,7 +10,7 @@ layout(location = 1) out vec4 o_aux;    // nearest camera depth, 1 - its shadow,
 #ifdef HP_AO
 // The nodes have no room for the AO (16 bytes, all used), so the AO AOV of the nearest fragment
 // is sampled again here at the point its camera depth reconstructs on this pixel's ray.
-#include "transparency/pixel_ray.glsl"
+#include "linked_lists/pixel_ray.glsl"
 #include "raster/strand_ao.glsl"
 layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion of the nearest fragment
 

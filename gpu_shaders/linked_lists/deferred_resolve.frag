@@ -4,9 +4,9 @@
 // ones are shaded fully (the PCF kernel) and blended back to front over that tail. Each
 // fragment's look comes from its object's entry in the look arrays. Premultiplied out.
 #include "raster/strand_lighting.glsl"
-#include "transparency/fragment_list.glsl"
-#include "transparency/deferred_node.glsl"
-#include "transparency/pixel_ray.glsl"
+#include "linked_lists/fragment_list.glsl"
+#include "linked_lists/deferred_node.glsl"
+#include "linked_lists/pixel_ray.glsl"
 
 uniform float hp_background_depth;
 uniform vec3 hp_object_primary[HP_DEFERRED_OBJECTS];      // shift, exponent, strength
