@@ -336,3 +336,14 @@ def test_the_shading_block_holds_what_the_program_reads(gpu):
             ubo.bind(composite)
     finally:
         ubo.release()
+
+
+def test_packings_shared_with_python_fit_what_they_pack():
+    """The voxel codes hold every coordinate of the largest grid, the point-end words fill a
+    uint, and ShortCut's extra layers are the slots the shaders name."""
+    from hair_preview.addon.render import shader_interface as si
+    from hair_preview.addon.render.passes.shortcut import EXTRA_LAYERS
+    from hair_preview.addon.render.volume.grid import MAX_RESOLUTION
+    assert MAX_RESOLUTION <= 1 << si.VOXEL_CODE_BITS and 3 * si.VOXEL_CODE_BITS <= 32
+    assert si.POINT_END_BITS * si.POINTS_PER_END_WORD == 32
+    assert sorted(si.SHORTCUT_SLOTS.values()) == list(range(EXTRA_LAYERS))

@@ -28,6 +28,16 @@ LIST_END = 0xFFFFFFFF          # an empty list's head and the last node's next (
 NODE_WORDS = 4                 # a shaded node: one uvec4 (rgb + alpha + shadow, depth, next)
 DEFERRED_NODE_WORDS = 5        # a deferred node: depth, next, tangent + object, colour, offsets
 
+# ShortCut's depth layers after the K nearest (HP_SHORTCUT_SLOT_<NAME>, added to the layer count).
+SHORTCUT_SLOTS = {"COUNT": 0, "FARTHEST": 1}      # the pixel's fragment count, its farthest key
+
+# volume/strand_tangent.glsl's topology: HP_POINT_END_BITS (root, tip) per point, packed
+# HP_POINTS_PER_END_WORD to a uint (volume/voxelize.py point_end_bits).
+POINT_END_BITS = 2
+POINTS_PER_END_WORD = 32 // POINT_END_BITS
+# volume/voxel_list.glsl packs an occupied voxel's x, y, z in HP_VOXEL_CODE_BITS each.
+VOXEL_CODE_BITS = 10
+
 # Codes the shaders read (HP_LIGHT_<KIND>, HP_FILTER_<MODE>).
 LIGHT_KINDS = {"sun": 0, "point": 1, "spot": 2}   # hp_light_position[i].w
 FILTER_MODES = {"none": 0, "mean": 1, "max": 2}   # volume/filter.comp's hp_filter_mode
@@ -82,11 +92,14 @@ def shader_defines() -> dict:
            "HP_FAR_DEPTH": FAR_DEPTH, "HP_MAX_MIP_LEVELS": MAX_MIP_LEVELS,
            "HP_TENSOR_SCALE": TENSOR_SCALE, "HP_ACCUMULATOR_COMPONENTS": ACCUMULATOR_COMPONENTS,
            "HP_LIST_END": LIST_END, "HP_NODE_WORDS": NODE_WORDS, "HP_DEFERRED_NODE_WORDS": DEFERRED_NODE_WORDS,
+           "HP_POINT_END_BITS": POINT_END_BITS, "HP_POINTS_PER_END_WORD": POINTS_PER_END_WORD,
+           "HP_VOXEL_CODE_BITS": VOXEL_CODE_BITS,
            "HP_VOXEL_LIST_HEADER": VOXEL_LIST_HEADER.glsl_members(),
            "HP_SHADING_BLOCK": SHADING_BLOCK.glsl_members()}
     out.update(prefixed("HP_SSBO_", SSBO))
     out.update(prefixed("HP_IMAGE_", IMAGE))
     out.update(prefixed("HP_GROUP_", GROUP))
+    out.update(prefixed("HP_SHORTCUT_SLOT_", SHORTCUT_SLOTS))
     out.update(prefixed("HP_LIGHT_", {kind.upper(): code for kind, code in LIGHT_KINDS.items()}))
     out.update(prefixed("HP_FILTER_", {mode.upper(): code for mode, code in FILTER_MODES.items()}))
     return out

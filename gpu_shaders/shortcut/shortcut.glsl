@@ -10,8 +10,8 @@
 #include "common/math.glsl"
 
 #define HP_SHORTCUT_EMPTY 0xFFFFFFFFu   // a cleared near layer; no key reaches it (its sign bit is 0)
-#define HP_SHORTCUT_COUNT HP_SHORTCUT_LAYERS   // the pixel's fragment count (cleared to 0)
-#define HP_SHORTCUT_FARTHEST (HP_SHORTCUT_LAYERS + 1)  // the farthest key (cleared to 0)
+#define HP_SHORTCUT_COUNT (HP_SHORTCUT_LAYERS + HP_SHORTCUT_SLOT_COUNT)        // fragment count (cleared to 0)
+#define HP_SHORTCUT_FARTHEST (HP_SHORTCUT_LAYERS + HP_SHORTCUT_SLOT_FARTHEST)  // farthest key (cleared to 0)
 
 // Read-only but in the passes that build it (HP_SHORTCUT_BUILD): loads may then be cached.
 #ifdef HP_SHORTCUT_BUILD

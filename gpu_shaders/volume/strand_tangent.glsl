@@ -9,7 +9,10 @@
 // 2 bits per point, 16 points per uint: bit 0 root, bit 1 tip (a topology, uploaded once).
 layout(std430, binding = HP_SSBO_POINT_ENDS) readonly buffer StrandPointEnds { uint hp_point_ends[]; };
 
-uint point_ends(int i) { return (hp_point_ends[i >> 4] >> (2 * (i & 15))) & 3u; }
+uint point_ends(int i) {
+    uint word = hp_point_ends[i / HP_POINTS_PER_END_WORD];
+    return (word >> (HP_POINT_END_BITS * (i % HP_POINTS_PER_END_WORD))) & ((1u << HP_POINT_END_BITS) - 1u);
+}
 bool point_is_tip(int i) { return (point_ends(i) & 2u) != 0u; }
 
 vec3 strand_point_tangent(int i) {

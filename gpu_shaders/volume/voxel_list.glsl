@@ -13,7 +13,7 @@
 // exceed the capacity).
 layout(std430, binding = HP_SSBO_VOXEL_LIST) coherent buffer VoxelList {
     HP_VOXEL_LIST_HEADER
-    uint hp_list_voxels[];      // x | y << 10 | z << 20
+    uint hp_list_voxels[];      // x | y << HP_VOXEL_CODE_BITS | z << 2 HP_VOXEL_CODE_BITS
 };
 uniform uint hp_list_capacity;
 uniform int hp_list_dense;
@@ -36,14 +36,17 @@ bool walk_voxel(uint i, out ivec3 v) {
         v = ivec3(int(i % n), int((i / n) % n), int(i / (n * n)));
     } else {
         uint code = hp_list_voxels[i];
-        v = ivec3(int(code & 1023u), int((code >> 10) & 1023u), int(code >> 20));
+        uint mask = (1u << HP_VOXEL_CODE_BITS) - 1u;
+        v = ivec3(int(code & mask), int((code >> HP_VOXEL_CODE_BITS) & mask), int(code >> (2 * HP_VOXEL_CODE_BITS)));
     }
     return true;
 }
 
 void list_append(ivec3 v) {
     uint slot = atomicAdd(hp_list_count, 1u);
-    if (slot < hp_list_capacity) hp_list_voxels[slot] = uint(v.x) | (uint(v.y) << 10) | (uint(v.z) << 20);
+    if (slot < hp_list_capacity) {
+        hp_list_voxels[slot] = uint(v.x) | (uint(v.y) << HP_VOXEL_CODE_BITS) | (uint(v.z) << (2 * HP_VOXEL_CODE_BITS));
+    }
 }
 
 #endif

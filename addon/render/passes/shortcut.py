@@ -24,7 +24,7 @@ import moderngl
 import numpy as np
 
 from ...gpu.dispatch import grid_groups
-from ..shader_interface import GROUP, IMAGE, TEXTURE, render_defines
+from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_defines
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
 from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, camera_uniforms,
@@ -34,7 +34,7 @@ DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
 CLEAR_GROUP = GROUP["SHORTCUT_CLEAR"]   # shortcut/nearest_depths_clear.comp's local size (x and y)
 ACCUMULATION_TARGETS = ("near", "nearest", "deepest")   # RGBA32F each, pass 2's attachments
 TARGET_BYTES_PER_PIXEL = 4 + 16 * len(ACCUMULATION_TARGETS) + 4   # transmittance R32F, those, the gate's depth
-EXTRA_LAYERS = 2                # after the K nearest: the fragment count and the farthest key
+EXTRA_LAYERS = len(SHORTCUT_SLOTS)   # after the K nearest: the fragment count and the farthest key
 
 
 def shortcut_bytes(width: int, height: int, layers: int) -> dict:

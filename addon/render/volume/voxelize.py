@@ -39,7 +39,8 @@ from ...gpu.gl_context import TIER_43, as_gpu_context
 from ...gpu.timers import TimerPool
 from ...gpu.uniforms import set_uniforms
 from ...strands import StrandSet, segment_starts
-from ..shader_interface import (ACCUMULATOR_COMPONENTS, FILTER_MODES, GROUP, IMAGE, SSBO, VOXEL_LIST_HEADER,
+from ..shader_interface import (ACCUMULATOR_COMPONENTS, FILTER_MODES, GROUP, IMAGE, POINT_END_BITS,
+                                POINTS_PER_END_WORD, SSBO, VOXEL_LIST_HEADER,
                                 render_defines)
 from .grid import (DEFAULT_PADDING, DEFAULT_RESOLUTION, MAX_RESOLUTION, VolumeError, VoxelGrid, check_method,
                    check_strand_stride,
@@ -79,13 +80,15 @@ def largest_resolution(tangents: bool) -> int:
 
 
 def point_end_bits(offsets: np.ndarray, point_count: int) -> np.ndarray:
-    """volume/strand_tangent.glsl's topology: 2 bits per point (root, tip), 16 points a uint."""
-    bits = np.zeros(-(-max(point_count, 1) // 16) * 16, np.uint32)
+    """volume/strand_tangent.glsl's topology: POINT_END_BITS per point (1 root, 2 tip),
+    POINTS_PER_END_WORD points a uint."""
+    per = POINTS_PER_END_WORD
+    bits = np.zeros(-(-max(point_count, 1) // per) * per, np.uint32)
     if point_count:
         bits[offsets[:-1]] |= 1
         bits[offsets[1:] - 1] |= 2
-    shifts = (2 * np.arange(16, dtype=np.uint32))[None, :]
-    return np.bitwise_or.reduce(bits.reshape(-1, 16) << shifts, axis=1).astype(np.uint32)
+    shifts = (POINT_END_BITS * np.arange(per, dtype=np.uint32))[None, :]
+    return np.bitwise_or.reduce(bits.reshape(-1, per) << shifts, axis=1).astype(np.uint32)
 
 
 class Voxelizer:
