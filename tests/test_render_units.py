@@ -38,7 +38,7 @@ def test_include_errors(tmp_path):
 
 def test_shader_tree_layout():
     root = shader_source.SHADER_ROOT
-    for folder in ("common", "raster", "shadow", "transparency"):
+    for folder in ("common", "raster", "shadow", "linked_lists"):
         assert (root / folder).is_dir()
     for path in root.rglob("*.glsl"):
         text = path.read_text()

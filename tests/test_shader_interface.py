@@ -281,7 +281,7 @@ def test_tier_33_programs_get_the_same_interface(gpu):
     """A 3.3-tier program (vertex pulling from textures) builds with the same defines."""
     program = gpu.programs.program("raster/strand_quad.vert", "raster/strand_opaque.frag", TIER_33,
                                    render_defines({"HP_PCF_RADIUS": 1}))
-    assert "hp_view" in program.extra.declared_uniforms
+    assert render_interface.CAMERA_BLOCK_NAME in program.extra.declared_uniforms
     cache = ProgramCache(gpu.ctx)
     assert cache.program("raster/strand_quad.vert", "raster/strand_opaque.frag", TIER_33,
                          render_defines({"HP_PCF_RADIUS": 1})) is not program
@@ -328,12 +328,60 @@ def test_the_shading_block_holds_what_the_program_reads(gpu):
     try:
         with pytest.raises(ShaderInterfaceError, match="missing"):
             ubo.write({"hp_ambient": (1.0, 1.0, 1.0)})
-        ubo.bind(program)
-        assert block.binding == render_interface.UBO["SHADING"]
-        composite = gpu.programs.program("common/fullscreen.vert", "lod/depth_sorted_over.frag", gpu.tier,
-                                        render_defines())
-        with pytest.raises(UniformError, match="no such block"):
-            ubo.bind(composite)
+        assert_binds_where_declared(gpu, ubo, program, block, render_interface.UBO["SHADING"])
+    finally:
+        ubo.release()
+
+
+def assert_binds_where_declared(gpu, ubo, program, block, binding):
+    """``ubo`` binds on ``binding`` in a program that declares it; the LoD composite, which
+    declares no block, refuses it."""
+    ubo.bind(program)
+    assert block.binding == binding
+    composite = gpu.programs.program("common/fullscreen.vert", "lod/depth_sorted_over.frag", gpu.tier,
+                                    render_defines())
+    with pytest.raises(UniformError, match="no such block"):
+        ubo.bind(composite)
+
+
+# -- the frame's camera block -------------------------------------------------------------------------
+def test_the_camera_block_is_declared_once_from_its_description():
+    """common/frame_camera.glsl declares the block from HP_CAMERA_BLOCK; no shader declares one
+    of its members as a plain uniform (the raymarch's vertex and fragment stages included)."""
+    members = {m.name for m in render_interface.CAMERA_BLOCK.members}
+    assert {"hp_view", "hp_projection", "hp_eye", "hp_eye_forward", "hp_orthographic", "hp_near",
+            "hp_viewport"} == members
+    declared = [f"{path.relative_to(ROOT)}: {m.group(1)}" for path in shader_files()
+                for m in re.finditer(r"\buniform\s+\w+\s+(\w+)", code(path)) if m.group(1) in members]
+    assert not declared
+    text = code(ROOT / "common" / "frame_camera.glsl")
+    assert re.search(r"uniform\s+" + render_interface.CAMERA_BLOCK_NAME + r"\s*\{\s*HP_CAMERA_BLOCK\s*\}", text)
+    layout = render_interface.CAMERA_BLOCK
+    assert layout.rule == "std140" and render_interface.UBO["CAMERA"] != render_interface.UBO["SHADING"]
+    # 2 mat4 = 128 bytes; each vec3 (12) with a scalar beside it; the vec2 on its own 8
+    assert [layout.offsets[m.name] for m in layout.members] == [0, 64, 128, 140, 144, 156, 160]
+    assert layout.size == 176
+
+
+def test_the_camera_block_holds_what_the_program_reads(gpu):
+    """The driver's block is as large as the described one, its members are no plain uniforms
+    to set, and the block binds on UBO["CAMERA"] (a program without a camera refuses it)."""
+    from hair_preview.addon.gpu.uniforms import UniformBlock
+    from hair_preview.addon.render.passes.frame_camera import camera_values
+    from hair_preview.addon.render.view import View
+    program = gpu.programs.program("volume/raymarch.vert", "volume/raymarch.frag", gpu.tier, render_defines())
+    block = program[render_interface.CAMERA_BLOCK_NAME]
+    layout = render_interface.CAMERA_BLOCK
+    assert layout.offsets["hp_viewport"] + 8 <= block.size <= layout.size
+    with pytest.raises(UniformError, match="hp_eye"):
+        set_uniforms(program, {"hp_eye": (0.0, 0.0, 1.0)})
+    ubo = UniformBlock(gpu.ctx, render_interface.CAMERA_BLOCK_NAME, layout, render_interface.UBO["CAMERA"])
+    try:
+        view = View(np.eye(4), np.eye(4), 8, 4)
+        ubo.write(camera_values(view))
+        data = ubo.buffer.read()
+        assert np.frombuffer(data[160:168], np.float32).tolist() == [8.0, 4.0]
+        assert_binds_where_declared(gpu, ubo, program, block, render_interface.UBO["CAMERA"])
     finally:
         ubo.release()
 

@@ -97,6 +97,7 @@ class FrameState:
     volume_layer: object             # targets.ColorDepthTarget
     fallbacks: object                # fallback_textures.FallbackTextures
     shading_block: object = None     # the frame's shading parameters (gpu.uniforms.UniformBlock, SHADING_BLOCK)
+    camera_block: object = None      # the frame's camera (gpu.uniforms.UniformBlock, CAMERA_BLOCK)
     last_volume_rect: Optional[tuple] = None
     volume_rect: Optional[tuple] = None
     composite_rect: tuple = ()

@@ -32,7 +32,8 @@ from .lod import choose_lod, projected_size_px
 from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
-from .shader_interface import SHADING_BLOCK, SHADING_BLOCK_NAME, UBO
+from .passes.frame_camera import camera_values
+from .shader_interface import CAMERA_BLOCK, CAMERA_BLOCK_NAME, SHADING_BLOCK, SHADING_BLOCK_NAME, UBO
 from .strand_buffers import StrandBuffers
 from .targets import ColorDepthTarget, FrameTargets, HostTarget, Readback, union
 from .view import View, ViewError
@@ -176,6 +177,7 @@ class Renderer:
         self.timers = TimerPool(self.gpu.ctx, wall=self.gpu.software)
         self.fallbacks = FallbackTextures(self.gpu.ctx)
         self._shading_block: Optional[UniformBlock] = None      # made in the first frame (context current)
+        self._camera_block: Optional[UniformBlock] = None       # likewise
         self._states: dict = {}
         self._pass_objects: dict = {}
         self._layers: dict = {}
@@ -381,8 +383,10 @@ class Renderer:
                 target = self._layer("target", ColorDepthTarget, size)
         if self._shading_block is None:
             self._shading_block = UniformBlock(self.gpu.ctx, SHADING_BLOCK_NAME, SHADING_BLOCK, UBO["SHADING"])
+            self._camera_block = UniformBlock(self.gpu.ctx, CAMERA_BLOCK_NAME, CAMERA_BLOCK, UBO["CAMERA"])
+        self._camera_block.write(camera_values(plan.view))       # uploaded when the bytes changed
         return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
-                          shading_block=self._shading_block,
+                          shading_block=self._shading_block, camera_block=self._camera_block,
                           last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size))
 
     def _clear_layers(self, frame: FrameState) -> None:
@@ -460,6 +464,9 @@ class Renderer:
         if self._shading_block is not None:
             self._shading_block.release()
             self._shading_block = None
+        if self._camera_block is not None:
+            self._camera_block.release()
+            self._camera_block = None
 
 
 def _hair_colour(strands: StrandSet, look: ObjectLook) -> tuple:

@@ -66,8 +66,22 @@ SHADING_BLOCK = BlockLayout([
     Member("hp_shadow_opacity", "float"),
     Member("hp_shadow_epsilon", "float"),
 ], "std140")
+# The frame's camera, one uniform block per frame (common/frame_camera.glsl: block HpCamera,
+# members HP_CAMERA_BLOCK): what every program drawn from the frame's view reads alike (the strand
+# passes, the resolves, the volume raymarch), written once a frame (passes/strand_shading.py
+# camera_values) and bound on UBO["CAMERA"].
+CAMERA_BLOCK_NAME = "HpCamera"
+CAMERA_BLOCK = BlockLayout([
+    Member("hp_view", "mat4"),              # world -> camera (OpenGL, looks down -Z)
+    Member("hp_projection", "mat4"),        # camera -> clip
+    Member("hp_eye", "vec3"),               # camera position (world)
+    Member("hp_orthographic", "int"),       # 1: the view vector is -forward everywhere
+    Member("hp_eye_forward", "vec3"),       # camera viewing direction (world)
+    Member("hp_near", "float"),             # near plane distance along the view axis (>= 0)
+    Member("hp_viewport", "vec2"),          # width, height in pixels
+], "std140")
 # Uniform block binding points (set from the host: GLSL 3.30 has no binding qualifier).
-UBO = {"SHADING": 0}
+UBO = {"SHADING": 0, "CAMERA": 1}
 
 # Shader storage buffer bindings.
 SSBO = {
@@ -95,7 +109,8 @@ def shader_defines() -> dict:
            "HP_POINT_END_BITS": POINT_END_BITS, "HP_POINTS_PER_END_WORD": POINTS_PER_END_WORD,
            "HP_VOXEL_CODE_BITS": VOXEL_CODE_BITS,
            "HP_VOXEL_LIST_HEADER": VOXEL_LIST_HEADER.glsl_members(),
-           "HP_SHADING_BLOCK": SHADING_BLOCK.glsl_members()}
+           "HP_SHADING_BLOCK": SHADING_BLOCK.glsl_members(),
+           "HP_CAMERA_BLOCK": CAMERA_BLOCK.glsl_members()}
     out.update(prefixed("HP_SSBO_", SSBO))
     out.update(prefixed("HP_IMAGE_", IMAGE))
     out.update(prefixed("HP_GROUP_", GROUP))

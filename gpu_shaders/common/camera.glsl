@@ -1,15 +1,9 @@
-// The camera: world->camera (OpenGL, looks down -Z) and projection, viewport in pixels.
+// The camera (the frame's camera block: common/frame_camera.glsl) and what is derived from it.
 #ifndef HP_COMMON_CAMERA_GLSL
 #define HP_COMMON_CAMERA_GLSL
 
 #include "common/math.glsl"
-
-uniform mat4 hp_view;
-uniform mat4 hp_projection;
-uniform vec3 hp_eye;          // camera position (world)
-uniform vec3 hp_eye_forward;  // camera viewing direction (world)
-uniform int hp_orthographic;  // 1: view vector is -forward everywhere
-uniform vec2 hp_viewport;     // width, height in pixels
+#include "common/frame_camera.glsl"
 
 // Unit vector from a world point toward the eye.
 vec3 view_vector(vec3 world) {

@@ -25,7 +25,6 @@ layout(location = 1) out vec4 out_depth;   // camera depth in x; alpha 1 replace
 
 uniform sampler3D hp_tangent;        // rgba16f: xyz principal axis, w anisotropy
 uniform float hp_step_voxels;
-uniform float hp_near;               // near plane distance along the view axis (>= 0)
 uniform float hp_threshold;
 uniform vec3 hp_hair_color;
 uniform vec3 hp_ambient;

@@ -1,7 +1,7 @@
 // Proxy geometry of the strand volume (vkhr): the grid's bounding box, 36 vertices from
 // gl_VertexID (no vertex buffer). Front faces from outside, back faces from inside (culling).
-uniform mat4 hp_view;
-uniform mat4 hp_projection;
+#include "common/frame_camera.glsl"
+
 uniform vec3 hp_box_lo;
 uniform vec3 hp_box_hi;
 out vec3 v_world;

@@ -18,8 +18,9 @@ from ..settings import DEFERRED_NODE_BYTES, NODE_BYTES, Settings
 from ..shader_interface import GROUP, IMAGE, LIST_END, SSBO, render_defines
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, camera_uniforms, look_arrays,
-                             shading_uniforms, strand_uniforms)
+from .frame_camera import bind_camera
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, look_arrays, shading_uniforms,
+                             strand_uniforms)
 
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
 HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
@@ -262,15 +263,12 @@ class FragmentListResolvePass(RenderPass):
         if lists.deferred:
             program, vao = self.deferred.get(HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
             values.update(pixel_ray)
-            values.update(camera_uniforms(view))
             values.update(shading_uniforms(frame))
             values.update(look_arrays(plan.raster, DEFERRED_OBJECTS))
         else:
             program, vao = self.programs.get(**extra)
             if ao is not None:                          # the AO AOV samples at the nearest's point
                 values.update(pixel_ray)
-                values.update({"hp_view": mat4_bytes(view.view_matrix),
-                               "hp_viewport": (float(view.width), float(view.height))})
         fbo = targets.ao_framebuffer(depth=False) if ao is not None else targets.fbo_no_depth
         for tile in lists.tiles:
             lists.hold(tile)
@@ -279,6 +277,8 @@ class FragmentListResolvePass(RenderPass):
             ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
             ctx.scissor = tile
             set_uniforms(program, values)
+            if lists.deferred or ao is not None:        # they read the camera (pixel_ray.glsl)
+                bind_camera(frame, program)
             if lists.deferred:
                 bind_shading(frame, program)
             if ao is not None:

@@ -27,8 +27,8 @@ from ...gpu.dispatch import grid_groups
 from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_defines
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, camera_uniforms,
-                             shading_uniforms, strand_uniforms)
+from .frame_camera import bind_camera
+from .strand_shading import EXPANSION_VERTEX, bind_shading, bind_strand_program, shading_uniforms, strand_uniforms
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
 CLEAR_GROUP = GROUP["SHORTCUT_CLEAR"]   # shortcut/nearest_depths_clear.comp's local size (x and y)
@@ -222,8 +222,8 @@ class ShortCutResolvePass(RenderPass):
         frame.storage["shortcut"].bind_targets(program)
         view = frame.plan.view
         inverse = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
-        set_uniforms(program, {**camera_uniforms(view), **shading_uniforms(frame),
-                               "hp_inv_view_projection": mat4_bytes(inverse)})
+        set_uniforms(program, {**shading_uniforms(frame), "hp_inv_view_projection": mat4_bytes(inverse)})
+        bind_camera(frame, program)
         bind_shading(frame, program)
         vao.render(moderngl.TRIANGLES, vertices=3)
 

@@ -1,5 +1,5 @@
 """Uniforms of the strand expansion + Kajiya-Kay + ADSM programs (opaque and list build): the
-frame's (camera, lights, shadow atlas, ambient) once, each object's look per object."""
+frame's (camera block, lights, shadow atlas, ambient) once, each object's look per object."""
 from __future__ import annotations
 
 from typing import Optional
@@ -10,6 +10,7 @@ from ..lights import light_uniforms, vec4_array
 from ..shader_interface import MAX_LIGHTS, TEXTURE
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import mat4_bytes, set_uniforms
+from .frame_camera import bind_camera
 
 EXPANSION_VERTEX = "raster/strand_quad.vert"
 
@@ -21,26 +22,14 @@ def look_uniforms(look) -> dict:
             "hp_kk_primary_tint": look.primary_tint, "hp_kk_secondary_tint": look.secondary_tint}
 
 
-def camera_uniforms(view) -> dict:
-    """common/camera.glsl's uniforms."""
-    return {
-        "hp_view": mat4_bytes(view.view_matrix),
-        "hp_projection": mat4_bytes(view.projection),
-        "hp_eye": tuple(float(x) for x in view.camera_position),
-        "hp_eye_forward": tuple(float(x) for x in view.forward),
-        "hp_orthographic": 1 if view.is_orthographic else 0,
-        "hp_viewport": (float(view.width), float(view.height)),
-    }
-
-
 def strand_uniforms(frame, aa: Optional[bool], shaded: bool = True) -> dict:
-    """The frame's uniforms of a strand-drawing program (the same for every object): the camera,
-    the quad's AA padding and, with ``aa`` a bool, the coverage AA switch of the programs that
-    have one (None: the opaque ones, unpadded); ``shaded``: the shading, lights and shadows
+    """The frame's uniforms of a strand-drawing program (the same for every object; the camera
+    is the frame's camera block, bound by bind_strand_program): the quad's AA padding and, with
+    ``aa`` a bool, the coverage AA switch of the programs that have one (None: the opaque ones,
+    unpadded); ``shaded``: the shading, lights and shadows
     too (False: the programs that only rasterize, ShortCut's depths and the opaque pre-pass)."""
     s = frame.plan.settings
-    values = camera_uniforms(frame.plan.view)
-    values["hp_aa_pad_px"] = s.aa_pad_px if aa else 0.0
+    values = {"hp_aa_pad_px": s.aa_pad_px if aa else 0.0}
     if aa is not None:
         values["hp_coverage_aa"] = 1 if aa else 0
     if shaded:
@@ -119,11 +108,12 @@ def look_arrays(objects, length: int) -> dict:
 
 
 def bind_strand_program(frame, obj, program, values: dict, shaded: bool = True):
-    """One hair object's buffers, its LoD weight (the LoD dither variant: ProgramVariants.for_object)
+    """One hair object's buffers, the frame's camera block, its LoD weight (the LoD dither variant: ProgramVariants.for_object)
     and the frame's ``values`` for a strand-drawing program; ``shaded``: its look and AO grid and
     the shadow atlas (or the far fallback) too. An object whose look has shadows off reads no
     light's map."""
     obj.state.buffers.bind(program)
+    bind_camera(frame, program)
     own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px}
     if obj.lod.lod == "blend":
         own["hp_lod_raster_weight"] = obj.lod.raster_weight

@@ -17,11 +17,13 @@ import numpy as np
 
 from ..lights import light_uniforms
 from ..object_look import ObjectLook
-from ..shader_interface import MAX_LIGHTS, MAX_MIP_LEVELS, SSBO, TEXTURE
+from ...gpu.uniforms import UniformBlock
+from ..shader_interface import CAMERA_BLOCK, CAMERA_BLOCK_NAME, MAX_LIGHTS, MAX_MIP_LEVELS, SSBO, TEXTURE, UBO
 from ..targets import union
 from ..volume.coverage import layers_per_count
 from ..volume.grid import VolumeError, VoxelGrid
-from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
+from .base import ProgramVariants, RenderPass, set_uniforms
+from .frame_camera import camera_values
 from .strand_shading import look_uniforms
 
 DENSITY_UNIT, TANGENT_UNIT = TEXTURE["VOLUME_DENSITY"], TEXTURE["VOLUME_TANGENT"]
@@ -80,15 +82,6 @@ def screen_rect(view_matrix, projection, lo, hi, width: int, height: int) -> Opt
     return x0, y0, max(int(px_hi[0]) - x0, 0), max(int(px_hi[1]) - y0, 0)
 
 
-def near_distance(projection, orthographic: bool) -> float:
-    """The near plane's distance along the view axis from a GL projection (0 when it lies at or
-    behind the camera plane, or the matrix does not say)."""
-    p = np.asarray(projection, np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        near = (p[2, 3] + 1.0) / p[2, 2] if orthographic else p[2, 3] / (p[2, 2] - 1.0)
-    return float(near) if np.isfinite(near) and near > 0.0 else 0.0
-
-
 def _mip_uniforms(grid: VoxelGrid, use_mip: bool) -> dict:
     levels = grid.mip_levels if use_mip else []
     if len(levels) > MAX_MIP_LEVELS:
@@ -103,12 +96,10 @@ def _mip_uniforms(grid: VoxelGrid, use_mip: bool) -> dict:
 
 def raymarch_uniforms(grid: VoxelGrid, view, lights, settings, hair_color, strand_layers: float,
                       use_mip: bool, look: Optional[ObjectLook] = None) -> dict:
-    """Camera, grid, march and shading uniforms of volume/raymarch.frag (``look``: the object's;
-    None, the one ``settings`` give)."""
+    """Grid, march and shading uniforms of volume/raymarch.frag (``look``: the object's; None,
+    the one ``settings`` give); the camera is the camera block (RaymarchPass.draw)."""
     s = settings
     look = look if look is not None else ObjectLook.of(settings)
-    vm = np.asarray(view.view_matrix, np.float64)
-    cam = np.linalg.inv(vm)
     n = grid.resolution
     # The light march steps at most one strand spacing: a coarse voxel spans several, and
     # the deep shadow counts strands per spacing (coarser steps band the shadow).
@@ -118,12 +109,7 @@ def raymarch_uniforms(grid: VoxelGrid, view, lights, settings, hair_color, stran
     mip = _mip_uniforms(grid, use_mip)
     lo, hi = grid.bounds
     return {
-        "hp_view": mat4_bytes(vm), "hp_projection": mat4_bytes(view.projection),
         "hp_box_lo": tuple(map(float, lo)), "hp_box_hi": tuple(map(float, hi)),
-        "hp_eye": tuple(map(float, cam[:3, 3])), "hp_eye_forward": tuple(map(float, view.forward)),
-        "hp_orthographic": 1 if view.is_orthographic else 0,
-        "hp_near": near_distance(view.projection, view.is_orthographic),
-        "hp_viewport": (float(view.width), float(view.height)),
         "hp_grid_origin": tuple(map(float, grid.origin)),
         "hp_grid_inv_voxel": tuple(float(np.float32(1.0) / np.float32(v)) for v in grid.voxel_size),
         "hp_grid_n": n, "hp_density": DENSITY_UNIT, "hp_tangent": TANGENT_UNIT,
@@ -152,12 +138,15 @@ class RaymarchPass(RenderPass):
         super().__init__(gpu, tier)
         self.programs = ProgramVariants(gpu, tier, "volume/raymarch.vert", "volume/raymarch.frag")
         self.programs.get()
+        self._camera: Optional[UniformBlock] = None   # the camera block of a draw outside a frame
 
     def draw(self, grid: VoxelGrid, view, lights, settings, hair_color, strand_layers: float,
-             fallbacks, raster_weight: Optional[float] = None, look: Optional[ObjectLook] = None) -> dict:
+             fallbacks, raster_weight: Optional[float] = None, look: Optional[ObjectLook] = None,
+             camera: Optional[UniformBlock] = None) -> dict:
         """Draw ``grid`` into the bound framebuffer, "over" what it holds. ``raster_weight``
         (a band object): keep only the pixels the strands leave; ``look``: the object's (None:
-        the one ``settings`` give). Returns what it chose."""
+        the one ``settings`` give); ``camera``: the frame's camera block, holding ``view`` (None:
+        the pass's own, written from ``view``). Returns what it chose."""
         if grid.filtered_texture is None:
             raise VolumeError("the grid has no GPU textures: upload a CPU grid first (upload_grid)")
         ctx = self.gpu.ctx
@@ -170,6 +159,12 @@ class RaymarchPass(RenderPass):
         if raster_weight is not None:                   # the HP_LOD_DITHER variant
             values["hp_lod_raster_weight"] = float(raster_weight)
         set_uniforms(program, values)
+        if camera is None:
+            if self._camera is None:
+                self._camera = UniformBlock(ctx, CAMERA_BLOCK_NAME, CAMERA_BLOCK, UBO["CAMERA"])
+            self._camera.write(camera_values(view))
+            camera = self._camera
+        camera.bind(program)
         grid.filtered_texture.use(DENSITY_UNIT)
         (grid.tangent_texture or fallbacks.zero_tangent()).use(TANGENT_UNIT)
         if use_mip:
@@ -201,8 +196,11 @@ class RaymarchPass(RenderPass):
                                 lambda: layers_per_count(obj.strands, grid.voxel_size, diameter, grid.method))
         weight = obj.lod.raster_weight if obj.lod.lod == "blend" else None
         chose = self.draw(grid, plan.view, plan.shaded_lights, plan.settings, obj.hair_color, layers,
-                          frame.fallbacks, weight, obj.look)
+                          frame.fallbacks, weight, obj.look, frame.camera_block)
         obj.volume_report = chose
 
     def release(self):
         self.programs.release()
+        if self._camera is not None:
+            self._camera.release()
+            self._camera = None
