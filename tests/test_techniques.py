@@ -30,7 +30,7 @@ class NoopPass:
     runs = []
 
     def __init__(self, gpu, tier):
-        pass
+        self.tier = tier           # it owns no GPU resources
 
     def kept(self, frame, obj=None):
         return None
@@ -39,7 +39,7 @@ class NoopPass:
         NoopPass.runs.append(frame)
 
     def release(self):
-        pass
+        """Nothing to release: it made nothing."""
 
 
 # A module-like object: the interface is all a technique is.

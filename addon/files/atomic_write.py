@@ -36,7 +36,8 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
-def _name_max(folder: str) -> int:
+def name_max(folder: str) -> int:
+    """The longest file name, in bytes, ``folder`` allows (255 where it cannot say)."""
     try:
         return os.pathconf(folder, "PC_NAME_MAX")
     except (OSError, ValueError, AttributeError):
@@ -59,7 +60,7 @@ def check_target(path: str, label: str = "output") -> str:
         raise HairError(f"cannot write here ({exc.strerror})", path) from None
     if not is_folder:
         raise HairError("output folder does not exist", path)
-    limit = _name_max(folder)
+    limit = name_max(folder)
     if len(os.fsencode(name)) > limit:
         raise HairError(f"the file name is longer than the {limit} bytes this folder allows", path)
     try:
@@ -111,7 +112,7 @@ def check_folder(path: str, label: str) -> str:
         raise HairError(f"{label} cannot be made here ({parent} is a file, not a folder)", path)
     if not os.access(parent, os.W_OK | os.X_OK):
         raise HairError(f"{label} cannot be made here ({parent} is not writable)", path)
-    limit = _name_max(parent)
+    limit = name_max(parent)
     for name in missing:
         if len(os.fsencode(name)) > limit:
             raise HairError(f"{label} cannot be made here (a name longer than the {limit} bytes a folder allows)",
@@ -119,26 +120,29 @@ def check_folder(path: str, label: str) -> str:
     return path
 
 
+def _identity(path: str):
+    """(device, inode) of ``path``, links followed; None where it cannot be stat'ed."""
+    try:
+        info = os.stat(path)
+    except OSError:
+        return None
+    return info.st_dev, info.st_ino
+
+
 def inside(path: str, folder: str) -> bool:
     """Whether ``path`` (made or not) is ``folder`` or lies anywhere under it, links followed."""
-    try:
-        target = os.stat(folder)
-    except OSError:
+    target = _identity(folder)
+    if target is None:
         return False
     probe = os.path.abspath(path)
     while not os.path.exists(probe) and os.path.dirname(probe) != probe:
         probe = os.path.dirname(probe)
     probe = os.path.realpath(probe)
-    while True:
-        try:
-            info = os.stat(probe)
-            if (info.st_dev, info.st_ino) == (target.st_dev, target.st_ino):
-                return True
-        except OSError:
-            pass
+    while _identity(probe) != target:
         if os.path.dirname(probe) == probe:
             return False
         probe = os.path.dirname(probe)
+    return True
 
 
 def check_outside(outputs, folder: str, what: str) -> None:
@@ -181,7 +185,7 @@ def _temp_path(path: str, suffix: str) -> str:
     """A fresh name beside ``path`` that fits the folder's name limit however long ``path``'s is."""
     folder, name = os.path.split(os.path.abspath(path))
     token = "." + secrets.token_hex(4)
-    room = _name_max(folder) - len(TEMP_PREFIX) - len(token) - len(os.fsencode(suffix))
+    room = name_max(folder) - len(TEMP_PREFIX) - len(token) - len(os.fsencode(suffix))
     stem = os.fsencode(name)[:max(room, 0)].decode("utf-8", "ignore")
     return os.path.join(folder, TEMP_PREFIX + stem + token + suffix)
 

@@ -17,7 +17,7 @@ import tempfile
 
 import numpy as np
 
-from ..files.atomic_write import sticky_blocks
+from ..files.atomic_write import name_max, sticky_blocks
 from ..files.safe_input import kind_of, read_json
 from . import svg_plot
 from ..metrics import srgb_composite
@@ -217,10 +217,7 @@ def check_report_folder(folder: str) -> str:
         raise HairError(f"cannot write here ({exc.strerror})", folder) from None
     if not parent_is_folder:
         raise HairError("its parent is not a folder", folder)
-    try:
-        limit = os.pathconf(parent, "PC_NAME_MAX")
-    except (OSError, ValueError, AttributeError):
-        limit = 255
+    limit = name_max(parent)
     if len(os.fsencode(name)) > limit:
         raise HairError(f"the folder name is longer than the {limit} bytes this folder allows", folder)
     if not os.access(parent, os.W_OK | os.X_OK):
