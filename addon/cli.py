@@ -152,7 +152,7 @@ def cmd_render(args) -> int:
         png_writer = write_png
     # TressFX assets are in centimetres: the default strand diameter and the deep shadows' strand
     # spacing are lengths in those units, not 2e-4 cm.
-    settings = Settings(lod=args.lod or "raster", oit_technique=args.oit_technique or "lists",
+    settings = Settings(lod=args.lod or "raster", oit_technique=args.oit_technique or Settings.oit_technique,
                         **with_lod_thresholds(thresholds, Settings.lod_volume_px, Settings.lod_raster_px,
                                               args.lod_thresholds, "the default"))
     settings = settings.in_scene_units(units_per_metre(kind))
@@ -184,7 +184,7 @@ def cmd_report(args) -> int:
     render_job.check_hair_scale([loaded.strands], args.input)
     view = render_job.auto_view(loaded.strands, args.width or REPORT_SIZE[0], args.height or REPORT_SIZE[1],
                                 y_up=y_up(kind))
-    settings = Settings(lod=args.lod or "raster", oit_technique=args.oit_technique or "lists")
+    settings = Settings(lod=args.lod or "raster", oit_technique=args.oit_technique or Settings.oit_technique)
     settings = settings.in_scene_units(units_per_metre(kind))
     scene = ReportScene(os.path.basename(args.input), [loaded.strands], view, render_job.default_lights(view),
                         settings)

@@ -98,7 +98,7 @@ def test_frame_wide_knobs_combine_over_the_previewed_objects(scene):
     a, b, off = hair_object("A"), hair_object("B", 0.5), hair_object("Off", -0.5)
     off.hair_preview.enabled = False
     off.hair_preview.shadow_map_size, off.hair_preview.ambient_occlusion = "4096", True
-    off.hair_preview.transparency = "TRANSPARENT"
+    off.hair_preview.blend_mode = "TRANSPARENT"
     a.hair_preview.shadow_map_size, b.hair_preview.shadow_map_size = "2048", "512"
     s = settings_map.frame_settings(scene)
     assert (s.shadows, s.shadow_map_size, s.ambient_occlusion, s.opaque) == (True, 2048, False, None)
@@ -108,15 +108,34 @@ def test_frame_wide_knobs_combine_over_the_previewed_objects(scene):
     assert settings_map.frame_settings(scene).shadows is False
     b.hair_preview.ambient_occlusion = True
     assert settings_map.frame_settings(scene).ambient_occlusion is True
-    a.hair_preview.transparency = b.hair_preview.transparency = "OPAQUE"
+    a.hair_preview.blend_mode = b.hair_preview.blend_mode = "OPAQUE"
     s = settings_map.frame_settings(scene)
     assert (s.opaque, s.coverage_aa) == (True, False)
-    b.hair_preview.transparency = "AUTO"
+    b.hair_preview.blend_mode = "AUTO"
     s = settings_map.frame_settings(scene)
     assert (s.opaque, s.coverage_aa) == (None, True)
-    a.hair_preview.transparency = "TRANSPARENT"
+    a.hair_preview.blend_mode = "TRANSPARENT"
     assert settings_map.frame_settings(scene).opaque is False
     assert settings_map.frame_settings(scene, objects=[b]).opaque is None
+
+
+def test_a_blend_mode_stored_under_its_old_name_reads_after_load(scene, tmp_path):
+    """Files saved before the rename store the object's blend mode as ``transparency`` (the
+    enum's index in the raw ID properties): opening one (headless, as the verbs do) moves it
+    to ``blend_mode``; a value already under the new name wins."""
+    old, both = hair_object("Old"), hair_object("Both", 0.5)
+    old.hair_preview["transparency"] = 2                        # TRANSPARENT, as the old add-on stored it
+    both.hair_preview.blend_mode = "OPAQUE"
+    both.hair_preview["transparency"] = 2
+    path = tmp_path / "old.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    hair_export.open_blend(str(path))
+    old, both = bpy.data.objects["Old"], bpy.data.objects["Both"]
+    assert (old.hair_preview.blend_mode, both.hair_preview.blend_mode) == ("TRANSPARENT", "OPAQUE")
+    assert "transparency" not in old.hair_preview and "transparency" not in both.hair_preview
+    assert settings_map.frame_settings(bpy.context.scene, objects=[old]).opaque is False
+    assert properties.migrate_renamed(bpy.data.objects) == 0, "a second pass moves nothing"
 
 
 def test_object_look_reads_every_knob(scene):
@@ -230,7 +249,7 @@ def test_panel_is_a_sidebar_tab_that_draws_every_setting(monkeypatch):
     main = bpy.types.HAIRPREVIEW_PT_main
     assert (main.bl_space_type, main.bl_region_type, main.bl_category) == ("VIEW_3D", "UI", "Hair Preview")
     subs = panel.classes[1:]
-    assert [c.bl_label for c in subs] == ["Shading", "Shadows & AO", "Level of Detail", "Transparency", "Simulation"]
+    assert [c.bl_label for c in subs] == ["Shading", "Shadows & AO", "Level of Detail", "Blending", "Simulation"]
     assert all(c.bl_parent_id == "HAIRPREVIEW_PT_main" and c.is_registered for c in subs)
     assert all(c.poll(context) for c in subs)
     on_mesh = SimpleNamespace(scene=scene, active_object=scene.objects["Scalp"])

@@ -227,7 +227,7 @@ def test_the_scene_technique_maps_to_settings(empty_scene):
     preview.oit_technique, preview.shortcut_layers = "SHORTCUT", 6
     s = settings_map.frame_settings(empty_scene)
     assert (s.oit_technique, s.shortcut_layers) == ("shortcut", 6)
-    hair.hair_preview.transparency = "OPAQUE"
+    hair.hair_preview.blend_mode = "OPAQUE"
     s = settings_map.frame_settings(empty_scene)
     assert (s.oit_technique, s.opaque, s.coverage_aa) == ("shortcut", True, False), "Opaque objects stay opaque"
 

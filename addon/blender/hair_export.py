@@ -13,7 +13,7 @@ from ..formats import registry
 from ..formats.base import ReadOptions, WriteOptions
 from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
 from ..strands import HairError, StrandSet, concatenate
-from . import sim_runtime
+from . import properties, sim_runtime
 from .hair_io import add_curves_object, hair_objects, object_to_strands
 
 UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
@@ -111,6 +111,7 @@ def open_blend(path: str) -> None:
         bpy.ops.wm.open_mainfile(filepath=path, use_scripts=False)
     except RuntimeError as exc:
         raise HairError(f"cannot open as a .blend file ({str(exc).strip().splitlines()[-1]})", path) from None
+    properties.migrate_renamed(bpy.data.objects)
 
 
 def import_hair_file(path: str, scale: float = 1.0, up: str = "Z", collection=None,

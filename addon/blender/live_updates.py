@@ -20,7 +20,7 @@ import numpy as np
 from bpy.app.handlers import persistent
 
 from ..strands import HairError, StrandSet
-from . import sim_runtime
+from . import properties, sim_runtime
 from .hair_export import object_strands
 from .hair_io import hair_particle_systems
 
@@ -239,8 +239,14 @@ def _on_load_pre(*_args):
     sim_runtime.forget_all()
 
 
+@persistent
+def _on_load_post(*_args):
+    properties.migrate_renamed(bpy.data.objects)
+
+
 HANDLERS = (("depsgraph_update_post", _on_depsgraph_update), ("frame_change_post", _on_frame_change),
-            ("undo_post", _on_undo), ("redo_post", _on_undo), ("load_pre", _on_load_pre))
+            ("undo_post", _on_undo), ("redo_post", _on_undo), ("load_pre", _on_load_pre),
+            ("load_post", _on_load_post))
 
 
 def register():

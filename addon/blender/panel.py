@@ -1,9 +1,10 @@
 """The 3D View Sidebar tab "Hair Preview": the overlay's status line, the scene's settings, then
-the active hair object's in sub-panels (Shading, Shadows & AO, Level of Detail, Transparency,
+the active hair object's in sub-panels (Shading, Shadows & AO, Level of Detail, Blending,
 Simulation), or an active mesh's collider switch. What each knob does is its property's tooltip
 (properties.py)."""
 import bpy
 
+from ..render import techniques
 from .hair_io import hair_particle_systems
 from .sim_operators import HAIRPREVIEW_OT_bake_simulation, HAIRPREVIEW_OT_free_simulation_bake
 from .sim_runtime import status as simulation_status
@@ -43,9 +44,10 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
         col.active = scene.enabled
         col.prop(scene, "quality")
         col.prop(scene, "oit_technique")
-        row = col.row()
-        row.active = scene.oit_technique == "SHORTCUT"
-        row.prop(scene, "shortcut_layers")
+        for technique, knob in techniques.knobs():
+            row = col.row()
+            row.active = scene.oit_technique == technique.blender_id
+            row.prop(scene, knob)
         col.prop(scene, "navigation_mode")
         col.prop(scene, "show_stats")
         if scene.show_stats:
@@ -112,11 +114,11 @@ class HAIRPREVIEW_PT_lod(_ObjectPanel, bpy.types.Panel):
         layout.prop(settings, "volume_resolution")
 
 
-class HAIRPREVIEW_PT_transparency(_ObjectPanel, bpy.types.Panel):
-    bl_label = "Transparency"
+class HAIRPREVIEW_PT_blend_mode(_ObjectPanel, bpy.types.Panel):
+    bl_label = "Blending"
 
     def draw_settings(self, layout, obj, settings):
-        layout.prop(settings, "transparency")
+        layout.prop(settings, "blend_mode")
 
 
 class HAIRPREVIEW_PT_simulation(_ObjectPanel, bpy.types.Panel):
@@ -166,7 +168,7 @@ class HAIRPREVIEW_PT_simulation(_ObjectPanel, bpy.types.Panel):
 
 
 classes = (HAIRPREVIEW_PT_main, HAIRPREVIEW_PT_shading, HAIRPREVIEW_PT_shadows, HAIRPREVIEW_PT_lod,
-           HAIRPREVIEW_PT_transparency, HAIRPREVIEW_PT_simulation)
+           HAIRPREVIEW_PT_blend_mode, HAIRPREVIEW_PT_simulation)
 
 
 def register():

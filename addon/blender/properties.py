@@ -202,8 +202,9 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
                              + [(str(n), f"{n}\u00b3", f"{n} voxels per side") for n in VOLUME_RESOLUTIONS[1:]],
                              str(LOOK.volume_resolution), "Voxels per side of the far level of detail's grid")
 
-    # the object's blend mode (stored as ``transparency`` in .blend files: the identifier stays)
-    transparency: _enum("Blend Mode", (
+    # the object's blend mode (files saved before 2026-12 store it as ``transparency``:
+    # migrate_renamed moves it on load)
+    blend_mode: _enum("Blend Mode", (
         ("AUTO", "Automatic", "Per-pixel linked lists when the hair has an opacity attribute below 1 "
                               "or coverage anti-aliasing is on"),
         ("OPAQUE", "Opaque", "Depth-tested opaque strands: no linked lists, no coverage anti-aliasing"),
@@ -215,6 +216,27 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
                                           description="This hair object's strand simulation settings")
     collider: _bool("Hair Collider", False, "Hair simulations push their strands out of this mesh: its "
                     "bounding sphere, or a capsule along its longest side when it is clearly elongated")
+
+
+# Object settings stored under an old name in earlier files: old key -> current property.
+RENAMED_OBJECT_SETTINGS = {"transparency": "blend_mode"}
+
+
+def migrate_renamed(objects) -> int:
+    """Move settings stored under an old name to the current property (the stored value as
+    it is: an enum's index) through the registered group's ID-property access (every caller
+    runs registered: the load handler, the verbs' ``open_blend``); returns how many values
+    moved. A value already under the new name wins and the old one is dropped."""
+    moved = 0
+    for ob in objects:
+        group = ob.hair_preview
+        for old, new in RENAMED_OBJECT_SETTINGS.items():
+            if old in group:
+                if new not in group:
+                    group[new] = group[old]
+                    moved += 1
+                del group[old]
+    return moved
 
 
 classes = (HairPreviewSceneSettings, HairPreviewSimulationSettings, HairPreviewObjectSettings)

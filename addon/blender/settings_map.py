@@ -29,7 +29,7 @@ SHADOW_MAP_SCALE = {"DRAFT": 0.5, "BALANCED": 1.0, "FINAL": 2.0}
 # While the view moves: no lists, no coverage AA, grids kept at their size (the shadow maps
 # do not depend on the view and hold by themselves).
 NAVIGATION = {"opaque": True, "coverage_aa": False, "hold_volume_grids": True}
-# An object's blend mode (its property is stored as ``transparency``, the name .blend files keep).
+# An object's blend mode.
 BLEND_MODES = {"OPAQUE": {"opaque": True, "coverage_aa": False}, "AUTO": {}, "TRANSPARENT": {"opaque": False}}
 BLEND_MODE_ORDER = ("OPAQUE", "AUTO", "TRANSPARENT")    # the frame takes the latest asked
 LOD_MODES = {"AUTO": "auto", "RASTER": "raster", "VOLUME": "volume"}
@@ -53,11 +53,12 @@ def frame_settings(scene, navigating: bool = False, objects=None) -> Settings:
     asked = [o.hair_preview for o in (previewed(hair_objects(scene)) if objects is None else objects)]
     shadowed = [a for a in asked if a.shadows]
     size = max((int(a.shadow_map_size) for a in shadowed), default=Settings.shadow_map_size)
-    blend_mode = max((a.transparency for a in asked), key=BLEND_MODE_ORDER.index, default="AUTO")
+    blend_mode = max((a.blend_mode for a in asked), key=BLEND_MODE_ORDER.index, default="AUTO")
     knobs = {"lod": "auto", "shadows": bool(shadowed) or not asked,
              "shadow_map_size": int(size * SHADOW_MAP_SCALE[preview.quality]),
              "ambient_occlusion": any(a.ambient_occlusion for a in asked),
-             "oit_technique": techniques.from_blender(preview.oit_technique), "shortcut_layers": preview.shortcut_layers,
+             "oit_technique": techniques.from_blender(preview.oit_technique),
+             **{knob: getattr(preview, knob) for _technique, knob in techniques.knobs()},
              **BLEND_MODES[blend_mode], **QUALITY[preview.quality]}
     if navigating and preview.navigation_mode:
         knobs.update(NAVIGATION)

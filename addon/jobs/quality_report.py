@@ -124,7 +124,7 @@ def same_kernel(settings: Settings, map_size: int, radius: int) -> dict:
 
 
 def reference_settings(settings: Settings, gpu) -> Settings:
-    return settings.replace(lod="raster", oit_technique="lists", sorted_fragments=MAX_SORTED_FRAGMENTS,
+    return settings.replace(lod="raster", oit_technique=techniques.reference().name, sorted_fragments=MAX_SORTED_FRAGMENTS,
                             deferred_shading=True,
                             ao_resolution=512 if settings.ambient_occlusion else settings.ao_resolution,
                             **same_kernel(settings, settings.shadow_map_size, REFERENCE_PCF))

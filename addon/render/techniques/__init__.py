@@ -36,6 +36,8 @@ class Technique:
     sweep: Callable = lambda settings, quick: []  # its own quality-report knobs: [(knob, label, changes)]
     blender_id: Optional[str] = None  # its item in the scene's oit_technique enum (stored in .blend
     #                                   files: never rename); None: not offered there
+    knobs: tuple = ()                 # Settings fields only it reads (the panel greys them while it is not chosen)
+    reference: bool = False           # converges to the sorted image: the quality report's reference draws with it
     extra: dict = field(default_factory=dict)
 
 
@@ -81,6 +83,16 @@ def fallback() -> Technique:
     """The technique drawn where the asked one cannot run (or nothing needs blending): the first
     registered that does not blend."""
     return next(t for t in REGISTRY.values() if not t.blends)
+
+
+def reference() -> Technique:
+    """The technique the quality report renders its reference with (the first marked so)."""
+    return next(t for t in REGISTRY.values() if t.reference)
+
+
+def knobs() -> tuple:
+    """(technique, Settings field) for every technique's own knobs, in registration order."""
+    return tuple((t, k) for t in REGISTRY.values() for k in t.knobs)
 
 
 def blender_items() -> tuple:

@@ -43,4 +43,5 @@ TECHNIQUE = Technique(
     reports=("fragment_lists", "fragment_shading"),
     sweep=_sweep,
     blender_id="LISTS",
+    reference=True,
 )

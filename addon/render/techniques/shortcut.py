@@ -61,4 +61,5 @@ TECHNIQUE = Technique(
     reports=("shortcut",),
     sweep=_sweep,
     blender_id="SHORTCUT",
+    knobs=("shortcut_layers",),
 )
