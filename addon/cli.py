@@ -26,6 +26,7 @@ from .formats.loading import check_read_options, load_strands, units_per_metre, 
 from .jobs.calibration import lod_thresholds, with_lod_thresholds
 from .jobs.limits import MAX_FRAME
 from .notices import warn
+from .cli_choices import LOD_CHOICES, OIT_CHOICES
 from .strands import DEFAULT_STRAND_DIAMETER, HairError
 
 
@@ -34,25 +35,6 @@ REPORT_SIZE = (640, 360)    # a report renders every configuration and a supersa
 MAX_REPORT_SIZE = 2048
 
 
-class _Techniques:
-    """The --oit-technique choices, read from the technique registry (addon/render/techniques)
-    when first asked, so verbs that render nothing never load the renderer."""
-
-    def _names(self) -> tuple:
-        from .render import techniques
-        return techniques.names()
-
-    def __contains__(self, value) -> bool:
-        return value in self._names()
-
-    def __iter__(self):
-        return iter(self._names())
-
-    def __len__(self) -> int:
-        return len(self._names())
-
-
-OIT_CHOICES = _Techniques()
 OIT_FLAGS = ("--oit-technique", "--transparency")   # --transparency: the earlier name, kept
 
 
@@ -334,9 +316,11 @@ def _render_parser(sub) -> None:
     p.add_argument("--png", default=None)
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
-    p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None,
-                   help="level of detail: strands, volume raymarch, or per object by screen size "
-                        "(default: raster for a hair file, the objects' own for a .blend)")
+    p.add_argument("--lod", choices=LOD_CHOICES, default=None,
+                   help="level of detail: every strand (raster), a share of them widened by their width on "
+                        "screen (thinned), volume raymarch, or per object by screen size (auto; the report "
+                        "says each object's tier and share) (default: raster for a hair file, the objects' "
+                        "own for a .blend)")
     p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None,
                    help="order-independent transparency technique: per-pixel linked lists, ShortCut (bounded "
                         "memory) or opaque strands (default: lists for a hair file, the scene's for a .blend)")
@@ -357,7 +341,7 @@ def _report_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="a small sweep (2x2 reference, fewer values)")
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
-    p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
+    p.add_argument("--lod", choices=LOD_CHOICES, default=None)
     p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None)
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
     p.add_argument("--calibrate", action="store_true",
@@ -379,7 +363,7 @@ def _regress_parser(sub) -> None:
     p.add_argument("--frame", action="append", type=int, default=None, metavar="N", help="a frame (repeatable)")
     p.add_argument("--camera", action="append", default=None, metavar="NAME",
                    help="a camera object (repeatable; default: the scene camera)")
-    p.add_argument("--lod", choices=("raster", "volume", "auto"), default=None)
+    p.add_argument("--lod", choices=LOD_CHOICES, default=None)
     p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None)
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)

@@ -149,7 +149,7 @@ def test_job_type_settings():
         assert settings[key]["subtype"] == "dir_path" and settings[key]["required"] is True
     assert settings["frames"]["eval"] == 'f"{C.scene.frame_start}..{C.scene.frame_end}"'
     assert settings["cameras"]["default"] == ""
-    assert settings["lod"]["choices"] == ["raster", "volume", "auto"] and settings["lod"]["default"] == "auto"
+    assert settings["lod"]["choices"] == ["raster", "thinned", "volume", "auto"] and settings["lod"]["default"] == "auto"
     assert (settings["threshold"]["default"], settings["pixel_threshold"]["default"]) == (0.05, 0.01)
     assert settings["shards"]["default"] == 4 and settings["shards"]["propargs"]["min"] == 1
     for s in job_type["settings"]:

@@ -70,11 +70,13 @@ def bayer_raster_pixels(width, height, weight):
 def test_band_blend_splits_the_pixels_by_the_dither(groom):
     """A band object's strands draw only in the Bayer pixels its raster weight gives, its
     volume only in the others: each pixel equals the strands-only or the volume-only frame,
-    exactly, and the strands' share of pixels is the weight."""
+    exactly, and the strands' share of pixels is the weight (the thinned tier off: its strands
+    are the forced raster's, all of them)."""
     view = _view(1.0)
     size = projected_size_px(groom, view)
     lights = render_job.default_lights(view)
-    band = Settings(lod="auto", lod_raster_px=size * 1.6, lod_volume_px=size * 0.6, volume_resolution=32)
+    band = Settings(lod="auto", lod_raster_px=size * 1.6, lod_volume_px=size * 0.6, volume_resolution=32,
+                    lod_strand_px=0.0)
     frame = render_frame(groom, view, lights, band)
     weight = frame.report["objects"][0]["raster_weight"]
     assert frame.report["objects"][0]["lod"] == "blend" and 0.3 < weight < 0.5

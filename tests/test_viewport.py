@@ -261,7 +261,7 @@ def test_the_session_reports_path_quality_and_status(scene, gpu):
         assert report["strands"] == 60 and report["colour"] == "AgX approximated by Standard (sRGB)"
         assert session.status.startswith("headless · tier ") and "colour: AgX approximated" in session.status
         lines = viewport.stats_lines(report)
-        assert lines[1].startswith("60 strands, 300 segments") and any("Hair: raster" in line for line in lines)
+        assert lines[1].startswith("60 strands, 300 segments") and "Hair: strands, 57 px, built" in lines
         moved = inputs_for(scene)
         moved.view_matrix = moved.view_matrix.copy()
         moved.view_matrix[0, 3] += 0.01

@@ -189,14 +189,22 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
     # level of detail
     lod: _enum("Level of Detail", (
         ("AUTO", "Automatic", "By projected size on screen, with a blended band and hysteresis"),
-        ("RASTER", "Strands", "Always the rasterized strands"),
+        ("RASTER", "Strands", "Always every rasterized strand"),
+        ("THINNED", "Thinned Strands", "Always the rasterized strands, a share of them widened by their "
+                                       "width on screen"),
         ("VOLUME", "Volume", "Always the raymarched strand volume")),
-        "AUTO", "Which renderer path draws this hair object")
+        "AUTO", "Which renderer path draws this hair object: all strands, a thinned share or the volume")
     lod_raster_px: _float("Strands Above", LOOK.lod_raster_px, "Automatic: at or above this projected size "
                           "the strands are drawn", min=1.0, soft_max=4000.0, subtype="PIXEL")
     lod_volume_px: _float("Volume Below", LOOK.lod_volume_px, "Automatic: at or below this projected size "
                           "the volume is raymarched (in between, both are blended)",
                           min=0.0, soft_max=4000.0, subtype="PIXEL")
+    lod_strand_px: _float("Thinned Width", LOOK.lod_strand_px, "Automatic and Thinned: draw as few strands "
+                          "as keeps each, widened, at least this wide (0: always every strand)",
+                          min=0.0, soft_max=4.0, subtype="PIXEL")
+    lod_min_share: bpy.props.FloatProperty(
+        name="Least Share", default=LOOK.lod_min_share, min=0.0, max=1.0, subtype="FACTOR",
+        description="The thinned strands never drop below this share of the groom")
     volume_resolution: _enum("Volume Grid", [("0", "Automatic", "About one voxel per two pixels of the "
                                               "object on screen, 64 to 256 per side")]
                              + [(str(n), f"{n}\u00b3", f"{n} voxels per side") for n in VOLUME_RESOLUTIONS[1:]],

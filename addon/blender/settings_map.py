@@ -32,7 +32,7 @@ NAVIGATION = {"opaque": True, "coverage_aa": False, "hold_volume_grids": True}
 # An object's blend mode.
 BLEND_MODES = {"OPAQUE": {"opaque": True, "coverage_aa": False}, "AUTO": {}, "TRANSPARENT": {"opaque": False}}
 BLEND_MODE_ORDER = ("OPAQUE", "AUTO", "TRANSPARENT")    # the frame takes the latest asked
-LOD_MODES = {"AUTO": "auto", "RASTER": "raster", "VOLUME": "volume"}
+LOD_MODES = {"AUTO": "auto", "RASTER": "raster", "THINNED": "thinned", "VOLUME": "volume"}
 # ObjectLook fields read from the property of the same name, through a converter where the
 # property is an enum or a vector. Blender hair always carries its radius: no strand diameter.
 LOOK_CONVERTERS = {"lod": LOD_MODES.__getitem__, "volume_resolution": int,

@@ -418,13 +418,21 @@ def draw_status(layout, context) -> None:
     layout.label(text=text, icon="ERROR" if text.startswith("off:") else "INFO")
 
 
+def object_tier(entry: dict) -> str:
+    """'thinned 12% (shadows 100%)', 'strands', 'volume' or 'strands+volume band' for one report object."""
+    tier = entry.get("tier", entry["lod"])
+    if tier == "thinned":
+        tier = f"thinned {entry['share']:.0%} (shadows {entry['shadow_share']:.0%})"
+    return f"{tier}+volume band" if entry["lod"] == "blend" else tier
+
+
 def stats_lines(report: Optional[dict]) -> list:
     """The stats panel's lines from a frame report."""
     if not report:
         return ["no frame drawn yet"]
     lines = [f"{report['path']}, tier {report['tier']}: {report['quality']} ({report['mode']})",
              f"{report['strands']:,} strands, {report['segments']:,} segments, {report['width']}x{report['height']}"]
-    lines += [f"{o['name']}: {o['lod']}, {o['projected_px']:.0f} px, {o['gpu_state']}" for o in report["objects"]]
+    lines += [f"{o['name']}: {object_tier(o)}, {o['projected_px']:.0f} px, {o['gpu_state']}" for o in report["objects"]]
     lines += [f"{p['name']}{' ' + p['object'] if 'object' in p else ''}: {p['gpu_ms']:.2f} ms"
               for p in report["passes"] if p["ran"]]
     reused = " (composited again, not rendered)" if report.get("composited_again") else ""

@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .lod import LODS
-from .settings import Settings, SettingsError, colour
+from .settings import Settings, SettingsError, check_thinning, colour
 
 SETTINGS_NAMES = {"base_color": "default_color", "strand_diameter": "default_thickness"}
 OWN_FIELDS = ("lod", "shadows")      # the object's alone: not in Settings (Settings.lod is the frame's)
@@ -37,6 +37,8 @@ class ObjectLook:
     lod: str = "auto"                                    # auto: the frame's Settings.lod decides
     lod_raster_px: float = Settings.lod_raster_px
     lod_volume_px: float = Settings.lod_volume_px
+    lod_strand_px: float = Settings.lod_strand_px       # the thinned tier's share rule (thinning.py)
+    lod_min_share: float = Settings.lod_min_share
     volume_resolution: int = Settings.volume_resolution  # 0: from the size on screen
     shadows: bool = True                                 # casts into and reads the deep shadow maps
 
@@ -56,9 +58,10 @@ class ObjectLook:
             if getattr(self, name) < 0.0:
                 raise SettingsError(f"ObjectLook.{name} must be >= 0, got {getattr(self, name)}")
         if self.lod not in LODS:
-            raise SettingsError(f"ObjectLook.lod must be raster, volume or auto, not {self.lod!r}")
+            raise SettingsError(f"ObjectLook.lod must be raster, thinned, volume or auto, not {self.lod!r}")
         if not 0.0 <= self.lod_volume_px < self.lod_raster_px:
             raise SettingsError("ObjectLook.lod_volume_px must be >= 0 and below lod_raster_px")
+        check_thinning(self, "ObjectLook")
         put("volume_resolution", int(self.volume_resolution))
         if self.volume_resolution and not 32 <= self.volume_resolution <= 512:
             raise SettingsError(f"ObjectLook.volume_resolution must be 0 (auto) or 32..512, "

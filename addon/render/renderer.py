@@ -28,7 +28,7 @@ from .frame_graph import Frame, FrameObject, FramePlan, FrameState, PassSpec, de
 from . import techniques
 from .fallback_textures import FallbackTextures
 from .lights import Light
-from .lod import choose_lod, projected_size_px
+from .lod import choose_lod, projected_size_px, strand_width_px, with_share
 from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
@@ -161,6 +161,13 @@ def _union_bbox(objects: list) -> tuple:
     lo = np.min([o.bbox[0] for o in objects], axis=0)
     hi = np.max([o.bbox[1] for o in objects], axis=0)
     return lo, hi
+
+
+def _typical_diameter(strands, look) -> float:
+    """The strands' median diameter (the look's where they carry none): the share rule's width."""
+    if strands.thickness is None or not len(strands.thickness):
+        return float(look.strand_diameter)
+    return float(np.median(strands.thickness))
 
 
 def _camera_depth(view: View, bbox: tuple) -> float:
@@ -323,6 +330,9 @@ class Renderer:
         lod = choose_lod(obj.key, size, settings, state.lod_previous, override, look)
         if lod.lod != "blend":
             state.lod_previous = lod.lod
+        diameter = state.memo("diameter", (token, look.strand_diameter), lambda: _typical_diameter(strands, look))
+        lod = with_share(lod, strand_width_px(size, diameter, bbox),
+                         strand_width_px(settings.shadow_map_size, diameter, bbox), settings, look)
         fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)
         if state.memo("invisible", (token, settings.opaque_threshold), lambda: _is_invisible(strands, settings)):
             # Lists and ShortCut would composite nothing of it, but forced-opaque strands (and the

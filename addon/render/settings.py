@@ -12,6 +12,8 @@ from ..strands import DEFAULT_HAIR_COLOR, DEFAULT_STRAND_DIAMETER, HairError
 from . import techniques
 from .shader_interface import DEFERRED_NODE_WORDS, FAR_DEPTH, NODE_WORDS
 from .shader_interface import MAX_LIGHTS  # noqa: F401 (the frame's light cap)
+from .lod import LODS
+from .thinning import COMPENSATIONS
 
 LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in metres
 MAX_SORTED_FRAGMENTS = 32
@@ -23,6 +25,16 @@ MAX_SHORTCUT_LAYERS = 8  # ShortCut composites at most this many nearest layers 
 
 class SettingsError(HairError):
     """A Settings knob out of range (the CLI prints it as one line)."""
+
+
+def check_thinning(knobs, owner: str) -> None:
+    """The thinned tier's per-object knobs (Settings' and ObjectLook's alike), made floats."""
+    for name in ("lod_strand_px", "lod_min_share"):
+        value = float(getattr(knobs, name))
+        if not np.isfinite(value) or value < 0.0 or (name == "lod_min_share" and value > 1.0):
+            raise SettingsError(f"{owner}.{name} must be finite and >= 0{' and <= 1' if name == 'lod_min_share' else ''}, "
+                                f"got {value}")
+        object.__setattr__(knobs, name, value)
 
 
 def colour(value, name: str) -> tuple:
@@ -84,10 +96,15 @@ class Settings:
     keep_outputs: bool = True              # passes may keep last frame's shadow maps and grids (False: redrawn)
 
     # --- level of detail (see lod.py) -----------------------------------------------------
-    lod: str = "raster"                    # "raster" | "volume" | "auto" (per object by screen size)
+    lod: str = "raster"                    # "raster" (every strand) | "thinned" | "volume" | "auto" (per object by screen size)
     lod_raster_px: float = 40.0            # projected diameter at or above which strands are drawn (report --calibrate)
     lod_volume_px: float = 20.0            # at or below which the volume is raymarched (report --calibrate)
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
+    lod_strand_px: float = 0.5             # thinned tier: drawn strands at least this wide once widened (thinning.py; 0: off)
+    lod_min_share: float = 0.05            # the thinned tier draws at least this share of the strands
+    lod_share_band: float = 0.5            # strands within this fraction of the cut fade in and out (no popping)
+    lod_compensation: str = "width"        # how a share keeps the groom's density: "width" | "opacity" | "both"
+    lod_share_scale: float = 1.0           # times every object's share (the overlay's navigation budget)
     volume_resolution: int = 0             # voxel grid per side (32..512); 0: from screen size
     volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
     volume_strand_stride: int = 0          # voxelize every k-th strand (weight k); 0: from strands per voxel
@@ -141,11 +158,7 @@ class Settings:
             if not np.isfinite(value) or value < 0.0:
                 raise SettingsError(f"Settings.{name} must be finite and >= 0, got {value}")
             setattr(self, name, value)
-        if self.lod not in ("raster", "volume", "auto"):
-            raise SettingsError(f"Settings.lod must be raster, volume or auto, not {self.lod!r}")
-        if not 0.0 <= float(self.lod_volume_px) < float(self.lod_raster_px):
-            raise SettingsError("Settings.lod_volume_px must be >= 0 and below lod_raster_px")
-        self.lod_hysteresis = min(max(float(self.lod_hysteresis), 0.0), 0.5)
+        self._check_lod()
         self.volume_resolution = int(self.volume_resolution)
         if self.volume_resolution and not 32 <= self.volume_resolution <= 512:
             raise SettingsError(f"Settings.volume_resolution must be 0 (auto) or 32..512, not {self.volume_resolution}")
@@ -157,6 +170,22 @@ class Settings:
         self.volume_step_voxels = max(self.volume_step_voxels, 0.05)
         if self.volume_method not in ("segment", "vertex"):
             raise SettingsError(f"Settings.volume_method must be segment or vertex, not {self.volume_method!r}")
+
+    def _check_lod(self) -> None:
+        if self.lod not in LODS:
+            raise SettingsError(f"Settings.lod must be raster, thinned, volume or auto, not {self.lod!r}")
+        check_thinning(self, "Settings")
+        if self.lod_compensation not in COMPENSATIONS:
+            raise SettingsError(f"Settings.lod_compensation must be {', '.join(COMPENSATIONS)}, "
+                                f"not {self.lod_compensation!r}")
+        for name in ("lod_share_band", "lod_share_scale"):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and 0.0 <= value <= 1.0):
+                raise SettingsError(f"Settings.{name} must be within 0..1, got {value}")
+            setattr(self, name, value)
+        if not 0.0 <= float(self.lod_volume_px) < float(self.lod_raster_px):
+            raise SettingsError("Settings.lod_volume_px must be >= 0 and below lod_raster_px")
+        self.lod_hysteresis = min(max(float(self.lod_hysteresis), 0.0), 0.5)
 
     def replace(self, **changes) -> "Settings":
         return replace(self, **changes)

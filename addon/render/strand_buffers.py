@@ -1,8 +1,13 @@
 """GPU copies of a StrandSet for vertex pulling: built once, positions rewritten in place.
 
 Four arrays (see gpu_shaders/common/strand_layout.glsl): per point position+diameter,
-colour+transparency, tangent (vec4 each), and per segment the index of its first point.
+colour+transparency, tangent+rank (vec4 each), and per segment the index of its first point.
 Tier 4.3 keeps them in SSBOs (shader_interface.SSBO); tier 3.3 in 2-D data textures.
+
+The segments are listed strand by strand in the fixed order of strand_order.py, and each
+point carries its strand's rank in that order (the tangent's w), so the thinned level of
+detail draws a share of the strands as a prefix of the segments and fades the strands at the
+cut by their rank: a new share is a new draw count, never an upload.
 """
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ import numpy as np
 from ..gpu.gl_context import GpuContext, Tier
 from ..strands import HairError, StrandSet
 from .shader_interface import DATA_TEXTURE_WIDTH, SSBO, TEXTURE
+from .strand_order import ranks, strand_order
 
 SSBO_BINDINGS = {"positions": SSBO["STRAND_POSITIONS"], "colors": SSBO["STRAND_COLORS"],
                  "tangents": SSBO["STRAND_TANGENTS"], "segments": SSBO["STRAND_SEGMENTS"]}
@@ -19,8 +25,22 @@ TEXTURE_UNIFORMS = {"positions": "strand_position_tex", "colors": "strand_color_
                     "tangents": "strand_tangent_tex", "segments": "strand_segment_tex"}
 
 
-def strand_arrays(strands: StrandSet, default_thickness: float, default_color) -> dict:
-    """The four upload arrays (float32 (P,4) x3, uint32 (S_seg,))."""
+def ordered_segments(strands: StrandSet, order: np.ndarray) -> tuple:
+    """The first point of every segment, strand by strand in ``order`` (uint32), and the
+    segment count of each prefix of the order (int64, N + 1: ``prefix[k]`` segments draw the
+    first k strands)."""
+    per_strand = strands.segments_per_strand[order]
+    prefix = np.zeros(len(order) + 1, np.int64)
+    np.cumsum(per_strand, out=prefix[1:])
+    first_point = strands.offsets[:-1][order]
+    within = np.arange(int(prefix[-1]), dtype=np.int64) - np.repeat(prefix[:-1], per_strand)
+    return (np.repeat(first_point, per_strand) + within).astype(np.uint32), prefix
+
+
+def strand_arrays(strands: StrandSet, default_thickness: float, default_color,
+                  order: np.ndarray | None = None) -> dict:
+    """The four upload arrays (float32 (P,4) x3, uint32 (S_seg,)), with the segments in
+    ``order`` (None: the strands' fixed order, strand_order) and the prefix segment counts."""
     n = strands.point_count
     thickness = strands.thickness if strands.thickness is not None \
         else np.full(n, default_thickness, np.float32)
@@ -33,10 +53,14 @@ def strand_arrays(strands: StrandSet, default_thickness: float, default_color) -
     colors = np.empty((n, 4), np.float32)
     colors[:, :3] = np.maximum(color, 0.0)
     colors[:, 3] = np.clip(transparency, 0.0, 1.0)
+    if order is None:
+        order = strand_order(strands.points[strands.offsets[:-1]]) if n else np.zeros(0, np.int64)
     tangents = np.zeros((n, 4), np.float32)
     tangents[:, :3] = strands.tangents_or_computed()
-    segments = strands.segment_indices()[:, 0].astype(np.uint32) if n else np.zeros(0, np.uint32)
-    return {"positions": positions, "colors": colors, "tangents": tangents, "segments": segments}
+    tangents[:, 3] = np.repeat(ranks(order), strands.points_per_strand)
+    segments, prefix = ordered_segments(strands, order)
+    return {"positions": positions, "colors": colors, "tangents": tangents, "segments": segments,
+            "prefix_segments": prefix}
 
 
 class StrandBuffers:
@@ -58,6 +82,8 @@ class StrandBuffers:
         self.segment_count = strands.segment_count
         arrays = strand_arrays(strands, default_thickness, default_color)
         self._positions = arrays["positions"]      # kept: the diameters of a position update
+        self._ranks = arrays["tangents"][:, 3].copy()   # kept: a position update keeps the order
+        self.prefix_segments = arrays.pop("prefix_segments")
         self.uploaded_bytes = 0
         self.resources = {key: self._create(key, data) for key, data in arrays.items()}
 
@@ -108,12 +134,17 @@ class StrandBuffers:
         if len(pts) != self.point_count:
             raise HairError(f"{len(pts)} positions for {self.point_count} points")
         self._positions[:, :3] = pts
-        tangents = np.zeros((self.point_count, 4), np.float32)
+        tangents = np.empty((self.point_count, 4), np.float32)
         tangents[:, :3] = strands.tangents_or_computed()
+        tangents[:, 3] = self._ranks
         self._write("positions", self._positions)
         self._write("tangents", tangents)
 
     # -- use --------------------------------------------------------------------------
+    def segments_drawn(self, strands: int) -> int:
+        """Segments that draw the first ``strands`` strands of the order."""
+        return int(self.prefix_segments[min(max(int(strands), 0), self.strand_count)])
+
     def bind(self, program=None, first_texture_unit: int = TEXTURE["STRAND_DATA"]):
         """SSBOs to their bindings, or data textures to units for ``program``."""
         if self.tier.storage_buffers:

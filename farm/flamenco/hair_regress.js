@@ -37,8 +37,8 @@ const JOB_TYPE = {
           description: "Frames to render, as A..B (like 1..24)" },
         { key: "cameras", type: "string", default: "", visible: "visible",
           description: "Camera objects, comma separated (like 'Front, Side'); empty: the scene camera" },
-        { key: "lod", type: "string", choices: ["raster", "volume", "auto"], default: "auto", visible: "visible",
-          description: "Level of detail: strands (raster), the volume, or picked per object by screen size (auto)" },
+        { key: "lod", type: "string", choices: ["raster", "thinned", "volume", "auto"], default: "auto", visible: "visible",
+          description: "Level of detail: every strand (raster), a widened share of them (thinned), the volume, or picked per object by screen size (auto)" },
         { key: "threshold", type: "float", default: 0.05, propargs: { min: 0 }, visible: "visible",
           description: "The largest mean FLIP error a shot may have and pass" },
         { key: "pixel_threshold", type: "float", default: 0.01, propargs: { min: 0 }, visible: "visible",
@@ -204,7 +204,7 @@ function cameraSetting(settings) {
 
 function lodSetting(settings) {
     const value = settingValue(settings, "lod");
-    const choices = ["raster", "volume", "auto"];
+    const choices = ["raster", "thinned", "volume", "auto"];
     if (choices.indexOf(value) < 0) {
         fail("lod", `expected one of ${choices.join(", ")}, got ${JSON.stringify(value)}`);
     }

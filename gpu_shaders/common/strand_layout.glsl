@@ -1,6 +1,7 @@
 // Strand buffers read by vertex pulling (TressFX geometry expansion: no vertex/index buffers).
-// Per point: position.xyz + diameter, colour.rgb (linear) + transparency, tangent.xyz
-// (HP_PACKED_POINTS: position and tangent as bare xyz triples, no colour).
+// Per point: position.xyz + diameter, colour.rgb (linear) + transparency, tangent.xyz + the
+// strand's rank in the thinned LoD's order (HP_PACKED_POINTS: position and tangent as bare
+// xyz triples, no colour, no rank).
 // Per segment: index of its first point (its second point follows it).
 // GL 4.3 tier: SSBOs. GL 3.3 tier: the same arrays in 2-D float/int textures.
 #ifndef HP_COMMON_STRAND_LAYOUT_GLSL
@@ -30,6 +31,7 @@ layout(std430, binding = HP_SSBO_STRAND_TANGENTS) readonly buffer StrandTangents
 vec4 point_position(int i) { return strand_positions[i]; }
 vec4 point_color(int i) { return strand_colors[i]; }
 vec3 point_tangent(int i) { return strand_tangents[i].xyz; }
+float point_rank(int i) { return strand_tangents[i].w; }
 #endif
 #else
 uniform sampler2D strand_position_tex;
@@ -41,6 +43,7 @@ ivec2 strand_texel(int i) { return ivec2(i % HP_DATA_TEXTURE_WIDTH, i / HP_DATA_
 vec4 point_position(int i) { return texelFetch(strand_position_tex, strand_texel(i), 0); }
 vec4 point_color(int i) { return texelFetch(strand_color_tex, strand_texel(i), 0); }
 vec3 point_tangent(int i) { return texelFetch(strand_tangent_tex, strand_texel(i), 0).xyz; }
+float point_rank(int i) { return texelFetch(strand_tangent_tex, strand_texel(i), 0).w; }
 int segment_first_point(int s) { return texelFetch(strand_segment_tex, strand_texel(s), 0).r; }
 #endif
 

@@ -10,6 +10,9 @@
 
 uniform float hp_min_half_width_px;  // 0.5: every strand at least one pixel wide
 uniform float hp_aa_pad_px;          // quad grows this far past the strand edge (coverage AA)
+// The thinned level of detail (render/thinning.py): strands ranked below x are drawn whole,
+// those between x and y fade out linearly by rank, z scales every diameter, w every opacity.
+uniform vec4 hp_thinning;
 
 struct StrandVertex {
     vec4 clip;
@@ -17,6 +20,7 @@ struct StrandVertex {
     vec3 center;          // the strand's centre line at this end (shadow lookups)
     vec3 tangent;         // shading tangent (interpolated per-point tangent)
     vec4 color;           // rgb, transparency
+    float fade;           // the thinned LoD's weight of this strand (1: drawn whole)
     float side;           // -1 / +1 across the quad
     float quad_half_px;   // half the quad width in pixels at this end
     float true_half_px;   // half the strand's true width in pixels at this end
@@ -46,7 +50,8 @@ bool expand_strand_segment(int segment, int corner, out StrandVertex v) {
     float t = end == 0 ? ta : tb;
 
     vec3 p = mix(a.xyz, b.xyz, t);
-    float diameter = max(mix(a.w, b.w, t), 0.0);
+    float diameter = max(mix(a.w, b.w, t), 0.0) * hp_thinning.z;
+    float fade = saturate((hp_thinning.y - point_rank(i0)) / max(hp_thinning.y - hp_thinning.x, 1e-6));
     vec3 shading_tangent = safe_normalize(mix(point_tangent(i0), point_tangent(i1), t), vec3(0.0, 0.0, 1.0));
     vec3 segment_tangent = safe_normalize(b.xyz - a.xyz, shading_tangent);
     vec3 eye_vec = view_vector(p);
@@ -64,6 +69,9 @@ bool expand_strand_segment(int segment, int corner, out StrandVertex v) {
     v.center = p;
     v.tangent = shading_tangent;
     v.color = mix(point_color(i0), point_color(i1), t);
+    if (fade < 1.0 || hp_thinning.w != 1.0)      // (untouched otherwise: the full groom's exact bits)
+        v.color.a = 1.0 - saturate((1.0 - v.color.a) * fade * hp_thinning.w);   // transparency
+    v.fade = fade;
     v.side = side;
     v.quad_half_px = quad_half_px;
     v.true_half_px = true_half_px;

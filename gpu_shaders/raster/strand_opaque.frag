@@ -1,6 +1,7 @@
 // Opaque strands: depth-tested, shaded, no blending (hair fully opaque, coverage AA off).
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
+#include "common/bayer.glsl"
 #ifdef HP_LOD_DITHER
 #include "lod/bayer_dither.glsl"
 #endif
@@ -15,6 +16,7 @@ in float v_depth;
 noperspective in float v_side;
 noperspective in float v_quad_half_px;
 noperspective in float v_true_half_px;
+flat in float v_fade;
 
 layout(location = 0) out vec4 o_color;  // rgb, alpha (premultiplied; opaque: 1)
 layout(location = 1) out vec4 o_aux;    // camera depth, 1 - shadow, fragment count, hit
@@ -23,6 +25,7 @@ layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion (FrameTargets.a
 #endif
 
 void main() {
+    if (v_fade < 1.0 && !bayer_keeps(gl_FragCoord.xy, v_fade)) discard;   // a fading thinned strand
 #ifdef HP_LOD_DITHER
     if (!lod_pixel_is_raster(gl_FragCoord.xy)) discard;
 #endif

@@ -19,8 +19,8 @@ from ..shader_interface import GROUP, IMAGE, LIST_END, SSBO, render_defines
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .frame_camera import bind_camera
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, look_arrays, shading_uniforms,
-                             strand_uniforms)
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, look_arrays,
+                             shading_uniforms, strand_uniforms)
 
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
 HEAD_IMAGE_UNIT = IMAGE["FRAGMENT_HEADS"]
@@ -214,7 +214,7 @@ class FragmentListBuildPass(RenderPass):
             if extra:                                   # HP_DEFERRED: the node holds the object's index
                 set_uniforms(program, {"hp_object_index": index})
             self.storage.bind(program)
-            vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
         ctx.scissor = None
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         fbo.color_mask = ((True,) * 4, (True,) * 4)

@@ -13,6 +13,7 @@ import moderngl
 from ..lights import light_camera
 from ..shader_interface import FAR_DEPTH, render_defines
 from .base import RenderPass, mat4_bytes, set_uniforms
+from .strand_shading import shadow_segments
 
 
 @dataclass
@@ -30,12 +31,12 @@ def casters(plan) -> list:
 
 def tile_keys(plan) -> Optional[tuple]:
     """What each shadowed light's tile depends on, in tile order: the light, every raster
-    object's version (together they fit the light cameras), which of them cast, the map size and
-    the tier. None when a raster object has no version (it may have changed without saying so)."""
+    object's version (together they fit the light cameras), which of them cast and at what
+    share, the map size and the tier. None when a raster object has no version (it may have changed without saying so)."""
     tokens = tuple(obj.token for obj in plan.raster)
     if any(t is None for t in tokens):
         return None
-    cast = tuple(obj.name for obj in casters(plan))
+    cast = tuple((obj.name, obj.lod.shadow_share) for obj in casters(plan))
     return tuple((astuple(plan.shaded_lights[i]), tokens, cast, plan.settings.shadow_map_size, plan.tier.name)
                  for i in plan.shadow_lights)
 
@@ -104,7 +105,7 @@ class LightDepthPass(RenderPass):
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
             for hair in casters(plan):
                 hair.state.buffers.bind(self.program)
-                self.vao.render(moderngl.LINES, vertices=2 * hair.state.buffers.segment_count)
+                self.vao.render(moderngl.LINES, vertices=2 * shadow_segments(hair))
         self._atlas = frame.shadow = ShadowAtlas(self.texture, size, cameras, tiles)
         self._stats = {"tile_texels": size, "lights": [int(i) for i in plan.shadow_lights],
                        "projections": [cameras[i].note for i in plan.shadow_lights]}

@@ -9,7 +9,7 @@ import moderngl
 
 from ..settings import Settings
 from .base import ProgramVariants, RenderPass
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program, strand_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_segments, strand_uniforms
 
 
 class OpaqueStrandPass(RenderPass):
@@ -40,7 +40,7 @@ class OpaqueStrandPass(RenderPass):
         for hair in frame.plan.raster:
             program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
             bind_strand_program(frame, hair, program, values)
-            vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
 
     def _draw_depth(self, frame, fbo, values) -> None:
         """The nearest strand's depth per pixel, colour writes off: with a PCF shadow lookup per
@@ -52,7 +52,7 @@ class OpaqueStrandPass(RenderPass):
         for hair in frame.plan.raster:
             program, vao = self.depth_programs.for_object(hair)
             bind_strand_program(frame, hair, program, values, shaded=False)
-            vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
         fbo.color_mask = mask
 
     def release(self):

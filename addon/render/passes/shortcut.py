@@ -28,7 +28,8 @@ from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_def
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
 from .frame_camera import bind_camera
-from .strand_shading import EXPANSION_VERTEX, bind_shading, bind_strand_program, shading_uniforms, strand_uniforms
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, shading_uniforms,
+                             strand_uniforms)
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
 CLEAR_GROUP = GROUP["SHORTCUT_CLEAR"]   # shortcut/nearest_depths_clear.comp's local size (x and y)
@@ -123,7 +124,7 @@ def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, sha
         bind_strand_program(frame, hair, program, values, shaded)
         if bind is not None:
             bind(program)
-        vao.render(moderngl.TRIANGLES, vertices=6 * hair.state.buffers.segment_count)
+        vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
 
 
 class ShortCutNearestDepthsPass(RenderPass):

@@ -2,6 +2,7 @@
 frame's (camera block, lights, shadow atlas, ambient) once, each object's look per object."""
 from __future__ import annotations
 
+import math
 from typing import Optional
 
 import numpy as np
@@ -11,6 +12,7 @@ from ..shader_interface import MAX_LIGHTS, TEXTURE
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import mat4_bytes, set_uniforms
 from .frame_camera import bind_camera
+from ..thinning import strands_drawn
 
 EXPANSION_VERTEX = "raster/strand_quad.vert"
 
@@ -107,6 +109,18 @@ def look_arrays(objects, length: int) -> dict:
             "hp_object_shadowed": shadowed.tobytes()}
 
 
+def drawn_segments(obj) -> int:
+    """The segments an object's strand draw covers: its thinned share's prefix of the order."""
+    buffers = obj.state.buffers
+    return buffers.segments_drawn(strands_drawn(obj.lod.thinning, buffers.strand_count))
+
+
+def shadow_segments(obj) -> int:
+    """The segments it casts into the shadow maps: the prefix of its shadow share."""
+    buffers = obj.state.buffers
+    return buffers.segments_drawn(math.ceil(obj.lod.shadow_share * buffers.strand_count))
+
+
 def bind_strand_program(frame, obj, program, values: dict, shaded: bool = True):
     """One hair object's buffers, the frame's camera block, its LoD weight (the LoD dither variant: ProgramVariants.for_object)
     and the frame's ``values`` for a strand-drawing program; ``shaded``: its look and AO grid and
@@ -114,7 +128,7 @@ def bind_strand_program(frame, obj, program, values: dict, shaded: bool = True):
     light's map."""
     obj.state.buffers.bind(program)
     bind_camera(frame, program)
-    own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px}
+    own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px, "hp_thinning": obj.lod.thinning.uniform()}
     if obj.lod.lod == "blend":
         own["hp_lod_raster_weight"] = obj.lod.raster_weight
     if shaded:
