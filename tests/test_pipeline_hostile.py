@@ -200,7 +200,7 @@ def fake_report(scene="earlier.hair") -> tuple:
     report = {"scene": scene, "rows": ROWS, "renderer": "test", "date": "2025-01-01",
               "machine": {"system": "Linux", "machine": "x86_64"}, "size": [8, 4], "metric": "mean FLIP",
               "reference": {"description": "2x2", "wall_ms": 1.0, "convergence": {}},
-              "left_out": {"passes": [], "saved": {}}, "calibration": {"flip_budget": 0.1, "lod_volume_px": None}}
+              "left_out": {"passes": [], "saved": {}}, "calibration": {"flip_margin": 0.02, "lod_volume_px": None}}
     frame = np.full((4, 8, 4), 0.5, np.float32)
     return report, {"reference": frame, **{r["id"]: (frame, np.zeros((4, 8), np.float32), frame) for r in ROWS}}
 

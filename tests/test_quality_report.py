@@ -14,7 +14,8 @@ from hair_preview.addon.render.settings import Settings
 from hair_preview.addon.formats import hair_format
 from helpers import one_error_line, run_cli
 
-ROW_KEYS = {"config", "lod", "distance", "gpu_ms", "wall_ms", "flip", "rmse", "psnr", "knob", "label", "id"}
+ROW_KEYS = {"config", "lod", "tiers", "share", "distance", "gpu_ms", "wall_ms", "flip", "rmse", "psnr", "knob",
+            "label", "id"}
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +55,8 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
     assert set(report["reference"]["convergence"]) == {"supersampling", "sorted_fragments", "shadow_map_size",
                                                        "pcf_radius"}
     rows = report["rows"]
-    assert len(rows) == len(knob_sweep(Settings(), quick=True)) + 6        # + the LoD at two distances
+    assert len(rows) == len(knob_sweep(Settings(), quick=True)) + 2 * 5    # + the LoD at two distances:
+    #                                      every strand, thinned at two rules, the volume and auto
     for row in rows:
         assert ROW_KEYS <= set(row), row
         assert 0.0 <= row["flip"] <= 1.0 and row["wall_ms"] > 0.0 and row["psnr"] > 0.0
@@ -65,9 +67,13 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
     assert {r["knob"] for r in rows} >= {"default", "oit_technique", "shadow_map_size", "lod", "navigation"}
     volume = [r for r in rows if r["knob"] == "lod" and r["label"] == "volume"]
     assert {r["distance"] for r in volume} == {3.0, 12.0} and all(r["lod"] == ["volume"] for r in volume)
+    thinned = [r for r in rows if r["knob"] == "lod" and r["label"].startswith("thinned")]
+    assert len(thinned) == 4 and all(r["tiers"] in (["thinned"], ["strands"]) for r in thinned)
+    assert all(r["share"] == [1.0] for r in rows if r["label"] == "raster")
     plot = ElementTree.fromstring((out / "error_vs_time.svg").read_text())
     titles = {t.text for t in plot.iter("{http://www.w3.org/2000/svg}title")}
-    assert {r["knob"] for r in rows if r["distance"] is None} | {"raster", "volume", "auto"} <= titles
+    assert {r["knob"] for r in rows if r["distance"] is None} | {"raster", "volume", "auto", "thinned 0.5 px",
+                                                                "every strand + 0.02"} <= titles
     assert not (out / "error_vs_time.png").exists()
     for name in ("reference", rows[0]["id"] + "_flip"):
         assert (out / "img" / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -154,8 +160,10 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
     assert set(rule["saved"]) == {"keep_outputs", "ambient_occlusion"}
     assert {p["pass"] for p in rule["passes"]} >= {"ambient_occlusion", "voxelize", "light_depth_maps"}
     assert all(p["reason"] for p in rule["passes"])
-    assert len(found["measured"]) == 2 and found["flip_budget"] == 0.1
-    assert found["defaults"] == {"lod_volume_px": 20.0, "lod_raster_px": 40.0}
+    assert len(found["measured"]) == 2 and found["flip_margin"] == 0.02
+    assert found["defaults"] == {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px,
+                                 "lod_strand_px": Settings.lod_strand_px}
+    assert all({"raster", "volume", "thinned 0.5 px", "thinned 1 px"} <= set(m["tiers"]) for m in found["measured"])
     thresholds = tmp_path / "calibration.json"
     thresholds.write_text(json.dumps({"lod_raster_px": 5000.0, "lod_volume_px": 4000.0}))
     rep = tmp_path / "r.json"
@@ -171,22 +179,38 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
                            tmp_path / "bad.json"), "bad.json")
 
 
-def test_calibration_picks_the_largest_size_the_volume_serves_within_budget():
-    from hair_preview.addon.jobs.quality_report import calibrate
+def test_calibration_picks_the_cheapest_tier_within_the_margin_of_every_strand():
+    """At each size the cheapest tier within FLIP_MARGIN of the full strands' own FLIP (and
+    cheaper) serves; the volume takes the sizes up to the first it does not serve, the
+    thinned tier's rule is the widest that serves at every size the strands draw."""
+    from hair_preview.addon.jobs.quality_report import FLIP_MARGIN, calibrate
 
-    def pair(distance, px, volume_flip, volume_ms=10.0, raster_ms=100.0):
-        return [{"knob": "lod", "label": "volume", "distance": distance, "projected_px": px, "flip": volume_flip,
-                 "wall_ms": volume_ms},
-                {"knob": "lod", "label": "raster", "distance": distance, "projected_px": px, "flip": 0.01,
-                 "wall_ms": raster_ms}]
-    rows = pair(3, 900.0, 0.3) + pair(6, 450.0, 0.15) + pair(12, 225.0, 0.1) + pair(24, 110.0, 0.05)
+    def size(distance, px, volume_flip, thin=(), volume_ms=10.0, full_ms=100.0, full_flip=0.1):
+        rows = [{"knob": "lod", "label": "volume", "distance": distance, "projected_px": px, "flip": volume_flip,
+                 "wall_ms": volume_ms, "config": {"lod": "volume"}},
+                {"knob": "lod", "label": "raster", "distance": distance, "projected_px": px, "flip": full_flip,
+                 "wall_ms": full_ms, "config": {"lod": "raster"}}]
+        return rows + [{"knob": "lod", "label": f"thinned {rule:g} px", "distance": distance, "projected_px": px,
+                        "flip": flip, "wall_ms": ms, "config": {"lod": "thinned", "lod_strand_px": rule}}
+                       for rule, flip, ms in thin]
+    inside = 0.1 + FLIP_MARGIN * 0.5
+    thin_ok = ((0.5, inside, 40.0), (1.0, inside, 20.0))
+    rows = (size(3, 900.0, 0.3, thin_ok) + size(6, 450.0, 0.2, ((0.5, inside, 40.0), (1.0, 0.2, 20.0)))
+            + size(12, 225.0, inside, thin_ok) + size(24, 110.0, 0.05, thin_ok))
     found = calibrate(rows)
     assert found["lod_volume_px"] == 225.0 and found["lod_raster_px"] == 450.0
-    assert calibrate(pair(3, 900.0, 0.3))["lod_volume_px"] is None
-    slow = pair(12, 225.0, 0.05, volume_ms=200.0)
-    assert calibrate(slow)["lod_volume_px"] is None                 # within budget but not cheaper
-    gap = pair(6, 450.0, 0.05) + pair(12, 225.0, 0.15) + pair(24, 110.0, 0.05)
+    assert found["lod_strand_px"] == 0.5, "1 px fails at 450 px, where the strands draw"
+    by_px = {m["projected_px"]: m for m in found["measured"]}
+    assert by_px[900.0]["cheapest"] == "thinned 1 px" and by_px[450.0]["cheapest"] == "thinned 0.5 px"
+    assert by_px[110.0]["cheapest"] == "volume" and by_px[450.0]["tiers"]["thinned 1 px"]["serves"] is False
+    assert by_px[450.0]["full_flip"] == 0.1
+    assert calibrate(size(3, 900.0, 0.3))["lod_volume_px"] is None
+    slow = size(12, 225.0, 0.05, volume_ms=200.0)
+    assert calibrate(slow)["lod_volume_px"] is None                 # within the margin but not cheaper
+    gap = size(6, 450.0, 0.05) + size(12, 225.0, 0.15) + size(24, 110.0, 0.05)
     assert calibrate(gap)["lod_volume_px"] == 110.0                 # not past a size it fails at
+    never = size(3, 900.0, 0.3, ((0.5, 0.5, 40.0),))
+    assert calibrate(never)["lod_strand_px"] == 0.0, "no rule serves: the tier off"
 
 
 def test_errors_count_the_hairs_crop_not_the_empty_frame():

@@ -35,7 +35,7 @@ def _report(rows, **extra):
                           "convergence": {"pcf_radius": {"flip": 0.01}}},
             "left_out": {"passes": [{"pass": "ambient_occlusion", "reason": "off"}],
                          "saved": {"keep_outputs": {"saved_wall_ms": 1.0, "saved_gpu_ms": 0.5}}},
-            "calibration": {"flip_budget": 0.1, "lod_volume_px": 225.0}, **extra}
+            "calibration": {"flip_margin": 0.02, "lod_volume_px": 225.0}, **extra}
 
 
 def _png_size(data: bytes) -> tuple:
@@ -111,7 +111,7 @@ def test_the_plot_draws_each_knob_the_front_and_the_lod_paths():
     from hair_preview.addon.jobs import svg_plot
     from hair_preview.addon.jobs.report_page import plot
     rows = _rows()
-    text = plot(rows, 0.1)
+    text = plot(rows, 0.02)
     root = ET.fromstring(text)
     assert root.tag == SVG + "svg"
     knobs, lod = [g for g in root if g.get("class") == "panel"]
@@ -119,11 +119,14 @@ def test_the_plot_draws_each_knob_the_front_and_the_lod_paths():
     for label in ("each knob alone, at the scene's camera", "wall time per frame (ms, log)",
                   "mean FLIP against the reference", "level of detail over camera distance",
                   "projected size of the hair (px, log)", "mean FLIP against that distance's reference",
-                  "default", "a<b&c", "Pareto front", "raster", "volume", "auto", "FLIP budget 0.1", "80 ms", "15 ms"):
+                  "default", "a<b&c", "Pareto front", "raster", "volume", "auto", "every strand + 0.02", "80 ms", "15 ms"):
         assert label in words, label
     assert "a&lt;b&amp;c" in text                                       # escaped in the file, whole when parsed
     assert set(_series(knobs)) == {"default", "a<b&c", "Pareto front"}
-    assert set(_series(lod)) == {"raster", "volume", "auto"}
+    assert set(_series(lod)) == {"raster", "volume", "auto", "every strand + 0.02"}
+    margin = next(g for g in lod.iter(SVG + "g") if g.get("class") == "series"
+                  and g.find(SVG + "title").text == "every strand + 0.02")
+    assert margin.find(SVG + "polyline").get("stroke-dasharray"), "the margin line is dashed"
     assert len(_series(lod)["raster"]) == 2 and not _series(lod)["volume"]        # squares, not circles
     front = next(g for g in knobs.iter(SVG + "g") if g.get("class") == "series"
                  and g.find(SVG + "title").text == "Pareto front")
@@ -153,12 +156,12 @@ def test_a_plot_of_no_rows_or_of_nan_rows_is_valid_svg():
             _row("ok", "default", 5.0, 0.2), _row("none", "default", None, None),
             _row("lodn", "lod", NAN, 0.2, 3.0, "raster", NAN), _row("lodz", "lod", NAN, 0.2, 3.0, "volume", 0.0),
             _row("lodi", "lod", 5.0, NAN, 3.0, "auto", 50.0)]
-    for budget in (0.1, NAN):
-        text = plot(rows, budget)
+    for margin in (0.02, NAN):
+        text = plot(rows, margin)
         root = ET.fromstring(text)
         assert "nan" not in text.lower() and "inf" not in text.lower()
         assert sum(len(p) for p in _series(root, ("circle", "polygon", "path")).values()) == 1   # (5 ms, 0.2)
-    assert "FLIP budget" not in plot(rows, NAN)
+    assert "every strand +" not in plot(rows, NAN)
 
 
 def test_ticks_and_ranges():

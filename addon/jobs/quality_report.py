@@ -106,9 +106,22 @@ def left_out(rows: list, measure: "Measurer", scene: ReportScene, hair: list) ->
     return {"passes": default["left_out"], "saved": saved}
 
 
+THIN_STEPS, QUICK_THIN_STEPS = (0.25, 0.5, 1.0), (0.5, 1.0)   # lod_strand_px the thinned tier is tried at
+
+
+def thinned_label(px: float) -> str:
+    return f"thinned {px:g} px"
+
+
 def lod_sweep(quick: bool) -> list:
-    return [Config("lod", lod, {"lod": lod}, distance)
-            for distance in (QUICK_DISTANCES if quick else DISTANCES) for lod in ("raster", "volume", "auto")]
+    """Per distance: every strand, the thinned tier at each share rule, the volume, and auto."""
+    out = []
+    for distance in (QUICK_DISTANCES if quick else DISTANCES):
+        out.append(Config("lod", "raster", {"lod": "raster"}, distance))
+        out += [Config("lod", thinned_label(px), {"lod": "thinned", "lod_strand_px": px}, distance)
+                for px in (QUICK_THIN_STEPS if quick else THIN_STEPS)]
+        out += [Config("lod", lod, {"lod": lod}, distance) for lod in ("volume", "auto")]
+    return out
 
 
 REFERENCE_PCF = 4
@@ -239,6 +252,8 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
         row_id = f"r{index:03d}"
         rows.append({"id": row_id, "knob": config.knob, "label": config.label, "config": dict(config.changes),
                      "lod": [o["lod"] for o in drawn.report["objects"]], "distance": config.distance,
+                     "tiers": [o["tier"] for o in drawn.report["objects"]],
+                     "share": [o["share"] for o in drawn.report["objects"]],
                      "projected_px": max((o["projected_px"] for o in drawn.report["objects"]), default=0.0),
                      "gpu_ms": round(gpu_ms, 3), "wall_ms": round(wall, 3), "flip": round(error.mean_flip, 5),
                      "rmse": round(error.rmse, 6), "psnr": round(error.psnr, 3),
@@ -306,34 +321,56 @@ def converged(measure: Measurer, hair, scene: ReportScene, exact: Settings, fact
     return out
 
 
-FLIP_BUDGET = 0.1     # the volume may replace the strands where it is this close to the reference
+FLIP_MARGIN = 0.02    # a cheaper tier may replace every strand where its FLIP is this close to theirs
 
 
-def calibrate(rows: list, budget: float = FLIP_BUDGET) -> dict:
-    """The LoD thresholds the distance sweep supports: the volume takes over at the largest
-    projected size at and below which (every size measured) its mean FLIP against the
-    reference is within ``budget`` and it is cheaper than the strands, and the strands keep the
-    smallest measured size past that (auto blends the two between); None when the sweep shows
-    no such size. The strands' own FLIP at each size is listed beside it: a single-sample frame
-    is itself some way from the supersampled reference."""
+def _lod_rows_by_distance(rows: list) -> list:
+    """[(projected px, {label: row})] of the distance sweep, smallest first (sizes measured with
+    every strand drawn)."""
     by_distance = {}
     for row in rows:
-        if row["knob"] == "lod" and row["label"] in ("raster", "volume"):
+        if row["knob"] == "lod" and row["label"] != "auto":
             by_distance.setdefault(row["distance"], {})[row["label"]] = row
-    sizes = sorted(((d["volume"]["projected_px"], d) for d in by_distance.values() if len(d) == 2),
-                   key=lambda pair: pair[0])
+    return sorted(((d["raster"]["projected_px"], d) for d in by_distance.values() if "raster" in d),
+                  key=lambda pair: pair[0])
+
+
+def _serves(row: dict, full: dict, margin: float) -> bool:
+    """Within ``margin`` of the full strands' FLIP against the same reference, and cheaper."""
+    return row["flip"] <= full["flip"] + margin and row["wall_ms"] < full["wall_ms"]
+
+
+def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
+    """The LoD choice the distance sweep supports. At each measured size the cheapest tier whose
+    mean FLIP against the converged reference is within ``margin`` of the full strands' own
+    (every tier is listed with both numbers). The volume takes over at the largest size at and
+    below which (every size measured) it serves so; the strands keep the smallest measured size
+    past that (auto blends the two between); the thinned tier's share rule is the widest
+    ``lod_strand_px`` (the fewest strands) that serves at every measured size the strands
+    draw, or 0 (the tier off) when none does. None where the sweep shows no such size."""
+    sizes = _lod_rows_by_distance(rows)
     volume_px = None
     for px, d in sizes:
-        if d["volume"]["flip"] > budget or d["volume"]["wall_ms"] >= d["raster"]["wall_ms"]:
+        if "volume" not in d or not _serves(d["volume"], d["raster"], margin):
             break
         volume_px = px
-    worse = [px for px, d in sizes if volume_px is not None and px > volume_px]
-    raster_px = min(worse) if worse else None
-    return {"flip_budget": budget, "lod_volume_px": volume_px, "lod_raster_px": raster_px,
-            "measured": [{"projected_px": px, "volume_flip": d["volume"]["flip"], "raster_flip": d["raster"]["flip"],
-                          "volume_ms": d["volume"]["wall_ms"], "raster_ms": d["raster"]["wall_ms"]}
-                         for px, d in sizes],
-            "defaults": {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px}}
+    strand_sizes = [(px, d) for px, d in sizes if volume_px is None or px > volume_px]
+    steps = sorted({float(r["config"]["lod_strand_px"]) for _, d in sizes for r in d.values()
+                    if r.get("config", {}).get("lod") == "thinned"})
+    serving = [px for px in steps if strand_sizes and all(
+        thinned_label(px) in d and _serves(d[thinned_label(px)], d["raster"], margin) for _, d in strand_sizes)]
+    worse = [px for px, _ in strand_sizes if volume_px is not None]
+    measured = []
+    for px, d in sizes:
+        tiers = {label: {"flip": r["flip"], "wall_ms": r["wall_ms"], "serves": label == "raster" or _serves(r, d["raster"], margin)}
+                 for label, r in d.items()}
+        cheapest = min((label for label in tiers if tiers[label]["serves"]), key=lambda label: tiers[label]["wall_ms"])
+        measured.append({"projected_px": px, "full_flip": d["raster"]["flip"], "tiers": tiers, "cheapest": cheapest})
+    return {"flip_margin": margin, "lod_volume_px": volume_px, "lod_raster_px": min(worse) if worse else None,
+            "lod_strand_px": max(serving) if serving else (0.0 if steps and strand_sizes else None),
+            "measured": measured,
+            "defaults": {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px,
+                         "lod_strand_px": Settings.lod_strand_px}}
 
 
 def pareto(rows: list) -> list:

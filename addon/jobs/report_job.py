@@ -17,8 +17,9 @@ def write_quality_report(args, scene) -> int:
     report, images = run_report(scene, quick=args.quick, progress=progress)
     write_report_folder(args.out, report, images, calibration=args.calibrate)
     found = report["calibration"]
-    progress(f"LoD thresholds (the volume within mean FLIP {found['flip_budget']} of the reference): "
-             f"volume at or below {found['lod_volume_px']} px, strands from {found['lod_raster_px']} px (defaults "
-             f"{found['defaults']['lod_volume_px']:g} / {found['defaults']['lod_raster_px']:g})")
+    progress(f"LoD choice (a tier within mean FLIP {found['flip_margin']} of every strand's, and cheaper): "
+             f"volume at or below {found['lod_volume_px']} px, strands from {found['lod_raster_px']} px, thinned "
+             f"to {found['lod_strand_px']} px wide (defaults {found['defaults']['lod_volume_px']:g} / "
+             f"{found['defaults']['lod_raster_px']:g} / {found['defaults']['lod_strand_px']:g})")
     progress(f"wrote {os.path.join(args.out, 'index.html')}")
     return 0

@@ -46,12 +46,13 @@ def _save_flip(path: str, errors: np.ndarray) -> None:
     _write(path, png_bytes(error_colours(_thumbnail(errors))))
 
 
-def plot(rows: list, budget: float = 0.1) -> str:
+def plot(rows: list, margin: float = 0.02) -> str:
     """The SVG of error against time. Left: every knob at the scene's camera, a series per
     knob (its own marker and colour) and the Pareto front of those rows (they share one
     reference), wall time on a log axis. Right: the LoD paths over camera distance, FLIP
-    against the projected size (each distance has its own reference), the calibration's
-    FLIP budget drawn. Rows with a value that is not a finite number are left out."""
+    against the projected size (each distance has its own reference), every strand's FLIP plus
+    the calibration's margin drawn as the line a cheaper tier must stay under. Rows with a
+    value that is not a finite number are left out."""
     at_camera = [r for r in rows if r["distance"] is None]
     knobs = []
     for i, knob in enumerate(dict.fromkeys(r["knob"] for r in at_camera)):
@@ -63,19 +64,23 @@ def plot(rows: list, budget: float = 0.1) -> str:
     knobs.append(svg_plot.Series("Pareto front", tuple((r["wall_ms"], r["flip"]) for r in best), "#000000",
                                  marker="", line="dashed"))
     paths = []
-    for i, (label, mark, line) in enumerate((("raster", "o", "solid"), ("volume", "s", "solid"),
-                                             ("auto", "x", "dotted"))):
+    thinned = sorted({r["label"] for r in rows if r["knob"] == "lod" and r["label"].startswith("thinned")})
+    styles = [("raster", "o", "solid"), *((label, "^", "solid") for label in thinned), ("volume", "s", "solid"),
+              ("auto", "x", "dotted")]
+    for i, (label, mark, line) in enumerate(styles):
         series = sorted((r for r in rows if r["knob"] == "lod" and r["label"] == label
                          and svg_plot.usable(r["projected_px"], log=True)), key=lambda r: r["projected_px"])
         notes = tuple((r["projected_px"], r["flip"], f"{r['wall_ms']:.0f} ms") for r in series
                       if svg_plot.usable(r["wall_ms"]))
         paths.append(svg_plot.Series(label, tuple((r["projected_px"], r["flip"]) for r in series),
-                                     svg_plot.TAB10[i], mark, line, notes))
+                                     svg_plot.TAB10[i % 10], mark, line, notes))
+        if label == "raster" and svg_plot.usable(margin):
+            paths.append(svg_plot.Series(f"every strand + {margin:g}", tuple(
+                (x, y + margin) for x, y in paths[-1].points if svg_plot.usable(y)), "#000000", "", "dashed"))
     left = svg_plot.Panel("each knob alone, at the scene's camera", "wall time per frame (ms, log)",
                           "mean FLIP against the reference", tuple(knobs), xlog=True)
-    rules = (svg_plot.Rule(budget, f"FLIP budget {budget:g}"),) if svg_plot.usable(budget) else ()
     right = svg_plot.Panel("level of detail over camera distance", "projected size of the hair (px, log)",
-                           "mean FLIP against that distance's reference", tuple(paths), rules, xlog=True)
+                           "mean FLIP against that distance's reference", tuple(paths), xlog=True)
     return svg_plot.figure([left, right], widths=(3, 2))
 
 
@@ -292,7 +297,7 @@ def _write_staging(staging: str, report: dict, images: dict, calibration: bool) 
         _save_frame(os.path.join(staging, IMAGE_FOLDER, f"{row['id']}_ref.png"), reference)
         _save_flip(os.path.join(staging, IMAGE_FOLDER, f"{row['id']}_flip.png"), errors)
     with open(os.path.join(staging, "error_vs_time.svg"), "w", encoding="utf-8") as handle:
-        handle.write(plot(report["rows"], report["calibration"]["flip_budget"]))
+        handle.write(plot(report["rows"], report["calibration"]["flip_margin"]))
     with open(os.path.join(staging, "report.json"), "w") as handle:
         json.dump(report, handle, indent=1, allow_nan=False)
     with open(os.path.join(staging, "index.html"), "w") as handle:

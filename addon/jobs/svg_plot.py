@@ -1,7 +1,7 @@
 """Small SVG charts without a plotting library (the quality report's ``error_vs_time.svg``,
 written where Blender's Python has no matplotlib): panels side by side, each with linear or
 log axes, decade ticks and a grid, series of markers and lines with notes beside their
-points, horizontal rules, a legend and titles. Pure functions from numbers to SVG text: a
+points, a legend and titles. Pure functions from numbers to SVG text: a
 value that is not a finite number (or not positive on a log axis) is left out, never
 written, and a panel with nothing in it still draws its axes."""
 from __future__ import annotations
@@ -41,21 +41,11 @@ class Series:
 
 
 @dataclass(frozen=True)
-class Rule:
-    """A horizontal line across the panel at ``y``, in the legend as ``label``."""
-    y: float
-    label: str
-    colour: str = "#808080"
-    line: str = "dashed"
-
-
-@dataclass(frozen=True)
 class Panel:
     title: str
     xlabel: str
     ylabel: str
     series: tuple = ()
-    rules: tuple = ()
     xlog: bool = False
     ylog: bool = False
 
@@ -234,17 +224,16 @@ def note_texts(notes: list, right: float, size: float = 8.0) -> list:
 
 def panel(spec: Panel, x0: float, y0: float, width: float, height: float, clip: str = "clip0") -> list:
     """One panel's elements inside the box (x0, y0, width, height): title, plot area with
-    grid and ticks, axis labels, the series and rules (clipped to the area; ``clip`` names
+    grid and ticks, axis labels, the series (clipped to the area; ``clip`` names
     that clip path), the notes, the legend at the right."""
     drawn = [(s, usable_points(s.points, spec.xlog, spec.ylog)) for s in spec.series]
     drawn = [(s, p) for s, p in drawn if p]
-    rules = [r for r in spec.rules if usable(r.y, spec.ylog)]
-    entries = [s for s, _ in drawn] + rules
+    entries = [s for s, _ in drawn]
     top, bottom = y0 + 30.0, y0 + height - 45.0
     columns, column = legend_size(entries, bottom - top)
     left, right = x0 + 62.0, x0 + width - 12.0 - (columns * column + 10.0 if columns else 0.0)
     xs = [x for _, p in drawn for x, _ in p]
-    ys = [y for _, p in drawn for _, y in p] + [r.y for r in rules]
+    ys = [y for _, p in drawn for _, y in p]
     sx = Scale(*data_range(xs, spec.xlog), left, right, spec.xlog)
     sy = Scale(*data_range(ys, spec.ylog), bottom, top, spec.ylog)
     out = ['<g class="panel">', _text((left + right) / 2, y0 + 18, spec.title, size=FONT_PX + 2, anchor="middle"),
@@ -269,9 +258,6 @@ def panel(spec: Panel, x0: float, y0: float, width: float, height: float, clip: 
     out.append(_text(x0 + 14, middle, spec.ylabel, anchor="middle",
                      extra=f' transform="rotate(-90 {_n(x0 + 14)} {_n(middle)})"'))
     out.append(f'<g clip-path="url(#{clip})">')
-    for rule in rules:
-        out += [f'<g class="rule"><title>{html.escape(rule.label)}</title>',
-                _polyline([(left, sy(rule.y)), (right, sy(rule.y))], rule.colour, rule.line, 1.0), "</g>"]
     for series, points in drawn:
         pixels = [(sx(x), sy(y)) for x, y in points]
         out.append(f'<g class="series"><title>{html.escape(series.label)}</title>')
