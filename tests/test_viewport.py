@@ -374,6 +374,53 @@ def test_the_pacer_draws_navigation_while_moving_and_full_after_resting():
     assert pacer.remaining(12.6, 12.5) == pytest.approx(0.2)
 
 
+def test_a_rested_view_refines_to_the_calibrated_share_then_every_strand():
+    pacer = viewport.Pacer(rest=0.3)
+    never = float("-inf")
+    assert pacer.settled_stage(never) == "refine" and pacer.settled_stage(never) == "full"
+    pacer.navigating("a", (1,), False, never, 10.0)
+    pacer.navigating("b", (1,), False, never, 10.1)
+    assert pacer.settled_stage(never) == "refine", "a move owes a refined frame again"
+    assert pacer.settled_stage(12.0) == "refine", "and so does an edit"
+    assert pacer.settled_stage(12.0) == "full"
+
+
+def test_the_navigation_budget_scales_the_share_by_the_cost_per_segment():
+    from hair_preview.addon.blender.pacing import MIN_SCALE, NavigationBudget
+    budget = NavigationBudget(30.0)
+    assert budget.scale() == 1.0, "nothing measured yet"
+    budget.note(120.0, 40000, 1.0)                 # 3 us a segment: 10000 segments fit 30 ms
+    assert budget.scale() == pytest.approx(0.25)
+    budget.note(30.0, 10000, 0.25)                 # the budget met: the scale holds
+    assert budget.scale() == pytest.approx(0.25)
+    budget.note(1e6, 100, 0.25)
+    assert budget.scale() == MIN_SCALE
+    budget.note(0.0, 0, 1.0)                       # a frame that drew nothing says nothing
+    assert budget.scale() == MIN_SCALE
+
+
+def test_a_thinned_object_refines_then_draws_every_strand(scene, gpu):
+    obj = add_hair(strands=400)
+    obj.hair_preview.lod, obj.hair_preview.lod_strand_px = "AUTO", 4.0     # thinned at this size
+    obj.hair_preview.lod_volume_px, obj.hair_preview.lod_raster_px = 0.0, 1.0
+    path = HeadlessPath(gpu)
+    session = viewport.Session(opener=lambda: path)
+    try:
+        session.draw(inputs_for(scene))
+        TRACKER.changed_at = float("-inf")     # adding the hair was an edit: rested now
+        session.draw(inputs_for(scene))
+        entry = session.report["objects"][0]
+        assert session.report["quality"] == "refined (calibrated share)" and entry["tier"] == "thinned"
+        pacer, = session.pacers.values()
+        assert pacer.owes_final and bpy.app.timers.is_registered(viewport._settle)
+        session.draw(inputs_for(scene))
+        entry = session.report["objects"][0]
+        assert session.report["quality"] == "full quality" and (entry["tier"], entry["share"]) == ("strands", 1.0)
+        assert not pacer.owes_final and session.report["drawn_segments"] == session.report["segments"]
+    finally:
+        session.release()
+
+
 # ---- registration ----------------------------------------------------------------------------
 
 def ours():

@@ -49,6 +49,9 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
             row.active = scene.oit_technique == technique.blender_id
             row.prop(scene, knob)
         col.prop(scene, "navigation_mode")
+        row = col.row()
+        row.active = scene.navigation_mode
+        row.prop(scene, "navigation_budget_ms")
         col.prop(scene, "show_stats")
         if scene.show_stats:
             draw_stats(layout, context)

@@ -71,7 +71,11 @@ class HairPreviewSceneSettings(bpy.types.PropertyGroup):
         description="ShortCut: nearest fragments per pixel composited in order (the rest are averaged); "
                     "4 bytes a pixel each")
     navigation_mode: _bool("Navigation Mode", True, "While the view moves, draw opaque strands without "
-                           "coverage anti-aliasing and keep the shadow maps and volume grids as they are")
+                           "coverage anti-aliasing, a share of them sized to the navigation budget, and keep "
+                           "the shadow maps and volume grids as they are")
+    navigation_budget_ms: _float("Navigation Budget", 33.3, "Navigation Mode: the redraw time the share of "
+                                 "strands drawn while the view moves aims at (measured per drawn segment)",
+                                 min=1.0, soft_max=500.0)
     show_stats: _bool("Statistics", False, "Show the last frame's passes, timings and uploads in the "
                       "Hair Preview panel")
 

@@ -45,10 +45,13 @@ def previewed(objects) -> list:
     return [o for o in objects if o.hair_preview.enabled]
 
 
-def frame_settings(scene, navigating: bool = False, objects=None) -> Settings:
+def frame_settings(scene, navigating: bool = False, objects=None, share_scale: float = 1.0,
+                   full_strands: bool = False) -> Settings:
     """The frame's Settings from the scene's quality preset and its previewed hair objects
     (``objects``: those the caller draws; None: the scene's). ``navigating``: the view is
-    moving, which draws the navigation mode when the scene has it on."""
+    moving, which draws the navigation mode when the scene has it on, its strands scaled by
+    ``share_scale`` (the overlay's navigation budget). ``full_strands``: every strand where
+    strands are drawn (the overlay's last refinement once the view rests)."""
     preview = scene.hair_preview
     asked = [o.hair_preview for o in (previewed(hair_objects(scene)) if objects is None else objects)]
     shadowed = [a for a in asked if a.shadows]
@@ -61,8 +64,8 @@ def frame_settings(scene, navigating: bool = False, objects=None) -> Settings:
              **{knob: getattr(preview, knob) for _technique, knob in techniques.knobs()},
              **BLEND_MODES[blend_mode], **QUALITY[preview.quality]}
     if navigating and preview.navigation_mode:
-        knobs.update(NAVIGATION)
-    return Settings(**knobs)
+        knobs.update(NAVIGATION, lod_share_scale=min(max(float(share_scale), 0.0), 1.0))
+    return Settings(**knobs, lod_full_strands=bool(full_strands))
 
 
 def object_look(obj) -> ObjectLook:

@@ -10,7 +10,9 @@ preview is on, from the region's own camera, through one kept Renderer per windo
 
 Either way the colour is encoded for Blender's display-space overlays (its view transform
 approximated by Standard). While the view moves, an edit runs or the timeline plays, frames use
-the navigation settings; once all has rested ``REST_SECONDS`` a timer redraws at full quality.
+the navigation settings (a share of the strands sized to the scene's navigation budget:
+navigation_budget.py); once all has rested ``REST_SECONDS`` a timer redraws with the calibrated
+share, and where that thinned any object, once more with every strand (full quality).
 A failure (no moderngl, GL below 3.3, a context that cannot be made) is caught once, said in
 ``status()`` and remembered until the settings change or a file loads; nothing raises per
 redraw. The renderer is imported on first use, so the add-on loads without moderngl."""
@@ -30,10 +32,11 @@ from bpy.app.handlers import persistent
 from ..strands import HairError
 from . import compat, live_updates
 from .live_updates import TRACKER, is_hair, object_key
+from .pacing import REST_SECONDS, NavigationBudget, Pacer  # noqa: F401 (viewport.REST_SECONDS)
 from .viewport_display import (DEPTH_BIAS, Display, camera_frame_rect, display_of,  # noqa: F401 (viewport.*)
                                passepartout_of, region_view)
 
-REST_SECONDS = 0.3           # rest before the full-quality frame
+DEFAULT_NAVIGATION_BUDGET_MS = 33.3   # until the scene's navigation_budget_ms is read
 OFFSCREEN_ENV = "HAIR_PREVIEW_OFFSCREEN"
 DEFAULT_SUN = ((0.3, 0.6, -1.0), (1.0, 0.98, 0.95), 2.5)   # direction, colour, strength: a scene without lights
 
@@ -52,11 +55,12 @@ def _render_api():
     return render
 
 
-def frame_settings(scene, navigating: bool):
-    """The frame's Settings (navigating: the navigation mode's). settings_map imports the
-    renderer's settings, so it comes after _render_api has said whether moderngl is there."""
+def frame_settings(scene, navigating: bool, **stage):
+    """The frame's Settings (navigating: the navigation mode's; ``stage``: settings_map's
+    share_scale or full_strands). settings_map imports the renderer's settings, so it comes
+    after _render_api has said whether moderngl is there."""
     from . import settings_map
-    return settings_map.frame_settings(scene, navigating=navigating)
+    return settings_map.frame_settings(scene, navigating=navigating, **stage)
 
 
 def object_look(obj):
@@ -172,28 +176,6 @@ def open_path():
 
 # ---- the session -----------------------------------------------------------------------------
 
-class Pacer:
-    """Navigation mode while the view, the hair or the lights move (or playback runs); full
-    quality once everything rested ``rest`` seconds. The first frame is full."""
-
-    def __init__(self, rest: float = REST_SECONDS):
-        self.rest = rest
-        self.view = self.tokens = None
-        self.moved_at = float("-inf")
-        self.owes_full = False
-
-    def navigating(self, view_key, tokens, busy: bool, changed_at: float, now: float) -> bool:
-        first = self.view is None
-        if not first and (view_key != self.view or tokens != self.tokens or busy):
-            self.moved_at = now
-        self.view, self.tokens = view_key, tokens
-        self.owes_full = not first and self.remaining(now, changed_at) > 0.0
-        return self.owes_full
-
-    def remaining(self, now: float, changed_at: float) -> float:
-        return self.rest - (now - max(self.moved_at, changed_at))
-
-
 class Session:
     """One window's overlay: its path (one Renderer), the keys it drew, each 3D view's pacing,
     the last report and status, and the failure it remembers."""
@@ -204,6 +186,7 @@ class Session:
         self.keys: set = set()
         self.pacers: dict = {}       # region -> Pacer
         self.report: Optional[dict] = None
+        self.budget = NavigationBudget(DEFAULT_NAVIGATION_BUDGET_MS)
         self.status = "not drawn yet"
         self.failure: Optional[str] = None
         self.failure_for: Optional[str] = None
@@ -236,8 +219,10 @@ class Session:
         tokens = tuple((h.key, h.token) for h in hair)
         pacer = self.pacers.setdefault(inputs.region, Pacer())
         navigating = pacer.navigating(inputs.view_key, tokens, inputs.playing, TRACKER.changed_at, now)
+        stage = "navigation" if navigating else pacer.settled_stage(TRACKER.changed_at)
+        self.budget.budget_ms = max(float(scene.hair_preview.navigation_budget_ms), 1.0)
         try:
-            settings = frame_settings(scene, navigating=True) if navigating else full
+            settings = self._stage_settings(scene, stage, full)
             view, bias = region_view(render, inputs.view_matrix, inputs.projection, inputs.viewport[2],
                                      inputs.viewport[3])
             lights = scene_lights(scene, inputs.depsgraph, records)
@@ -252,13 +237,31 @@ class Session:
             self._fail(exc, signature)
             return
         self.keys.update(h.key for h in hair)
-        quality = "navigation" if navigating else "full quality"
+        quality = self._after_stage(stage, pacer, report, draw_ms, settings)
         self.report = dict(report, path=self.path.name, quality=quality, draw_ms=round(draw_ms, 3),
                            colour=display.note, skipped=skipped)
         self.status = (f"{self.path.describe()} · tier {report['tier']} · {quality}, {report['mode']} · "
                        f"colour: {display.note}" + (f" · skipped: {skipped[0]}" if skipped else ""))
         if navigating:
             _schedule_settle(pacer.rest)
+        elif pacer.owes_final:
+            _schedule_settle(0.0)
+
+    def _stage_settings(self, scene, stage: str, full):
+        if stage == "navigation":
+            return frame_settings(scene, navigating=True, share_scale=self.budget.scale())
+        return full if stage == "refine" else frame_settings(scene, navigating=False, full_strands=True)
+
+    def _after_stage(self, stage: str, pacer: Pacer, report: dict, draw_ms: float, settings) -> str:
+        """The frame's quality label; measures the navigation budget, and says whether a
+        full-strand frame is still owed after a refined one."""
+        if stage == "navigation":
+            if not report.get("composited_again"):
+                self.budget.note(draw_ms, report.get("drawn_segments", 0), settings.lod_share_scale)
+            return "navigation"
+        thinned = any(o.get("tier") == "thinned" for o in report["objects"])
+        pacer.owes_final = stage == "refine" and thinned
+        return "refined (calibrated share)" if pacer.owes_final else "full quality"
 
     def _hair(self, inputs: FrameInputs, render) -> tuple:
         hair, records, skipped = [], [], []
@@ -352,8 +355,8 @@ def _draw_handler():
 def _settle():
     """After the last move: redraw at full quality once every session has rested."""
     now = time.monotonic()
-    waits = [p.remaining(now, TRACKER.changed_at) for s in _SESSIONS.values() for p in s.pacers.values()
-             if p.owes_full]
+    waits = [p.remaining(now, TRACKER.changed_at) if p.owes_full else 0.0
+             for s in _SESSIONS.values() for p in s.pacers.values() if p.owes_full or p.owes_final]
     if not waits:
         return None
     wait = max(waits)

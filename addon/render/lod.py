@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..strands import StrandSet
-from .thinning import FULL, Thinning, strand_share, thinning
+from .thinning import FULL, Thinning, groom_layers, strand_share, thinning
 from .view import View
 
 LODS = ("raster", "thinned", "volume", "auto")
@@ -38,7 +38,7 @@ class LodChoice:
     reason: str
     thinning: Thinning = FULL      # the share of strands its raster path draws
     shadow_share: float = 1.0      # the share its strands cast into the shadow maps
-    all_strands: bool = False      # "raster" forced: every strand, no share
+    forced: str = ""               # the LoD an override or --lod forced ("": chosen by size)
 
     @property
     def tier(self) -> str:
@@ -81,18 +81,22 @@ def strand_width_px(size_px: float, diameter: float, bbox) -> float:
     return size_px * max(float(diameter), 0.0) / bound
 
 
-def with_share(choice: LodChoice, strand_px: float, shadow_texels: float, settings, look=None) -> LodChoice:
-    """``choice`` with the share its strands are drawn at (forced "raster": all of them) and
-    the share they cast shadows at."""
+def with_share(choice: LodChoice, strand_px: float, shadow_texels: float, layers: float, settings,
+               look=None) -> LodChoice:
+    """``choice`` with the share its strands are drawn at (forced "raster", or the overlay's
+    full-strand refinement of an object not forced "thinned": all of them) and the share they
+    cast shadows at; ``layers``: how deep the groom is (thinning.groom_layers)."""
     own = settings if look is None else look
-    if choice.lod == "volume" or choice.all_strands:
+    if choice.lod == "volume" or choice.forced == "raster" or (settings.lod_full_strands and choice.forced != "thinned"):
         return choice
-    share = strand_share(strand_px, own.lod_strand_px, own.lod_min_share, settings.lod_share_scale)
-    shadow = strand_share(shadow_texels, own.lod_strand_px, own.lod_min_share)
-    choice.thinning = thinning(share, settings.lod_share_band, settings.lod_compensation)
+    share, widen = strand_share(strand_px, own.lod_strand_px, own.lod_min_share, settings.lod_share_scale,
+                                layers, settings.lod_max_layers)
+    shadow, _ = strand_share(shadow_texels, own.lod_strand_px, own.lod_min_share, 1.0, layers, settings.lod_max_layers)
+    choice.thinning = thinning(share, settings.lod_share_band, settings.lod_compensation, widen)
     choice.shadow_share = shadow
     if not choice.thinning.full:
-        choice.reason += f"; {share:.1%} of the strands ({strand_px:.2f} px wide, drawn ≥ {own.lod_strand_px:g} px)"
+        choice.reason += (f"; {share:.1%} of the strands ({strand_px:.2f} px wide, drawn ≥ {own.lod_strand_px:g} px"
+                          + (f", {layers:.0f} layers deep, {settings.lod_max_layers:g} drawn)" if widen > share else ")"))
     return choice
 
 
@@ -104,7 +108,7 @@ def choose_lod(name: str, size_px: float, settings, previous: str | None, overri
     if forced:
         why = "object override" if override == forced else f"--lod {forced}"
         return LodChoice(name, "volume" if forced == "volume" else "raster", size_px,
-                         0.0 if forced == "volume" else 1.0, why, all_strands=forced == "raster")
+                         0.0 if forced == "volume" else 1.0, why, forced=forced)
     thresholds = settings if look is None else look
     lo, hi, h = thresholds.lod_volume_px, thresholds.lod_raster_px, settings.lod_hysteresis
     if previous == "raster":

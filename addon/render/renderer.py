@@ -28,7 +28,9 @@ from .frame_graph import Frame, FrameObject, FramePlan, FrameState, PassSpec, de
 from . import techniques
 from .fallback_textures import FallbackTextures
 from .lights import Light
+from .passes.strand_shading import drawn_segments
 from .lod import choose_lod, projected_size_px, strand_width_px, with_share
+from .thinning import groom_layers
 from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
@@ -163,11 +165,14 @@ def _union_bbox(objects: list) -> tuple:
     return lo, hi
 
 
-def _typical_diameter(strands, look) -> float:
-    """The strands' median diameter (the look's where they carry none): the share rule's width."""
-    if strands.thickness is None or not len(strands.thickness):
-        return float(look.strand_diameter)
-    return float(np.median(strands.thickness))
+def _groom_depth(strands, look, bbox) -> tuple:
+    """(median diameter, strands deep over its area): the share rule's inputs (thinning.py)."""
+    diameter = float(look.strand_diameter) if strands.thickness is None or not len(strands.thickness) \
+        else float(np.median(strands.thickness))
+    lengths = np.linalg.norm(np.diff(strands.points, axis=0), axis=1)
+    total = float(lengths.sum() - lengths[strands.offsets[1:-1] - 1].sum()) if len(lengths) else 0.0
+    bound = float(np.linalg.norm(np.asarray(bbox[1], np.float64) - bbox[0]))
+    return diameter, groom_layers(strands.strand_count, total / max(strands.strand_count, 1), diameter, bound)
 
 
 def _camera_depth(view: View, bbox: tuple) -> float:
@@ -330,9 +335,9 @@ class Renderer:
         lod = choose_lod(obj.key, size, settings, state.lod_previous, override, look)
         if lod.lod != "blend":
             state.lod_previous = lod.lod
-        diameter = state.memo("diameter", (token, look.strand_diameter), lambda: _typical_diameter(strands, look))
+        diameter, layers = state.memo("thickness", (token, look.strand_diameter), lambda: _groom_depth(strands, look, bbox))
         lod = with_share(lod, strand_width_px(size, diameter, bbox),
-                         strand_width_px(settings.shadow_map_size, diameter, bbox), settings, look)
+                         strand_width_px(settings.shadow_map_size, diameter, bbox), layers, settings, look)
         fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)
         if state.memo("invisible", (token, settings.opaque_threshold), lambda: _is_invisible(strands, settings)):
             # Lists and ShortCut would composite nothing of it, but forced-opaque strands (and the
@@ -436,6 +441,8 @@ class Renderer:
         objects = []
         for fo in plan.objects:
             entry = dict(fo.lod.as_report(), gpu_state=changes[fo.name])
+            if fo in plan.raster:
+                entry["drawn_segments"] = drawn_segments(fo)
             if fo.volume_resolution:
                 entry.update(grid=fo.volume_resolution, strand_stride=fo.volume_stride)
             objects.append(entry)
@@ -443,6 +450,7 @@ class Renderer:
             "width": plan.view.width, "height": plan.view.height,
             "strands": int(sum(o.strands.strand_count for o in plan.objects)),
             "segments": int(sum(o.strands.segment_count for o in plan.objects)),
+            "drawn_segments": int(sum(o.get("drawn_segments", 0) for o in objects)),
             "lod": plan.settings.lod, "tier": plan.tier.name, "context_tier": self.gpu.tier.name,
             "mode": plan.mode, "lights": len(plan.shaded_lights),
             "passes": records,

@@ -101,10 +101,12 @@ class Settings:
     lod_volume_px: float = 20.0            # at or below which the volume is raymarched (report --calibrate)
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
     lod_strand_px: float = 0.5             # thinned tier: drawn strands at least this wide once widened (thinning.py; 0: off)
-    lod_min_share: float = 0.05            # the thinned tier draws at least this share of the strands
+    lod_min_share: float = 0.01            # the thinned tier draws at least this share of the strands
+    lod_max_layers: float = 8.0            # strands deeper than this over the hair are left out (thinning.py; 0: all kept)
     lod_share_band: float = 0.5            # strands within this fraction of the cut fade in and out (no popping)
     lod_compensation: str = "width"        # how a share keeps the groom's density: "width" | "opacity" | "both"
     lod_share_scale: float = 1.0           # times every object's share (the overlay's navigation budget)
+    lod_full_strands: bool = False         # auto draws every strand where it draws strands (the overlay's last refinement)
     volume_resolution: int = 0             # voxel grid per side (32..512); 0: from screen size
     volume_method: str = "segment"         # "segment" (3-D DDA) | "vertex"
     volume_strand_stride: int = 0          # voxelize every k-th strand (weight k); 0: from strands per voxel
@@ -178,6 +180,9 @@ class Settings:
         if self.lod_compensation not in COMPENSATIONS:
             raise SettingsError(f"Settings.lod_compensation must be {', '.join(COMPENSATIONS)}, "
                                 f"not {self.lod_compensation!r}")
+        if not (np.isfinite(float(self.lod_max_layers)) and float(self.lod_max_layers) >= 0.0):
+            raise SettingsError(f"Settings.lod_max_layers must be finite and >= 0, got {self.lod_max_layers}")
+        self.lod_max_layers = float(self.lod_max_layers)
         for name in ("lod_share_band", "lod_share_scale"):
             value = float(getattr(self, name))
             if not (np.isfinite(value) and 0.0 <= value <= 1.0):

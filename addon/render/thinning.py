@@ -11,6 +11,14 @@ its width), so the frame's cost falls with p at the same mean image. The shadow 
 own share by the same rule in map texels (TressFX's shadow LOD): the deep shadows read only the
 nearest strand per texel, which fewer strands still give.
 
+The layer cap: a dense groom is opaque long before its last strand. Its strands stack
+``layers = N * length * diameter / (HAIR_AREA * bound^2)`` deep on average over the hair's
+projected area (a property of the groom, not of the distance: length, width and area all scale
+with the size on screen), and past ``lod_max_layers`` more strands change nothing a pixel can
+show. So the share is capped at ``lod_max_layers / layers``, and the strands it keeps are
+widened by the width rule only: the frame draws about the same number of strands for 64k
+strands as for 1M (bench_scaling.py).
+
 No popping: strands ranked within ``h = band * min(p, 1 - p)`` of the cut fade linearly by rank
 from p - h to p + h. That ramp integrates to exactly p, so the compensation stays 1/p, and at
 p = 1 the band is empty: the full groom, drawn bit for bit as without the tier.
@@ -23,6 +31,7 @@ import math
 from dataclasses import dataclass
 
 COMPENSATIONS = ("width", "opacity", "both")
+HAIR_AREA = 0.4         # the hair's projected area over its bounding diameter squared (a scalp groom's)
 FULL_UNIFORM = (2.0, 3.0, 1.0, 1.0)     # every rank below the fade: the full groom unchanged
 
 
@@ -48,24 +57,42 @@ class Thinning:
 FULL = Thinning(1.0, 1.0, 1.0, 1.0, 1.0)
 
 
-def strand_share(strand_px: float, wanted_px: float, min_share: float, scale: float = 1.0) -> float:
-    """The share of strands to draw for strands ``strand_px`` wide where each drawn strand
-    should be ``wanted_px`` (0: the tier off), times ``scale`` (navigation's budget), at least
-    ``min_share``; 1 when the strands are wide enough or their width is unknown."""
-    if not (wanted_px > 0.0 and math.isfinite(strand_px) and strand_px > 0.0):
-        return 1.0
-    share = min(strand_px / wanted_px, 1.0) * max(scale, 0.0)
-    return float(min(max(share, min(max(min_share, 1e-4), 1.0)), 1.0))
+def groom_layers(strand_count: int, mean_length: float, diameter: float, bound: float) -> float:
+    """How many strands deep the groom is on average over its projected area (see above)."""
+    if not bound > 0.0:
+        return 0.0
+    return strand_count * max(mean_length, 0.0) * max(diameter, 0.0) / (HAIR_AREA * bound * bound)
 
 
-def thinning(share: float, band: float, compensation: str) -> Thinning:
-    """How a share is drawn: its fade band and its compensation."""
+def strand_share(strand_px: float, wanted_px: float, min_share: float, scale: float = 1.0,
+                 layers: float = 0.0, max_layers: float = 0.0) -> tuple:
+    """(share, widening share): the share of strands to draw for strands ``strand_px`` wide
+    where each drawn strand should be ``wanted_px`` (0: the tier off, always every strand),
+    capped where the groom is more than ``max_layers`` deep (0: no cap), times ``scale``
+    (navigation's budget), at least ``min_share``; and the share the widening compensates (all
+    but the cap: the layers it drops are ones no pixel shows). Before the cap and the scale, 1 when the strands are wide enough or
+    their width is unknown (a camera inside the hair)."""
+    if not wanted_px > 0.0:
+        return 1.0, 1.0
+    base = min(strand_px / wanted_px, 1.0) if math.isfinite(strand_px) and strand_px > 0.0 else 1.0
+    cap = min(max_layers / layers, 1.0) if max_layers > 0.0 and layers > max_layers else 1.0
+    least = min(max(min_share, 1e-4), 1.0)
+    scale = min(max(scale, 0.0), 1.0)
+    share = min(max(base * cap * scale, least), 1.0)
+    return float(share), float(min(max(base * scale, share), 1.0))
+
+
+def thinning(share: float, band: float, compensation: str, widen_share: float | None = None) -> Thinning:
+    """How a share is drawn: its fade band and its compensation for ``widen_share`` (None: the
+    share itself; larger where the layer cap dropped strands no pixel shows, which are not
+    made up for)."""
     if not share < 1.0:
         return FULL
     p = max(float(share), 1e-6)
+    w = min(max(float(widen_share if widen_share is not None else p), p), 1.0)
     h = max(min(float(band), 1.0), 0.0) * min(p, 1.0 - p)
-    widen = {"width": (1.0 / p, 1.0), "opacity": (1.0, 1.0 / p),
-             "both": (1.0 / math.sqrt(p), 1.0 / math.sqrt(p))}[compensation]
+    widen = {"width": (1.0 / w, 1.0), "opacity": (1.0, 1.0 / w),
+             "both": (1.0 / math.sqrt(w), 1.0 / math.sqrt(w))}[compensation]
     return Thinning(p, p - h, p + h, *widen)
 
 
