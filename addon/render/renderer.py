@@ -30,7 +30,7 @@ from .fallback_textures import FallbackTextures
 from .lights import Light
 from .passes.strand_shading import drawn_segments
 from .lod import choose_lod, projected_size_px, strand_width_px, with_share
-from .thinning import groom_layers
+from .thinning import groom_depth
 from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
@@ -163,16 +163,6 @@ def _union_bbox(objects: list) -> tuple:
     lo = np.min([o.bbox[0] for o in objects], axis=0)
     hi = np.max([o.bbox[1] for o in objects], axis=0)
     return lo, hi
-
-
-def _groom_depth(strands, look, bbox) -> tuple:
-    """(median diameter, strands deep over its area): the share rule's inputs (thinning.py)."""
-    diameter = float(look.strand_diameter) if strands.thickness is None or not len(strands.thickness) \
-        else float(np.median(strands.thickness))
-    lengths = np.linalg.norm(np.diff(strands.points, axis=0), axis=1)
-    total = float(lengths.sum() - lengths[strands.offsets[1:-1] - 1].sum()) if len(lengths) else 0.0
-    bound = float(np.linalg.norm(np.asarray(bbox[1], np.float64) - bbox[0]))
-    return diameter, groom_layers(strands.strand_count, total / max(strands.strand_count, 1), diameter, bound)
 
 
 def _camera_depth(view: View, bbox: tuple) -> float:
@@ -335,7 +325,7 @@ class Renderer:
         lod = choose_lod(obj.key, size, settings, state.lod_previous, override, look)
         if lod.lod != "blend":
             state.lod_previous = lod.lod
-        diameter, layers = state.memo("thickness", (token, look.strand_diameter), lambda: _groom_depth(strands, look, bbox))
+        diameter, layers = state.memo("thickness", (token, look.strand_diameter), lambda: groom_depth(strands, look.strand_diameter, bbox))
         lod = with_share(lod, strand_width_px(size, diameter, bbox),
                          strand_width_px(settings.shadow_map_size, diameter, bbox), layers, settings, look)
         fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)

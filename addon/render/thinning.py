@@ -30,6 +30,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 COMPENSATIONS = ("width", "opacity", "both")
 HAIR_AREA = 0.4         # the hair's projected area over its bounding diameter squared (a scalp groom's)
 FULL_UNIFORM = (2.0, 3.0, 1.0, 1.0)     # every rank below the fade: the full groom unchanged
@@ -62,6 +64,17 @@ def groom_layers(strand_count: int, mean_length: float, diameter: float, bound: 
     if not bound > 0.0:
         return 0.0
     return strand_count * max(mean_length, 0.0) * max(diameter, 0.0) / (HAIR_AREA * bound * bound)
+
+
+def groom_depth(strands, default_diameter: float, bbox) -> tuple:
+    """(median diameter, layers) of a StrandSet: the share rule's inputs (``default_diameter``
+    where the strands carry no thickness)."""
+    diameter = float(default_diameter) if strands.thickness is None or not len(strands.thickness) \
+        else float(np.median(strands.thickness))
+    lengths = np.linalg.norm(np.diff(strands.points, axis=0), axis=1)
+    total = float(lengths.sum() - lengths[strands.offsets[1:-1] - 1].sum()) if len(lengths) else 0.0
+    bound = float(np.linalg.norm(np.asarray(bbox[1], np.float64) - bbox[0]))
+    return diameter, groom_layers(strands.strand_count, total / max(strands.strand_count, 1), diameter, bound)
 
 
 def strand_share(strand_px: float, wanted_px: float, min_share: float, scale: float = 1.0,
