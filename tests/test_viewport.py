@@ -421,6 +421,17 @@ def test_a_thinned_object_refines_then_draws_every_strand(scene, gpu):
         session.release()
 
 
+def test_the_stats_and_the_lod_panel_name_each_objects_tier_and_share(scene):
+    from hair_preview.addon.blender import panel
+    thinned = {"name": "Hair", "lod": "raster", "tier": "thinned", "share": 0.125, "shadow_share": 1.0}
+    assert viewport.object_tier(thinned) == "thinned 12% (shadows 100%)"
+    assert viewport.object_tier(dict(thinned, lod="blend")) == "thinned 12% (shadows 100%)+volume band"
+    assert viewport.object_tier({"lod": "volume", "tier": "volume"}) == "volume"
+    obj = add_hair("Hair")
+    assert panel.object_entry({"objects": [thinned]}, obj) is thinned
+    assert panel.object_entry(None, obj) is None and panel.object_entry({"objects": []}, obj) is None
+
+
 # ---- registration ----------------------------------------------------------------------------
 
 def ours():

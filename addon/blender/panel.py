@@ -9,7 +9,8 @@ from .hair_io import hair_particle_systems
 from .sim_operators import HAIRPREVIEW_OT_bake_simulation, HAIRPREVIEW_OT_free_simulation_bake
 from .sim_runtime import status as simulation_status
 from .sim_scene import OVERRIDES
-from .viewport import draw_stats, draw_status
+from .live_updates import object_key
+from .viewport import draw_stats, draw_status, last_report, object_tier
 
 CATEGORY = "Hair Preview"
 
@@ -63,6 +64,12 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
             layout.prop(active.hair_preview, "collider")
 
 
+def object_entry(report, obj):
+    """The object's entry in a frame report (None: the frame did not draw it)."""
+    key = object_key(obj)
+    return next((o for o in (report or {}).get("objects", ()) if o["name"] == key), None)
+
+
 class _ObjectPanel(_Sidebar):
     """A sub-panel of the active hair object's settings, greyed while its preview is off."""
     bl_parent_id = "HAIRPREVIEW_PT_main"
@@ -107,6 +114,12 @@ class HAIRPREVIEW_PT_shadows(_ObjectPanel, bpy.types.Panel):
 
 class HAIRPREVIEW_PT_lod(_ObjectPanel, bpy.types.Panel):
     bl_label = "Level of Detail"
+
+    def draw(self, context):
+        _ObjectPanel.draw(self, context)
+        entry = object_entry(last_report(context), active_hair_object(context))
+        self.layout.label(text=f"Last frame: {object_tier(entry)}, {entry['projected_px']:.0f} px"
+                          if entry else "Last frame: not drawn")
 
     def draw_settings(self, layout, obj, settings):
         layout.prop(settings, "lod")
