@@ -76,7 +76,7 @@ def test_band_blend_splits_the_pixels_by_the_dither(groom):
     size = projected_size_px(groom, view)
     lights = render_job.default_lights(view)
     band = Settings(lod="auto", lod_raster_px=size * 1.6, lod_volume_px=size * 0.6, volume_resolution=32,
-                    lod_strand_px=0.0)
+                    lod_strands_per_px=0.0)
     frame = render_frame(groom, view, lights, band)
     weight = frame.report["objects"][0]["raster_weight"]
     assert frame.report["objects"][0]["lod"] == "blend" and 0.3 < weight < 0.5

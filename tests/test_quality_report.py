@@ -72,7 +72,7 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
     assert all(r["share"] == [1.0] for r in rows if r["label"] == "raster")
     plot = ElementTree.fromstring((out / "error_vs_time.svg").read_text())
     titles = {t.text for t in plot.iter("{http://www.w3.org/2000/svg}title")}
-    assert {r["knob"] for r in rows if r["distance"] is None} | {"raster", "volume", "auto", "thinned 0.5 px",
+    assert {r["knob"] for r in rows if r["distance"] is None} | {"raster", "volume", "auto", "thinned 4/px",
                                                                 "every strand + 0.02"} <= titles
     assert not (out / "error_vs_time.png").exists()
     for name in ("reference", rows[0]["id"] + "_flip"):
@@ -162,8 +162,8 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
     assert all(p["reason"] for p in rule["passes"])
     assert len(found["measured"]) == 2 and found["flip_margin"] == 0.02
     assert found["defaults"] == {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px,
-                                 "lod_strand_px": Settings.lod_strand_px}
-    assert all({"raster", "volume", "thinned 0.5 px", "thinned 1 px"} <= set(m["tiers"]) for m in found["measured"])
+                                 "lod_strands_per_px": Settings.lod_strands_per_px}
+    assert all({"raster", "volume", "thinned 4/px", "thinned 16/px"} <= set(m["tiers"]) for m in found["measured"])
     thresholds = tmp_path / "calibration.json"
     thresholds.write_text(json.dumps({"lod_raster_px": 5000.0, "lod_volume_px": 4000.0}))
     rep = tmp_path / "r.json"
@@ -190,27 +190,27 @@ def test_calibration_picks_the_cheapest_tier_within_the_margin_of_every_strand()
                  "wall_ms": volume_ms, "config": {"lod": "volume"}},
                 {"knob": "lod", "label": "raster", "distance": distance, "projected_px": px, "flip": full_flip,
                  "wall_ms": full_ms, "config": {"lod": "raster"}}]
-        return rows + [{"knob": "lod", "label": f"thinned {rule:g} px", "distance": distance, "projected_px": px,
-                        "flip": flip, "wall_ms": ms, "config": {"lod": "thinned", "lod_strand_px": rule}}
+        return rows + [{"knob": "lod", "label": f"thinned {rule:g}/px", "distance": distance, "projected_px": px,
+                        "flip": flip, "wall_ms": ms, "config": {"lod": "thinned", "lod_strands_per_px": rule}}
                        for rule, flip, ms in thin]
     inside = 0.1 + FLIP_MARGIN * 0.5
-    thin_ok = ((0.5, inside, 40.0), (1.0, inside, 20.0))
-    rows = (size(3, 900.0, 0.3, thin_ok) + size(6, 450.0, 0.2, ((0.5, inside, 40.0), (1.0, 0.2, 20.0)))
+    thin_ok = ((16.0, inside, 40.0), (4.0, inside, 20.0))
+    rows = (size(3, 900.0, 0.3, thin_ok) + size(6, 450.0, 0.2, ((16.0, inside, 40.0), (4.0, 0.2, 20.0)))
             + size(12, 225.0, inside, thin_ok) + size(24, 110.0, 0.05, thin_ok))
     found = calibrate(rows)
     assert found["lod_volume_px"] == 225.0 and found["lod_raster_px"] == 450.0
-    assert found["lod_strand_px"] == 0.5, "1 px fails at 450 px, where the strands draw"
+    assert found["lod_strands_per_px"] == 16.0, "4 a pixel fails at 450 px, where the strands draw"
     by_px = {m["projected_px"]: m for m in found["measured"]}
-    assert by_px[900.0]["cheapest"] == "thinned 1 px" and by_px[450.0]["cheapest"] == "thinned 0.5 px"
-    assert by_px[110.0]["cheapest"] == "volume" and by_px[450.0]["tiers"]["thinned 1 px"]["serves"] is False
+    assert by_px[900.0]["cheapest"] == "thinned 4/px" and by_px[450.0]["cheapest"] == "thinned 16/px"
+    assert by_px[110.0]["cheapest"] == "volume" and by_px[450.0]["tiers"]["thinned 4/px"]["serves"] is False
     assert by_px[450.0]["full_flip"] == 0.1
     assert calibrate(size(3, 900.0, 0.3))["lod_volume_px"] is None
     slow = size(12, 225.0, 0.05, volume_ms=200.0)
     assert calibrate(slow)["lod_volume_px"] is None                 # within the margin but not cheaper
     gap = size(6, 450.0, 0.05) + size(12, 225.0, 0.15) + size(24, 110.0, 0.05)
     assert calibrate(gap)["lod_volume_px"] == 110.0                 # not past a size it fails at
-    never = size(3, 900.0, 0.3, ((0.5, 0.5, 40.0),))
-    assert calibrate(never)["lod_strand_px"] == 0.0, "no rule serves: the tier off"
+    never = size(3, 900.0, 0.3, ((8.0, 0.5, 40.0),))
+    assert calibrate(never)["lod_strands_per_px"] == 0.0, "no rule serves: the tier off"
 
 
 def test_errors_count_the_hairs_crop_not_the_empty_frame():

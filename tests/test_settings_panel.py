@@ -146,12 +146,12 @@ def test_object_look_reads_every_knob(scene):
     p.secondary_shift, p.secondary_exponent, p.secondary_strength = 0.125, 8.0, 0.0
     p.min_width_px, p.lod, p.lod_raster_px, p.lod_volume_px = 1.5, "VOLUME", 800.0, 100.0
     p.volume_resolution, p.shadows = "128", False
-    p.lod_strand_px, p.lod_min_share = 0.75, 0.125
+    p.lod_strands_per_px, p.lod_min_share = 12.0, 0.125
     assert settings_map.object_look(obj) == ObjectLook(
         base_color=(0.5, 0.25, 0.125), primary_tint=(1.0, 0.5, 0.5), secondary_tint=(0.5, 1.0, 1.0),
         primary_shift=-0.25, primary_exponent=64.0, primary_strength=0.5, secondary_shift=0.125,
         secondary_exponent=8.0, secondary_strength=0.0, min_width_px=1.5, lod="volume", lod_raster_px=800.0,
-        lod_strand_px=0.75, lod_min_share=0.125,
+        lod_strands_per_px=12.0, lod_min_share=0.125,
         lod_volume_px=100.0, volume_resolution=128, shadows=False)
     p.lod_volume_px = 900.0
     with pytest.raises(HairError, match=r"object 'Hair': ObjectLook.lod_volume_px must be >= 0 and below"):

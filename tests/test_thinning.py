@@ -49,14 +49,14 @@ def test_ranks_are_each_strands_place_in_the_order():
 
 
 def test_the_share_rule_and_its_fade_keep_the_expected_share():
-    assert strand_share(0.05, 0.5, 0.02) == pytest.approx((0.1, 0.1))
-    assert strand_share(2.0, 0.5, 0.02) == (1.0, 1.0), "wide strands: every strand"
-    assert strand_share(0.001, 0.5, 0.05) == (0.05, 0.05), "the object's minimum"
-    assert strand_share(0.05, 0.0, 0.05) == (1.0, 1.0), "rule 0: the tier off"
-    assert strand_share(math.inf, 0.5, 0.05, scale=0.25) == (0.25, 0.25), "inside the hair: the budget still thins"
-    share, widen = strand_share(0.05, 0.5, 0.001, layers=80.0, max_layers=8.0)
-    assert (share, widen) == pytest.approx((0.01, 0.1)), "the layer cap drops strands it does not widen for"
-    assert strand_share(0.05, 0.5, 0.001, layers=6.0, max_layers=8.0) == pytest.approx((0.1, 0.1))
+    assert strand_share(0.05, 4.0, 8.0, 0.02) == pytest.approx((0.1, 0.1)), "8 of the 80 across a pixel"
+    assert strand_share(1.0, 4.0, 8.0, 0.02) == (1.0, 1.0), "few enough across a pixel: every strand"
+    assert strand_share(0.001, 4.0, 8.0, 0.05) == (0.05, 0.05), "the object's minimum"
+    assert strand_share(0.05, 4.0, 0.0, 0.05) == (1.0, 1.0), "rule 0: the tier off"
+    assert strand_share(math.inf, 4.0, 8.0, 0.05, scale=0.25) == (0.25, 0.25), "inside the hair: the budget still thins"
+    share, widen = strand_share(0.05, 80.0, 8.0, 0.001, max_layers=8.0)
+    assert (share, widen) == pytest.approx((0.005, 0.05)), "a deep groom keeps 8 layers of coverage"
+    assert strand_share(0.05, 6.0, 8.0, 0.001, max_layers=8.0) == pytest.approx((8 * 0.05 / 6, 8 * 0.05 / 6))
     assert groom_layers(1000, 0.2, 1e-3, 0.5) == pytest.approx(1000 * 0.2 * 1e-3 / (HAIR_AREA * 0.25))
     capped = thinning(0.01, 0.5, "width", widen_share=0.1)
     assert capped.share == 0.01 and capped.width_scale == pytest.approx(10.0)
@@ -97,16 +97,17 @@ def _frame(renderer, groom, distance, settings):
 
 def test_a_share_keeps_the_grooms_coverage_and_changes_nothing_on_the_gpu(renderer, groom):
     """Widened by 1/p, the thinned strands cover what all of them cover (mean coverage within
-    3 %, measured 0.4-1.8 % at shares 0.23-0.05); a new share is a new draw count: nothing is
+    3 %); a new share is a new draw count: nothing is
     uploaded, the object's state is reused, fewer segments are drawn."""
     full = {d: _frame(renderer, groom, d, Settings(lod="raster")) for d in (1.0, 2.0, 4.0)}
     for distance, frame in full.items():
         thin = _frame(renderer, groom, distance, Settings(lod="thinned"))
         entry = thin.report["objects"][0]
-        assert entry["tier"] == "thinned" and 0.05 <= entry["share"] < 0.3
+        assert entry["tier"] == "thinned" and 0.05 <= entry["share"] < 0.5
         assert thin.coverage.mean() == pytest.approx(frame.coverage.mean(), rel=0.03), distance
         assert (thin.report["uploaded_bytes"], entry["gpu_state"]) == (0, "reused")
-        assert thin.report["drawn_segments"] < 0.35 * frame.report["drawn_segments"]
+        drawn = thin.report["drawn_segments"] / frame.report["drawn_segments"]
+        assert entry["share"] <= drawn <= 1.5 * entry["share"] + 1e-3, "the prefix the share and its fade need"
     assert full[1.0].report["drawn_segments"] == groom.segment_count
 
 
@@ -114,7 +115,7 @@ def test_a_share_of_one_draws_todays_image_bit_for_bit(renderer, groom):
     """Auto with strands wide enough for every one of them is the forced full groom, exactly."""
     every = _frame(renderer, groom, 1.0, Settings(lod="raster"))
     auto = _frame(renderer, groom, 1.0, Settings(lod="auto", lod_volume_px=0.0, lod_raster_px=1.0,
-                                                   lod_strand_px=1e-4))
+                                                   lod_strands_per_px=1e4))
     assert auto.report["objects"][0]["tier"] == "strands" and auto.report["objects"][0]["share"] == 1.0
     assert np.array_equal(auto.color, every.color) and np.array_equal(auto.depth, every.depth)
 

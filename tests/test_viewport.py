@@ -401,7 +401,7 @@ def test_the_navigation_budget_scales_the_share_by_the_cost_per_segment():
 
 def test_a_thinned_object_refines_then_draws_every_strand(scene, gpu):
     obj = add_hair(strands=400)
-    obj.hair_preview.lod, obj.hair_preview.lod_strand_px = "AUTO", 4.0     # thinned at this size
+    obj.hair_preview.lod, obj.hair_preview.lod_strands_per_px = "AUTO", 0.25    # thinned at this size
     obj.hair_preview.lod_volume_px, obj.hair_preview.lod_raster_px = 0.0, 1.0
     path = HeadlessPath(gpu)
     session = viewport.Session(opener=lambda: path)

@@ -4,7 +4,8 @@ feature rather than by version number, in this one place.
 
 Found so far: ``blender -c`` commands exist from 4.2; ``Curves.add_curves`` from 4.1 (3.4
 builds hair from a mesh instead); ``gpu.platform.backend_type_get`` from 3.x's GPU module
-rework (older Blenders draw with OpenGL only). Blender 5.2 (Python 3.14) needed no change of
+rework (older Blenders draw with OpenGL only); ``ID.session_uid`` from 3.5 (3.4 names objects
+by their full name instead). Blender 5.2 (Python 3.14) needed no change of
 its own: it saves .blend files zstd-compressed, which the format registry already reads."""
 from __future__ import annotations
 
@@ -26,3 +27,10 @@ def gpu_backend() -> str:
     """The drawing backend: 'OPENGL', 'VULKAN', 'METAL' (OpenGL where Blender cannot say)."""
     get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)
     return get() if get is not None else "OPENGL"
+
+
+def object_identity(obj):
+    """An object's identity for the session: ``session_uid`` (kept across undo and renames)
+    where Blender has it, else its full name (Blender 3.4)."""
+    uid = getattr(obj, "session_uid", None)
+    return uid if uid is not None else obj.name_full

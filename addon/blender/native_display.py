@@ -4,9 +4,9 @@ between ours; it gets its own display type back when the preview or the overlay 
 the add-on unregisters, before a file loads and while a file is saved (the file holds it).
 
 The properties may not have update callbacks (properties.py), so a timer (``INTERVAL``) syncs
-the scene shown. What to restore lives in Python memory only, keyed by session_uid (kept across
-undo, never reused in a session). An object's display type is taken as its own when it is first
-hidden; one set while hidden (by the user, or by an undo step from before the hiding) becomes
+the scene shown. What to restore lives in Python memory only, keyed by compat.object_identity
+(session_uid: kept across undo, never reused in a session; the full name in Blender 3.4). An
+object's display type is taken as its own when it is first hidden; one set while hidden (by the user, or by an undo step from before the hiding) becomes
 the one restored. An undo or redo that brings back a step holding our Bounds leaves the object
 hidden by us, so the next sync restores or keeps it. Autosaves skip the save handlers and hold
 Bounds. Linked (library) objects are left alone: their settings cannot be edited here.
@@ -17,24 +17,26 @@ that the preview converts (the conversion then finds no strands)."""
 import bpy
 from bpy.app.handlers import persistent
 
+from . import compat
+
 HIDDEN = "BOUNDS"
 INTERVAL = 0.25      # seconds between syncs: a toggled preview shows within a quarter second
 
 
 class NativeDisplay:
-    """``originals``: session_uid -> the display type to restore (kept until a file loads, for
-    undo); ``hidden``: the session_uids whose object we set to Bounds."""
+    """``originals``: identity -> the display type to restore (kept until a file loads, for
+    undo); ``hidden``: the identities whose object we set to Bounds."""
 
     def __init__(self):
         self.originals: dict = {}
         self.hidden: set = set()
 
     def wanted(self, scene) -> dict:
-        """session_uid -> object: the scene's editable Curves objects with their preview on,
+        """identity -> object: the scene's editable Curves objects with their preview on,
         none while the scene's overlay is off."""
         if not scene.hair_preview.enabled:
             return {}
-        return {o.session_uid: o for o in scene.objects
+        return {compat.object_identity(o): o for o in scene.objects
                 if o.type == "CURVES" and o.library is None and o.hair_preview.enabled}
 
     def sync(self, scene) -> None:
@@ -76,7 +78,7 @@ class NativeDisplay:
 
 
 def _objects_by_uid() -> dict:
-    return {o.session_uid: o for o in bpy.data.objects}
+    return {compat.object_identity(o): o for o in bpy.data.objects}
 
 
 NATIVE = NativeDisplay()

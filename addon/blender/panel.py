@@ -129,7 +129,7 @@ class HAIRPREVIEW_PT_lod(_ObjectPanel, bpy.types.Panel):
         col.prop(settings, "lod_volume_px")
         col = layout.column(align=True)
         col.active = settings.lod in ("AUTO", "THINNED")
-        col.prop(settings, "lod_strand_px")
+        col.prop(settings, "lod_strands_per_px")
         col.prop(settings, "lod_min_share")
         layout.prop(settings, "volume_resolution")
 

@@ -203,9 +203,9 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
     lod_volume_px: _float("Volume Below", LOOK.lod_volume_px, "Automatic: at or below this projected size "
                           "the volume is raymarched (in between, both are blended)",
                           min=0.0, soft_max=4000.0, subtype="PIXEL")
-    lod_strand_px: _float("Thinned Width", LOOK.lod_strand_px, "Automatic and Thinned: draw as few strands "
-                          "as keeps each, widened, at least this wide (0: always every strand)",
-                          min=0.0, soft_max=4.0, subtype="PIXEL")
+    lod_strands_per_px: _float("Strands per Pixel", LOOK.lod_strands_per_px, "Automatic and Thinned: draw "
+                               "as few strands as keeps this many across each pixel, widened to the "
+                               "groom's coverage (0: always every strand)", min=0.0, soft_max=64.0)
     lod_min_share: bpy.props.FloatProperty(
         name="Least Share", default=LOOK.lod_min_share, min=0.0, max=1.0, subtype="FACTOR",
         description="The thinned strands never drop below this share of the groom")

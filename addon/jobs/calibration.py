@@ -8,16 +8,16 @@ from ..files import safe_input
 from ..strands import HairError
 
 LOD_THRESHOLD_KEYS = ("lod_volume_px", "lod_raster_px")
-SHARE_RULE_KEY = "lod_strand_px"   # the thinned tier's rule (0: the tier off)
+SHARE_RULE_KEY = "lod_strands_per_px"   # the thinned tier's rule (0: the tier off)
 MAX_LOD_PX = 1e6      # a projected size in pixels: 100 times the largest render, and no more
-MAX_STRAND_PX = 64.0  # a drawn strand's width in pixels
+MAX_PER_PX = 1024.0   # strands across a pixel
 
 
 def lod_thresholds(path: str | None) -> dict:
-    """``lod_raster_px``, ``lod_volume_px`` and ``lod_strand_px`` from a report's
+    """``lod_raster_px``, ``lod_volume_px`` and ``lod_strands_per_px`` from a report's
     calibration.json (those it found), checked alike for every input: an object holding at
     least one of the thresholds, each a number of pixels in [0, MAX_LOD_PX] or null, not both
-    null; the share rule in [0, MAX_STRAND_PX] or null or absent (a calibration from before
+    null; the share rule in [0, MAX_PER_PX] or null or absent (a calibration from before
     the thinned tier)."""
     if path is None:
         return {}
@@ -36,7 +36,7 @@ def lod_thresholds(path: str | None) -> dict:
         raise HairError("the report found no LoD thresholds (both are null): nothing to apply; render "
                         "without --lod-thresholds", path)
     with_lod_thresholds(values, 0.0, MAX_LOD_PX, path, "")
-    rule = safe_input.json_value(found, SHARE_RULE_KEY, (int, float), path, 0.0, MAX_STRAND_PX, required=False)
+    rule = safe_input.json_value(found, SHARE_RULE_KEY, (int, float), path, 0.0, MAX_PER_PX, required=False)
     if rule is not None:
         values[SHARE_RULE_KEY] = float(rule)
     return values

@@ -106,11 +106,11 @@ def left_out(rows: list, measure: "Measurer", scene: ReportScene, hair: list) ->
     return {"passes": default["left_out"], "saved": saved}
 
 
-THIN_STEPS, QUICK_THIN_STEPS = (0.25, 0.5, 1.0), (0.5, 1.0)   # lod_strand_px the thinned tier is tried at
+THIN_STEPS, QUICK_THIN_STEPS = (4.0, 8.0, 16.0), (4.0, 16.0)   # lod_strands_per_px the thinned tier is tried at
 
 
-def thinned_label(px: float) -> str:
-    return f"thinned {px:g} px"
+def thinned_label(per_px: float) -> str:
+    return f"thinned {per_px:g}/px"
 
 
 def lod_sweep(quick: bool) -> list:
@@ -118,8 +118,8 @@ def lod_sweep(quick: bool) -> list:
     out = []
     for distance in (QUICK_DISTANCES if quick else DISTANCES):
         out.append(Config("lod", "raster", {"lod": "raster"}, distance))
-        out += [Config("lod", thinned_label(px), {"lod": "thinned", "lod_strand_px": px}, distance)
-                for px in (QUICK_THIN_STEPS if quick else THIN_STEPS)]
+        out += [Config("lod", thinned_label(k), {"lod": "thinned", "lod_strands_per_px": k}, distance)
+                for k in (QUICK_THIN_STEPS if quick else THIN_STEPS)]
         out += [Config("lod", lod, {"lod": lod}, distance) for lod in ("volume", "auto")]
     return out
 
@@ -345,8 +345,8 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
     mean FLIP against the converged reference is within ``margin`` of the full strands' own
     (every tier is listed with both numbers). The volume takes over at the largest size at and
     below which (every size measured) it serves so; the strands keep the smallest measured size
-    past that (auto blends the two between); the thinned tier's share rule is the widest
-    ``lod_strand_px`` (the fewest strands) that serves at every measured size the strands
+    past that (auto blends the two between); the thinned tier's share rule is the smallest
+    ``lod_strands_per_px`` (the fewest strands) that serves at every measured size the strands
     draw, or 0 (the tier off) when none does. None where the sweep shows no such size."""
     sizes = _lod_rows_by_distance(rows)
     volume_px = None
@@ -355,10 +355,10 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
             break
         volume_px = px
     strand_sizes = [(px, d) for px, d in sizes if volume_px is None or px > volume_px]
-    steps = sorted({float(r["config"]["lod_strand_px"]) for _, d in sizes for r in d.values()
+    steps = sorted({float(r["config"]["lod_strands_per_px"]) for _, d in sizes for r in d.values()
                     if r.get("config", {}).get("lod") == "thinned"})
-    serving = [px for px in steps if strand_sizes and all(
-        thinned_label(px) in d and _serves(d[thinned_label(px)], d["raster"], margin) for _, d in strand_sizes)]
+    serving = [k for k in steps if strand_sizes and all(
+        thinned_label(k) in d and _serves(d[thinned_label(k)], d["raster"], margin) for _, d in strand_sizes)]
     worse = [px for px, _ in strand_sizes if volume_px is not None]
     measured = []
     for px, d in sizes:
@@ -367,10 +367,10 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
         cheapest = min((label for label in tiers if tiers[label]["serves"]), key=lambda label: tiers[label]["wall_ms"])
         measured.append({"projected_px": px, "full_flip": d["raster"]["flip"], "tiers": tiers, "cheapest": cheapest})
     return {"flip_margin": margin, "lod_volume_px": volume_px, "lod_raster_px": min(worse) if worse else None,
-            "lod_strand_px": max(serving) if serving else (0.0 if steps and strand_sizes else None),
+            "lod_strands_per_px": min(serving) if serving else (0.0 if steps and strand_sizes else None),
             "measured": measured,
             "defaults": {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px,
-                         "lod_strand_px": Settings.lod_strand_px}}
+                         "lod_strands_per_px": Settings.lod_strands_per_px}}
 
 
 def pareto(rows: list) -> list:

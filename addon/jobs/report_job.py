@@ -19,7 +19,7 @@ def write_quality_report(args, scene) -> int:
     found = report["calibration"]
     progress(f"LoD choice (a tier within mean FLIP {found['flip_margin']} of every strand's, and cheaper): "
              f"volume at or below {found['lod_volume_px']} px, strands from {found['lod_raster_px']} px, thinned "
-             f"to {found['lod_strand_px']} px wide (defaults {found['defaults']['lod_volume_px']:g} / "
-             f"{found['defaults']['lod_raster_px']:g} / {found['defaults']['lod_strand_px']:g})")
+             f"to {found['lod_strands_per_px']} strands across a pixel (defaults {found['defaults']['lod_volume_px']:g} / "
+             f"{found['defaults']['lod_raster_px']:g} / {found['defaults']['lod_strands_per_px']:g})")
     progress(f"wrote {os.path.join(args.out, 'index.html')}")
     return 0

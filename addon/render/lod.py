@@ -89,14 +89,14 @@ def with_share(choice: LodChoice, strand_px: float, shadow_texels: float, layers
     own = settings if look is None else look
     if choice.lod == "volume" or choice.forced == "raster" or (settings.lod_full_strands and choice.forced != "thinned"):
         return choice
-    share, widen = strand_share(strand_px, own.lod_strand_px, own.lod_min_share, settings.lod_share_scale,
-                                layers, settings.lod_max_layers)
-    shadow, _ = strand_share(shadow_texels, own.lod_strand_px, own.lod_min_share, 1.0, layers, settings.lod_max_layers)
+    share, widen = strand_share(strand_px, layers, own.lod_strands_per_px, own.lod_min_share,
+                                settings.lod_share_scale, settings.lod_max_layers)
+    shadow, _ = strand_share(shadow_texels, layers, own.lod_strands_per_px, own.lod_min_share)
     choice.thinning = thinning(share, settings.lod_share_band, settings.lod_compensation, widen)
     choice.shadow_share = shadow
     if not choice.thinning.full:
-        choice.reason += (f"; {share:.1%} of the strands ({strand_px:.2f} px wide, drawn ≥ {own.lod_strand_px:g} px"
-                          + (f", {layers:.0f} layers deep, {settings.lod_max_layers:g} drawn)" if widen > share else ")"))
+        choice.reason += (f"; {share:.1%} of the strands ({strand_px:.3f} px wide, {layers:.1f} deep: "
+                          f"{own.lod_strands_per_px:g} across a pixel)")
     return choice
 
 

@@ -37,7 +37,7 @@ class ObjectLook:
     lod: str = "auto"                                    # auto: the frame's Settings.lod decides
     lod_raster_px: float = Settings.lod_raster_px
     lod_volume_px: float = Settings.lod_volume_px
-    lod_strand_px: float = Settings.lod_strand_px       # the thinned tier's share rule (thinning.py)
+    lod_strands_per_px: float = Settings.lod_strands_per_px       # the thinned tier's share rule (thinning.py)
     lod_min_share: float = Settings.lod_min_share
     volume_resolution: int = Settings.volume_resolution  # 0: from the size on screen
     shadows: bool = True                                 # casts into and reads the deep shadow maps

@@ -29,7 +29,7 @@ class SettingsError(HairError):
 
 def check_thinning(knobs, owner: str) -> None:
     """The thinned tier's per-object knobs (Settings' and ObjectLook's alike), made floats."""
-    for name in ("lod_strand_px", "lod_min_share"):
+    for name in ("lod_strands_per_px", "lod_min_share"):
         value = float(getattr(knobs, name))
         if not np.isfinite(value) or value < 0.0 or (name == "lod_min_share" and value > 1.0):
             raise SettingsError(f"{owner}.{name} must be finite and >= 0{' and <= 1' if name == 'lod_min_share' else ''}, "
@@ -100,9 +100,9 @@ class Settings:
     lod_raster_px: float = 40.0            # projected diameter at or above which strands are drawn (report --calibrate)
     lod_volume_px: float = 20.0            # at or below which the volume is raymarched (report --calibrate)
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
-    lod_strand_px: float = 0.5             # thinned tier: drawn strands at least this wide once widened (thinning.py; 0: off)
-    lod_min_share: float = 0.01            # the thinned tier draws at least this share of the strands
-    lod_max_layers: float = 8.0            # strands deeper than this over the hair are left out (thinning.py; 0: all kept)
+    lod_strands_per_px: float = 8.0        # thinned tier: strands kept across each pixel (thinning.py; 0: every strand)
+    lod_min_share: float = 0.001           # the thinned tier draws at least this share of the strands
+    lod_max_layers: float = 8.0            # coverage layers the thinned strands keep (thinning.py; 0: all)
     lod_share_band: float = 0.5            # strands within this fraction of the cut fade in and out (no popping)
     lod_compensation: str = "width"        # how a share keeps the groom's density: "width" | "opacity" | "both"
     lod_share_scale: float = 1.0           # times every object's share (the overlay's navigation budget)

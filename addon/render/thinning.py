@@ -1,23 +1,20 @@
 """The thinned level of detail: a share p of the strands (a prefix of strand_order's order)
 drawn so the groom keeps its optical density.
 
-The share rule: a strand of the groom is ``strand_px`` pixels wide on screen (its median
-diameter at the object's projected size). Far hair has strands much thinner than a pixel, and
-there the full groom spends a quad per segment on a sliver of coverage; the thinned tier draws
-as few strands as keeps each one, once widened, at least ``lod_strand_px`` wide:
-``p = strand_px / lod_strand_px``, clamped to [``lod_min_share``, 1]. Widened by 1/p, the drawn
-strands cover in expectation what all N covered (coverage AA makes a sub-pixel strand's alpha
-its width), so the frame's cost falls with p at the same mean image. The shadow maps take their
-own share by the same rule in map texels (TressFX's shadow LOD): the deep shadows read only the
-nearest strand per texel, which fewer strands still give.
-
-The layer cap: a dense groom is opaque long before its last strand. Its strands stack
-``layers = N * length * diameter / (HAIR_AREA * bound^2)`` deep on average over the hair's
-projected area (a property of the groom, not of the distance: length, width and area all scale
-with the size on screen), and past ``lod_max_layers`` more strands change nothing a pixel can
-show. So the share is capped at ``lod_max_layers / layers``, and the strands it keeps are
-widened by the width rule only: the frame draws about the same number of strands for 64k
-strands as for 1M (bench_scaling.py).
+The share rule. A groom of N strands, mean length l and diameter d inside a bounding sphere of
+diameter B stacks ``L = N l d / (HAIR_AREA B^2)`` strands deep over its projected area: a
+property of the groom, not of the distance (length, width and area all scale with the size on
+screen). A strand w pixels wide on screen (the median diameter at the object's projected size)
+then has about ``L / w`` strands crossing each pixel, and when that is far more than a pixel
+needs the full groom spends a quad per segment on slivers of coverage. The thinned tier draws
+a share ``p = K w / L`` (K = ``lod_strands_per_px``), clamped to [``lod_min_share``, 1], so
+about K strands still cross each pixel, each widened by 1/p: in expectation the drawn strands
+cover what all N covered (coverage AA makes a sub-pixel strand's alpha its width). Where the
+groom is deeper than ``lod_max_layers`` the widening keeps only that many layers of coverage
+(more changes nothing a pixel shows), so 64k strands and 1M draw about the same count at the
+same size. The shadow maps take their own share by the same rule in map texels (TressFX's
+shadow LOD): their lines are one texel wide whatever the strand, and the deep shadow reads the
+nearest strand per texel, whose depth holds while about K strands still cross each texel.
 
 No popping: strands ranked within ``h = band * min(p, 1 - p)`` of the cut fade linearly by rank
 from p - h to p + h. That ramp integrates to exactly p, so the compensation stays 1/p, and at
@@ -77,28 +74,29 @@ def groom_depth(strands, default_diameter: float, bbox) -> tuple:
     return diameter, groom_layers(strands.strand_count, total / max(strands.strand_count, 1), diameter, bound)
 
 
-def strand_share(strand_px: float, wanted_px: float, min_share: float, scale: float = 1.0,
-                 layers: float = 0.0, max_layers: float = 0.0) -> tuple:
-    """(share, widening share): the share of strands to draw for strands ``strand_px`` wide
-    where each drawn strand should be ``wanted_px`` (0: the tier off, always every strand),
-    capped where the groom is more than ``max_layers`` deep (0: no cap), times ``scale``
-    (navigation's budget), at least ``min_share``; and the share the widening compensates (all
-    but the cap: the layers it drops are ones no pixel shows). Before the cap and the scale, 1 when the strands are wide enough or
-    their width is unknown (a camera inside the hair)."""
-    if not wanted_px > 0.0:
+def strand_share(strand_px: float, layers: float, per_px: float, min_share: float, scale: float = 1.0,
+                 max_layers: float = 0.0) -> tuple:
+    """(share, widening share) for strands ``strand_px`` wide (pixels or map texels) in a groom
+    ``layers`` deep: the share that keeps ``per_px`` strands across each pixel (0: the tier
+    off, every strand), times ``scale`` (navigation's budget), at least ``min_share``; and the
+    share the widening compensates, which keeps at most ``max_layers`` layers of coverage (0: all
+    of them). Before the scale, every strand where the width or the depth is unknown (a camera
+    inside the hair)."""
+    if not per_px > 0.0:
         return 1.0, 1.0
-    base = min(strand_px / wanted_px, 1.0) if math.isfinite(strand_px) and strand_px > 0.0 else 1.0
-    cap = min(max_layers / layers, 1.0) if max_layers > 0.0 and layers > max_layers else 1.0
+    known = math.isfinite(strand_px) and strand_px > 0.0 and layers > 0.0
+    base = min(per_px * strand_px / layers, 1.0) if known else 1.0
     least = min(max(min_share, 1e-4), 1.0)
-    scale = min(max(scale, 0.0), 1.0)
-    share = min(max(base * cap * scale, least), 1.0)
-    return float(share), float(min(max(base * scale, share), 1.0))
+    share = min(max(base * min(max(scale, 0.0), 1.0), least), 1.0)
+    kept = min(layers, max_layers) if max_layers > 0.0 and layers > 0.0 else layers
+    widen = share * layers / kept if kept > 0.0 else share
+    return float(share), float(min(max(widen, share), 1.0))
 
 
 def thinning(share: float, band: float, compensation: str, widen_share: float | None = None) -> Thinning:
     """How a share is drawn: its fade band and its compensation for ``widen_share`` (None: the
-    share itself; larger where the layer cap dropped strands no pixel shows, which are not
-    made up for)."""
+    share itself; larger where the groom is deeper than the layers kept, which are not made up
+    for)."""
     if not share < 1.0:
         return FULL
     p = max(float(share), 1e-6)

@@ -1,8 +1,11 @@
 """How the work grows with the hair: 1k to 1M strands of the procedural groom (8 points each) at
 640x360, each size in a process of its own (its peak memory is that size's): the GPU
-voxelization of a 128^3 grid, a raster frame (the default Settings: lists, AA, shadows) and a
-volume frame, wall clock after a warm-up, and the process's peak resident memory. The exponent
-k of the least-squares power law time ~ strands^k says how each scales (1: linear).
+voxelization of a 128^3 grid, a raster frame (the default Settings: lists, AA, shadows), a
+volume frame and an auto frame (lod="auto": the thinned tier's share, capped by the groom's
+depth, on the same fixed view, so at a fixed size on screen), wall clock after a warm-up, and
+the process's peak resident memory. The exponent k of the least-squares power law time ~
+strands^k says how each scales (1: linear). Aim (c): auto's 1M frame at most 2x its 64k frame
+(past a few layers deep, more strands change nothing a pixel shows, so should cost nothing).
 
 Run: ``.venv/bin/python tests/bench/bench_scaling.py [--counts 1000,10000,100000,1000000] [--json F]``.
 """
@@ -19,7 +22,8 @@ import numpy as np
 
 COUNTS = (1000, 4000, 16000, 64000, 256000, 1000000)
 WIDTH, HEIGHT = 640, 360
-WORK = ("voxelize", "raster", "volume")
+WORK = ("voxelize", "raster", "volume", "auto")
+AIM_BASE, AIM_TOP, AIM_RATIO = 64000, 1000000, 2.0     # (c): auto's frame at AIM_TOP over AIM_BASE
 
 
 def measure(strands: int) -> dict:
@@ -50,7 +54,8 @@ def measure(strands: int) -> dict:
     voxelizer = Voxelizer(gpu, timing=False)
     out["voxelize_ms"] = best(lambda: voxelizer.run(hair, 128, bbox=(lo, hi), points_changed=True))
     voxelizer.release()
-    for kind, settings in (("raster", Settings()), ("volume", Settings(lod="volume", volume_resolution=128))):
+    for kind, settings in (("raster", Settings()), ("volume", Settings(lod="volume", volume_resolution=128)),
+                           ("auto", Settings(lod="auto"))):
         renderer = Renderer(gpu)
         obj = HairObject("hair", hair, version=1)
         out[f"{kind}_ms"] = best(lambda: renderer.render([obj], view, lights, settings))
@@ -62,6 +67,20 @@ def measure(strands: int) -> dict:
 def power_law(counts, values) -> float:
     x, y = np.log(np.asarray(counts, float)), np.log(np.maximum(np.asarray(values, float), 1e-9))
     return float(np.polyfit(x, y, 1)[0]) if len(x) > 1 else math.nan
+
+
+def auto_aim(rows: list) -> str:
+    """Aim (c) on the counts run: auto's AIM_TOP frame over its AIM_BASE frame; where either
+    was not run, the largest count over AIM_BASE (else the smallest), named, and not judged."""
+    by_count = {r["strands"]: r["auto_ms"] for r in rows}
+    base = AIM_BASE if AIM_BASE in by_count else min(by_count)
+    top = AIM_TOP if AIM_TOP in by_count else max(by_count)
+    ratio = by_count[top] / max(by_count[base], 1e-9)
+    aim = f"(c) auto: the 1M frame <= {AIM_RATIO:g}x the 64k frame"
+    if (base, top) == (AIM_BASE, AIM_TOP):
+        return f"{aim}: {'met' if ratio <= AIM_RATIO else 'missed'} ({ratio:.2f}x)"
+    return (f"{aim}: not measured ({', '.join(str(c) for c in (AIM_BASE, AIM_TOP) if c not in by_count)} not run); "
+            f"the {top} frame is {ratio:.2f}x the {base} frame")
 
 
 def main(argv) -> int:
@@ -83,11 +102,14 @@ def main(argv) -> int:
         rows.append(json.loads(child.stdout.strip().splitlines()[-1]))
         r = rows[-1]
         print(f"{r['strands']:>8} strands: voxelize {r['voxelize_ms']:8.1f} ms, raster {r['raster_ms']:8.1f} ms, "
-              f"volume {r['volume_ms']:8.1f} ms, peak {r['peak_rss_mb']:7.0f} MB", flush=True)
+              f"volume {r['volume_ms']:8.1f} ms, auto {r['auto_ms']:8.1f} ms, peak {r['peak_rss_mb']:7.0f} MB",
+              flush=True)
     counts = [r["strands"] for r in rows]
     exponents = {w: round(power_law(counts, [r[f"{w}_ms"] for r in rows]), 3) for w in WORK}
     exponents["peak_rss"] = round(power_law(counts, [r["peak_rss_mb"] for r in rows]), 3)
     print("power-law exponents (time ~ strands^k): " + ", ".join(f"{k} {v}" for k, v in exponents.items()))
+    if rows:
+        print(auto_aim(rows))
     if args.json:
         with open(args.json, "w") as out:
             json.dump({"rows": rows, "exponents": exponents}, out, indent=1)

@@ -74,6 +74,11 @@ def tressfx_scene(name: str, relative: str):
     return Scene(name, load_strands(path).strands, registry.detect(path))
 
 
+def stage(obj: dict) -> str:
+    """A report object's tier, "+band" where lod.py blends it with the volume (20-40 px)."""
+    return obj["tier"] + ("+band" if obj["lod"] == "blend" else "")
+
+
 def crop_flip(reference, color) -> float:
     """Mean FLIP on the hair's crop, as quality_report.run_report scores a row."""
     crop = hair_crop(reference, color)
@@ -116,7 +121,7 @@ def size_row(gpu, renderers: dict, scene: Scene, px: float) -> dict:
     for path, (ms, frame) in timed_in_turns(renderers, scene, view, lights).items():
         obj = frame.report["objects"][0]
         row["paths"][path] = {"ms": round(ms, 2), "flip": round(crop_flip(reference, frame.color), 5),
-                              "tier": obj["tier"], "lod": obj["lod"], "share": obj["share"],
+                              "tier": stage(obj), "lod": obj["lod"], "share": obj["share"],
                               "drawn_segments": frame.report["drawn_segments"]}
     return row
 
@@ -147,11 +152,11 @@ def print_sizes(result: dict) -> None:
           f"best of {REPEAT} in turns; FLIP on the hair's crop against the {SUPERSAMPLE}x{SUPERSAMPLE} "
           f"supersampled reference")
     head = "".join(f" | {LABELS[p]:>20}" for p in PATHS)
-    print(f"  {'size px':>9}{head} | {'auto tier, share':>18} | {'thinned share':>13}")
+    print(f"  {'size px':>9}{head} | {'auto tier, share':>20} | {'thinned share':>13}")
     for row in result["rows"]:
-        cells = "".join(f" | {row['paths'][p]['ms']:8.1f} ms {row['paths'][p]['flip']:.4f}" for p in PATHS)
+        cells = "".join(f" | {row['paths'][p]['ms']:10.1f} ms {row['paths'][p]['flip']:.4f}" for p in PATHS)
         auto, thin = row["paths"]["auto"], row["paths"]["thinned"]
-        print(f"  {row['projected_px']:9.1f}{cells} | {auto['tier']:>9}, {auto['share']:6.4f} | {thin['share']:13.4f}")
+        print(f"  {row['projected_px']:9.1f}{cells} | {auto['tier']:>12}, {auto['share']:6.4f} | {thin['share']:13.4f}")
     for row in result["rows"]:
         print(size_aim(row)[0])
 
@@ -175,7 +180,7 @@ def dolly_path(gpu, scene: Scene, path: str, sizes) -> dict:
             frame = renderer.render([scene.hair], view, render_job.default_lights(view),
                                     scene.settings.replace(lod=path), read=("color",))
             ms.append((time.perf_counter() - start) * 1e3)
-            tiers.append(frame.report["objects"][0]["tier"])
+            tiers.append(stage(frame.report["objects"][0]))
             if previous is not None:
                 steps.append(round(crop_flip(previous, frame.color), 5))
             previous = frame.color
@@ -208,6 +213,10 @@ def print_dolly(result: dict) -> None:
     switches = [f"{sizes[i + 1]:.0f} px {a} -> {b}" for i, (a, b) in
                 enumerate(zip(result["auto"]["tiers"], result["auto"]["tiers"][1:])) if a != b]
     print(f"  auto's tier switches: {', '.join(switches) or 'none'}")
+    excess = np.asarray(result["auto"]["steps"]) - result["raster"]["steps"]
+    i = int(np.argmax(excess))
+    print(f"  auto's largest step over the full path's same step: {excess[i]:+.4f} at {sizes[i]:.0f} -> "
+          f"{sizes[i + 1]:.0f} px (the motion's own change taken out)")
     ratio = largest["auto"] / max(largest["raster"], 1e-9)
     print(f"  aim no auto step above {STEP_AIM:g}x the full path's largest step: "
           f"{'met' if ratio <= STEP_AIM else 'missed'} ({largest['auto']:.4f} / {largest['raster']:.4f} = {ratio:.2f}x)")
