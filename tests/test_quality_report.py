@@ -211,6 +211,13 @@ def test_calibration_picks_the_cheapest_tier_within_the_margin_of_every_strand()
     assert calibrate(gap)["lod_volume_px"] == 110.0                 # not past a size it fails at
     never = size(3, 900.0, 0.3, ((8.0, 0.5, 40.0),))
     assert calibrate(never)["lod_strands_per_px"] == 0.0, "no rule serves: the tier off"
+    split = size(3, 900.0, 0.3, ((8.0, 0.5, 40.0), (16.0, inside, 60.0))) + size(6, 450.0, 0.3, ((8.0, inside, 20.0),
+                                                                                               (16.0, 0.5, 40.0)))
+    found = calibrate(split)
+    assert (found["lod_strands_per_px"], found["share_rule_misses_px"]) == (16.0, [450.0]), "most sizes, then more strands"
+    whole = size(3, 900.0, 0.3, ((8.0, 0.1, 120.0),))
+    whole[-1]["tiers"] = ["strands"]                               # the rule kept every strand: the full frame
+    assert calibrate(whole)["lod_strands_per_px"] == 8.0
 
 
 def test_errors_count_the_hairs_crop_not_the_empty_frame():

@@ -336,8 +336,28 @@ def _lod_rows_by_distance(rows: list) -> list:
 
 
 def _serves(row: dict, full: dict, margin: float) -> bool:
-    """Within ``margin`` of the full strands' FLIP against the same reference, and cheaper."""
+    """Within ``margin`` of the full strands' FLIP against the same reference, and cheaper; or
+    every strand drawn (a share rule that keeps them all at this size is the full frame)."""
+    if row.get("tiers") and all(t == "strands" for t in row["tiers"]):
+        return True
     return row["flip"] <= full["flip"] + margin and row["wall_ms"] < full["wall_ms"]
+
+
+def _share_rule(sizes: list, strand_sizes: list, margin: float) -> tuple:
+    """(lod_strands_per_px, the sizes it misses): the smallest rule that serves at every size the
+    strands draw; where none does, the one that serves at the most (ties: the larger, which draws
+    more strands); 0 (the tier off) when none serves anywhere, None when nothing was swept."""
+    steps = sorted({float(r["config"]["lod_strands_per_px"]) for _, d in sizes for r in d.values()
+                    if r.get("config", {}).get("lod") == "thinned"})
+    if not steps or not strand_sizes:
+        return None, []
+    misses = {k: [px for px, d in strand_sizes
+                  if thinned_label(k) not in d or not _serves(d[thinned_label(k)], d["raster"], margin)]
+              for k in steps}
+    best = min(steps, key=lambda k: (len(misses[k]), k if not misses[k] else -k))
+    if len(misses[best]) == len(strand_sizes):
+        return 0.0, []
+    return best, misses[best]
 
 
 def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
@@ -345,9 +365,8 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
     mean FLIP against the converged reference is within ``margin`` of the full strands' own
     (every tier is listed with both numbers). The volume takes over at the largest size at and
     below which (every size measured) it serves so; the strands keep the smallest measured size
-    past that (auto blends the two between); the thinned tier's share rule is the smallest
-    ``lod_strands_per_px`` (the fewest strands) that serves at every measured size the strands
-    draw, or 0 (the tier off) when none does. None where the sweep shows no such size."""
+    past that (auto blends the two between); the thinned tier's share rule is _share_rule's.
+    None where the sweep shows no such size."""
     sizes = _lod_rows_by_distance(rows)
     volume_px = None
     for px, d in sizes:
@@ -355,10 +374,7 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
             break
         volume_px = px
     strand_sizes = [(px, d) for px, d in sizes if volume_px is None or px > volume_px]
-    steps = sorted({float(r["config"]["lod_strands_per_px"]) for _, d in sizes for r in d.values()
-                    if r.get("config", {}).get("lod") == "thinned"})
-    serving = [k for k in steps if strand_sizes and all(
-        thinned_label(k) in d and _serves(d[thinned_label(k)], d["raster"], margin) for _, d in strand_sizes)]
+    rule, misses = _share_rule(sizes, strand_sizes, margin)
     worse = [px for px, _ in strand_sizes if volume_px is not None]
     measured = []
     for px, d in sizes:
@@ -367,8 +383,7 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
         cheapest = min((label for label in tiers if tiers[label]["serves"]), key=lambda label: tiers[label]["wall_ms"])
         measured.append({"projected_px": px, "full_flip": d["raster"]["flip"], "tiers": tiers, "cheapest": cheapest})
     return {"flip_margin": margin, "lod_volume_px": volume_px, "lod_raster_px": min(worse) if worse else None,
-            "lod_strands_per_px": min(serving) if serving else (0.0 if steps and strand_sizes else None),
-            "measured": measured,
+            "lod_strands_per_px": rule, "share_rule_misses_px": misses, "measured": measured,
             "defaults": {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px,
                          "lod_strands_per_px": Settings.lod_strands_per_px}}
 

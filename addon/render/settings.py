@@ -100,7 +100,7 @@ class Settings:
     lod_raster_px: float = 40.0            # projected diameter at or above which strands are drawn (report --calibrate)
     lod_volume_px: float = 20.0            # at or below which the volume is raymarched (report --calibrate)
     lod_hysteresis: float = 0.1            # fraction a size must pass a threshold by to switch back
-    lod_strands_per_px: float = 8.0        # thinned tier: strands kept across each pixel (thinning.py; 0: every strand)
+    lod_strands_per_px: float = 16.0       # thinned tier: strands kept across each pixel (thinning.py; 0: every strand; report --calibrate)
     lod_min_share: float = 0.001           # the thinned tier draws at least this share of the strands
     lod_max_layers: float = 8.0            # coverage layers the thinned strands keep (thinning.py; 0: all)
     lod_share_band: float = 0.5            # strands within this fraction of the cut fade in and out (no popping)
