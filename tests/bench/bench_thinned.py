@@ -16,7 +16,7 @@ frame and the next for every strand and for auto. The full path's steps are what
 alone changes; a tier switch that pops shows as an auto step above them. Aim: no auto step
 above 2x the full path's largest.
 
-Run: ``.venv/bin/python tests/bench/bench_thinned.py [--only b|d] [--json F]`` (about 6 minutes
+Run: ``.venv/bin/python tests/bench/bench_thinned.py [--only b|d] [--json F]`` (3 to 5 minutes
 on a 2-core llvmpipe machine: every size is kept).
 """
 import argparse
