@@ -101,7 +101,7 @@ def test_a_share_keeps_the_grooms_coverage_and_changes_nothing_on_the_gpu(render
     uploaded, the object's state is reused, fewer segments are drawn."""
     full = {d: _frame(renderer, groom, d, Settings(lod="raster")) for d in (1.0, 2.0, 4.0)}
     for distance, frame in full.items():
-        thin = _frame(renderer, groom, distance, Settings(lod="thinned"))
+        thin = _frame(renderer, groom, distance, Settings(lod="thinned", lod_strands_per_px=8.0))
         entry = thin.report["objects"][0]
         assert entry["tier"] == "thinned" and 0.05 <= entry["share"] < 0.5
         assert thin.coverage.mean() == pytest.approx(frame.coverage.mean(), rel=0.03), distance
