@@ -53,7 +53,8 @@ def test_the_share_rule_and_its_fade_keep_the_expected_share():
     assert strand_share(1.0, 4.0, 8.0, 0.02) == (1.0, 1.0), "few enough across a pixel: every strand"
     assert strand_share(0.001, 4.0, 8.0, 0.05) == (0.05, 0.05), "the object's minimum"
     assert strand_share(0.05, 4.0, 0.0, 0.05) == (1.0, 1.0), "rule 0: the tier off"
-    assert strand_share(math.inf, 4.0, 8.0, 0.05, scale=0.25) == (0.25, 0.25), "inside the hair: the budget still thins"
+    assert strand_share(math.inf, 4.0, 8.0, 0.05, scale=0.25) == (0.25, 1.0), "inside the hair: the budget still thins"
+    assert strand_share(0.05, 4.0, 8.0, 0.02, scale=0.5) == pytest.approx((0.05, 0.1)), "and is not widened for"
     share, widen = strand_share(0.05, 80.0, 8.0, 0.001, max_layers=8.0)
     assert (share, widen) == pytest.approx((0.005, 0.05)), "a deep groom keeps 8 layers of coverage"
     assert strand_share(0.05, 6.0, 8.0, 0.001, max_layers=8.0) == pytest.approx((8 * 0.05 / 6, 8 * 0.05 / 6))

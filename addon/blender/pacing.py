@@ -6,7 +6,8 @@ redraw costs about ``budget_ms``, from the measured cost per drawn segment (no b
 session feeds it each navigation frame's draw time and the segments it drew).
 
 A frame's cost is close to proportional to the segments it draws (each is a quad of vertex
-work and its fragments; bench_scaling.py), so the scale that meets the budget is the budget
+work and its fragments; bench_scaling.py; the budget's share is not widened for, so its
+fragments drop with it), so the scale that meets the budget is the budget
 over the measured milliseconds per segment, over the segments the frame would draw at scale 1.
 The cost is smoothed over frames (one slow redraw, a shader compile say, does not halve the
 next frame), and the scale never drops below ``MIN_SCALE`` (the thinned tier's own minimum

@@ -431,7 +431,7 @@ class Renderer:
         objects = []
         for fo in plan.objects:
             entry = dict(fo.lod.as_report(), gpu_state=changes[fo.name])
-            if fo in plan.raster:
+            if any(fo is drawn for drawn in plan.raster):
                 entry["drawn_segments"] = drawn_segments(fo)
             if fo.volume_resolution:
                 entry.update(grid=fo.volume_resolution, strand_stride=fo.volume_stride)

@@ -79,8 +79,9 @@ def strand_share(strand_px: float, layers: float, per_px: float, min_share: floa
     """(share, widening share) for strands ``strand_px`` wide (pixels or map texels) in a groom
     ``layers`` deep: the share that keeps ``per_px`` strands across each pixel (0: the tier
     off, every strand), times ``scale`` (navigation's budget), at least ``min_share``; and the
-    share the widening compensates, which keeps at most ``max_layers`` layers of coverage (0: all
-    of them). Before the scale, every strand where the width or the depth is unknown (a camera
+    share the widening compensates: the rule's before the scale (the budget's strands are
+    dropped, not made up for: widened, they would cost the same fill), keeping at most
+    ``max_layers`` layers of coverage (0: all of them). Before the scale, every strand where the width or the depth is unknown (a camera
     inside the hair)."""
     if not per_px > 0.0:
         return 1.0, 1.0
@@ -88,8 +89,9 @@ def strand_share(strand_px: float, layers: float, per_px: float, min_share: floa
     base = min(per_px * strand_px / layers, 1.0) if known else 1.0
     least = min(max(min_share, 1e-4), 1.0)
     share = min(max(base * min(max(scale, 0.0), 1.0), least), 1.0)
+    unscaled = min(max(base, least), 1.0)
     kept = min(layers, max_layers) if max_layers > 0.0 and layers > 0.0 else layers
-    widen = share * layers / kept if kept > 0.0 else share
+    widen = unscaled * layers / kept if kept > 0.0 else unscaled
     return float(share), float(min(max(widen, share), 1.0))
 
 
