@@ -44,31 +44,31 @@ class NativeDisplay:
         for uid, obj in wanted.items():
             self._hide(uid, obj)
         if self.hidden - wanted.keys():
-            objects = _objects_by_uid()
+            objects = _objects_by_identity()
             for uid in self.hidden - wanted.keys():
                 self._restore(uid, objects.get(uid))
 
-    def _hide(self, uid: int, obj) -> None:
+    def _hide(self, uid, obj) -> None:
         if uid in self.hidden and obj.display_type == HIDDEN:
             return
         self.originals[uid] = obj.display_type
         self.hidden.add(uid)
         obj.display_type = HIDDEN
 
-    def _restore(self, uid: int, obj) -> None:
+    def _restore(self, uid, obj) -> None:
         """Give ``obj`` its display type back, unless someone changed it from our Bounds."""
         self.hidden.discard(uid)
         if obj is not None and obj.display_type == HIDDEN:
             obj.display_type = self.originals[uid]
 
     def restore_all(self) -> None:
-        objects = _objects_by_uid()
+        objects = _objects_by_identity()
         for uid in list(self.hidden):
             self._restore(uid, objects.get(uid))
 
     def after_undo(self) -> None:
         """Objects we hid once that an undo step brings back as Bounds: that Bounds is ours."""
-        for uid, obj in _objects_by_uid().items():
+        for uid, obj in _objects_by_identity().items():
             if uid in self.originals and obj.display_type == HIDDEN:
                 self.hidden.add(uid)
 
@@ -77,7 +77,7 @@ class NativeDisplay:
         self.hidden.clear()
 
 
-def _objects_by_uid() -> dict:
+def _objects_by_identity() -> dict:
     return {compat.object_identity(o): o for o in bpy.data.objects}
 
 
