@@ -48,9 +48,12 @@ LEG_PY_bpy-4.2 = $(PY_SYS)
 	echo "$(abspath .venvs/$*/links)" > $$(.venvs/$*/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/hair_preview_dev.pth
 	touch $@
 
+# The 4.2 leg runs on the main leg's Python and numpy, so the tests that reach no Blender (marked
+# blender_free; tests/test_layering.py checks the mark) would only repeat the main leg's there.
+LEG_ARGS_bpy-4.2 = -m "not blender_free"
 leg = if [ -n "$(LEG_PY_$(1))" ] && $(LEG_PY_$(1)) -c '' 2>/dev/null; then \
 	  $(MAKE) --no-print-directory .venvs/$(1)/.installed && \
-	  .venvs/$(1)/bin/python -m pytest -q tests --ignore=tests/test_real_blender.py --ignore=tests/test_real_window.py; \
+	  .venvs/$(1)/bin/python -m pytest -q tests --ignore=tests/test_real_blender.py --ignore=tests/test_real_window.py $(LEG_ARGS_$(1)); \
 	else echo "skipping the $(1) leg: $(or $(LEG_PY_$(1)),python3.13) does not run here"; fi
 
 test: $(STAMP) extension blender-chroot blender-3.4

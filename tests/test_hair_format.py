@@ -8,6 +8,8 @@ from hair_preview.addon.strands import HairError, StrandSet
 from hair_preview.addon.formats import hair_format as hf
 from helpers import random_strands
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 
 def _bits(data: bytes) -> int:
     return struct.unpack_from("<I", data, 12)[0]

@@ -202,3 +202,26 @@ def test_pure_format_tests_run_without_moderngl(tmp_path):
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert " passed" in done.stdout
+
+
+BLENDER_WORDS = ("bpy", ".blend", "blender", "demo-scene", "demo_scene", "run_cli")
+MARK = "pytestmark = pytest.mark.blender_free"
+
+
+def test_tests_marked_blender_free_reach_no_blender():
+    """A test module marked blender_free (left out of the bpy 4.2 leg: Makefile) names no
+    Blender module, file or process, nor the CLI runner (a verb may open Blender)."""
+    folder = os.path.join(REPO, "tests")
+    marked = []
+    for name in sorted(os.listdir(folder)):
+        if not (name.startswith("test_") and name.endswith(".py")) or name == "test_layering.py":
+            continue
+        with open(os.path.join(folder, name), encoding="utf-8") as handle:
+            lines = handle.read().splitlines()
+        if not any(line.startswith(MARK) for line in lines):
+            continue
+        marked.append(name)
+        code = "\n".join(line for line in lines if not line.startswith(MARK)).lower()
+        named = [word for word in BLENDER_WORDS if word in code]
+        assert not named, f"{name} is marked blender_free but names {named}"
+    assert len(marked) >= 10

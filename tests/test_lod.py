@@ -17,6 +17,7 @@ from hair_preview.addon.metrics import block_tone_error
 from hair_preview.addon.formats import hair_format
 from helpers import run_cli
 
+
 W, H = 160, 90
 
 

@@ -13,6 +13,8 @@ from hair_preview.addon.render.settings import SettingsError
 from hair_preview.addon.strands import StrandSet
 from test_render_frame import FAST, sphere_hair
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 W, H = 128, 64
 SUN = Light.sun((0.3, 0.6, -1.0), (1.0, 0.97, 0.92), 2.0)
 WARM = ObjectLook(base_color=(0.6, 0.25, 0.1), primary_strength=0.0, secondary_tint=(0.5, 1.0, 1.0))

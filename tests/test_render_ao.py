@@ -8,6 +8,8 @@ import pytest
 from hair_preview.addon.strands import StrandSet
 from hair_preview.addon.render import Light, Settings, View, render_frame
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 FAST = dict(shadow_map_size=128, ao_resolution=32)
 DISTANCE = 0.1      # camera to bundle axis
 

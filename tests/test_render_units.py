@@ -10,6 +10,8 @@ from hair_preview.addon.gpu import shader_source
 from hair_preview.addon.gpu.gl_context import TIER_33, TIER_43, parse_tier, tier_for_version
 from hair_preview.addon.render import Light, Settings, View, light_camera
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 
 # ---- shader preprocessor ---------------------------------------------------------------------
 

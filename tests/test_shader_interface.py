@@ -23,6 +23,8 @@ from hair_preview.addon.sim import gpu as sim_gpu
 from hair_preview.addon.sim.gpu import sim_defines
 from helpers import REPO
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 ROOT = shader_source.SHADER_ROOT
 ADDON = pathlib.Path(REPO) / "addon"
 COMMENTS = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)

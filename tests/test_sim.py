@@ -19,6 +19,7 @@ from hair_preview.addon.strands import StrandSet
 from hair_preview.addon.formats import tressfx
 from helpers import one_error_line, run_cli
 
+
 STILL = HeadPose(np.eye(4))
 
 

@@ -30,6 +30,8 @@ from hair_preview.addon.sim.hair import FollowMap, SimHair, Targets
 from hair_preview.addon.sim.params import SimError, SimParams
 from hair_preview.addon.strands import StrandSet
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 FPS = 30.0
 HEAD = 0.1                       # head sphere radius (m): roots just inside it
 COUNTS = (2, 5, 16, 64)          # vertex counts of the mixed groom (one bucket each)

@@ -4,6 +4,8 @@ import pytest
 from hair_preview.addon.strands import HairError, StrandSet, concatenate
 from helpers import random_strands
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 
 def test_counts_and_derived(strands):
     assert strands.offsets[0] == 0 and strands.offsets[-1] == strands.point_count

@@ -13,6 +13,8 @@ from hair_preview.addon.render.strand_order import ranks, strand_order
 from hair_preview.addon.render.thinning import (FULL, FULL_UNIFORM, HAIR_AREA, groom_layers, strand_share,
                                                 strands_drawn, thinning)
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 
 @pytest.fixture(scope="module")
 def groom():

@@ -7,6 +7,8 @@ import pytest
 from hair_preview.addon.strands import HairError
 from hair_preview.addon.formats import tressfx
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 ASSETS = [  # (file, version, guides, vertices per strand) as DESIGN.md gives them
     ("ponytail/front_top.tfx", 3, 876, 16),
     ("ponytail/side.tfx", 3, 3066, 16),

@@ -5,6 +5,8 @@ import pytest
 from hair_preview.addon.render.volume.coverage import layers_per_count, mean_segment_length
 from hair_preview.addon.strands import StrandSet
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 
 def bundle(strands=10, points=9, length=0.8, diameter=1e-3):
     x = np.linspace(0.0, length, points)

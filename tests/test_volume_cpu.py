@@ -8,6 +8,8 @@ from hair_preview.addon.render.volume import VolumeError, voxelize
 from hair_preview.addon.render.volume.cpu_reference import segment_dda_reference
 from hair_preview.addon.render.volume.cpu_voxelize import filter_cpu, voxelize_cpu
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 
 @pytest.fixture(scope="module")
 def gpu(gpu):

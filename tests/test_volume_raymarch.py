@@ -17,6 +17,8 @@ from hair_preview.addon.render.volume import voxelize
 from hair_preview.addon.render.volume.coverage import layers_per_count
 from hair_preview.addon.render.volume.cpu_voxelize import release_grid, upload_grid, voxelize_cpu
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 W, H = 96, 64
 SUN = [Light.sun((0.3, 0.5, -1.0), intensity=2.0)]
 # The raymarch's knobs as the old VolumeSettings defaults had them (AO on) for the tests that

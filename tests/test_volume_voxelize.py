@@ -10,6 +10,8 @@ from hair_preview.addon.render.volume.cpu_reference import (segment_dda_referenc
 from hair_preview.addon.render.volume.grid import to_grid
 from hair_preview.addon.render.volume.mip import mip_cpu
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 UNIT = ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
 
 
