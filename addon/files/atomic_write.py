@@ -44,6 +44,22 @@ def name_max(folder: str) -> int:
         return 255
 
 
+def check_folder_for(folder: str, name: str, where: str, missing: str, not_folder: str, what: str = "file") -> None:
+    """``folder`` exists, is a folder and allows a name as long as ``name``: else a HairError
+    naming ``where`` (``missing``, ``not_folder``: what to say when it is absent or a file)."""
+    try:
+        is_folder = stat.S_ISDIR(os.stat(folder).st_mode)
+    except (FileNotFoundError, NotADirectoryError):
+        raise HairError(missing, where) from None
+    except OSError as exc:
+        raise HairError(f"cannot write here ({exc.strerror})", where) from None
+    if not is_folder:
+        raise HairError(not_folder, where)
+    limit = name_max(folder)
+    if len(os.fsencode(name)) > limit:
+        raise HairError(f"the {what} name is longer than the {limit} bytes this folder allows", where)
+
+
 def check_target(path: str, label: str = "output") -> str:
     """Refuse an output path the final rename would fail on; returns ``path``."""
     if not path:
@@ -52,17 +68,7 @@ def check_target(path: str, label: str = "output") -> str:
     if path.endswith(("/", os.sep)) or name in ("", ".", ".."):
         raise HairError("names a folder, not a file", path)
     folder = os.path.dirname(os.path.abspath(path))
-    try:
-        is_folder = stat.S_ISDIR(os.stat(folder).st_mode)
-    except (FileNotFoundError, NotADirectoryError):
-        is_folder = False
-    except OSError as exc:
-        raise HairError(f"cannot write here ({exc.strerror})", path) from None
-    if not is_folder:
-        raise HairError("output folder does not exist", path)
-    limit = name_max(folder)
-    if len(os.fsencode(name)) > limit:
-        raise HairError(f"the file name is longer than the {limit} bytes this folder allows", path)
+    check_folder_for(folder, name, path, "output folder does not exist", "output folder does not exist")
     try:
         target = os.stat(path)
     except FileNotFoundError:

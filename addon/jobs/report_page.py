@@ -17,7 +17,7 @@ import tempfile
 
 import numpy as np
 
-from ..files.atomic_write import name_max, sticky_blocks
+from ..files.atomic_write import check_folder_for, sticky_blocks
 from ..files.safe_input import kind_of, read_json
 from . import svg_plot
 from ..metrics import srgb_composite
@@ -214,17 +214,7 @@ def check_report_folder(folder: str) -> str:
     if name in ("", ".", ".."):
         raise HairError("names no folder a report can replace; give the report a folder of its own", folder)
     parent = os.path.dirname(os.path.abspath(path))
-    try:
-        parent_is_folder = stat.S_ISDIR(os.stat(parent).st_mode)
-    except (FileNotFoundError, NotADirectoryError):
-        raise HairError("its parent folder does not exist", folder) from None
-    except OSError as exc:
-        raise HairError(f"cannot write here ({exc.strerror})", folder) from None
-    if not parent_is_folder:
-        raise HairError("its parent is not a folder", folder)
-    limit = name_max(parent)
-    if len(os.fsencode(name)) > limit:
-        raise HairError(f"the folder name is longer than the {limit} bytes this folder allows", folder)
+    check_folder_for(parent, name, folder, "its parent folder does not exist", "its parent is not a folder", "folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise HairError("its parent folder is not writable", folder)
     try:   # what access() cannot tell (a read-only or immutable folder; root): make and remove one
