@@ -326,6 +326,8 @@ def _render_parser(sub) -> None:
                         "memory) or opaque strands (default: lists for a hair file, the scene's for a .blend)")
     p.add_argument("--report", default=None, help="REPORT.json")
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    p.add_argument("--no-meshes", dest="no_meshes", action="store_true",
+                   help="draw the hair alone (.blend input: its meshes are drawn with the hair by default)")
     p.add_argument("--lod-thresholds", default=None, metavar="CALIBRATION.json",
                    help="lod_raster_px and lod_volume_px from a report's --calibrate (over the defaults for a "
                         "hair file, over the scene's and every object's for a .blend)")
@@ -344,6 +346,8 @@ def _report_parser(sub) -> None:
     p.add_argument("--lod", choices=LOD_CHOICES, default=None)
     p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None)
     p.add_argument("--camera", default="", help="camera object name (.blend input)")
+    p.add_argument("--no-meshes", dest="no_meshes", action="store_true",
+                   help="draw the hair alone (.blend input: its meshes are drawn with the hair by default)")
     p.add_argument("--calibrate", action="store_true",
                    help="also write calibration.json: the LoD thresholds the distance sweep supports")
     p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
@@ -367,6 +371,8 @@ def _regress_parser(sub) -> None:
     p.add_argument(*OIT_FLAGS, dest="oit_technique", choices=OIT_CHOICES, default=None)
     p.add_argument("--width", type=int, default=None)
     p.add_argument("--height", type=int, default=None)
+    p.add_argument("--no-meshes", dest="no_meshes", action="store_true",
+                   help="draw the hair alone (.blend input: its meshes are drawn with the hair by default)")
     p.add_argument("--threshold", type=float, default=0.05, metavar="FLIP", help="the largest mean FLIP that passes")
     p.add_argument("--pixel-threshold", type=float, default=0.01, metavar="P",
                    help="the largest share of pixels above --pixel-level that passes")

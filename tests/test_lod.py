@@ -128,7 +128,7 @@ def test_gpu_composite_equals_the_depth_sorted_over():
         tex.write(np.ascontiguousarray(data[::-1]).tobytes())
     plan = SimpleNamespace(raster=[1], volume=[1], settings=Settings(), view=_view(1.0))
     frame = SimpleNamespace(plan=plan, target=target, target_viewport=(0, 0, w, h), raster_layer=raster,
-                            volume_layer=volume, volume_rect=None, composite_rect=(0, 0, w, h))
+                            volume_layer=volume, volume_rect=None, composite_rect=(0, 0, w, h), mesh_layer=None)
     composite = LodCompositePass(gpu, gpu.tier)
     composite.run(frame)
     images = target.read(("color", "depth"), 1e10, Readback())

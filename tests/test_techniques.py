@@ -16,7 +16,7 @@ from hair_preview.addon.render import techniques
 from hair_preview.addon.render.frame_graph import (FramePlan, PassSpec, default_passes, left_out, run_passes,
                                                    technique_decide)
 from hair_preview.addon.render.lod import LodChoice
-from hair_preview.addon.render.renderer import _mode
+from hair_preview.addon.render.strand_mode import frame_mode
 from hair_preview.addon.render.settings import Settings, SettingsError
 
 SHIPPED = ("lists", "shortcut", "opaque")
@@ -109,7 +109,8 @@ def test_the_shipped_techniques_are_registered_in_order():
 
 def test_the_default_graph_keeps_its_pass_order():
     assert [s.name for s in default_passes()] == [
-        "light_depth_maps", "ambient_occlusion", "opaque_strands", "strand_fragment_lists", "fragment_list_resolve",
+        "light_depth_maps", "mesh_light_depth", "mesh_surfaces", "ambient_occlusion", "opaque_strands",
+        "strand_fragment_lists", "fragment_list_resolve",
         "shortcut_nearest_depths", "shortcut_shaded_accumulation", "shortcut_resolve", "voxelize",
         "volume_raymarch", "lod_composite"]
     assert default_passes() is default_passes()
@@ -149,9 +150,9 @@ def test_a_registered_technique_appears_everywhere_nothing_else_edited(nothing):
     assert any(c.knob == "nothing_knob" for c in configs)
     # the renderer's mode choice, with its tiers
     notes = []
-    assert _mode([_object()], TIER_43, Settings(oit_technique="nothing"), notes) == ("nothing",
+    assert frame_mode([_object()], TIER_43, Settings(oit_technique="nothing"), notes) == ("nothing",
                                                                                     "coverage AA: nothing drawn")
-    mode, reason = _mode([_object()], TIER_33, Settings(oit_technique="nothing"), notes)
+    mode, reason = frame_mode([_object()], TIER_33, Settings(oit_technique="nothing"), notes)
     assert mode == "opaque" and "has no compute shaders (a test's need)" in reason and notes == [reason]
     # the frame graph: its pass is in the plan, between the shipped techniques' and the volume's
     names = [s.name for s in default_passes()]

@@ -54,14 +54,14 @@ def render_blend(args, thresholds: dict | None = None) -> int:
         return _render_blend(args, thresholds or {})
 
 
-def _blend_frame(args) -> tuple:
-    """The opened .blend's previewed hair (StrandSets and looks), camera view, lights and frame
-    Settings at ``--frame``, as its viewport shows them; ``--lod`` and ``--oit-technique`` over
-    the scene's."""
+def _blend_frame(args, mesh_version=None) -> tuple:
+    """(SceneFrame, scene): the opened .blend's previewed hair (StrandSets and looks), camera
+    view, lights, frame Settings and meshes at ``--frame``, as its viewport shows them;
+    ``--lod`` and ``--oit-technique`` over the scene's, ``--no-meshes`` leaves the meshes out."""
     hair_export.open_blend(args.input)
     scene = bpy.context.scene
     hair_export.go_to_frame(scene, args.frame)
-    return scene_frame(scene, args.camera, args) + (scene,)
+    return scene_frame(scene, args.camera, args, mesh_version), scene
 
 
 def with_thresholds(settings, looks: list, sets: list, thresholds: dict, path: str) -> tuple:
@@ -80,12 +80,13 @@ def _render_blend(args, thresholds: dict) -> int:
     from ..jobs import render_job
     from .png_output import write_png
 
-    sets, looks, view, lights, settings, scene = _blend_frame(args)
-    settings, looks = with_thresholds(settings, looks, sets, thresholds, args.lod_thresholds)
+    shown, scene = _blend_frame(args)
+    sets = shown.sets
+    settings, looks = with_thresholds(shown.settings, shown.looks, sets, thresholds, args.lod_thresholds)
     labels = ("--width" if args.width else args.input, "--height" if args.height else args.input)
-    report = render_job.render_to_files(sets, view, lights, settings, args.out, args.report,
+    report = render_job.render_to_files(sets, shown.view, shown.lights, settings, args.out, args.report,
                                         lambda path, rgba: write_png(path, rgba, scene), args.png, settings.lod,
-                                        source=args.input, size_labels=labels, looks=looks)
+                                        source=args.input, size_labels=labels, looks=looks, meshes=shown.meshes)
     from ..notices import warn
     for s in sets:
         for message in s.meta.get("warnings", ()):
@@ -102,11 +103,13 @@ def report_blend(args) -> int:
     from ..render import HairObject
     from ..jobs.render_job import check_hair_scale
     with registered():
-        sets, looks, view, lights, settings, _scene = _blend_frame(args)
-    check_hair_scale(sets, args.input)
-    hair = [HairObject(s.name or f"hair {i}", s, version=1, look=look) for i, (s, look) in enumerate(zip(sets, looks))]
+        shown, _scene = _blend_frame(args, mesh_version=1)
+    check_hair_scale(shown.sets, args.input)
+    hair = [HairObject(s.name or f"hair {i}", s, version=1, look=look)
+            for i, (s, look) in enumerate(zip(shown.sets, shown.looks))]
     from ..jobs.report_job import write_quality_report
-    return write_quality_report(args, ReportScene(os.path.basename(args.input), hair, view, lights, settings))
+    return write_quality_report(args, ReportScene(os.path.basename(args.input), hair, shown.view, shown.lights,
+                                                  shown.settings, shown.meshes))
 
 
 def opened_blend() -> str:

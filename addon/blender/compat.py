@@ -34,3 +34,16 @@ def object_identity(obj):
     where Blender has it, else its full name (Blender 3.4)."""
     uid = getattr(obj, "session_uid", None)
     return uid if uid is not None else obj.name_full
+
+
+def corner_normals(mesh, count: int):
+    """The mesh's per-corner (split) normals as a flat float32 array: ``Mesh.corner_normals``
+    from 4.1, before that ``calc_normals_split`` and the loops' ``normal``."""
+    import numpy as np
+    out = np.empty(count * 3, np.float32)
+    if hasattr(mesh, "corner_normals"):
+        mesh.corner_normals.foreach_get("vector", out)
+    else:
+        mesh.calc_normals_split()
+        mesh.loops.foreach_get("normal", out)
+    return out

@@ -78,6 +78,17 @@ class HairPreviewSceneSettings(bpy.types.PropertyGroup):
                                  min=1.0, soft_max=500.0)
     show_stats: _bool("Statistics", False, "Show the last frame's passes, timings and uploads in the "
                       "Hair Preview panel")
+    # the scene's meshes beside the hair (headless frames draw them; the viewport when asked)
+    meshes_cast_shadows: _bool("Meshes Shadow the Hair", FRAME.meshes_cast_shadows,
+                               "The scene's meshes cast shadows onto the hair (an opaque depth map per "
+                               "shadowed light): a head darkens the hair on its far side")
+    hair_shadow_on_meshes: _bool("Hair Shadows Meshes", FRAME.hair_shadow_on_meshes,
+                                 "The hair's deep shadow darkens the meshes under it (the scalp under "
+                                 "dense hair)")
+    viewport_meshes: _bool("Meshes in the Viewport", False,
+                           "The overlay reads the scene's meshes too, so the two shadow settings above "
+                           "apply in the viewport (Blender still draws the meshes; off: only headless "
+                           "frames have these shadows)")
 
 
 class HairPreviewSimulationSettings(bpy.types.PropertyGroup):

@@ -116,9 +116,8 @@ def _shot_row(args, batch, writer, shot, image, limits) -> dict:
 
 def render_shot(renderer: Renderer, scene, shot, args):
     """The shot's premultiplied RGBA at the scene's current frame."""
-    sets, looks, view, lights, settings = scene_frame(scene, shot.camera, args)
-    if args.tier:
-        settings = settings.replace(force_tier=args.tier)
+    shown = scene_frame(scene, shot.camera, args, mesh_version=shot.frame)
+    settings = shown.settings.replace(force_tier=args.tier) if args.tier else shown.settings
     hair = [HairObject(s.name or f"hair {i}", s, version=shot.frame, look=look)
-            for i, (s, look) in enumerate(zip(sets, looks))]
-    return renderer.render(hair, view, lights, settings, read=("color",)).color
+            for i, (s, look) in enumerate(zip(shown.sets, shown.looks))]
+    return renderer.render(hair, shown.view, shown.lights, settings, read=("color",), meshes=shown.meshes).color

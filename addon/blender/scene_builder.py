@@ -1,5 +1,5 @@
-"""The demo scene: a scalp sphere, the procedural groom as a Curves object,
-a camera framing it and a sun light."""
+"""The demo scene: a head (the scalp sphere the groom grows on, and a neck) in a skin
+material, the procedural groom as a Curves object, a camera framing it and a sun light."""
 from __future__ import annotations
 
 import math
@@ -22,11 +22,18 @@ def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy"
     material.diffuse_color = (*DEFAULT_HAIR_COLOR, 1.0)
     hair.data.materials.append(material)
 
+    skin = _skin_material()
     bpy.ops.mesh.primitive_uv_sphere_add(radius=0.098, segments=48, ring_count=24)
     scalp = bpy.context.active_object
     scalp.name = "Scalp"
     bpy.ops.object.shade_smooth()
+    scalp.data.materials.append(skin)
     hair.data.surface = scalp
+    bpy.ops.mesh.primitive_cylinder_add(radius=0.045, depth=0.16, location=(0.0, 0.0, -0.14), vertices=32)
+    neck = bpy.context.active_object
+    neck.name = "Neck"
+    bpy.ops.object.shade_smooth()
+    neck.data.materials.append(skin)
 
     cam_data = bpy.data.cameras.new("Camera")
     cam_data.lens = 50.0
@@ -44,3 +51,17 @@ def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy"
 
     scene.render.resolution_x, scene.render.resolution_y = 1280, 720
     return hair
+
+
+SKIN_COLOR = (0.62, 0.40, 0.30)   # linear RGB, a light skin tone
+
+
+def _skin_material():
+    """The head's material: a Principled BSDF in a skin tone (the headless frames read its Base
+    Color; EEVEE and Cycles render it as it is)."""
+    material = bpy.data.materials.new("Skin")
+    material.diffuse_color = (*SKIN_COLOR, 1.0)
+    material.use_nodes = True
+    principled = next(n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
+    principled.inputs["Base Color"].default_value = (*SKIN_COLOR, 1.0)
+    return material

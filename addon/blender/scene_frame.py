@@ -1,6 +1,9 @@
 """What a scene shows now, as the renderer takes it: the previewed hair, its looks, the
-camera's view, the lights and the frame's Settings (the render, report and regress verbs)."""
+camera's view, the lights, the frame's Settings and the scene's meshes (the render, report
+and regress verbs)."""
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import bpy
 import numpy as np
@@ -10,12 +13,23 @@ from ..strands import HairError
 from . import hair_export
 
 
-def scene_frame(scene, camera_name: str, args) -> tuple:
-    """(StrandSets, looks, view, lights, Settings) of the scene as it is evaluated now, seen
-    from ``camera_name`` (the scene camera when empty); the size from ``args.width`` /
-    ``args.height`` or the scene's render size; ``args.lod`` / ``args.oit_technique`` over the
-    scene's."""
+@dataclass
+class SceneFrame:
+    sets: list          # StrandSets of the previewed hair objects
+    looks: list         # their ObjectLooks
+    view: object        # render.View of the camera
+    lights: list        # render.Light
+    settings: object    # render.Settings
+    meshes: list        # render.meshes.SceneMesh (empty with --no-meshes)
+
+
+def scene_frame(scene, camera_name: str, args, mesh_version=None) -> SceneFrame:
+    """The scene as it is evaluated now, seen from ``camera_name`` (the scene camera when
+    empty); the size from ``args.width`` / ``args.height`` or the scene's render size;
+    ``args.lod`` / ``args.oit_technique`` over the scene's; its shown meshes unless
+    ``args.no_meshes`` (``mesh_version``: theirs, for a renderer that keeps them)."""
     from .hair_io import hair_objects
+    from .mesh_io import scene_meshes
     from .scene_view import camera_view, scene_lights
     from .settings_map import frame_settings, object_look, previewed
 
@@ -48,4 +62,5 @@ def scene_frame(scene, camera_name: str, args) -> tuple:
         raise HairError(exc.message, args.input) from None
     boxes = np.array([s.bbox() for s in sets])  # (objects, 2, 3)
     lights = scene_lights(scene, depsgraph, (boxes[:, 0].min(axis=0) + boxes[:, 1].max(axis=0)) / 2.0)
-    return sets, looks, view, lights, settings
+    meshes = [] if getattr(args, "no_meshes", False) else scene_meshes(scene, depsgraph, mesh_version)
+    return SceneFrame(sets, looks, view, lights, settings, meshes)

@@ -62,6 +62,8 @@ def frame_settings(scene, navigating: bool = False, objects=None, share_scale: f
              "ambient_occlusion": any(a.ambient_occlusion for a in asked),
              "oit_technique": techniques.from_blender(preview.oit_technique),
              **{knob: getattr(preview, knob) for _technique, knob in techniques.knobs()},
+             "meshes_cast_shadows": preview.meshes_cast_shadows,
+             "hair_shadow_on_meshes": preview.hair_shadow_on_meshes,
              **BLEND_MODES[blend_mode], **QUALITY[preview.quality]}
     if navigating and preview.navigation_mode:
         knobs.update(NAVIGATION, lod_share_scale=min(max(float(share_scale), 0.0), 1.0))

@@ -32,6 +32,7 @@ import numpy as np
 from ..metrics import downsample, flip_implementation, image_error
 from ..render import HairObject, Renderer, View, techniques
 from ..gpu.gl_context import as_gpu_context
+from ..render.passes.volume_raymarch import screen_rect
 from ..render.settings import MAX_SORTED_FRAGMENTS, Settings
 
 DISTANCES = (1.5, 3.0, 6.0, 12.0, 24.0, 48.0)  # camera distance in bounding radii (the LoD sweep)
@@ -42,13 +43,15 @@ SUPERSAMPLE, QUICK_SUPERSAMPLE = 4, 2
 @dataclass
 class ReportScene:
     """What a report renders: the hair (HairObjects), the camera, the lights, the settings the
-    scene's frames use, and a name for the page."""
+    scene's frames use, a name for the page, and the scene's meshes (render.meshes.SceneMesh,
+    versioned: every frame of the report draws them with the hair)."""
 
     name: str
     hair: list
     view: View
     lights: list
     settings: Settings
+    meshes: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -165,20 +168,20 @@ class Measurer:
     """One renderer per configuration (its warm-up frame builds what a kept renderer keeps),
     then the best of ``repeat`` timed frames: wall clock and the GPU timer sum."""
 
-    def __init__(self, gpu, repeat: int):
-        self.gpu, self.repeat = gpu, max(int(repeat), 1)
+    def __init__(self, gpu, repeat: int, meshes=()):
+        self.gpu, self.repeat, self.meshes = gpu, max(int(repeat), 1), tuple(meshes)
 
     def frame(self, hair, view, lights, settings):
         renderer = Renderer(self.gpu)
         try:
-            renderer.render(hair, view, lights, settings)
+            renderer.render(hair, view, lights, settings, meshes=self.meshes)
             wall, gpu_ms = math.inf, math.inf
             for _ in range(self.repeat):
                 start = time.perf_counter()
-                drawn = renderer.render(hair, view, lights, settings)
+                drawn = renderer.render(hair, view, lights, settings, meshes=self.meshes)
                 wall = min(wall, (time.perf_counter() - start) * 1e3)
                 gpu_ms = min(gpu_ms, float(drawn.report["total_gpu_ms"]))
-            final = renderer.render(hair, view, lights, settings, read=("color",))
+            final = renderer.render(hair, view, lights, settings, read=("color",), meshes=self.meshes)
         finally:
             renderer.release()
         return final, wall, gpu_ms
@@ -190,11 +193,11 @@ class Measurer:
         best = [[math.inf, math.inf], [math.inf, math.inf]]
         try:
             for renderer, settings in zip(renderers, (a, b)):
-                renderer.render(hair, view, lights, settings)
+                renderer.render(hair, view, lights, settings, meshes=self.meshes)
             for _ in range(max(self.repeat, 2)):
                 for i, (renderer, settings) in enumerate(zip(renderers, (a, b))):
                     start = time.perf_counter()
-                    drawn = renderer.render(hair, view, lights, settings)
+                    drawn = renderer.render(hair, view, lights, settings, meshes=self.meshes)
                     best[i][0] = min(best[i][0], (time.perf_counter() - start) * 1e3)
                     best[i][1] = min(best[i][1], float(drawn.report["total_gpu_ms"]))
         finally:
@@ -207,7 +210,7 @@ class Measurer:
         renderer = Renderer(self.gpu)
         try:
             start = time.perf_counter()
-            drawn = renderer.render(hair, view, lights, settings, read=("color",))
+            drawn = renderer.render(hair, view, lights, settings, read=("color",), meshes=self.meshes)
             return drawn, (time.perf_counter() - start) * 1e3
         finally:
             renderer.release()
@@ -225,7 +228,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
     gpu = as_gpu_context(ctx)
     hair = [h if isinstance(h, HairObject) else HairObject(h.name or f"hair {i}", h, version=1)
             for i, h in enumerate(scene.hair)]
-    measure = Measurer(gpu, 1 if quick else repeat)
+    measure = Measurer(gpu, 1 if quick else repeat, scene.meshes)
     factor = QUICK_SUPERSAMPLE if quick else SUPERSAMPLE
     exact = reference_settings(scene.settings, gpu)
     references, images, rows = {}, {}, []
@@ -247,7 +250,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
         view = at_distance(scene.view, hair, config.distance) if config.distance else scene.view
         reference = reference_for(view, config.distance) if config.distance else base
         drawn, wall, gpu_ms = measure.frame(hair, view, scene.lights, scene.settings.replace(**config.changes))
-        crop = hair_crop(reference, drawn.color)
+        crop = hair_crop(reference, drawn.color) if not scene.meshes else hair_rect(view, hair)
         error, errors = image_error(reference[crop], drawn.color[crop])
         row_id = f"r{index:03d}"
         rows.append({"id": row_id, "knob": config.knob, "label": config.label, "config": dict(config.changes),
@@ -271,7 +274,8 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
               "metric": "on the hair's crop (where either frame has hair, 4 px around): mean FLIP (LDR) of the "
                         "sRGB composites over white; RMSE and PSNR of their linear RGB",
               "flip_implementation": flip_implementation(),
-              "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows, measure, scene, hair)}
+              "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows, measure, scene, hair),
+              "meshes": [{"name": m.key, "triangles": m.triangle_count} for m in scene.meshes]}
     return report, images
 
 
@@ -289,6 +293,22 @@ def hair_crop(reference: np.ndarray, test: np.ndarray, floor: float = 1e-3) -> t
     h, w = hair.shape
     return (slice(max(rows[0] - CROP_MARGIN, 0), min(rows[-1] + CROP_MARGIN + 1, h)),
             slice(max(cols[0] - CROP_MARGIN, 0), min(cols[-1] + CROP_MARGIN + 1, w)))
+
+
+def hair_rect(view: View, hair: list) -> tuple:
+    """The slices of the hair's projected bounds, CROP_MARGIN around them: with meshes in the
+    frame, alpha no longer says where the hair is (the whole frame when it is off screen)."""
+    boxes = [h.strands.bbox() for h in hair if h.strands.strand_count]
+    if not boxes:
+        return slice(None), slice(None)
+    lo, hi = np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+    rect = screen_rect(view.view_matrix, view.projection, lo, hi, view.width, view.height)
+    if rect is None or rect[2] <= 0 or rect[3] <= 0:
+        return slice(None), slice(None)
+    x, y, w, h = rect
+    top = view.height - (y + h)
+    return (slice(max(top - CROP_MARGIN, 0), min(top + h + CROP_MARGIN, view.height)),
+            slice(max(x - CROP_MARGIN, 0), min(x + w + CROP_MARGIN, view.width)))
 
 
 def describe_reference(exact: Settings, factor: int) -> str:

@@ -87,15 +87,25 @@ def check_hair_scale(objects: list, source: str | None) -> None:
                             f"coarse to draw it; move it toward the origin", source)
 
 
+def _shows_hair(frame, meshes) -> bool:
+    """Whether any hair is in the frame: its alpha, or with meshes (which cover pixels too) the
+    hair's own fragments and the volume objects drawn."""
+    if not meshes:
+        return bool((frame.color[..., 3] > 0.0).any())
+    volume = any(o["lod"] in ("volume", "blend") for o in frame.report["objects"])
+    return volume or bool((frame.aovs["fragments"] > 0.0).any())
+
+
 def render_to_files(strands, view: View, lights: list, settings, exr_path: str,
                     report_path: str | None = None, png_writer=None, png_path: str | None = None,
                     lod: str = "raster", ctx=None, source: str | None = None,
-                    size_labels=("--width", "--height"), looks=None) -> dict:
+                    size_labels=("--width", "--height"), looks=None, meshes=()) -> dict:
     """Render once and write what was asked, every file or none; returns the frame
     report (its ``warnings`` say when the frame shows no hair). ``strands``: one
     StrandSet or one per hair object (each gets its own LoD); ``looks``: an ObjectLook per
     object (None: the settings'); ``source``: the input file errors name; ``size_labels``:
-    what the view's width and height came from."""
+    what the view's width and height came from; ``meshes``: the scene's (render.meshes.SceneMesh),
+    drawn with the hair."""
     objects = [strands] if isinstance(strands, StrandSet) else list(strands)
     outputs = [(path, suffix, label) for path, suffix, label in
                ((exr_path, ".exr", "--out"), (png_path, ".png", "--png"), (report_path, ".json", "--report"))
@@ -112,14 +122,14 @@ def render_to_files(strands, view: View, lights: list, settings, exr_path: str,
     start = time.perf_counter()
     hair = objects if looks is None else [HairObject(o.name or f"hair {i}", o, look=look)
                                           for i, (o, look) in enumerate(zip(objects, looks, strict=True))]
-    frame = render_frame(hair, view, lights, settings, ctx=gpu)
+    frame = render_frame(hair, view, lights, settings, ctx=gpu, meshes=meshes)
     say("frame rendered")
     report = dict(frame.report)
     report.setdefault("lod", lod)
     report["wall_ms"] = (time.perf_counter() - start) * 1e3
     if not n_strands:
         report["warnings"] = ["the input holds no strands; the frame is empty"]
-    elif not (frame.color[..., 3] > 0.0).any():
+    elif not _shows_hair(frame, meshes):
         report["warnings"] = ["the frame shows no hair: it is outside the camera's view or fully transparent"]
     writers = {".exr": (write_exr, frame), ".png": (png_writer, frame.color), ".json": (write_report, report)}
     with staged_outputs() as batch:

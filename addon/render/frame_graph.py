@@ -18,6 +18,8 @@ from ..gpu.gl_context import GpuContext, Tier
 from .lod import LodChoice
 from . import techniques
 from .passes import AmbientOcclusionPass, LightDepthPass, LodCompositePass, RaymarchPass, RenderPass, VoxelizePass
+from .passes.mesh_light_depth import MeshLightDepthPass
+from .passes.mesh_surfaces import MeshSurfacePass
 from .passes.light_depth import casters
 from .passes.voxelize import describe_voxelize
 from .settings import Settings
@@ -83,6 +85,7 @@ class FramePlan:
     bbox: tuple = ()             # of the raster objects (the shadow cameras' fit)
     host: bool = False
     notes: list = field(default_factory=list)
+    meshes: list = field(default_factory=list)   # mesh_buffers.FrameMesh: the scene's meshes with triangles
 
 
 @dataclass
@@ -102,6 +105,8 @@ class FrameState:
     volume_rect: Optional[tuple] = None
     composite_rect: tuple = ()
     shadow: Optional[object] = None  # light_depth.ShadowAtlas once the depth maps ran or were kept
+    mesh_shadow: Optional[object] = None  # the meshes' ShadowAtlas once mesh_light_depth ran or kept it
+    mesh_layer: Optional[object] = None   # targets.MeshLayer of a headless frame with meshes
     storage: dict = field(default_factory=dict)  # what a technique's passes hand on, by technique mode
     uploaded_bytes: int = 0
     stats: dict = field(default_factory=dict)
@@ -136,6 +141,34 @@ def _decide_light_depth(plan: FramePlan) -> Decision:
     size = plan.settings.shadow_map_size
     kinds = ", ".join(plan.shaded_lights[i].kind for i in plan.shadow_lights)
     return True, f"ADSM depth map for {len(plan.shadow_lights)} light(s) ({kinds}), {size}x{size} each"
+
+
+def _decide_mesh_light_depth(plan: FramePlan) -> Decision:
+    if not plan.meshes:
+        return False, "no meshes in the frame"
+    if not plan.settings.meshes_cast_shadows:
+        return False, "meshes cast no shadows (Settings.meshes_cast_shadows off)"
+    if not plan.raster:
+        return False, "no strands for the meshes to shadow"
+    if not plan.lights or not plan.settings.shadows or not plan.shadow_lights:
+        return False, "no light casts shadows"
+    size = plan.settings.shadow_map_size
+    return True, (f"opaque depth of {len(plan.meshes)} mesh(es) for {len(plan.shadow_lights)} light(s), "
+                  f"{size}x{size} each, onto the strands")
+
+
+def _decide_mesh_surfaces(plan: FramePlan) -> Decision:
+    if not plan.meshes:
+        return False, "no meshes in the frame"
+    shadowed = plan.settings.hair_shadow_on_meshes and _decide_light_depth(plan)[0]
+    if plan.host:
+        if not shadowed:
+            return False, "left out: the host draws its own meshes, and no hair shadow falls on them"
+        return True, f"the hair's deep shadow multiplied onto the host's {len(plan.meshes)} mesh(es)"
+    triangles = sum(m.mesh.triangle_count for m in plan.meshes)
+    shade = ", darkened by the hair's deep shadow" if shadowed else ""
+    return True, (f"{len(plan.meshes)} mesh(es), {triangles} triangles: depth first (the hair behind "
+                  f"them is hidden), Lambert under {len(plan.shaded_lights)} light(s){shade}")
 
 
 def _decide_ambient_occlusion(plan: FramePlan, obj) -> Decision:
@@ -195,6 +228,8 @@ def _decide_composite(plan: FramePlan) -> Decision:
     layers = int(bool(plan.raster)) + int(bool(plan.volume))
     if plan.host:
         return True, f"depth-sorted over of {layers} layer(s) onto the host's framebuffer, depth-tested"
+    if plan.meshes:
+        return True, f"depth-sorted over of {layers} hair layer(s) onto the mesh layer"
     if layers == 2:
         return True, "depth-sorted over of the strand and volume layers"
     return False, "left out: one layer, nothing to composite (read as drawn)"
@@ -203,6 +238,11 @@ def _decide_composite(plan: FramePlan) -> Decision:
 _LEADING: tuple = (
     PassSpec("light_depth_maps", _decide_light_depth, lambda g, t, p: LightDepthPass(g, t),
              description="light-space depth of the raster objects per light (approximated deep shadow maps)"),
+    PassSpec("mesh_light_depth", _decide_mesh_light_depth, lambda g, t, p: MeshLightDepthPass(g, t),
+             description="light-space depth of the scene's meshes per light (their opaque shadow on the strands)"),
+    PassSpec("mesh_surfaces", _decide_mesh_surfaces, lambda g, t, p: MeshSurfacePass(g, t),
+             description="the scene's meshes, depth-tested and lit, the hair's shadow on them (headless); "
+                         "only that shadow over a host's own meshes"),
     PassSpec("ambient_occlusion", _decide_ambient_occlusion, lambda g, t, p: AmbientOcclusionPass(g, t),
              over="raster",
              description="strand density grid per raster object (vertex voxelization, 3^3 mean) for "

@@ -25,7 +25,6 @@ from ..gpu.timers import TimerPool
 from ..gpu.uniforms import UniformBlock
 from ..strands import StrandSet
 from .frame_graph import Frame, FrameObject, FramePlan, FrameState, PassSpec, default_passes, run_passes, with_pass
-from . import techniques
 from .fallback_textures import FallbackTextures
 from .lights import Light
 from .passes.strand_shading import drawn_segments
@@ -37,7 +36,9 @@ from .settings import MAX_LIGHTS, Settings, SettingsError
 from .passes.frame_camera import camera_values
 from .shader_interface import CAMERA_BLOCK, CAMERA_BLOCK_NAME, SHADING_BLOCK, SHADING_BLOCK_NAME, UBO
 from .strand_buffers import StrandBuffers
-from .targets import ColorDepthTarget, FrameTargets, HostTarget, Readback, union
+from .strand_mode import frame_mode, is_invisible
+from .mesh_buffers import MeshPool
+from .targets import ColorDepthTarget, FrameTargets, HostTarget, MeshLayer, Readback
 from .view import View, ViewError
 from .volume.object_grid import ObjectGrid
 from .volume.voxelize import accumulator_bytes, largest_resolution
@@ -123,40 +124,6 @@ class ObjectState:
         self.volume.release()
 
 
-def _is_opaque(strands: StrandSet, settings: Settings) -> bool:
-    if settings.opaque is not None:
-        return bool(settings.opaque)
-    t = strands.transparency
-    return t is None or len(t) == 0 or float(np.max(t)) <= settings.opaque_threshold
-
-
-def _is_invisible(strands: StrandSet, settings: Settings) -> bool:
-    """Every point fully transparent: within Settings.opaque_threshold of transparency 1."""
-    t = strands.transparency
-    return t is not None and len(t) > 0 and float(np.min(t)) >= 1.0 - settings.opaque_threshold
-
-
-def _mode(raster: list, tier, settings: Settings, notes: list) -> tuple:
-    """The frame's strand mode and why: the mode of Settings.oit_technique where the tier runs it
-    (else the fallback technique's, with a note), the fallback's where nothing needs blending, or
-    "none"."""
-    if not raster:
-        return "none", "no strands"
-    technique, fallback = techniques.get(settings.oit_technique), techniques.fallback()
-    if not technique.blends:
-        return technique.mode, technique.chosen("", settings)
-    opaque = all(o.state.memo("opaque", (o.token, settings.opaque, settings.opaque_threshold),
-                              lambda o=o: _is_opaque(o.strands, settings)) for o in raster)
-    if opaque and not settings.coverage_aa:
-        return fallback.mode, "hair fully opaque and coverage AA off: depth test, no linked lists"
-    why = "coverage AA" if opaque else "transparent hair"
-    if technique.runs_on(tier):
-        return technique.mode, technique.chosen(why, settings)
-    reason = f"tier {tier.name} has no {technique.missing}: {why} dropped, strands drawn opaque"
-    notes.append(reason)
-    return fallback.mode, reason
-
-
 def _union_bbox(objects: list) -> tuple:
     if not objects:
         return np.zeros(3), np.zeros(3)
@@ -181,6 +148,7 @@ class Renderer:
         self._shading_block: Optional[UniformBlock] = None      # made in the first frame (context current)
         self._camera_block: Optional[UniformBlock] = None       # likewise
         self._states: dict = {}
+        self._meshes = MeshPool(self.gpu)
         self._pass_objects: dict = {}
         self._layers: dict = {}
         self._last_rects: dict = {}
@@ -198,12 +166,15 @@ class Renderer:
 
     # -- a frame ----------------------------------------------------------------------------
     def render(self, objects, view: View, lights: Sequence[Light] = (), settings: Optional[Settings] = None,
-               target: Optional[HostTarget] = None, read: Sequence[str] = ()) -> Frame:
+               target: Optional[HostTarget] = None, read: Sequence[str] = (), meshes: Sequence = ()) -> Frame:
         """Draw the hair objects (HairObjects, or StrandSets: unversioned) into ``target`` (the
         host's framebuffer; None: the renderer's own) and read back the images ``read`` names
-        (color, depth, coverage, shadow, fragments, ao). The report lists every pass, run or
-        left out with the reason, each object's LoD and GPU state, and the bytes uploaded and
-        read back."""
+        (color, depth, coverage, shadow, fragments, ao). ``meshes`` (meshes.SceneMesh): the
+        scene's meshes, drawn with the hair (they hide it, shadow it and take its shadow) --
+        into a host target only their share of the hair's shadow, the host draws them. The
+        colour, coverage and depth hold hair and meshes; the AOVs stay the hair's. The report
+        lists every pass, run or left out with the reason, each object's LoD and GPU state, the
+        meshes drawn, and the bytes uploaded and read back."""
         settings = settings if settings is not None else Settings()
         if not isinstance(settings, Settings):
             raise SettingsError(f"expected Settings, got {type(settings).__name__}")
@@ -225,7 +196,7 @@ class Renderer:
         self.gpu.make_current()
         self._last_host = None
         with gl_state.preserved():
-            frame, records, changes = self._draw(hair, view, list(lights or []), settings, target, read)
+            frame, records, changes = self._draw(hair, view, list(lights or []), settings, target, read, meshes)
             readback = Readback()
             images = self._read(frame, read, readback)
         result = self._frame(frame, records, changes, images, readback.bytes, target)
@@ -267,10 +238,13 @@ class Renderer:
             out.append(obj)
         return out
 
-    def _draw(self, hair: list, view: View, lights: list, settings: Settings, target, read: tuple) -> tuple:
+    def _draw(self, hair: list, view: View, lights: list, settings: Settings, target, read: tuple,
+              meshes) -> tuple:
         tier = self.gpu.effective_tier(settings.force_tier)
         self.timers.enabled = settings.timing
         plan, changes, uploaded = self._plan(hair, view, lights, settings, tier, target)
+        plan.meshes, sent = self._meshes.frame_meshes(meshes)
+        uploaded += sent
         frame = self._frame_state(plan, target, read)
         frame.uploaded_bytes = uploaded
         clear_ms = self.timers.measure("clear", lambda: self._clear_layers(frame))
@@ -303,7 +277,7 @@ class Renderer:
         raster = [o for o in drawn if o.lod.lod in ("raster", "blend")]
         volume = sorted((o for o in drawn if o.lod.lod in ("volume", "blend")),
                         key=lambda o: -_camera_depth(view, o.bbox))
-        mode, reason = _mode(raster, tier, settings, notes)
+        mode, reason = frame_mode(raster, tier, settings, notes)
         plan = FramePlan(view, lights, shaded, shadow_lights, settings, tier, self.gpu.tier, mode, reason,
                          raster, volume, frame_objects, _union_bbox(raster), target is not None, notes)
         return plan, changes, uploaded
@@ -329,7 +303,7 @@ class Renderer:
         lod = with_share(lod, strand_width_px(size, diameter, bbox),
                          strand_width_px(settings.shadow_map_size, diameter, bbox), layers, settings, look)
         fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)
-        if state.memo("invisible", (token, settings.opaque_threshold), lambda: _is_invisible(strands, settings)):
+        if state.memo("invisible", (token, settings.opaque_threshold), lambda: is_invisible(strands, settings)):
             # Lists and ShortCut would composite nothing of it, but forced-opaque strands (and the
             # 3.3 tier's) and the volume ignore transparency and would draw it solid.
             fo.invisible = True
@@ -377,6 +351,7 @@ class Renderer:
             raster_layer = self._layer("raster", lambda gpu, w, h: FrameTargets(gpu, w, h, aovs), size,
                                        "aovs" if aovs else "depth")
         volume_layer = self._layer("volume", ColorDepthTarget, size) if plan.volume else None
+        mesh_layer = self._layer("meshes", MeshLayer, size) if plan.meshes and target is None else None
         if target is not None:
             if target.size != size:
                 raise ViewError(f"the host target is {target.size[0]}x{target.size[1]}, the view "
@@ -384,7 +359,7 @@ class Renderer:
             viewport = tuple(target.viewport or target.framebuffer.viewport)
         else:
             viewport = (0, 0, *size)
-            if plan.raster and plan.volume:
+            if (plan.raster and plan.volume) or mesh_layer is not None:
                 target = self._layer("target", ColorDepthTarget, size)
         if self._shading_block is None:
             self._shading_block = UniformBlock(self.gpu.ctx, SHADING_BLOCK_NAME, SHADING_BLOCK, UBO["SHADING"])
@@ -392,7 +367,8 @@ class Renderer:
         self._camera_block.write(camera_values(plan.view))       # uploaded when the bytes changed
         return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
                           shading_block=self._shading_block, camera_block=self._camera_block,
-                          last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size))
+                          last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size),
+                          mesh_layer=mesh_layer)
 
     def _clear_layers(self, frame: FrameState) -> None:
         """The strand layer is cleared whole; the volume layer is cleared by the raymarch pass,
@@ -415,7 +391,9 @@ class Renderer:
         images = {}
         if frame.raster_layer is not None:
             images = frame.raster_layer.read(read, bg, readback)
-        if plan.volume:
+        if frame.mesh_layer is not None:     # hair over meshes: the composite's target
+            images.update(frame.target.read(read, bg, readback))
+        elif plan.volume:
             source = frame.volume_layer if not plan.raster else frame.target
             rect = frame.volume_rect if not plan.raster else None
             images.update(source.read(read, bg, readback, rect))
@@ -447,6 +425,8 @@ class Renderer:
             "total_gpu_ms": float(round(clear_ms + sum(r["gpu_ms"] for r in records), 4)),
             "clear_gpu_ms": clear_ms,
             "renderer": self.gpu.renderer, "notes": list(plan.notes), "objects": objects,
+            "meshes": [{"name": m.name, "triangles": m.mesh.triangle_count, "gpu_state": m.gpu_state}
+                       for m in plan.meshes],
             "target": "host framebuffer" if target is not None else "offscreen",
             "uploaded_bytes": int(frame.uploaded_bytes), "read_back_bytes": int(read_bytes),
         }
@@ -460,6 +440,7 @@ class Renderer:
         for state in self._states.values():
             state.release()
         self._states.clear()
+        self._meshes.release()
         for obj in self._pass_objects.values():
             obj.release()
         self._pass_objects.clear()
@@ -485,11 +466,12 @@ def _hair_colour(strands: StrandSet, look: ObjectLook) -> tuple:
 
 
 def render_frame(strands, view: View, lights: Sequence[Light] = (), settings: Optional[Settings] = None,
-                 ctx=None) -> Frame:
+                 ctx=None, meshes: Sequence = ()) -> Frame:
     """One frame, everything read back, in a renderer made for it and released after. ``ctx``:
-    a GpuContext, a moderngl.Context, or None for the process's headless EGL context."""
+    a GpuContext, a moderngl.Context, or None for the process's headless EGL context;
+    ``meshes``: the scene's, drawn with the hair."""
     renderer = Renderer(ctx)
     try:
-        return renderer.render(strands, view, lights, settings, read=READABLE)
+        return renderer.render(strands, view, lights, settings, read=READABLE, meshes=meshes)
     finally:
         renderer.release()

@@ -15,7 +15,7 @@ from .shader_interface import MAX_LIGHTS  # noqa: F401 (the frame's light cap)
 from .lod import LODS
 from .thinning import COMPENSATIONS
 
-LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon")   # in metres
+LENGTH_FIELDS = ("default_thickness", "strand_spacing", "shadow_epsilon", "mesh_shadow_bias")   # in metres
 MAX_SORTED_FRAGMENTS = 32
 NODE_BYTES = 4 * NODE_WORDS    # one shaded fragment-list node: rgb half/half/half, alpha u8, shadow u8, depth, next
 DEFERRED_NODE_BYTES = 4 * DEFERRED_NODE_WORDS  # one deferred node: depth, next, tangent + object, colour, offsets
@@ -73,6 +73,11 @@ class Settings:
     pcf_radius: int = 2                    # Gaussian PCF kernel (2r+1)^2
     pcf_stride: float = 1.0                # texels between PCF taps
 
+    # --- the scene's meshes beside the hair (meshes.py; headless frames draw them) ---------
+    meshes_cast_shadows: bool = True       # meshes shadow the hair (an opaque depth map per shadowed light)
+    hair_shadow_on_meshes: bool = True     # the hair's deep shadow darkens the meshes under it
+    mesh_shadow_bias: float = 2e-3         # light depth a hair point must lie past a mesh to be in its shadow (m)
+
     # --- order-independent transparency (techniques/: linked lists, ShortCut, opaque) and coverage AA
     oit_technique: str = "lists"           # a registered technique: "lists" | "shortcut" (bounded memory) | "opaque" (forced)
     shortcut_layers: int = 4               # ShortCut: K nearest layers per pixel composited in order
@@ -121,13 +126,14 @@ class Settings:
                      "secondary_shift", "secondary_exponent", "secondary_strength",
                      "default_thickness", "strand_spacing", "shadow_opacity", "shadow_epsilon",
                      "pcf_stride", "min_width_px", "aa_pad_px", "background_depth", "opaque_threshold",
+                     "mesh_shadow_bias",
                      "volume_step_voxels", "volume_density_threshold", "volume_shadow_step_voxels"):
             value = float(getattr(self, name))
             if not np.isfinite(value):
                 raise SettingsError(f"Settings.{name} must be finite, got {value}")
             setattr(self, name, value)
         for name in ("primary_exponent", "secondary_exponent", "default_thickness", "shadow_epsilon",
-                     "pcf_stride", "min_width_px", "aa_pad_px"):
+                     "pcf_stride", "min_width_px", "aa_pad_px", "mesh_shadow_bias"):
             if getattr(self, name) < 0.0:
                 raise SettingsError(f"Settings.{name} must be >= 0, got {getattr(self, name)}")
         if self.strand_spacing <= 0.0:

@@ -195,6 +195,27 @@ class ColorDepthTarget:
             res.release()
 
 
+class MeshLayer(ColorDepthTarget):
+    """The meshes of a headless frame: colour (opaque where a mesh is) and camera depth (the
+    background depth elsewhere), which the strand passes read as the scene's depth, and a depth
+    buffer of its own so the meshes hide one another."""
+
+    def __init__(self, gpu: GpuContext, width: int, height: int):
+        super().__init__(gpu, width, height)
+        self.depth_buffer = gpu.ctx.depth_renderbuffer(self.size)
+        self.fbo_tested = gpu.ctx.framebuffer(color_attachments=[self.color, self.depth],
+                                              depth_attachment=self.depth_buffer)
+
+    def clear(self, background_depth: float, rect: Rect = None):
+        self.fbo_tested.clear(depth=1.0, viewport=self._rect(rect))   # clears the colours to 0 too
+        super().clear(background_depth, rect)
+
+    def release(self):
+        self.fbo_tested.release()
+        self.depth_buffer.release()
+        super().release()
+
+
 def checked_passepartout(value) -> tuple:
     """() or five finite floats (x0, y0, x1, y1, alpha) with alpha in [0, 1]."""
     value = tuple(float(v) for v in value)

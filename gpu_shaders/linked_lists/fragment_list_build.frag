@@ -5,6 +5,7 @@
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
 #include "linked_lists/fragment_list.glsl"
+#include "common/scene_depth.glsl"
 #ifdef HP_DEFERRED
 #include "linked_lists/deferred_node.glsl"
 uniform uint hp_object_index;
@@ -26,6 +27,7 @@ noperspective in float v_quad_half_px;
 noperspective in float v_true_half_px;
 
 void main() {
+    if (behind_scene(v_depth)) discard;     // a mesh hides it: never stored, never counted
 #ifdef HP_LOD_DITHER
     if (!lod_pixel_is_raster(gl_FragCoord.xy)) discard;
 #endif

@@ -3,7 +3,9 @@
 // result goes to the renderer's own target (colour, camera depth) or "over" the host's
 // framebuffer, depth-tested against the host's depth (HP_HOST_DEPTH: gl_FragDepth from the
 // hair's camera depth), so the host's meshes hide the hair behind them; HP_HOST_DISPLAY encodes
-// the colour for a host whose image is in display space (Blender's overlays).
+// the colour for a host whose image is in display space (Blender's overlays). HP_SCENE (a headless
+// frame with meshes): the result goes "over" the mesh layer, whose depth stands where no hair is
+// (the strands and the volume already dropped what the meshes hide).
 uniform sampler2D hp_raster_color;   // premultiplied rgba
 uniform sampler2D hp_raster_aux;     // camera depth in x (above zero where a strand is)
 uniform sampler2D hp_volume_color;   // premultiplied rgba
@@ -12,6 +14,11 @@ uniform int hp_has_raster;
 uniform int hp_has_volume;
 uniform ivec2 hp_layer_offset;       // the target's pixel of the layers' (0, 0)
 uniform float hp_background_depth;
+
+#ifdef HP_SCENE
+uniform sampler2D hp_scene_color;    // the mesh layer: opaque where a mesh is
+uniform sampler2D hp_scene_depth;    // its camera depth (the background where no mesh is)
+#endif
 
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out vec4 o_depth;   // camera depth in x (the renderer's own target)
@@ -49,6 +56,11 @@ void main() {
     float depth = max(raster_depth, volume_depth);
     if (volume.a > 0.0) depth = volume_depth;
     if (raster.a > 0.0 && (volume.a <= 0.0 || raster_near)) depth = raster_depth;
+#ifdef HP_SCENE
+    vec4 scene = texelFetch(hp_scene_color, p, 0);
+    if (!(o_color.a > 0.0)) depth = texelFetch(hp_scene_depth, p, 0).x;
+    o_color += scene * (1.0 - o_color.a);
+#endif
     o_depth = vec4(depth, 0.0, 0.0, 1.0);
 #ifdef HP_HOST_DEPTH
     if (!(o_color.a > 0.0)) discard;

@@ -8,6 +8,7 @@
 #include "raster/kajiya_kay.glsl"
 #include "raster/coverage.glsl"
 #include "shadow/light_visibility.glsl"
+#include "common/light_geometry.glsl"
 #include "raster/strand_ao.glsl"
 
 #include "raster/frame_shading.glsl"
@@ -48,16 +49,9 @@ StrandShading shade_strand_with(vec3 world, vec3 center, vec3 tangent, vec3 base
     float weight_sum = 0.0;
     for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
         if (i >= hp_light_count) break;
-        int kind = int(hp_light_position[i].w + 0.5);
-        vec3 L = kind == HP_LIGHT_SUN ? -hp_light_direction[i].xyz : hp_light_position[i].xyz - world;
-        L = safe_normalize(L, -hp_light_direction[i].xyz);
-        float cone = 1.0;
-        if (kind == HP_LIGHT_SPOT) {
-            float c = dot(-L, safe_normalize(hp_light_direction[i].xyz, vec3(0.0, 0.0, -1.0)));
-            float outer = hp_light_direction[i].w;
-            float inner = max(hp_light_radiance[i].w, outer + 1e-4);
-            cone = smoothstep(outer, inner, c);
-        }
+        LightRay ray = light_ray(i, world);
+        vec3 L = ray.L;
+        float cone = ray.cone;
         float vis = shadowed ? light_visibility_taps(i, center, filtered) : 1.0;
         vec3 radiance = max(hp_light_radiance[i].rgb, vec3(0.0)) * cone;
         vec3 lit = tressfx_kajiya_kay(T, N, L, E, base_color, k);
@@ -66,7 +60,7 @@ StrandShading shade_strand_with(vec3 world, vec3 center, vec3 tangent, vec3 base
         lit -= (1.0 - ao) * k.diffuse * kajiya_kay_diffuse(T, L) * base_color;
 #endif
         color += radiance * vis * lit;
-        float w = max(dot(radiance, vec3(0.2126, 0.7152, 0.0722)), 1e-6);
+        float w = light_weight(radiance);
         shadow_sum += w * vis;
         weight_sum += w;
     }
@@ -84,7 +78,7 @@ float lights_visibility(vec3 point) {
     float weights = 0.0;
     for (int i = 0; i < HP_MAX_LIGHTS; ++i) {
         if (i >= hp_light_count) break;
-        float w = max(dot(max(hp_light_radiance[i].rgb, vec3(0.0)), vec3(0.2126, 0.7152, 0.0722)), 1e-6);
+        float w = light_weight(hp_light_radiance[i].rgb);
         sum += w * light_visibility_taps(i, point, false);
         weights += w;
     }

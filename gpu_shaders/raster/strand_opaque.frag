@@ -2,6 +2,7 @@
 #include "raster/strand_lighting.glsl"
 #include "raster/coverage.glsl"
 #include "common/bayer.glsl"
+#include "common/scene_depth.glsl"
 #ifdef HP_LOD_DITHER
 #include "lod/bayer_dither.glsl"
 #endif
@@ -25,6 +26,7 @@ layout(location = 2) out vec4 o_ao;     // 1 - ambient occlusion (FrameTargets.a
 #endif
 
 void main() {
+    if (behind_scene(v_depth)) discard;                                 // a mesh hides it
     if (v_fade < 1.0 && !bayer_keeps(gl_FragCoord.xy, v_fade)) discard;   // a fading thinned strand
 #ifdef HP_LOD_DITHER
     if (!lod_pixel_is_raster(gl_FragCoord.xy)) discard;

@@ -6,6 +6,7 @@
 
 #include "raster/coverage.glsl"
 #include "shortcut/shortcut.glsl"
+#include "common/scene_depth.glsl"
 #ifdef HP_LOD_DITHER
 #include "lod/bayer_dither.glsl"
 #endif
@@ -22,9 +23,10 @@ noperspective in float v_side;
 noperspective in float v_quad_half_px;
 noperspective in float v_true_half_px;
 
-// The fragment's alpha in unorm8 (0: no fragment: the LoD dither left the pixel to the volume,
-// or it is below half a step, as the linked lists drop it).
+// The fragment's alpha in unorm8 (0: no fragment: a mesh hides it, the LoD dither left the pixel
+// to the volume, or it is below half a step, as the linked lists drop it).
 uint strand_fragment_alpha8() {
+    if (behind_scene(v_depth)) return 0u;
 #ifdef HP_LOD_DITHER
     if (!lod_pixel_is_raster(gl_FragCoord.xy)) return 0u;
 #endif

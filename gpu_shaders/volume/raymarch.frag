@@ -13,6 +13,7 @@
 #include "raster/kajiya_kay.glsl"
 #include "shadow/adsm.glsl"
 #include "volume/volume_common.glsl"
+#include "common/scene_depth.glsl"
 #include "volume/ambient_occlusion.glsl"
 #include "volume/empty_space_skipping.glsl"
 #ifdef HP_LOD_DITHER
@@ -242,8 +243,10 @@ void main() {
         lit -= (1.0 - ao) * k.diffuse * kajiya_kay_diffuse(T, L) * hp_hair_color;
         color += radiance * lit;
     }
+    float depth = finite_or(camera_depth(world), HP_FAR_DEPTH);
+    if (behind_scene(depth)) discard;
     out_color = vec4(finite_color(color) * alpha, alpha);
-    out_depth = vec4(finite_or(camera_depth(world), HP_FAR_DEPTH), 0.0, 0.0, 1.0);
+    out_depth = vec4(depth, 0.0, 0.0, 1.0);
     vec4 clip = hp_projection * hp_view * vec4(world, 1.0);
     float ndc = clip.w > 1e-20 ? clip.z / clip.w : 1.0;
     gl_FragDepth = clamp(finite_or(ndc * 0.5 + 0.5, 1.0), 0.0, 1.0);

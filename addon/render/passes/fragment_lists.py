@@ -20,6 +20,7 @@ from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .frame_camera import bind_camera
 from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, look_arrays,
+                             scene_defines,
                              shading_uniforms, strand_uniforms)
 
 NODE_BINDING, COUNTER_BINDING = SSBO["FRAGMENT_NODES"], SSBO["FRAGMENT_COUNTER"]
@@ -209,7 +210,8 @@ class FragmentListBuildPass(RenderPass):
         values = strand_uniforms(frame, aa=plan.settings.coverage_aa)
         extra = {"HP_DEFERRED": 1} if self.deferred and programs is self.programs else {}
         for index, hair in enumerate(plan.raster):
-            program, vao = programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
+            program, vao = programs.for_object(hair, HP_PCF_RADIUS=plan.settings.pcf_radius, **extra,
+                                               **scene_defines(frame))
             bind_strand_program(frame, hair, program, values)
             if extra:                                   # HP_DEFERRED: the node holds the object's index
                 set_uniforms(program, {"hp_object_index": index})
@@ -261,7 +263,8 @@ class FragmentListResolvePass(RenderPass):
         values = {"hp_background_depth": plan.settings.background_depth}
         pixel_ray = {"hp_inv_view_projection": mat4_bytes(inv)}     # linked_lists/pixel_ray.glsl
         if lists.deferred:
-            program, vao = self.deferred.get(HP_PCF_RADIUS=plan.settings.pcf_radius, **extra)
+            program, vao = self.deferred.get(HP_PCF_RADIUS=plan.settings.pcf_radius, **extra,
+                                             **scene_defines(frame, strands=False))
             values.update(pixel_ray)
             values.update(shading_uniforms(frame))
             values.update(look_arrays(plan.raster, DEFERRED_OBJECTS))

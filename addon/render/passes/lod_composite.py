@@ -33,6 +33,8 @@ class LodCompositePass(RenderPass):
         if host:
             encode = {"HP_HOST_DISPLAY": 1} if frame.target.encodes else {}
             program, vao = self.programs.get(HP_HOST_DEPTH=1, **encode)
+        elif frame.mesh_layer is not None:
+            program, vao = self.programs.get(HP_SCENE=1)
         else:
             program, vao = self.programs.get()
         units = {"hp_raster_color": TEXTURE["LAYER_COLOR"], "hp_raster_aux": TEXTURE["LAYER_AUX"],
@@ -44,6 +46,10 @@ class LodCompositePass(RenderPass):
         if volume is not None:
             volume.color.use(units["hp_volume_color"])
             volume.depth.use(units["hp_volume_depth"])
+        if frame.mesh_layer is not None and not host:    # the HP_SCENE variant
+            frame.mesh_layer.color.use(TEXTURE["SCENE_COLOR"])
+            frame.mesh_layer.depth.use(TEXTURE["SCENE_DEPTH"])
+            set_uniforms(program, {"hp_scene_color": TEXTURE["SCENE_COLOR"], "hp_scene_depth": TEXTURE["SCENE_DEPTH"]})
         x0, y0, w, h = frame.target_viewport
         set_uniforms(program, {**units, "hp_has_raster": int(raster is not None),
                                "hp_has_volume": int(volume is not None), "hp_layer_offset": (x0, y0),
@@ -57,7 +63,8 @@ class LodCompositePass(RenderPass):
                 set_uniforms(program, {"hp_display": frame.target.display_uniform})
         fbo = frame.target.framebuffer if host else frame.target.fbo
         fbo.use()
-        rect = frame.volume_rect if not plan.raster and frame.volume_rect else frame.composite_rect
+        own_rect = not plan.raster and frame.volume_rect and frame.mesh_layer is None
+        rect = frame.volume_rect if own_rect else frame.composite_rect
         rx, ry, rw, rh = rect
         ctx.viewport = (x0, y0, w, h)
         ctx.scissor = (x0 + rx, y0 + ry, rw, rh)

@@ -9,7 +9,7 @@ import moderngl
 
 from ..settings import Settings
 from .base import ProgramVariants, RenderPass
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_segments, strand_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_segments, scene_defines, strand_uniforms
 
 
 class OpaqueStrandPass(RenderPass):
@@ -38,7 +38,8 @@ class OpaqueStrandPass(RenderPass):
             self._draw_depth(frame, fbo, strand_uniforms(frame, aa=None, shaded=False))
             ctx.depth_func = "<="
         for hair in frame.plan.raster:
-            program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
+            program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius,
+                                                    **scene_defines(frame))
             bind_strand_program(frame, hair, program, values)
             vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
 
@@ -50,7 +51,7 @@ class OpaqueStrandPass(RenderPass):
         mask = fbo.color_mask
         fbo.color_mask = tuple((False,) * 4 for _ in mask)
         for hair in frame.plan.raster:
-            program, vao = self.depth_programs.for_object(hair)
+            program, vao = self.depth_programs.for_object(hair, **scene_defines(frame, shaded=False))
             bind_strand_program(frame, hair, program, values, shaded=False)
             vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
         fbo.color_mask = mask

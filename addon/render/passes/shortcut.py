@@ -28,7 +28,8 @@ from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_def
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
 from .frame_camera import bind_camera
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, shading_uniforms,
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, scene_defines,
+                             shading_uniforms,
                              strand_uniforms)
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
@@ -119,6 +120,7 @@ def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, sha
                   **defines) -> None:
     """Every raster object with its variant of ``programs``; ``bind(program)`` adds the pass's own;
     ``shaded``: bind_strand_program's."""
+    defines.update(scene_defines(frame, shaded=shaded))
     for hair in frame.plan.raster:
         program, vao = programs.for_object(hair, **defines)
         bind_strand_program(frame, hair, program, values, shaded)
@@ -214,7 +216,8 @@ class ShortCutResolvePass(RenderPass):
         ctx = self.gpu.ctx
         targets = frame.raster_layer
         with_ao = any(o.ambient_occlusion is not None for o in frame.plan.raster)
-        program, vao = self.programs.get(HP_AO=1) if with_ao else self.programs.get()
+        defines = scene_defines(frame, strands=False)
+        program, vao = self.programs.get(HP_AO=1, **defines) if with_ao else self.programs.get(**defines)
         fbo = targets.ao_framebuffer(depth=False) if with_ao else targets.fbo_no_depth
         fbo.use()
         fbo.viewport = (0, 0, *targets.size)

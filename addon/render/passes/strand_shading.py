@@ -68,10 +68,10 @@ def shading_values(frame) -> dict:
     light_views = [np.eye(4)] * MAX_LIGHTS
     tiles = [(0.0, 0.0, 1.0, 1.0)] * MAX_LIGHTS
     values["hp_shadow_tile_texels"] = 0.0          # read only for a light with a map
-    atlas = frame.shadow
+    atlas = frame.shadow if frame.shadow is not None else frame.mesh_shadow   # the same cameras and tiles
     if atlas is not None:
         for i, cam in atlas.cameras.items():
-            shadowed[i] = 1
+            shadowed[i] = int(frame.shadow is not None)
             matrices[i] = cam.view_projection
             light_views[i] = cam.view_matrix
             tiles[i] = atlas.tiles[i]
@@ -85,12 +85,41 @@ def shading_values(frame) -> dict:
 
 def bind_shading(frame, program) -> None:
     """The frame's shading block (written by shading_uniforms) and the shadow atlas (or the far
-    fallback: no shadow) on its unit for a shading ``program``."""
+    fallback: no shadow) on its unit for a shading ``program``; the meshes' depth maps too for a
+    program built with scene_defines' HP_MESH_SHADOWS."""
     frame.shading_block.bind(program)
     unit = TEXTURE["SHADOW_ATLAS"]
     atlas = frame.shadow.texture if frame.shadow is not None else frame.fallbacks.far_depth_map()
     atlas.use(unit)
     set_uniforms(program, {"hp_shadow_atlas": unit})
+    meshes = frame.mesh_shadow
+    if meshes is not None and "hp_mesh_shadow_atlas" in program:
+        unit = TEXTURE["MESH_SHADOW_ATLAS"]
+        meshes.texture.use(unit)
+        cast = np.zeros(MAX_LIGHTS, np.int32)
+        cast[list(meshes.cameras)] = 1
+        set_uniforms(program, {"hp_mesh_shadow_atlas": unit, "hp_mesh_shadowed": cast.tobytes(),
+                               "hp_mesh_shadow_bias": frame.plan.settings.mesh_shadow_bias})
+
+
+def scene_defines(frame, strands: bool = True, shaded: bool = True) -> dict:
+    """The defines the frame's meshes add to a hair program: HP_SCENE_DEPTH for a program that
+    draws strands or the volume in a frame with a mesh layer (its fragments behind a mesh are
+    dropped), HP_MESH_SHADOWS for one that shades where the meshes cast onto the hair."""
+    out = {}
+    if strands and frame.mesh_layer is not None:
+        out["HP_SCENE_DEPTH"] = 1
+    if shaded and frame.mesh_shadow is not None:
+        out["HP_MESH_SHADOWS"] = 1
+    return out
+
+
+def bind_scene_depth(frame, program) -> None:
+    """The mesh layer's camera depth (common/scene_depth.glsl) for a program built with HP_SCENE_DEPTH."""
+    if frame.mesh_layer is not None:
+        unit = TEXTURE["SCENE_DEPTH"]
+        frame.mesh_layer.depth.use(unit)
+        set_uniforms(program, {"hp_scene_depth": unit})
 
 
 def look_arrays(objects, length: int) -> dict:
@@ -128,6 +157,7 @@ def bind_strand_program(frame, obj, program, values: dict, shaded: bool = True):
     light's map."""
     obj.state.buffers.bind(program)
     bind_camera(frame, program)
+    bind_scene_depth(frame, program)
     own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px, "hp_thinning": obj.lod.thinning.uniform()}
     if obj.lod.lod == "blend":
         own["hp_lod_raster_weight"] = obj.lod.raster_weight

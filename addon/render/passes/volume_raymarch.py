@@ -142,11 +142,12 @@ class RaymarchPass(RenderPass):
 
     def draw(self, grid: VoxelGrid, view, lights, settings, hair_color, strand_layers: float,
              fallbacks, raster_weight: Optional[float] = None, look: Optional[ObjectLook] = None,
-             camera: Optional[UniformBlock] = None) -> dict:
+             camera: Optional[UniformBlock] = None, scene_depth=None) -> dict:
         """Draw ``grid`` into the bound framebuffer, "over" what it holds. ``raster_weight``
         (a band object): keep only the pixels the strands leave; ``look``: the object's (None:
         the one ``settings`` give); ``camera``: the frame's camera block, holding ``view`` (None:
-        the pass's own, written from ``view``). Returns what it chose."""
+        the pass's own, written from ``view``); ``scene_depth``: the meshes' camera depth (a
+        texture of the view's size: the volume behind them is dropped). Returns what it chose."""
         if grid.filtered_texture is None:
             raise VolumeError("the grid has no GPU textures: upload a CPU grid first (upload_grid)")
         ctx = self.gpu.ctx
@@ -154,10 +155,16 @@ class RaymarchPass(RenderPass):
         inside = camera_inside_box(view.view_matrix, view.projection, lo, hi)
         use_mip = bool(settings.volume_empty_space_skipping and grid.mip_buffer is not None
                        and self.tier.storage_buffers and grid.mip_levels)
-        program, vao = self.programs.get(HP_LOD_DITHER=1) if raster_weight is not None else self.programs.get()
+        defines = {"HP_LOD_DITHER": 1} if raster_weight is not None else {}
+        if scene_depth is not None:
+            defines["HP_SCENE_DEPTH"] = 1
+        program, vao = self.programs.get(**defines)
         values = raymarch_uniforms(grid, view, lights, settings, hair_color, strand_layers, use_mip, look)
         if raster_weight is not None:                   # the HP_LOD_DITHER variant
             values["hp_lod_raster_weight"] = float(raster_weight)
+        if scene_depth is not None:                     # the HP_SCENE_DEPTH variant
+            scene_depth.use(TEXTURE["SCENE_DEPTH"])
+            values["hp_scene_depth"] = TEXTURE["SCENE_DEPTH"]
         set_uniforms(program, values)
         if camera is None:
             if self._camera is None:
@@ -196,7 +203,8 @@ class RaymarchPass(RenderPass):
                                 lambda: layers_per_count(obj.strands, grid.voxel_size, diameter, grid.method))
         weight = obj.lod.raster_weight if obj.lod.lod == "blend" else None
         chose = self.draw(grid, plan.view, plan.shaded_lights, plan.settings, obj.hair_color, layers,
-                          frame.fallbacks, weight, obj.look, frame.camera_block)
+                          frame.fallbacks, weight, obj.look, frame.camera_block,
+                          frame.mesh_layer.depth if frame.mesh_layer is not None else None)
         obj.volume_report = chose
 
     def release(self):
