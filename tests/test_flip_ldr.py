@@ -290,7 +290,7 @@ def test_regress_compares_with_the_numpy_flip_where_flip_evaluator_is_missing(tm
     """The whole verb in a fresh process told to use numpy (as on Python 3.14): a rerun passes
     with FLIP 0, a changed frame fails, and RESULT.json says which FLIP judged."""
     from test_regress import SIZE, make_scene
-    blend, red = make_scene(tmp_path / "groom.blend"), make_scene(tmp_path / "red.blend", red=True)
+    blend, red = make_scene(tmp_path / "groom.blend"), make_scene(tmp_path / "red.blend", "red")
     shots = ["--frame", "1", "--camera", "Camera"]
     env = {"HAIR_PREVIEW_FLIP": "numpy"}
     base = tmp_path / "base"

@@ -39,15 +39,18 @@ SCENE = textwrap.dedent("""
         scene.collection.objects.link(side)
         side.location = (1.25, 0.0, -0.05)
         side.rotation_euler = (math.radians(90.0), 0.0, math.radians(90.0))
-        if len(sys.argv) > 2:
+        if "red" in sys.argv[2:]:
             colours = hair.data.attributes["Color"].data
             colours.foreach_set("color", [0.9, 0.1, 0.1, 1.0] * len(colours))
+        if "moved" in sys.argv[2:]:
+            for name in ("Scalp", "Neck"):
+                bpy.data.objects[name].location.x += 0.05
         bpy.ops.wm.save_as_mainfile(filepath=sys.argv[1])
 """)
 
 
-def make_scene(path, red=False) -> str:
-    args = [sys.executable, "-c", SCENE, str(path)] + (["red"] if red else [])
+def make_scene(path, *changes) -> str:
+    args = [sys.executable, "-c", SCENE, str(path), *changes]
     res = subprocess.run(args, capture_output=True, text=True, cwd=REPO, timeout=300)
     assert res.returncode == 0, res.stderr
     return str(path)
@@ -56,7 +59,7 @@ def make_scene(path, red=False) -> str:
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
     folder = tmp_path_factory.mktemp("regress")
-    return make_scene(folder / "groom.blend"), make_scene(folder / "red.blend", red=True), folder
+    return make_scene(folder / "groom.blend"), make_scene(folder / "red.blend", "red"), folder
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +105,20 @@ def test_a_changed_colour_fails_naming_the_shots(scenes, baselines, tmp_path):
     assert "mean FLIP" in ET.parse(junit).getroot().find(".//failure").get("message")
     side = tmp_path / "o" / "failures" / "Camera.000001_side.png"
     assert side.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_moved_head_fails_and_without_meshes_the_shots_differ_from_the_baselines(scenes, baselines, tmp_path):
+    """The demo's head (Scalp, Neck) is in every shot: moved, it fails them; drawn without it
+    (--no-meshes), the hair alone differs from baselines made with it."""
+    moved = make_scene(tmp_path / "moved.blend", "moved")
+    res = run_cli("regress", moved, "--baseline", baselines, *FRAMES, *SIZE, "--out", tmp_path / "o", timeout=600)
+    assert res.returncode == 1, res.stderr
+    failed = [line.split()[1].rstrip(":") for line in res.stdout.splitlines() if line.startswith("FAIL ")]
+    assert len(failed) >= 8, res.stdout
+    blend, _, _ = scenes
+    res = run_cli("regress", blend, "--baseline", baselines, "--frame", "1", "--camera", "Camera", *SIZE,
+                  "--no-meshes", "--out", tmp_path / "n", timeout=600)
+    assert res.returncode == 1 and "FAIL Camera.000001" in res.stdout, res.stdout + res.stderr
 
 
 def test_shards_merge_into_the_single_run(scenes, baselines, tmp_path):

@@ -180,3 +180,58 @@ def test_two_meshes_with_one_key_are_refused(renderer, hair):
     a = sphere_mesh("same", (0.0, -0.3, 0.0), 0.01)
     with pytest.raises(MeshError, match="two meshes share the key 'same'"):
         renderer.render(hair, view, [sun()], Settings(**FAST), meshes=[a, a])
+
+
+# ---- meshes a host draws itself (the viewport) -------------------------------------------------
+
+def _floor_scene():
+    hair = sphere_hair(4000, seed=4)
+    view = View.look_at((0.0, -0.9, 0.7), (0.0, 0.0, -0.2), fov_y_deg=40.0, width=96, height=96)
+    return hair, view, Light.sun((0.0, 0.0, -1.0), (1.0, 1.0, 1.0), 2.0), quad("floor", -0.2, 0.5)
+
+
+def test_a_host_frame_multiplies_the_hairs_shadow_onto_the_hosts_own_meshes(gpu):
+    from test_render_frame import _host
+    from hair_preview.addon.render import HostTarget
+    hair, view, above, floor = _floor_scene()
+    s = Settings(**FAST)
+    reference = Renderer(gpu)
+    aovs = reference.render(hair, view, [above], s.replace(meshes_in_image=False), read=("color", "mesh_shadow"),
+                            meshes=[floor])
+    reference.release()
+    factor = aovs.aovs["mesh_shadow"]
+    renderer = Renderer(gpu)
+    white = (1.0, 1.0, 1.0, 1.0)
+    fbo, parts = _host(gpu.ctx, (96, 96), white, 1.0)    # the host's depth: nothing nearer than the floor
+    frame = renderer.render(hair, view, [above], s, target=HostTarget(fbo), meshes=[floor])
+    assert {p["name"]: p["ran"] for p in frame.report["passes"]}["mesh_surfaces"]
+    host = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(96, 96, 4)[::-1]
+    bare = (factor < 0.6) & (aovs.color[..., 3] == 0.0)             # shadowed floor, no hair over it
+    assert bare.sum() > 30
+    np.testing.assert_allclose(host[..., 0][bare], factor[bare], atol=2e-3)   # white times the factor
+    fbo.clear(*white, depth=0.0)                                     # the host's geometry in front
+    renderer.render(hair, view, [above], s, target=HostTarget(fbo), meshes=[floor])
+    host = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(96, 96, 4)
+    assert np.array_equal(host, np.broadcast_to(np.float32(white), host.shape))
+    off = renderer.render(hair, view, [above], s.replace(hair_shadow_on_meshes=False), target=HostTarget(fbo),
+                          meshes=[floor])
+    passes = {p["name"]: p for p in off.report["passes"]}
+    assert not passes["mesh_surfaces"]["ran"] and "no hair shadow falls" in passes["mesh_surfaces"]["reason"]
+    renderer.release()
+    for res in (fbo, *parts):
+        res.release()
+
+
+def test_meshes_out_of_the_image_hide_the_hair_and_give_their_shadow_as_aovs(renderer, hair):
+    view = framed(hair, 96)
+    ball = sphere_mesh("ball", (0.04, -0.25, 0.0), 0.035, GREEN)
+    s = Settings(**FAST, meshes_in_image=False)
+    alone = renderer.render(hair, view, [sun()], s.replace(meshes_in_image=True), read=READ, meshes=[ball])
+    out = renderer.render(hair, view, [sun()], s, read=READ + ("mesh_shadow", "mesh_depth"), meshes=[ball])
+    ball_px = out.aovs["mesh_depth"] < 1e9
+    assert ball_px.sum() > 100 and (out.aovs["mesh_shadow"][~ball_px] == 1.0).all()
+    np.testing.assert_allclose(out.aovs["mesh_depth"][ball_px], alone.depth[ball_px], rtol=1e-5)
+    inside = eroded(ball_px)
+    assert (out.color[inside] == 0.0).all()                         # the image: the hair alone, none behind it
+    with pytest.raises(Exception, match="mesh_shadow and mesh_depth"):
+        renderer.render(hair, view, [sun()], s.replace(meshes_in_image=True), read=("mesh_shadow",), meshes=[ball])

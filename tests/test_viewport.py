@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import hair_preview
-from hair_preview.addon.blender import attached, hair_io, live_updates, offscreen, viewport
+from hair_preview.addon.blender import attached, hair_io, live_updates, offscreen, viewport, viewport_meshes
 from hair_preview.addon.gpu import gl_context, gl_state
 from hair_preview.addon.render import HostTarget, Light, Renderer, Settings, View
 from hair_preview.addon.render.passes.lod_composite import depth_projection
@@ -85,8 +85,9 @@ class HeadlessPath:
     def describe(self):
         return "headless"
 
-    def draw(self, hair, view, lights, settings, display, key, viewport_rect, region=0):
-        report = self.renderer.render(hair, view, lights, settings.replace(shadow_map_size=128)).report
+    def draw(self, hair, view, lights, settings, display, key, viewport_rect, region=0, meshes=()):
+        settings = settings.replace(shadow_map_size=128, meshes_in_image=False)   # the host draws them
+        report = self.renderer.render(hair, view, lights, settings, meshes=meshes).report
         self.reports.append(report)
         return report
 
@@ -246,6 +247,35 @@ def test_a_deleted_object_releases_its_gpu_state(scene, gpu):
         add_hair("Gone", seed=4)
         session.draw(inputs_for(scene))
         assert {o["name"]: o["gpu_state"] for o in session.report["objects"]}["Gone"] == "built"
+    finally:
+        session.release()
+
+
+def test_the_viewport_gives_the_meshes_near_the_hair_only_when_asked_and_rereads_them_on_a_change(scene, gpu):
+    add_hair()
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.09, location=(0.0, 0.0, 0.0))
+    head = bpy.context.active_object
+    head.name = "Head"
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(50.0, 0.0, 0.0))
+    bpy.context.active_object.name = "Far"
+    settle()
+    path = HeadlessPath(gpu)
+    session = viewport.Session(opener=lambda: path)
+    try:
+        session.draw(inputs_for(scene))
+        assert session.report["meshes"] == []                           # off by default
+        scene.hair_preview.viewport_meshes = True
+        session.draw(inputs_for(scene))
+        assert [(m["name"], m["gpu_state"]) for m in session.report["meshes"]] == [("Head", "built")]
+        assert {p["name"]: p["ran"] for p in session.report["passes"]}["mesh_surfaces"]
+        session.draw(inputs_for(scene))
+        assert session.report["meshes"][0]["gpu_state"] == "reused"            # its version held
+        before = viewport_meshes.MESHES.version
+        head.location.x += 0.01
+        settle()
+        assert viewport_meshes.MESHES.version > before                  # a moved mesh is read again
+        session.draw(inputs_for(scene))
+        assert session.report["meshes"][0]["gpu_state"] == "rebuilt"
     finally:
         session.release()
 

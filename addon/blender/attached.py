@@ -116,10 +116,11 @@ class AttachedPath:
         code = self.ctx.version_code
         return f"attached (Blender's OpenGL {code // 100}.{code // 10 % 10}, {self.renderer.gpu.renderer})"
 
-    def draw(self, hair, view, lights, settings, display, key, viewport, region=0) -> dict:
+    def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=()) -> dict:
         """Render the frame into Blender's framebuffer; when the region's frame ``key`` is the
         last one drawn, composite the kept layers again instead (Blender redraws a view for
-        many reasons that change nothing of ours)."""
+        many reasons that change nothing of ours). ``meshes``: the scene's, which Blender draws:
+        they shadow the hair, and the hair's shadow is multiplied onto Blender's drawing of them."""
         with gl_state.preserved() as found:
             target = HostTarget(self.ctx.detect_framebuffer(), viewport, display.display, display.exposure,
                                 display.gamma, found["framebuffer_srgb"], display.depth_bias, display.passepartout)
@@ -127,7 +128,7 @@ class AttachedPath:
             if again is not None:
                 return again
             self._last = None
-            report = self.renderer.render(hair, view, lights, settings, target=target).report
+            report = self.renderer.render(hair, view, lights, settings, target=target, meshes=meshes).report
         self._last = (region, key)
         return dict(report, composited_again=False)
 

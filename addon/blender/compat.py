@@ -36,6 +36,27 @@ def object_identity(obj):
     return uid if uid is not None else obj.name_full
 
 
+def uses_nodes(material) -> bool:
+    """Whether a material renders from its node tree: always from 5.0, where ``use_nodes`` is
+    deprecated (read here with its warning silenced), else as ``use_nodes`` says."""
+    import warnings
+    if material.node_tree is None:
+        return False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return bool(getattr(material, "use_nodes", True))
+
+
+def node_tree_of(material):
+    """The material's node tree, made when it has none (``use_nodes`` before 5.0)."""
+    import warnings
+    if material.node_tree is None or not uses_nodes(material):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            material.use_nodes = True
+    return material.node_tree
+
+
 def corner_normals(mesh, count: int):
     """The mesh's per-corner (split) normals as a flat float32 array: ``Mesh.corner_normals``
     from 4.1, before that ``calc_normals_split`` and the loops' ``normal``."""

@@ -23,6 +23,7 @@ from ..strands import HairError, StrandSet
 from . import properties, sim_runtime
 from .hair_export import object_strands
 from .hair_io import hair_particle_systems
+from .viewport_meshes import MESHES
 
 ATTRIBUTES = ("thickness", "color", "transparency")
 
@@ -96,9 +97,13 @@ class Tracker:
                     self.changed_at = time.monotonic()
                 elif update.is_updated_geometry or update.is_updated_transform:
                     self.mark(object_key(id_))
+                    if id_.type == "MESH":
+                        MESHES.changed()
             elif isinstance(id_, (bpy.types.Light, bpy.types.World)):
                 self.changed_at = time.monotonic()
             elif update.is_updated_geometry and isinstance(id_, bpy.types.ID):
+                if isinstance(id_, bpy.types.Mesh):
+                    MESHES.changed()
                 if data_users is None:
                     data_users = self._data_users()
                 for key in data_users.get(id_.name_full, ()):
@@ -219,6 +224,7 @@ def _on_frame_change(scene, depsgraph=None):
     if sim_runtime.replaying():
         return
     TRACKER.changed_at = time.monotonic()
+    MESHES.changed()                 # armatures and animation move meshes without an edit
     if depsgraph is not None:
         TRACKER.note_updates(depsgraph.updates)
         for key in sim_runtime.advance_scene(scene, depsgraph):
@@ -230,12 +236,14 @@ def _on_frame_change(scene, depsgraph=None):
 def _on_undo(*_args):
     TRACKER.prune(force=True)
     TRACKER.mark_all()
+    MESHES.changed()
     sim_runtime.forget_all()
 
 
 @persistent
 def _on_load_pre(*_args):
     TRACKER.clear()
+    MESHES.clear()
     sim_runtime.forget_all()
 
 
@@ -264,4 +272,5 @@ def unregister():
     if bpy.app.timers.is_registered(_convert_pending):
         bpy.app.timers.unregister(_convert_pending)
     TRACKER.clear()
+    MESHES.clear()
     sim_runtime.forget_all()

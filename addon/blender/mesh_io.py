@@ -12,15 +12,20 @@ from ..render.meshes import DEFAULT_MESH_COLOR, triangle_soup
 from . import compat
 
 
-def scene_meshes(scene, depsgraph, version=None) -> list:
-    """SceneMeshes of the scene's shown meshes now; ``version``: theirs (None: sent every frame)."""
+def scene_meshes(scene, depsgraph, version=None, shown=None, near=None) -> list:
+    """SceneMeshes of the scene's shown meshes now; ``version``: theirs (None: sent every frame);
+    ``shown(original object)``: which to take (None: those renders show); ``near`` (lo, hi):
+    only those whose bounds reach into that box (the viewport's cull)."""
     out, seen = [], {}
+    shown = shown or (lambda original: _shown(original, scene))
     for instance in depsgraph.object_instances:
         obj = instance.object
         if obj.type != "MESH":
             continue
         source = instance.instance_object if instance.is_instance else obj
-        if not _shown(source.original, scene):
+        if not shown(source.original):
+            continue
+        if near is not None and not _reaches(obj, np.array(instance.matrix_world, np.float64), near):
             continue
         name = source.original.name_full
         seen[name] = seen.get(name, 0) + 1
@@ -39,6 +44,12 @@ def _shown(obj, scene) -> bool:
         return False
     hair = [p for p in getattr(obj, "particle_systems", ()) if p.settings.type == "HAIR"]
     return not hair or any(p.settings.use_render_emitter for p in hair)
+
+
+def _reaches(obj, matrix: np.ndarray, box: tuple) -> bool:
+    """Whether the object's bounds (its eight corners, in world space) overlap ``box``."""
+    corners = np.array(obj.bound_box, np.float64) @ matrix[:3, :3].T + matrix[:3, 3]
+    return bool((corners.max(axis=0) >= box[0]).all() and (corners.min(axis=0) <= box[1]).all())
 
 
 def _evaluated_mesh(key: str, obj, matrix: np.ndarray, version):
@@ -81,7 +92,7 @@ def material_colour(material) -> tuple:
     is one, else its viewport colour; Blender's grey without a material."""
     if material is None:
         return DEFAULT_MESH_COLOR
-    tree = material.node_tree if getattr(material, "use_nodes", False) else None
+    tree = material.node_tree if compat.uses_nodes(material) else None
     if tree is not None:
         for node in tree.nodes:
             if node.bl_idname == "ShaderNodeBsdfPrincipled":

@@ -11,6 +11,7 @@ from __future__ import annotations
 import queue
 import threading
 from concurrent.futures import Future
+from dataclasses import replace
 
 import gpu
 import numpy as np
@@ -18,7 +19,8 @@ from gpu_extras.batch import batch_for_shader
 
 from ..gpu import gl_context, shader_source
 from ..render.passes.lod_composite import depth_projection
-from ..render.renderer import Renderer
+from ..render.passes.mesh_surfaces import HOST_DEPTH_PULL
+from ..render.renderer import MESH_AOVS, Renderer
 
 RENDER_TIMEOUT_S = 120.0     # a frame longer than this (software GL at full quality) is a failure
 START_TIMEOUT_S = 30.0
@@ -115,11 +117,13 @@ class Compositor:
         self.shader = _shader()
         self.batch = batch_for_shader(self.shader, "TRIS", {"pos": ((-1.0, -1.0), (3.0, -1.0), (-1.0, 3.0))})
 
-    def draw(self, textures: tuple, depth_projection: tuple, display, offset: tuple) -> None:
-        """Blend (colour, depth) textures over the bound framebuffer (premultiplied, depth
-        test <=, no depth writes), the gpu state set back as found."""
+    def draw(self, textures: tuple, depth_projection: tuple, display, offset: tuple,
+             blend: str = "ALPHA_PREMULT") -> None:
+        """Blend (colour, depth) textures over the bound framebuffer (``blend``: premultiplied
+        "over", or MULTIPLY for the hair's shadow on Blender's meshes; depth test <=, no depth
+        writes), the gpu state set back as found."""
         saved = gpu.state.blend_get(), gpu.state.depth_test_get(), gpu.state.depth_mask_get()
-        gpu.state.blend_set("ALPHA_PREMULT")
+        gpu.state.blend_set(blend)
         gpu.state.depth_test_set("LESS_EQUAL")
         gpu.state.depth_mask_set(False)
         try:
@@ -158,18 +162,37 @@ class OffscreenPath:
         info = self.thread.info
         return f"offscreen ({self.reason}; EGL OpenGL {info['gl']}, {info['renderer']})"
 
-    def draw(self, hair, view, lights, settings, display, key, viewport, region=0) -> dict:
+    def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=()) -> dict:
+        """``meshes``: the scene's, which Blender draws: they hide and shadow the hair, and the
+        hair's shadow on them comes back as a factor multiplied onto Blender's drawing."""
         if self.compositor is None:
             self.compositor = Compositor()
         kept = self._frames.get(region)
         reused = kept is not None and kept[0] == key
         if not reused:
             self._frames.pop(region, None)
+            kept = self._frames[region] = (key,) + self._render(hair, view, lights, settings, meshes)
+        projection = depth_projection(view.projection)
+        if kept[2] is not None:
+            shadow = replace(display, exposure=0.0, gamma=1.0, depth_bias=HOST_DEPTH_PULL, passepartout=())
+            self.compositor.draw(kept[2], projection, shadow, viewport[:2], blend="MULTIPLY")
+        self.compositor.draw(kept[1], projection, display, viewport[:2])
+        return dict(kept[3], composited_again=reused)
+
+    def _render(self, hair, view, lights, settings, meshes) -> tuple:
+        """((colour, depth) textures, the mesh shadow's (factor, depth) textures or None, report)."""
+        if not meshes:
             frame = self.thread.call(lambda renderer: renderer.render(hair, view, lights, settings, read=READ))
-            kept = self._frames[region] = (key, (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")),
-                                           frame.report)
-        self.compositor.draw(kept[1], depth_projection(view.projection), display, viewport[:2])
-        return dict(kept[2], composited_again=reused)
+            return (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")), None, frame.report
+        settings = settings.replace(meshes_in_image=False)
+        frame = self.thread.call(lambda renderer: renderer.render(hair, view, lights, settings, read=READ + MESH_AOVS,
+                                                                  meshes=meshes))
+        factor = frame.aovs["mesh_shadow"]
+        rgba = np.empty(factor.shape + (4,), np.float32)
+        rgba[..., :3] = factor[..., None]
+        rgba[..., 3] = factor < 1.0            # only where the hair's shadow falls
+        shadow = (_texture(rgba, "RGBA32F"), _texture(frame.aovs["mesh_depth"], "R32F"))
+        return (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")), shadow, frame.report
 
     def drop_kept_frames(self) -> None:
         self._frames.clear()

@@ -8,6 +8,7 @@ import bpy
 
 from ..groom import scalp_groom
 from ..strands import DEFAULT_HAIR_COLOR
+from . import compat
 from .hair_io import add_curves_object
 
 
@@ -61,7 +62,6 @@ def _skin_material():
     Color; EEVEE and Cycles render it as it is)."""
     material = bpy.data.materials.new("Skin")
     material.diffuse_color = (*SKIN_COLOR, 1.0)
-    material.use_nodes = True
-    principled = next(n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
+    principled = next(n for n in compat.node_tree_of(material).nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
     principled.inputs["Base Color"].default_value = (*SKIN_COLOR, 1.0)
     return material

@@ -32,6 +32,7 @@ from bpy.app.handlers import persistent
 from ..strands import HairError
 from . import compat, live_updates
 from .live_updates import TRACKER, is_hair, object_key
+from .viewport_meshes import frame_meshes
 from .pacing import REST_SECONDS, NavigationBudget, Pacer  # noqa: F401 (viewport.REST_SECONDS)
 from .viewport_display import (DEPTH_BIAS, Display, camera_frame_rect, display_of,  # noqa: F401 (viewport.*)
                                passepartout_of, region_view)
@@ -227,11 +228,14 @@ class Session:
                                      inputs.viewport[3])
             lights = scene_lights(scene, inputs.depsgraph, records)
             display = replace(display_of(scene), depth_bias=bias, passepartout=inputs.passepartout)
-            key = (inputs.view_key, tokens, tuple(h.look for h in hair), repr(settings), repr(lights), display)
+            meshes = frame_meshes(inputs, records)
+            key = (inputs.view_key, tokens, tuple(h.look for h in hair), repr(settings), repr(lights), display,
+                   tuple((m.key, m.version) for m in meshes))
             if self.path is None:
                 self.path = self.opener()
             start = time.perf_counter()
-            report = self.path.draw(hair, view, lights, settings, display, key, inputs.viewport, inputs.region)
+            report = self.path.draw(hair, view, lights, settings, display, key, inputs.viewport, inputs.region,
+                                    meshes)
             draw_ms = (time.perf_counter() - start) * 1000.0
         except Exception as exc:  # noqa: BLE001 - remembered, said once, not retried per redraw
             self._fail(exc, signature)

@@ -161,6 +161,9 @@ def _decide_mesh_surfaces(plan: FramePlan) -> Decision:
     if not plan.meshes:
         return False, "no meshes in the frame"
     shadowed = plan.settings.hair_shadow_on_meshes and _decide_light_depth(plan)[0]
+    if not plan.settings.meshes_in_image and not plan.host:
+        return True, (f"depth of {len(plan.meshes)} mesh(es) (the hair behind them is hidden) and the share of "
+                      f"their light the hair's shadow leaves (AOV mesh_shadow), for a host that draws them")
     if plan.host:
         if not shadowed:
             return False, "left out: the host draws its own meshes, and no hair shadow falls on them"
@@ -228,7 +231,7 @@ def _decide_composite(plan: FramePlan) -> Decision:
     layers = int(bool(plan.raster)) + int(bool(plan.volume))
     if plan.host:
         return True, f"depth-sorted over of {layers} layer(s) onto the host's framebuffer, depth-tested"
-    if plan.meshes:
+    if plan.meshes and plan.settings.meshes_in_image:
         return True, f"depth-sorted over of {layers} hair layer(s) onto the mesh layer"
     if layers == 2:
         return True, "depth-sorted over of the strand and volume layers"

@@ -9,14 +9,13 @@ from typing import Optional
 from ..gpu.gl_context import GpuContext
 from .meshes import MeshError, SceneMesh
 
-CORNER_FORMAT = "3f 3f 3f"           # in_position, in_normal, in_color
-POSITION_ONLY_FORMAT = "3f 24x"      # the light-depth program reads the positions alone
+CORNER_ATTRIBUTES = ("in_position", "in_normal", "in_color")   # 3 floats each, in this order
 CORNER_BYTES = 36
 
 
 class MeshBuffers:
-    """One mesh's vertex buffer; ``vertex_array(program, positions_only)`` makes (and keeps)
-    the VAO a program draws it with."""
+    """One mesh's vertex buffer; ``vertex_array(program)`` makes (and keeps) the VAO a program
+    draws it with, reading the attributes that program has (a variant may have dropped some)."""
 
     def __init__(self, gpu: GpuContext, mesh: SceneMesh):
         self.gpu = gpu
@@ -25,13 +24,13 @@ class MeshBuffers:
         self.uploaded_bytes = self.corners * CORNER_BYTES
         self._arrays: dict = {}
 
-    def vertex_array(self, program, positions_only: bool = False):
+    def vertex_array(self, program):
         key = id(program)
         vao = self._arrays.get(key)
         if vao is None:
-            layout = ((self.buffer, POSITION_ONLY_FORMAT, "in_position") if positions_only else
-                      (self.buffer, CORNER_FORMAT, "in_position", "in_normal", "in_color"))
-            vao = self._arrays[key] = self.gpu.ctx.vertex_array(program, [layout])
+            used = [name for name in CORNER_ATTRIBUTES if name in program]
+            layout = " ".join("3f" if name in used else "12x" for name in CORNER_ATTRIBUTES)
+            vao = self._arrays[key] = self.gpu.ctx.vertex_array(program, [(self.buffer, layout, *used)])
         return vao
 
     def release(self) -> None:

@@ -44,6 +44,7 @@ from .volume.object_grid import ObjectGrid
 from .volume.voxelize import accumulator_bytes, largest_resolution
 
 READABLE = ("color", "depth", "coverage", "shadow", "fragments", "ao")
+MESH_AOVS = ("mesh_shadow", "mesh_depth")   # frames whose meshes are not in the image (a host draws them)
 
 
 @dataclass(frozen=True)
@@ -187,9 +188,9 @@ class Renderer:
             raise ViewError(f"view size {view.width}x{view.height} is larger than this GPU draws: "
                             f"at most {limit} pixels a side (GL_MAX_TEXTURE_SIZE)")
         read = tuple(read)
-        unknown = sorted(set(read) - set(READABLE))
+        unknown = sorted(set(read) - set(READABLE) - set(MESH_AOVS))
         if unknown:
-            raise SettingsError(f"cannot read {', '.join(unknown)}: choose from {', '.join(READABLE)}")
+            raise SettingsError(f"cannot read {', '.join(unknown)}: choose from {', '.join(READABLE + MESH_AOVS)}")
         if read and target is not None:
             raise SettingsError("a frame drawn into a HostTarget is the host's: read nothing back")
         hair = self._hair_objects(objects)
@@ -359,7 +360,7 @@ class Renderer:
             viewport = tuple(target.viewport or target.framebuffer.viewport)
         else:
             viewport = (0, 0, *size)
-            if (plan.raster and plan.volume) or mesh_layer is not None:
+            if (plan.raster and plan.volume) or (mesh_layer is not None and plan.settings.meshes_in_image):
                 target = self._layer("target", ColorDepthTarget, size)
         if self._shading_block is None:
             self._shading_block = UniformBlock(self.gpu.ctx, SHADING_BLOCK_NAME, SHADING_BLOCK, UBO["SHADING"])
@@ -391,13 +392,16 @@ class Renderer:
         images = {}
         if frame.raster_layer is not None:
             images = frame.raster_layer.read(read, bg, readback)
-        if frame.mesh_layer is not None:     # hair over meshes: the composite's target
+        in_image = frame.mesh_layer is not None and plan.settings.meshes_in_image
+        if in_image:                         # hair over meshes: the composite's target
             images.update(frame.target.read(read, bg, readback))
         elif plan.volume:
             source = frame.volume_layer if not plan.raster else frame.target
             rect = frame.volume_rect if not plan.raster else None
             images.update(source.read(read, bg, readback, rect))
         h, w = plan.view.height, plan.view.width
+        if set(MESH_AOVS) & set(read):
+            images.update(_mesh_aovs(frame, readback))
         images.setdefault("shadow", np.ones((h, w), np.float32))
         images.setdefault("fragments", np.zeros((h, w), np.float32))
         return {k: v for k, v in images.items() if k in read or (k == "coverage" and "color" in read)}
@@ -431,7 +435,7 @@ class Renderer:
             "uploaded_bytes": int(frame.uploaded_bytes), "read_back_bytes": int(read_bytes),
         }
         report.update(frame.stats)
-        aovs = {k: images[k] for k in ("shadow", "fragments", "ao") if k in images}
+        aovs = {k: images[k] for k in ("shadow", "fragments", "ao", *MESH_AOVS) if k in images}
         return Frame(color=images.get("color"), depth=images.get("depth"), coverage=images.get("coverage"),
                      aovs=aovs, report=report)
 
@@ -456,6 +460,21 @@ class Renderer:
         if self._camera_block is not None:
             self._camera_block.release()
             self._camera_block = None
+
+
+def _mesh_aovs(frame: FrameState, readback: Readback) -> dict:
+    """mesh_shadow (the share of a mesh pixel's light the hair's shadow leaves, 1 without a mesh)
+    and mesh_depth (the meshes' camera depth, the background without one) of a frame whose
+    meshes are not in the image."""
+    plan = frame.plan
+    if frame.mesh_layer is None or plan.settings.meshes_in_image:
+        raise SettingsError("mesh_shadow and mesh_depth are the AOVs of frames with meshes that are not in the "
+                            "image (Settings.meshes_in_image off)")
+    bg = plan.settings.background_depth
+    layer = frame.mesh_layer.read(("color", "depth"), bg, readback)
+    mesh = layer["color"][..., 3] > 0.5
+    return {"mesh_shadow": np.where(mesh, layer["color"][..., 0], 1.0).astype(np.float32),
+            "mesh_depth": layer["depth"]}
 
 
 def _hair_colour(strands: StrandSet, look: ObjectLook) -> tuple:

@@ -77,6 +77,8 @@ class Settings:
     meshes_cast_shadows: bool = True       # meshes shadow the hair (an opaque depth map per shadowed light)
     hair_shadow_on_meshes: bool = True     # the hair's deep shadow darkens the meshes under it
     mesh_shadow_bias: float = 2e-3         # light depth a hair point must lie past a mesh to be in its shadow (m)
+    meshes_in_image: bool = True           # False: a host draws them (the viewport's offscreen path): the image
+                                           # holds the hair alone, AOVs mesh_shadow and mesh_depth the rest
 
     # --- order-independent transparency (techniques/: linked lists, ShortCut, opaque) and coverage AA
     oit_technique: str = "lists"           # a registered technique: "lists" | "shortcut" (bounded memory) | "opaque" (forced)

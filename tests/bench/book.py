@@ -24,6 +24,7 @@ BENCHES = (
     ("bench_lod.py", [], "Level of detail: volume against strands by distance"),
     ("bench_thinned.py", [], "Thinned level of detail: every strand, thinned, volume and auto by size; a dolly's popping"),
     ("bench_renderer.py", [], "The renderer that keeps its GPU state against one-shot frames"),
+    ("bench_meshes.py", [], "The demo frame with its head against the hair alone, each shadow's cost, EEVEE and Workbench"),
     ("bench_io.py", [], "Export against Alembic; Curves to StrandSet against numpy's copy"),
     ("bench_scaling.py", [], "Scaling from 1k to 1M strands: time, peak memory, power-law exponents"),
     ("bench_sim.py", [], "Strand dynamics: ms per step, GPU kernels against the numpy reference"),

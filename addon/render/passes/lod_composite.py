@@ -33,7 +33,7 @@ class LodCompositePass(RenderPass):
         if host:
             encode = {"HP_HOST_DISPLAY": 1} if frame.target.encodes else {}
             program, vao = self.programs.get(HP_HOST_DEPTH=1, **encode)
-        elif frame.mesh_layer is not None:
+        elif frame.mesh_layer is not None and plan.settings.meshes_in_image:
             program, vao = self.programs.get(HP_SCENE=1)
         else:
             program, vao = self.programs.get()
@@ -46,7 +46,7 @@ class LodCompositePass(RenderPass):
         if volume is not None:
             volume.color.use(units["hp_volume_color"])
             volume.depth.use(units["hp_volume_depth"])
-        if frame.mesh_layer is not None and not host:    # the HP_SCENE variant
+        if frame.mesh_layer is not None and not host and plan.settings.meshes_in_image:   # HP_SCENE
             frame.mesh_layer.color.use(TEXTURE["SCENE_COLOR"])
             frame.mesh_layer.depth.use(TEXTURE["SCENE_DEPTH"])
             set_uniforms(program, {"hp_scene_color": TEXTURE["SCENE_COLOR"], "hp_scene_depth": TEXTURE["SCENE_DEPTH"]})
@@ -63,7 +63,7 @@ class LodCompositePass(RenderPass):
                 set_uniforms(program, {"hp_display": frame.target.display_uniform})
         fbo = frame.target.framebuffer if host else frame.target.fbo
         fbo.use()
-        own_rect = not plan.raster and frame.volume_rect and frame.mesh_layer is None
+        own_rect = not plan.raster and frame.volume_rect and not (frame.mesh_layer and plan.settings.meshes_in_image)
         rect = frame.volume_rect if own_rect else frame.composite_rect
         rx, ry, rw, rh = rect
         ctx.viewport = (x0, y0, w, h)

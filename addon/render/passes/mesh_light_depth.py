@@ -76,7 +76,7 @@ class MeshLightDepthPass(RenderPass):
             set_uniforms(self.program, {"hp_light_view_projection": mat4_bytes(cam.view_projection),
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
             for mesh in plan.meshes:
-                mesh.buffers.vertex_array(self.program, positions_only=True).render(moderngl.TRIANGLES)
+                mesh.buffers.vertex_array(self.program).render(moderngl.TRIANGLES)
         self._atlas = frame.mesh_shadow = ShadowAtlas(self.texture, size, cameras, tiles)
         self._kept_for = mesh_tile_keys(plan)
 

@@ -36,10 +36,16 @@ class MeshSurfacePass(RenderPass):
         plan = frame.plan
         host = isinstance(frame.target, HostTarget)
         defines = {"HP_PCF_RADIUS": plan.settings.pcf_radius}
-        program = self._program(HP_SHADOW_ONLY=1, **defines) if host else self._program(**defines)
+        if host or not plan.settings.meshes_in_image:
+            defines["HP_SHADOW_ONLY"] = 1
+        if host:
+            defines["HP_HOST"] = 1
+        program = self._program(**defines)
         values = shading_uniforms(frame)
         if not plan.settings.hair_shadow_on_meshes:
             values["hp_light_shadowed"] = np.zeros(MAX_LIGHTS, np.int32).tobytes()
+        if "HP_SHADOW_ONLY" in defines:     # a host's display-space image takes the factor encoded
+            values["hp_factor_srgb"] = int(host and frame.target.display == "srgb" and not frame.target.framebuffer_srgb)
         bind_camera(frame, program)
         bind_shading(frame, program)
         set_uniforms(program, {**values, "hp_depth_pull": HOST_DEPTH_PULL if host else 0.0})
