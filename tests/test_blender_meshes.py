@@ -168,3 +168,19 @@ def test_the_cli_render_lists_the_meshes_and_no_meshes_leaves_them_out(tmp_path)
     a, b = read_exr(str(tmp_path / "a.exr")), read_exr(str(tmp_path / "b.exr"))
     assert sorted(a) == sorted(b)                                         # the same channels
     assert (a["Z"] < b["Z"]).any() and (a["A"] >= b["A"] - 1e-6).all()   # the head covers and is nearer
+
+
+def test_the_report_of_a_blend_draws_and_lists_its_meshes(tmp_path):
+    blend = tmp_path / "demo.blend"
+    assert run_cli("demo-scene", blend, "--strands", "300", "--points", "6").returncode == 0
+    res = run_cli("report", blend, "--out", tmp_path / "rep", "--quick", "--width", "48", "--height", "32",
+                  timeout=900)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((tmp_path / "rep" / "report.json").read_text())
+    assert report["meshes"] == [{"name": "Scalp", "triangles": 2208}, {"name": "Neck", "triangles": 124}]
+    assert "Meshes drawn with the hair: Scalp (2208 triangles)" in (tmp_path / "rep" / "index.html").read_text()
+    assert all(np.isfinite(row["flip"]) for row in report["rows"])
+    res = run_cli("report", blend, "--out", tmp_path / "bare", "--quick", "--width", "48", "--height", "32",
+                  "--no-meshes", timeout=900)
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "bare" / "report.json").read_text())["meshes"] == []

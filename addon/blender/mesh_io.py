@@ -10,6 +10,7 @@ import numpy as np
 
 from ..render.meshes import DEFAULT_MESH_COLOR, triangle_soup
 from . import compat
+from .hair_material import plain_colour, surface_bsdfs
 
 
 def scene_meshes(scene, depsgraph, version=None, shown=None, near=None) -> list:
@@ -88,14 +89,10 @@ def _normal_matrix(linear: np.ndarray) -> np.ndarray:
 
 
 def material_colour(material) -> tuple:
-    """A material's base colour, linear RGB: its Principled BSDF's Base Color where the output
-    is one, else its viewport colour; Blender's grey without a material."""
+    """A material's base colour, linear RGB, read as the hair's plain colour is
+    (hair_material.plain_colour: the Principled BSDF feeding the output's Surface, else the
+    viewport colour); Blender's grey without a material."""
     if material is None:
         return DEFAULT_MESH_COLOR
-    tree = material.node_tree if compat.uses_nodes(material) else None
-    if tree is not None:
-        for node in tree.nodes:
-            if node.bl_idname == "ShaderNodeBsdfPrincipled":
-                return tuple(float(c) for c in node.inputs["Base Color"].default_value[:3])
-    return tuple(float(c) for c in material.diffuse_color[:3])
+    return tuple(float(c) for c in plain_colour(material, surface_bsdfs(material)[1]))
 

@@ -5,7 +5,9 @@ Simulation), or an active mesh's collider switch. What each knob does is its pro
 import bpy
 
 from ..render import techniques
+from ..strands import HairError
 from .hair_io import hair_particle_systems
+from .hair_material import material_look
 from .sim_operators import HAIRPREVIEW_OT_bake_simulation, HAIRPREVIEW_OT_free_simulation_bake
 from .sim_runtime import status as simulation_status
 from .sim_scene import OVERRIDES
@@ -21,6 +23,17 @@ def active_hair_object(context):
     if obj is not None and (obj.type == "CURVES" or hair_particle_systems(obj)):
         return obj
     return None
+
+
+def material_fields(obj, settings) -> set:
+    """The look's fields the object's material sets (their rows are greyed); none where its own
+    colours are asked, or where the material cannot be read (the overlay's status says why)."""
+    if settings.color_source != "MATERIAL":
+        return set()
+    try:
+        return set(material_look(obj))
+    except HairError:
+        return set()
 
 
 class _Sidebar:
@@ -53,6 +66,9 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
         row = col.row()
         row.active = scene.navigation_mode
         row.prop(scene, "navigation_budget_ms")
+        col.prop(scene, "meshes_cast_shadows")
+        col.prop(scene, "hair_shadow_on_meshes")
+        col.prop(scene, "viewport_meshes")
         col.prop(scene, "show_stats")
         if scene.show_stats:
             draw_stats(layout, context)
@@ -93,12 +109,18 @@ class HAIRPREVIEW_PT_shading(_ObjectPanel, bpy.types.Panel):
     def draw_settings(self, layout, obj, settings):
         if obj.type == "CURVES":
             layout.prop_search(settings, "color_attribute", obj.data, "attributes")
-        layout.prop(settings, "base_color")
+        layout.prop(settings, "color_source")
+        from_material = material_fields(obj, settings)
+        row = layout.row()
+        row.active = "base_color" not in from_material
+        row.prop(settings, "base_color")
         layout.prop(settings, "min_width_px")
         for lobe in ("primary", "secondary"):
             col = layout.column(heading=lobe.title(), align=True)
             for knob in ("tint", "shift", "exponent", "strength"):
-                col.prop(settings, f"{lobe}_{knob}")
+                row = col.row()
+                row.active = f"{lobe}_{knob}" not in from_material
+                row.prop(settings, f"{lobe}_{knob}")
 
 
 class HAIRPREVIEW_PT_shadows(_ObjectPanel, bpy.types.Panel):

@@ -170,6 +170,13 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
         default="")
 
     # shading: Kajiya-Kay with TressFX's dual shifted highlights
+    color_source: _enum("Colours From", (
+        ("MATERIAL", "Material", "The colours and highlights of the object's hair material as Cycles and "
+                                 "EEVEE render it (Principled Hair BSDF; a plain material gives the base "
+                                 "colour only); the rows below where the material sets nothing"),
+        ("OWN", "Own", "The colours and highlights below, whatever the object's material")),
+        "MATERIAL", "Where the preview's hair colour and highlights come from; a colour attribute on the "
+                    "strands still colours them either way")
     base_color: _colour("Base Colour", LOOK.base_color, "Hair colour where the hair has no colour attribute "
                         "(linear)")
     primary_tint: _colour("Primary Highlight", LOOK.primary_tint, "Tint of the primary (tip-ward) highlight, "

@@ -19,6 +19,7 @@ from ..render.object_look import ObjectLook
 from ..render.settings import Settings, SettingsError
 from ..strands import HairError
 from .hair_io import hair_objects
+from .hair_material import material_look
 
 QUALITY = {                      # what each preset sets over the objects' combination
     "DRAFT": {"opaque": True, "coverage_aa": False, "pcf_radius": 1},
@@ -71,9 +72,13 @@ def frame_settings(scene, navigating: bool = False, objects=None, share_scale: f
 
 
 def object_look(obj) -> ObjectLook:
-    """One hair object's look from its ``hair_preview`` settings."""
+    """One hair object's look from its ``hair_preview`` settings, its colours and highlights
+    from its material where ``color_source`` says so and the material sets them (hair_material.py);
+    the strands' own colour attribute still wins over the base colour in the shaders."""
     settings = obj.hair_preview
     values = {name: LOOK_CONVERTERS.get(name, _same)(getattr(settings, name)) for name in LOOK_PROPERTIES}
+    if settings.color_source == "MATERIAL":
+        values.update(material_look(obj))
     try:
         return ObjectLook(**values)
     except SettingsError as exc:

@@ -120,11 +120,15 @@ def page(report: dict) -> str:
                         f"{report['date']} · {report['size'][0]}x{report['size'][1]}")
     flip = report.get("flip_implementation")
     by = f" FLIP by {html.escape(str(flip))}." if flip else ""
+    meshes = ", ".join(f"{html.escape(m['name'])} ({m['triangles']} triangles)" for m in report.get("meshes", ()))
+    meshes = (f"Meshes drawn with the hair: {meshes} (the errors count the hair's projected bounds)." if meshes
+              else "No meshes: the hair alone.")
     return f"""<!doctype html><html><head><meta charset="utf-8"><title>Hair Preview report: {html.escape(report['scene'])}</title>
 <style>body{{font:14px sans-serif;margin:1.5em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:2px 6px}}
 th{{cursor:pointer;background:#eee}} tr.front td{{background:#eef8ee}} img{{width:160px}}</style></head><body>
 <h1>{html.escape(report['scene'])}: error against time</h1>
 <p>{where}</p>
+<p>{meshes}</p>
 <p>Reference: {html.escape(ref['description'])} ({ref['wall_ms']} ms). One step short on each knob, mean FLIP: {html.escape(convergence)}.</p>
 <p>{html.escape(report['metric'])}.{by} Rows on the Pareto front are green; click a heading to sort.</p>
 <h2>Left out by the frame graph (scene settings)</h2><ul>{left}</ul><p>Time that saved against forcing them: {saved}.</p>

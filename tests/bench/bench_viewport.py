@@ -4,7 +4,8 @@ legacy particle hair (20k strands × 17 points and 137k by default), window and 
 Blender's Solid and Material Preview and in the overlay's navigation and full modes, near (the
 hair fills the view) and far (small: the volume LoD where auto picks it). Blender draws the
 particle hair under the overlay too, so each overlay mode has two figures: the window's redraw
-and the overlay's own draw (its report's draw_ms).
+and the overlay's own draw (its report's draw_ms). "+meshes": what Meshes in the Viewport adds
+to the full mode's redraw (the window / the overlay's own draw), the emitter shadowed and shadowing.
 
 Aims (issue 11): navigation redraw ≤ Blender's Solid at 20k and ≤ 0.5× Solid at 137k (volume
 LoD where auto picks it); the full mode's time reported. Software GL (llvmpipe) on a shared
@@ -31,7 +32,7 @@ def table(window: str, result: dict) -> str:
              f"{result['window'][1]}, {result['redraws']} redraws each, ms per DRAW_WIN redraw "
              "(navigation and full: the window / the overlay's own draw)",
              f"{'strands':>8} {'view':>4} {'px':>5} {'Solid':>7} {'Material':>8} {'navigation':>13} "
-             f"{'full':>15} {'nav/Solid':>10} {'full/Solid':>11}  LoD (mode) nav / full, aim"]
+             f"{'full':>15} {'nav/Solid':>10} {'full/Solid':>11} {'+meshes':>13}  LoD (mode) nav / full, aim"]
     for row in result["rows"]:
         solid = row["solid_ms"]
         aim = AIMS.get(row["strands"])
@@ -43,8 +44,9 @@ def table(window: str, result: dict) -> str:
         full = f"{row['full_ms']:.0f}/{row['full_draw_ms']:.0f}"
         ratios = (f"{row['navigation_ms'] / solid:.2f}/{row['navigation_draw_ms'] / solid:.2f}",
                   f"{row['full_ms'] / solid:.2f}/{row['full_draw_ms'] / solid:.2f}")
+        meshes = f"{row['meshes_ms'] / row['full_ms'] - 1:+.0%}/{row['meshes_draw_ms'] / row['full_draw_ms'] - 1:+.0%}"
         lines.append(f"{row['strands']:>8} {row['view']:>4} {max(row['projected_px']):>5.0f} {solid:>7.0f} "
-                     f"{row['material_ms']:>8.0f} {nav:>13} {full:>15} {ratios[0]:>10} {ratios[1]:>11}  "
+                     f"{row['material_ms']:>8.0f} {nav:>13} {full:>15} {ratios[0]:>10} {ratios[1]:>11} {meshes:>13}  "
                      f"{lod}, {verdict}; unchanged redraw (composited again) {row['full_again_ms']:.0f} ms")
     return "\n".join(lines)
 

@@ -13,7 +13,9 @@ Writes OUT/result.json; tests/bench/bench_viewport.py starts it and prints the t
 Each figure is ``bpy.ops.wm.redraw_timer(type='DRAW_WIN')`` timed with perf_counter. Blender's
 modes and the navigation mode orbit the view a little before each redraw (what navigation
 is, and neither EEVEE nor the overlay may reuse a finished frame); the full mode keeps the view
-still (what the overlay draws once it rests). Temporal anti-aliasing is off throughout.
+still (what the overlay draws once it rests), and is timed again with the scene's meshes in the
+viewport (Meshes in the Viewport: the emitter takes the hair's shadow and shadows the hair).
+Temporal anti-aliasing is off throughout.
 """
 import argparse
 import importlib
@@ -170,6 +172,11 @@ class Bench:
                 row["navigation_ms"], nav = yield from self.our_mode(True, count)
                 row["full_ms"], full = yield from self.our_mode(False, count)
                 row["full_again_ms"] = self.redraw_ms(False)    # nothing changed: composited again
+                bpy.context.scene.hair_preview.viewport_meshes = True      # the emitter: shadowed, shadowing
+                row["meshes_ms"], meshes = yield from self.our_mode(False, count)
+                bpy.context.scene.hair_preview.viewport_meshes = False
+                row.update(meshes_draw_ms=meshes["draw_ms"], meshes_passes=passes(meshes),
+                           meshes=[m["name"] for m in meshes.get("meshes", ())])
                 row.update(navigation_lod=[o["lod"] for o in nav["objects"]], navigation_mode=nav["mode"],
                            full_lod=[o["lod"] for o in full["objects"]], full_mode=full["mode"],
                            projected_px=[o["projected_px"] for o in full["objects"]],
