@@ -17,15 +17,15 @@ STYLES = ("straight", "wavy", "curly")
 def scalp_groom(strands: int = 20000, points: int = 16, style: str = "wavy", seed: int = 1,
                 scalp_radius: float = 0.1, length: float = 0.22,
                 root_thickness: float = 6e-4, tip_thickness: float = 1.5e-4,
-                color=DEFAULT_HAIR_COLOR) -> StrandSet:
+                color=DEFAULT_HAIR_COLOR, face: bool = False) -> StrandSet:
+    """``face``: leave a face open toward -Y (no roots below the hairline there, a short fringe
+    above it), so the groom reads as hair on a head (the demo)."""
     if style not in STYLES:
         raise HairError(f"unknown style {style!r}; choose one of {', '.join(STYLES)}")
     if strands < 1 or points < 2:
         raise HairError(f"a groom needs at least 1 strand of 2 points (got {strands} × {points})")
     rng = np.random.default_rng(seed)
-    # Uniform directions on the sphere cap z > -0.25 (area-uniform in z).
-    z = rng.uniform(-0.25, 1.0, strands)
-    phi = rng.uniform(0.0, 2.0 * np.pi, strands)
+    z, phi = _roots(rng, strands, face)
     rxy = np.sqrt(np.maximum(1.0 - z * z, 0.0))
     normal = np.stack([rxy * np.cos(phi), rxy * np.sin(phi), z], axis=1)
     root = normal * scalp_radius
@@ -33,7 +33,7 @@ def scalp_groom(strands: int = 20000, points: int = 16, style: str = "wavy", see
     out = np.cross(side, [0.0, 0.0, 1.0])  # horizontal, pointing away from the axis
 
     t = np.linspace(0.0, 1.0, points)[None, :, None]
-    lengths = (length * rng.uniform(0.8, 1.1, strands))[:, None, None]
+    lengths = (length * rng.uniform(0.8, 1.1, strands) * (_fringe(normal) if face else 1.0))[:, None, None]
     # Rise along the normal, then fall: a quadratic bend toward -Z and outward.
     path = (root[:, None] + normal[:, None] * (lengths * 0.35 * t)
             + out[:, None] * (lengths * 0.25 * t)
@@ -53,3 +53,27 @@ def scalp_groom(strands: int = 20000, points: int = 16, style: str = "wavy", see
                              (strands, points, 3))
     return StrandSet.from_counts(path.reshape(-1, 3), points, thickness=thickness.reshape(-1),
                                  color=colour.reshape(-1, 3), name="groom").validate()
+
+
+HAIRLINE_Z = 0.45       # face side: no roots below this height on the unit scalp
+FACE_SIDE = -0.35       # a root faces the face where its normal's y is below this
+
+
+def _roots(rng, strands: int, face: bool) -> tuple:
+    """(z, phi) of the root directions, area-uniform on the cap z > -0.25; ``face``: drawn until
+    ``strands`` fall outside the face (below the hairline on the -Y side)."""
+    if not face:
+        return rng.uniform(-0.25, 1.0, strands), rng.uniform(0.0, 2.0 * np.pi, strands)
+    z, phi = np.empty(0), np.empty(0)
+    while len(z) < strands:
+        cz, cphi = rng.uniform(-0.25, 1.0, 2 * strands), rng.uniform(0.0, 2.0 * np.pi, 2 * strands)
+        y = np.sqrt(np.maximum(1.0 - cz * cz, 0.0)) * np.sin(cphi)
+        keep = ~((y < FACE_SIDE) & (cz < HAIRLINE_Z))
+        z, phi = np.concatenate([z, cz[keep]]), np.concatenate([phi, cphi[keep]])
+    return z[:strands], phi[:strands]
+
+
+def _fringe(normal: np.ndarray) -> np.ndarray:
+    """Length factor: a short fringe over the forehead, full length toward the back and sides."""
+    front = np.clip((-normal[:, 1] - 0.1) / 0.6, 0.0, 1.0)
+    return 1.0 - 0.7 * front

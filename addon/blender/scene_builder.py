@@ -1,5 +1,6 @@
 """The demo scene: a head (the scalp sphere the groom grows on, and a neck) in a skin
-material, the procedural groom as a Curves object, a camera framing it and a sun light."""
+material, the procedural groom as a Curves object with its face left open, a camera framing
+it, a key sun and a shadowless fill."""
 from __future__ import annotations
 
 import math
@@ -17,7 +18,7 @@ def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy"
     factory startup file: resetting the preferences too would disable this extension."""
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     scene = bpy.context.scene
-    groom = scalp_groom(strands, points, style, seed)
+    groom = scalp_groom(strands, points, style, seed, face=True)
     hair = add_curves_object(groom, "Hair")
     material = bpy.data.materials.new("Hair")
     material.diffuse_color = (*DEFAULT_HAIR_COLOR, 1.0)
@@ -49,6 +50,12 @@ def build_demo_scene(strands: int = 20000, points: int = 16, style: str = "wavy"
     sun = bpy.data.objects.new("Sun", sun_data)
     scene.collection.objects.link(sun)
     sun.rotation_euler = (math.radians(40.0), math.radians(20.0), math.radians(30.0))
+    fill_data = bpy.data.lights.new("Fill", "SUN")    # a soft fill from the front left, no shadow
+    fill_data.energy = 0.6
+    fill_data.use_shadow = False
+    fill = bpy.data.objects.new("Fill", fill_data)
+    scene.collection.objects.link(fill)
+    fill.rotation_euler = (math.radians(70.0), 0.0, math.radians(-50.0))
 
     scene.render.resolution_x, scene.render.resolution_y = 1280, 720
     return hair

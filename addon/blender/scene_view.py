@@ -23,7 +23,8 @@ def camera_view(scene, camera, width: int, height: int, depsgraph) -> View:
 def scene_lights(scene, depsgraph, hair_center) -> list:
     """Visible lights. Suns keep their strength (irradiance, W/m²); point and
     spot power P (W) becomes the irradiance it gives at the hair's centre,
-    P / (4π d²), because the preview shades without falloff."""
+    P / (4π d²), because the preview shades without falloff. A light with its
+    shadow off (``use_shadow``) casts none here either."""
     lights = []
     for obj in scene.objects:
         if obj.type != "LIGHT" or obj.hide_render:
@@ -33,16 +34,17 @@ def scene_lights(scene, depsgraph, hair_center) -> list:
         direction = -m[:3, 2]
         position = m[:3, 3]
         color = tuple(data.color)
+        shadow = {"cast_shadow": bool(getattr(data, "use_shadow", True))}
         if data.type == "SUN":
-            lights.append(Light.sun(direction, color, data.energy))
+            lights.append(Light.sun(direction, color, data.energy, **shadow))
             continue
         d2 = max(float(np.sum((np.asarray(hair_center) - position) ** 2)), 1e-6)
         irradiance = data.energy / (4.0 * math.pi * d2)
         if data.type == "SPOT":
             lights.append(Light.spot(position, direction, data.spot_size, color, irradiance,
-                                     spot_blend=data.spot_blend))
+                                     spot_blend=data.spot_blend, **shadow))
         elif data.type == "POINT":
-            lights.append(Light.point(position, color, irradiance))
+            lights.append(Light.point(position, color, irradiance, **shadow))
         else:  # AREA: a spot-like emitter facing -Z
-            lights.append(Light.spot(position, direction, math.radians(160.0), color, irradiance))
+            lights.append(Light.spot(position, direction, math.radians(160.0), color, irradiance, **shadow))
     return lights

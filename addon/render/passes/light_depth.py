@@ -22,6 +22,13 @@ class ShadowAtlas:
     tile_texels: int
     cameras: dict            # light index -> LightCamera
     tiles: dict              # light index -> (u offset, v offset, u size, v size)
+    far_texture: object = None   # R32F, the farthest strand's light depth (-FAR_DEPTH where none): meshes' bound
+
+
+def far_wanted(plan) -> bool:
+    """Whether the frame's meshes read the hair's shadow: the atlas then keeps the farthest strand
+    too, so a mesh behind the whole hair counts only the strands between (not the air past them)."""
+    return bool(plan.meshes) and plan.settings.hair_shadow_on_meshes
 
 
 def casters(plan) -> list:
@@ -37,8 +44,8 @@ def tile_keys(plan) -> Optional[tuple]:
     if any(t is None for t in tokens):
         return None
     cast = tuple((obj.name, obj.lod.shadow_share) for obj in casters(plan))
-    return tuple((astuple(plan.shaded_lights[i]), tokens, cast, plan.settings.shadow_map_size, plan.tier.name)
-                 for i in plan.shadow_lights)
+    return tuple((astuple(plan.shaded_lights[i]), tokens, cast, plan.settings.shadow_map_size, plan.tier.name,
+                  far_wanted(plan)) for i in plan.shadow_lights)
 
 
 class LightDepthPass(RenderPass):
@@ -53,7 +60,7 @@ class LightDepthPass(RenderPass):
         self._kept_for = None
         self._atlas: Optional[ShadowAtlas] = None
         self._stats: dict = {}
-        self.texture = self.depth = self.fbo = None
+        self.texture = self.depth = self.fbo = self.far = self.far_fbo = None
 
     def _target(self, size: int, tiles: int):
         key = (size, tiles)
@@ -65,6 +72,10 @@ class LightDepthPass(RenderPass):
             self.texture.repeat_x = self.texture.repeat_y = False
             self.depth = ctx.depth_renderbuffer((size * tiles, size))
             self.fbo = ctx.framebuffer(color_attachments=[self.texture], depth_attachment=self.depth)
+            self.far = ctx.texture((size * tiles, size), 1, dtype="f4")
+            self.far.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.far.repeat_x = self.far.repeat_y = False
+            self.far_fbo = ctx.framebuffer(color_attachments=[self.far])
             self._atlas_key = key
         return self.fbo
 
@@ -103,20 +114,41 @@ class LightDepthPass(RenderPass):
             fbo.clear(FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, depth=1.0, viewport=(tile * size, 0, size, size))
             set_uniforms(self.program, {"hp_light_view_projection": mat4_bytes(cam.view_projection),
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
-            for hair in casters(plan):
-                hair.state.buffers.bind(self.program)
-                self.vao.render(moderngl.LINES, vertices=2 * shadow_segments(hair))
-        self._atlas = frame.shadow = ShadowAtlas(self.texture, size, cameras, tiles)
+            self._draw_casters(plan)
+            if far_wanted(plan):
+                self._draw_farthest(plan, tile, size)
+                fbo.use()
+                ctx.enable(moderngl.DEPTH_TEST)
+        far = self.far if far_wanted(plan) else None
+        self._atlas = frame.shadow = ShadowAtlas(self.texture, size, cameras, tiles, far)
         self._stats = {"tile_texels": size, "lights": [int(i) for i in plan.shadow_lights],
                        "projections": [cameras[i].note for i in plan.shadow_lights]}
         frame.stats["shadow_map"] = dict(self._stats, rebuilt=rebuilt, reused=reused)
         self._kept_for = keys
 
+    def _draw_casters(self, plan) -> None:
+        for hair in casters(plan):
+            hair.state.buffers.bind(self.program)
+            self.vao.render(moderngl.LINES, vertices=2 * shadow_segments(hair))
+
+    def _draw_farthest(self, plan, tile: int, size: int) -> None:
+        """The tile's farthest strand per texel: the same lines, no depth test, a MAX blend."""
+        ctx = self.gpu.ctx
+        self.far_fbo.use()
+        self.far_fbo.viewport = (tile * size, 0, size, size)
+        self.far_fbo.clear(-FAR_DEPTH, 0.0, 0.0, 0.0, viewport=(tile * size, 0, size, size))
+        ctx.disable(moderngl.DEPTH_TEST)
+        ctx.enable(moderngl.BLEND)
+        ctx.blend_equation = moderngl.MAX
+        self._draw_casters(plan)
+        ctx.blend_equation = moderngl.FUNC_ADD
+        ctx.disable(moderngl.BLEND)
+
     def release_targets(self):
-        for res in (self.fbo, self.depth, self.texture):
+        for res in (self.fbo, self.far_fbo, self.depth, self.texture, self.far):
             if res is not None:
                 res.release()
-        self.fbo = self.depth = self.texture = None
+        self.fbo = self.far_fbo = self.depth = self.texture = self.far = None
         self._atlas_key = self._kept_for = self._atlas = None
 
     def release(self):

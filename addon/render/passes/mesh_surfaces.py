@@ -9,7 +9,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from ..shader_interface import MAX_LIGHTS, render_defines
+from ..shader_interface import MAX_LIGHTS, TEXTURE, render_defines
 from ..targets import HostTarget
 from .base import RenderPass, set_uniforms
 from .frame_camera import bind_camera
@@ -36,6 +36,9 @@ class MeshSurfacePass(RenderPass):
         plan = frame.plan
         host = isinstance(frame.target, HostTarget)
         defines = {"HP_PCF_RADIUS": plan.settings.pcf_radius}
+        far = frame.shadow.far_texture if frame.shadow is not None else None
+        if far is not None:
+            defines["HP_ADSM_FAR"] = 1
         if host or not plan.settings.meshes_in_image:
             defines["HP_SHADOW_ONLY"] = 1
         if host:
@@ -48,6 +51,9 @@ class MeshSurfacePass(RenderPass):
             values["hp_factor_srgb"] = int(host and frame.target.display == "srgb" and not frame.target.framebuffer_srgb)
         bind_camera(frame, program)
         bind_shading(frame, program)
+        if far is not None:                 # the HP_ADSM_FAR variant
+            far.use(TEXTURE["SHADOW_FAR_ATLAS"])
+            values["hp_shadow_far_atlas"] = TEXTURE["SHADOW_FAR_ATLAS"]
         set_uniforms(program, {**values, "hp_depth_pull": HOST_DEPTH_PULL if host else 0.0})
         ctx = self.gpu.ctx
         ctx.disable(moderngl.CULL_FACE)
