@@ -23,7 +23,7 @@ BASELINE = "/farm/baselines/groom"
 RESULTS = "/farm/results/groom-run-7"
 SETTINGS = dict(blendfile=BLEND, baseline_dir=BASELINE, frames="1..24", cameras="Front, Side", lod="volume",
                 threshold=0.05, pixel_threshold=0.01, shards=3, results_dir=RESULTS)
-KEYS = ["blendfile", "baseline_dir", "frames", "cameras", "lod", "threshold", "pixel_threshold", "shards",
+KEYS = ["blendfile", "baseline_dir", "frames", "cameras", "lod", "meshes", "threshold", "pixel_threshold", "shards",
         "results_dir"]
 
 
@@ -142,7 +142,7 @@ def test_job_type_settings():
     assert [s["key"] for s in job_type["settings"]] == KEYS
     types = {k: s["type"] for k, s in settings.items()}
     assert types == dict(blendfile="string", baseline_dir="string", frames="string", cameras="string",
-                         lod="string", threshold="float", pixel_threshold="float", shards="int32",
+                         lod="string", meshes="bool", threshold="float", pixel_threshold="float", shards="int32",
                          results_dir="string")
     assert settings["blendfile"]["subtype"] == "file_path" and settings["blendfile"]["eval"] == "bpy.data.filepath"
     for key in ("baseline_dir", "results_dir"):
@@ -176,6 +176,7 @@ def test_job_type_settings():
     ("results_dir", ""),
     ("blendfile", ""),
     ("lod", "strands"),
+    ("meshes", "no"),
     ("cameras", "-Cam"),
     ("cameras", "Cam 1, Cam_1"),    # one file name: Cam_1.000001
 ])
@@ -190,3 +191,9 @@ def test_too_many_shards_says_how_many_shots_there_are():
     assert 'setting "shards"' in message and "4 shots" in message and "at most 4" in message, message
     message = refused({**SETTINGS, "shards": 49})
     assert "48 shots" in message and "24 frames x 2 cameras" in message, message
+
+
+def test_meshes_off_renders_the_hair_alone():
+    assert "--no-meshes" not in the_command(tasks_of()[0])[1]                 # on by default
+    shard = the_command(tasks_of(meshes=False)[0])[1]
+    assert shard == shard_args(1, 3) + ["--no-meshes"]

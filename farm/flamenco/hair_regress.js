@@ -39,6 +39,8 @@ const JOB_TYPE = {
           description: "Camera objects, comma separated (like 'Front, Side'); empty: the scene camera" },
         { key: "lod", type: "string", choices: ["raster", "thinned", "volume", "auto"], default: "auto", visible: "visible",
           description: "Level of detail: every strand (raster), a widened share of them (thinned), the volume, or picked per object by screen size (auto)" },
+        { key: "meshes", type: "bool", default: true, visible: "visible",
+          description: "Draw the scene's meshes with the hair (they hide it, shadow it and take its shadow); off: the hair alone (regress --no-meshes)" },
         { key: "threshold", type: "float", default: 0.05, propargs: { min: 0 }, visible: "visible",
           description: "The largest mean FLIP error a shot may have and pass" },
         { key: "pixel_threshold", type: "float", default: 0.01, propargs: { min: 0 }, visible: "visible",
@@ -76,6 +78,9 @@ function compileJob(job) {
                   "--result", resultFile,
                   "--out", path.join(s.resultsDir, "pictures"),
                   "--keep-going");
+        if (!s.meshes) {
+            args.push("--no-meshes");
+        }
 
         const task = author.Task(`hair-regress-shard-${i}-of-${s.shards}`, "blender");
         task.addCommand(author.Command("exec", { exe: "{blender}", args: args }));
@@ -125,6 +130,7 @@ function readSettings(settings) {
         baselineDir: pathSetting(settings, "baseline_dir", "give the folder of the baseline EXRs"),
         resultsDir: pathSetting(settings, "results_dir", "give a folder the Workers can write"),
         lod: lodSetting(settings),
+        meshes: boolSetting(settings, "meshes"),
         threshold: thresholdSetting(settings, "threshold"),
         pixelThreshold: thresholdSetting(settings, "pixel_threshold"),
         cameras: cameraSetting(settings),
@@ -200,6 +206,14 @@ function cameraSetting(settings) {
         cameras.push(camera);
     }
     return cameras;
+}
+
+function boolSetting(settings, key) {
+    const value = settingValue(settings, key);
+    if (typeof value !== "boolean") {
+        fail(key, `expected true or false, got ${JSON.stringify(value)}`);
+    }
+    return value;
 }
 
 function lodSetting(settings) {
