@@ -106,6 +106,24 @@ def test_the_floor_under_the_hair_is_darker_than_without_hair(renderer):
     assert denser.color[..., 0][shadow].mean() < shaded.color[..., 0][shadow].mean()   # denser: darker
 
 
+def test_the_scalp_under_dense_hair_is_darker_than_under_sparse_hair_and_without_hair(renderer):
+    """The mesh_shadow AOV holds the share of each scalp pixel's light the hair's shadow leaves,
+    also where strands hide the scalp from the camera."""
+    head = sphere_mesh("head", (0.0, 0.0, 0.0), 0.098, (0.6, 0.45, 0.35))
+    view = View.look_at((0.0, -0.5, 0.35), (0.0, 0.0, 0.0), fov_y_deg=35.0, width=96, height=96)
+    above = Light.sun((0.0, 0.3, -1.0), (1.0, 1.0, 1.0), 2.0)
+    s = Settings(**FAST, meshes_in_image=False)
+    read = ("color", "mesh_shadow", "mesh_depth")
+    bare = renderer.render([], view, [above], s, read=read, meshes=[head])
+    sparse = renderer.render(sphere_hair(300, seed=5), view, [above], s, read=read, meshes=[head])
+    dense = renderer.render(sphere_hair(6000, seed=5), view, [above], s, read=read, meshes=[head])
+    scalp = dense.aovs["mesh_depth"] < 1e9
+    lit_top = scalp & (np.arange(96)[:, None] < 40)                  # the crown, facing the light
+    assert lit_top.sum() > 100 and (bare.aovs["mesh_shadow"][scalp] == 1.0).all()
+    assert dense.aovs["mesh_shadow"][lit_top].mean() < 0.75             # 0.58 measured (256² map)
+    assert dense.aovs["mesh_shadow"][lit_top].mean() < sparse.aovs["mesh_shadow"][lit_top].mean() < 1.0
+
+
 def test_a_head_lit_from_behind_darkens_the_hair_in_its_shadow(renderer):
     hair = sphere_hair(2500)
     head = sphere_mesh("head", (0.0, 0.0, 0.0), 0.098, (0.6, 0.45, 0.35))
