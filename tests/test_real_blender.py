@@ -203,7 +203,8 @@ def test_regress_updates_passes_fails_a_changed_look_and_merges(demo, work, blen
     assert res.returncode == 1, res.stdout[-2000:] + res.stderr[-2000:]
     with open(os.path.join(here, "red.json")) as handle:
         red = json.load(handle)
-    assert [s["passed"] for s in red["shots"]] == [False] and red["shots"][0]["mean_flip"] > 0.05, red["shots"]
+    # the red groom fails; the head (the demo draws its meshes) covers part of the frame the hair held
+    assert [s["passed"] for s in red["shots"]] == [False] and red["shots"][0]["mean_flip"] > 0.03, red["shots"]
     assert os.path.getsize(os.path.join(here, "red", "failures", "Camera.000001_flip.png")) > 0
 
     merged = _ok(blender("-b", "-c", "hair_preview", "regress-merge", f"{inside}/same.json", "--junit",

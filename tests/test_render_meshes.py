@@ -10,6 +10,8 @@ from hair_preview.addon.render import Light, Renderer, Settings, View
 from hair_preview.addon.render.meshes import MeshError, SceneMesh, sphere_mesh, triangle_soup
 from test_render_frame import FAST, framed, sphere_hair, sun
 
+pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
+
 GREEN = (0.1, 0.6, 0.1)
 READ = ("color", "depth", "coverage", "shadow", "fragments")
 
