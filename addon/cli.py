@@ -413,6 +413,10 @@ def _simulate_parser(sub) -> None:
                    help="the parameters a .tfxsim does not set")
     p.add_argument("--backend", choices=("auto", "gpu", "numpy"), default="auto",
                    help="compute shaders or the numpy reference (auto: the GPU where it has compute shaders)")
+    p.add_argument("--param", action="append", default=None, metavar="NAME=VALUE",
+                   help="set any simulation setting (sim/params.py SimParams: damping=0.3, collisions=off, "
+                        "gravity_direction=0,0,-1, ...) over the profile, the files and --substeps/--iterations; "
+                        "repeatable, the last of one name wins")
     p.add_argument("--out", default=None, help="SIM.npz: every frame's points")
     p.add_argument("--report", default=None, help="REPORT.json: per-frame errors, energy and timings")
     p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")

@@ -51,11 +51,13 @@ def simulate_on(backend, *args, **kwargs):
 
 
 def bounded(sim, params=SimParams()) -> bool:
-    """No NaN and the kinetic energy under the speed limit's bound (every vertex at most
-    max_speed): 1/2 N v_max^2."""
+    """No NaN and the energy of the velocity the solver carries under the speed limit's bound
+    (every vertex at most max_speed): 1/2 N v_max^2. (The frames' kinetic energy may pass it
+    where the head itself moves the roots faster: a teleport.)"""
     n = sum(g.hair.positions.shape[0] for g in sim.groups)
     limit = 0.5 * n * (params.max_speed * params.units_per_metre) ** 2
-    return all(s.nan_count == 0 and math.isfinite(s.kinetic_energy) and s.kinetic_energy <= limit for s in sim.stats)
+    return all(s.nan_count == 0 and math.isfinite(s.solver_kinetic_energy) and s.solver_kinetic_energy <= limit
+               for s in sim.stats)
 
 
 def test_the_rest_pose_is_a_fixed_point_without_forces():

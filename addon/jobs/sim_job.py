@@ -12,6 +12,7 @@ import numpy as np
 from ..files.atomic_write import check_distinct, check_target, staged_outputs
 from ..formats.loading import load_strands, y_up
 from ..sim.assets import combined, strands_asset, tfxproj_asset
+from ..sim import overrides
 from ..sim.motion import parse_motion
 from ..sim.params import MAX_ITERATIONS, MAX_SUBSTEPS, PROFILES, SimError, check_fps
 from ..sim.simulation import HeadPose, Simulation
@@ -52,9 +53,9 @@ def read_cache(path: str) -> dict:
     return out
 
 
-def check_arguments(args, up: tuple, units_per_metre: float) -> None:
+def check_arguments(args, up: tuple, units_per_metre: float) -> dict:
     """Every value the flags give, before any file is read (sim/params.py and sim/motion.py say
-    why each range keeps the float32 solver finite)."""
+    why each range keeps the float32 solver finite); returns the --param overrides."""
     if not 1 <= args.frames <= MAX_FRAMES:
         raise HairError(f"{args.frames} frames is outside 1..{MAX_FRAMES}", "--frames")
     try:
@@ -69,6 +70,7 @@ def check_arguments(args, up: tuple, units_per_metre: float) -> None:
         parse_motion(args.motion, up, (0.0, 0.0, 0.0), units_per_metre)
     except SimError as exc:
         raise HairError(str(exc), "--motion") from None
+    return overrides.parse(args.param)
 
 
 def check_reach(asset, motion, args) -> None:
@@ -94,14 +96,9 @@ def check_reach(asset, motion, args) -> None:
                         f"too coarse for its strands; ask for a smaller amplitude", "--motion")
 
 
-def run(args, units_per_metre: float, kind: str) -> int:
-    up = (0.0, 1.0, 0.0) if y_up(kind) else (0.0, 0.0, 1.0)
-    check_arguments(args, up, units_per_metre)
-    outputs = [(args.out, "--out"), (args.report, "--report")]
-    for path, flag in outputs:
-        if path:
-            check_target(path, flag)
-    check_distinct(outputs, [args.input])
+def load_asset(args, kind: str, up: tuple, units_per_metre: float, values: dict):
+    """The input's groups with their parameters, each source over the one before: --profile, the
+    .tfxsim, the .tfxproj's own lines, --substeps and --iterations, then --param over all."""
     base = replace(PROFILES[args.profile], gravity_direction=tuple(-x for x in up), units_per_metre=units_per_metre,
                    **({"substeps": args.substeps} if args.substeps else {}))
     if kind == "tfxproj":
@@ -110,20 +107,15 @@ def run(args, units_per_metre: float, kind: str) -> int:
         loaded = load_strands(args.input, allow_outside=args.allow_outside)
         asset = strands_asset(loaded.strands, base, up)
         asset.sources = loaded.sources
-    check_distinct(outputs, asset.sources)
-    if args.iterations is not None:
-        for g in asset.groups:
+    for g in asset.groups:
+        if args.iterations is not None:
             g.params = replace(g.params, local_iterations=args.iterations, length_iterations=args.iterations)
-    try:
-        motion = parse_motion(args.motion, up, asset.pivot, units_per_metre)
-    except SimError as exc:
-        raise HairError(str(exc), "--motion") from None
-    check_reach(asset, motion, args)
-    total_points = sum(g.guides.point_count * (g.follow + 1) for g in asset.groups)
-    if args.out and cache_bytes(args.frames, total_points) > MAX_CACHE_BYTES:
-        raise HairError(f"{args.frames + 1} frames of {total_points} points is "
-                        f"{cache_bytes(args.frames, total_points) / 2**30:.1f} GiB, over the cache's "
-                        f"{MAX_CACHE_BYTES >> 30} GiB; ask for fewer frames or --follow 0", "--out")
+        g.params = replace(g.params, **values)
+    return asset
+
+
+def simulate(args, asset, motion, total_points: int, values: dict) -> tuple:
+    """(every frame's points or None without --out, their offsets, the report) of the run."""
     sim = Simulation(asset.groups, args.fps, lambda f: HeadPose(motion.matrix(f / args.fps)), asset.colliders,
                      backend=args.backend)
     try:
@@ -139,10 +131,35 @@ def run(args, units_per_metre: float, kind: str) -> int:
         report = {"input": args.input, "backend": sim.backend,
                   "renderer": sim.gpu.renderer if sim.gpu is not None else "numpy",
                   "fps": args.fps, "motion": asdict(motion), "notes": sim.notes,
+                  "overrides": overrides.as_report(values),
                   "frames": [s.as_dict() for s in sim.stats],
                   "settings": {g.group.name: asdict(g.params) for g in sim.groups}}
     finally:
         sim.release()
+    return frames, offsets, report
+
+
+def run(args, units_per_metre: float, kind: str) -> int:
+    up = (0.0, 1.0, 0.0) if y_up(kind) else (0.0, 0.0, 1.0)
+    values = check_arguments(args, up, units_per_metre)
+    outputs = [(args.out, "--out"), (args.report, "--report")]
+    for path, flag in outputs:
+        if path:
+            check_target(path, flag)
+    check_distinct(outputs, [args.input])
+    asset = load_asset(args, kind, up, units_per_metre, values)
+    check_distinct(outputs, asset.sources)
+    try:
+        motion = parse_motion(args.motion, up, asset.pivot, units_per_metre)
+    except SimError as exc:
+        raise HairError(str(exc), "--motion") from None
+    check_reach(asset, motion, args)
+    total_points = sum(g.guides.point_count * (g.follow + 1) for g in asset.groups)
+    if args.out and cache_bytes(args.frames, total_points) > MAX_CACHE_BYTES:
+        raise HairError(f"{args.frames + 1} frames of {total_points} points is "
+                        f"{cache_bytes(args.frames, total_points) / 2**30:.1f} GiB, over the cache's "
+                        f"{MAX_CACHE_BYTES >> 30} GiB; ask for fewer frames or --follow 0", "--out")
+    frames, offsets, report = simulate(args, asset, motion, total_points, values)
     bad = [s["frame"] for s in report["frames"] if s["nan_count"]]
     if bad:
         raise HairError(f"non-finite points at frame {bad[0]} ({len(bad)} frames); nothing written", args.input)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..strands import StrandSet
 from . import reference
-from .frames import transported
+from .frames import safe_normalize, transported
 from .hair import FollowMap, SimHair, Targets
 from .params import Collider, SimError, SimParams
 
@@ -68,8 +68,12 @@ class FrameStats:
     mean_length_error: float = 0.0
     max_root_drift: float = 0.0
     shape_residual: float = 0.0
-    kinetic_energy: float = 0.0        # 1/2 sum |v|^2 of the guides' vertices (unit mass): the velocity the
-    #                                    solver carries on (last substep's move, FTL's correction in it)
+    # Energies of the guides' vertices, unit mass each, in scene units^2 / s^2; the potential gives the
+    # scale a reader holds the kinetic against (how much of the groom's energy still moves):
+    kinetic_energy: float = 0.0        # 1/2 sum |v|^2, v = (x_f - x_{f-1}) * fps: the frames' own motion (0 at start)
+    solver_kinetic_energy: float = 0.0  # the same of the velocity the solver carries on (the last substep's move
+    #                                    times fps * substeps, the DFTL correction in it: not 0 at rest)
+    potential_energy: float = 0.0      # sum g * height along -gravity_direction relative to the start frame's pose
     nan_count: int = 0
     slowed_vertices: int = 0
     gpu_ms: float = 0.0
@@ -172,13 +176,16 @@ class Simulation:
 
     # -- stepping ---------------------------------------------------------------------------
     def reset(self) -> None:
-        for g, t in zip(self.groups, self.targets(self.start)):
+        rest = self.targets(self.start)
+        for g, t in zip(self.groups, rest):
             g.hair.reset(t)
             g.hair.collision_slack = reference.collision_slack(t.points, t.colliders) if len(t.colliders) else None
             if g.solver is not None:
                 g.solver.upload()
+        self._rest_points = [t.points.astype(np.float64) for t in rest]    # potential energy's zero
         self.frame = self.start
-        self.stats = [self._measure(self.start, self.targets(self.start), {}, 0.0, 0.0)]
+        self.stats = [self._measure(self.start, rest, {}, 0.0, 0.0, None)]
+        self._stats_at = {self.start: self.stats[0]}    # every frame stepped since the reset, for _restore
         self._cache = {self.start: self._snapshot()}
 
     def _snapshot(self) -> list:
@@ -190,7 +197,9 @@ class Simulation:
             if g.solver is not None:
                 g.solver.upload()
         self.frame = frame
-        self.stats = [s for s in self.stats if s.frame <= frame]
+        # the stats as they were when these frames were stepped (a cached frame past the last stats,
+        # left by an earlier jump back, has its own there: every cached frame was stepped)
+        self.stats = [self._stats_at[f] for f in range(self.start, frame + 1)]
 
     def goto(self, frame: int) -> None:
         """Bring the state to ``frame``: from the cache when it is there, else forward from the
@@ -203,6 +212,7 @@ class Simulation:
 
     def step(self) -> FrameStats:
         before, after = self.targets(self.frame), self.targets(self.frame + 1)
+        previous = [g.hair.positions.astype(np.float64) for g in self.groups] if self.measure else None
         dt = 1.0 / self.fps
         counters: dict = {}
         wall = time.perf_counter()
@@ -216,8 +226,9 @@ class Simulation:
                 reference.step(g.hair, g.params, dt, t0, t1, self.frame - self.start, counters)
         wall_ms = (time.perf_counter() - wall) * 1e3
         self.frame += 1
-        stats = self._measure(self.frame, after, counters, gpu_ms, wall_ms)
+        stats = self._measure(self.frame, after, counters, gpu_ms, wall_ms, previous)
         self.stats.append(stats)
+        self._stats_at[self.frame] = stats
         if (self.frame - self.start) % self._cache_every == 0:
             self._cache[self.frame] = self._snapshot()
             self._thin_cache()
@@ -250,10 +261,13 @@ class Simulation:
             out.append(blocks.reshape(-1, 3))
         return out
 
-    def _measure(self, frame: int, targets: list, counters: dict, gpu_ms: float, wall_ms: float) -> FrameStats:
+    def _measure(self, frame: int, targets: list, counters: dict, gpu_ms: float, wall_ms: float,
+                 previous: Optional[list]) -> FrameStats:
+        """The state's residuals and energies; ``previous``: each group's guide points at the
+        frame before (None at the start, whose kinetic energy is 0)."""
         stats = FrameStats(frame, gpu_ms=gpu_ms, wall_ms=wall_ms, slowed_vertices=int(counters.get("slowed_vertices", 0)))
-        length_errors, residuals, energies, drifts, nans = [], [], 0.0, [], 0
-        for g, t in zip(self.groups, targets):
+        length_errors, residuals, energies, drifts, nans = [], [], np.zeros(3), [], 0
+        for i, (g, t) in enumerate(zip(self.groups, targets)):
             p = g.hair.positions
             nans += int((~np.isfinite(p)).sum())
             if not self.measure:
@@ -266,8 +280,7 @@ class Simulation:
                 length_errors.append((np.abs(seg - rest)[ok] / rest[ok]).astype(np.float64))
                 residuals.append(shape_residual(s, reference.head_root_frames(g.hair, idx, b, t), g.hair.rest_local[b]))
                 drifts.append(float(np.abs(s[:, 0] - t.points[idx[:, 0]]).max(initial=0.0)))
-            v = (p.astype(np.float64) - g.hair.previous) * (self.fps * g.params.substeps)
-            energies += 0.5 * float(np.einsum("ij,ij->", v, v))
+            energies += self._energies(g, None if previous is None else previous[i], self._rest_points[i])
         errors = np.concatenate(length_errors) if length_errors else np.zeros(0)
         finite = errors[np.isfinite(errors)]
         stats.max_length_error = float(finite.max(initial=0.0))
@@ -276,9 +289,23 @@ class Simulation:
         res = np.concatenate(residuals) if residuals else np.zeros(0)
         res = res[np.isfinite(res)]
         stats.shape_residual = float(res.mean()) if len(res) else 0.0
-        stats.kinetic_energy = energies if np.isfinite(energies) else float("inf")
+        energies[~np.isfinite(energies)] = np.inf
+        stats.kinetic_energy, stats.solver_kinetic_energy, stats.potential_energy = (float(e) for e in energies)
         stats.nan_count = nans
         return stats
+
+    def _energies(self, g: _Group, previous: Optional[np.ndarray], rest: np.ndarray) -> np.ndarray:
+        """(kinetic, solver's kinetic, potential) energy of one group's guides (FrameStats): the
+        kinetic from the frame before's points, unit mass per vertex; the potential with the
+        solver's own gravity (its direction normalised the same way)."""
+        p = g.hair.positions.astype(np.float64)
+        v = (p - previous) * self.fps if previous is not None else np.zeros_like(p)
+        carried = (p - g.hair.previous) * (self.fps * g.params.substeps)
+        down = safe_normalize(np.asarray(g.params.gravity_direction, np.float64), np.array([0.0, 0.0, -1.0]))
+        height = -((p - rest) @ down.astype(np.float64))
+        return np.array([0.5 * float(np.einsum("ij,ij->", v, v)),
+                         0.5 * float(np.einsum("ij,ij->", carried, carried)),
+                         g.params.gravity * g.params.units_per_metre * float(height.sum())])
 
     def release(self) -> None:
         for g in self.groups:
