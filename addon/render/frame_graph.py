@@ -127,15 +127,20 @@ class PassSpec:
 
 # ---- decisions -----------------------------------------------------------------------------
 
+def _no_shadow_light(plan: FramePlan) -> str:
+    """Why no light of the frame casts a shadow ("" when one does)."""
+    if not plan.lights:
+        return "no lights: nothing casts a shadow"
+    if not plan.settings.shadows:
+        return "shadows turned off in Settings"
+    return "" if plan.shadow_lights else "no light casts shadows"
+
+
 def _decide_light_depth(plan: FramePlan) -> Decision:
     if plan.mode == "none":
         return False, "no strands to shadow"
-    if not plan.lights:
-        return False, "no lights: nothing casts a shadow"
-    if not plan.settings.shadows:
-        return False, "shadows turned off in Settings"
-    if not plan.shadow_lights:
-        return False, "no light casts shadows"
+    if _no_shadow_light(plan):
+        return False, _no_shadow_light(plan)
     if not casters(plan):
         return False, "no raster object's look casts shadows"
     size = plan.settings.shadow_map_size
@@ -150,8 +155,8 @@ def _decide_mesh_light_depth(plan: FramePlan) -> Decision:
         return False, "meshes cast no shadows (Settings.meshes_cast_shadows off)"
     if not plan.raster:
         return False, "no strands for the meshes to shadow"
-    if not plan.lights or not plan.settings.shadows or not plan.shadow_lights:
-        return False, "no light casts shadows"
+    if _no_shadow_light(plan):
+        return False, _no_shadow_light(plan)
     size = plan.settings.shadow_map_size
     return True, (f"opaque depth of {len(plan.meshes)} mesh(es) for {len(plan.shadow_lights)} light(s), "
                   f"{size}x{size} each, onto the strands")

@@ -11,22 +11,17 @@ Run: ``make bench`` or ``.venv/bin/python tests/bench/bench_meshes.py [--repeat 
 """
 import argparse
 import json
-import math
 import sys
-import time
 
 import bpy
 
-from hair_preview.addon.blender import hair_io  # noqa: E402
 from hair_preview.addon.blender.mesh_io import scene_meshes  # noqa: E402
 from hair_preview.addon.blender.scene_builder import build_demo_scene  # noqa: E402
-from hair_preview.addon.blender.scene_view import camera_view, scene_lights  # noqa: E402
 from hair_preview.addon.gpu.gl_context import create_headless_context  # noqa: E402
-from hair_preview.addon.render import HairObject, Renderer  # noqa: E402
+from hair_preview.addon.render import Renderer  # noqa: E402
 from hair_preview.addon.render.settings import Settings  # noqa: E402
-from bench_raster import blender_engine_time  # noqa: E402
+from bench_raster import HEIGHT, WIDTH, best_of, blender_engine_time, scene_inputs  # noqa: E402
 
-WIDTH, HEIGHT = 1280, 720
 CASES = {
     "hair alone (--no-meshes)": (False, {}),
     "with the head, shadows both ways": (True, {}),
@@ -36,16 +31,6 @@ CASES = {
 }
 
 
-def best_of(fn, repeat: int) -> float:
-    fn()
-    best = math.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
 def main(argv) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -53,13 +38,8 @@ def main(argv) -> int:
     args = parser.parse_args(argv)
     build_demo_scene(20000, 16)
     scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = WIDTH, HEIGHT, 100
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    strands = hair_io.object_to_strands(hair_io.hair_objects(scene)[0], depsgraph)
-    view = camera_view(scene, scene.camera, WIDTH, HEIGHT, depsgraph)
-    lo, hi = strands.bbox()
-    lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
-    hair = HairObject("Hair", strands, version=1)
+    strands, view, lights, hair = scene_inputs("Hair")
     read_s = best_of(lambda: scene_meshes(scene, depsgraph), args.repeat)
     meshes = scene_meshes(scene, depsgraph)
     gpu = create_headless_context()

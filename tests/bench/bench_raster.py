@@ -135,7 +135,9 @@ def tressfx_strands(folder: str, project: str, follow: int):
     return strands
 
 
-def bench_scene(label: str, ctx, repeat: int) -> dict:
+def scene_inputs(label: str) -> tuple:
+    """(strands, view, lights, HairObject) of the open scene's first hair object from its camera
+    at WIDTH x HEIGHT."""
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = WIDTH, HEIGHT, 100
     depsgraph = bpy.context.evaluated_depsgraph_get()
@@ -143,7 +145,12 @@ def bench_scene(label: str, ctx, repeat: int) -> dict:
     view = camera_view(scene, scene.camera, WIDTH, HEIGHT, depsgraph)
     lo, hi = strands.bbox()
     lights = scene_lights(scene, depsgraph, (lo + hi) / 2.0)
-    hair = HairObject(label, strands, version=1)
+    return strands, view, lights, HairObject(label, strands, version=1)
+
+
+def bench_scene(label: str, ctx, repeat: int) -> dict:
+    scene = bpy.context.scene
+    strands, view, lights, hair = scene_inputs(label)
     row = {"scene": label, "strands": strands.strand_count, "segments": strands.segment_count, "modes": {}}
     images = {}
     for mode, settings in [*MODES.items(), ("lists, shaded at build", SHADED_AT_BUILD)]:

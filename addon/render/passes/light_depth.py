@@ -48,6 +48,14 @@ def tile_keys(plan) -> Optional[tuple]:
                   far_wanted(plan)) for i in plan.shadow_lights)
 
 
+def depth_atlas(ctx, size: int, tiles: int):
+    """An R32F light-depth atlas of ``tiles`` square tiles side by side, read texel by texel."""
+    texture = ctx.texture((size * tiles, size), 1, dtype="f4")
+    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    texture.repeat_x = texture.repeat_y = False
+    return texture
+
+
 class LightDepthPass(RenderPass):
     name = "light_depth_maps"
 
@@ -67,14 +75,10 @@ class LightDepthPass(RenderPass):
         if key != self._atlas_key:
             self.release_targets()
             ctx = self.gpu.ctx
-            self.texture = ctx.texture((size * tiles, size), 1, dtype="f4")
-            self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self.texture.repeat_x = self.texture.repeat_y = False
+            self.texture = depth_atlas(ctx, size, tiles)
             self.depth = ctx.depth_renderbuffer((size * tiles, size))
             self.fbo = ctx.framebuffer(color_attachments=[self.texture], depth_attachment=self.depth)
-            self.far = ctx.texture((size * tiles, size), 1, dtype="f4")
-            self.far.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self.far.repeat_x = self.far.repeat_y = False
+            self.far = depth_atlas(ctx, size, tiles)
             self.far_fbo = ctx.framebuffer(color_attachments=[self.far])
             self._atlas_key = key
         return self.fbo

@@ -12,7 +12,7 @@ import moderngl
 from ..lights import light_camera
 from ..shader_interface import FAR_DEPTH, render_defines
 from .base import RenderPass, mat4_bytes, set_uniforms
-from .light_depth import ShadowAtlas, tile_keys
+from .light_depth import ShadowAtlas, depth_atlas, tile_keys
 
 
 def mesh_tile_keys(plan) -> Optional[tuple]:
@@ -41,9 +41,7 @@ class MeshLightDepthPass(RenderPass):
         if (size, tiles) != self._size:
             self.release_targets()
             ctx = self.gpu.ctx
-            self.texture = ctx.texture((size * tiles, size), 1, dtype="f4")
-            self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            self.texture.repeat_x = self.texture.repeat_y = False
+            self.texture = depth_atlas(ctx, size, tiles)
             self.depth = ctx.depth_renderbuffer((size * tiles, size))
             self.fbo = ctx.framebuffer(color_attachments=[self.texture], depth_attachment=self.depth)
             self._size = (size, tiles)
