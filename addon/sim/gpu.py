@@ -25,7 +25,7 @@ from ..gpu.timers import TimerPool
 from ..gpu.uniforms import set_uniforms
 from .frames import safe_normalize
 from .hair import FollowMap, SimHair, Targets
-from .params import MAX_VERTICES, SimError, SimParams
+from .params import MAX_VERTICES, SimError, SimParams, velocity_kept
 
 F32 = np.float32
 
@@ -240,7 +240,7 @@ class GpuSolver:
         }
         return motion, {
             **motion,
-            "sim_h2": float(h * h), "sim_keep": float(F32(1.0 - params.damping)),
+            "sim_h2": float(h * h), "sim_keep": float(F32(velocity_kept(params.damping, float(h)))),
             "sim_gravity": tuple(float(x) for x in gravity),
             "sim_global_stiffness": float(F32(params.global_stiffness)),
             "sim_global_reach": self._reach(params.global_range),

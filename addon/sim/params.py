@@ -2,7 +2,12 @@
 solver's own limits; profiles that blend; clamping that says what it changed.
 
 Lengths and accelerations are in metres and m/s^2; ``in_scene_units`` scales them for a scene
-measured in other units (TressFX assets are in centimetres)."""
+measured in other units (TressFX assets are in centimetres).
+
+``damping`` d is the share of the velocity lost per 1/60 s -- the TressFX 3 value at 60 fps with
+one step -- so a substep of h seconds keeps (1 - d)^(60 h) of it (``velocity_kept``): the energy
+lost per second is the same at any frame rate and substep count (TressFX 4.1 normalises it
+likewise). A .tfxsim's damping keeps its meaning at the assets' 60 fps."""
 from __future__ import annotations
 
 import math
@@ -20,13 +25,22 @@ MAX_ACCELERATION = 1e4             # m/s^2, gravity and wind: a thousand g
 MAX_COORDINATE = 1e6               # scene units: a collision sphere's centre (each axis) and radius
 
 
+DAMPING_STEP = 1.0 / 60.0          # the step (s) the damping share is defined at
+
+
+def velocity_kept(damping: float, h: float) -> float:
+    """The share of the velocity a substep of ``h`` seconds keeps: (1 - d)^(60 h)."""
+    d = min(max(float(damping), 0.0), 1.0)
+    return 0.0 if d >= 1.0 else math.exp(math.log1p(-d) * h / DAMPING_STEP)
+
+
 class SimError(ValueError):
     """A simulation input that cannot run: says what and where."""
 
 
 @dataclass(frozen=True)
 class SimParams:
-    damping: float = 0.1                    # share of the velocity lost per step, 0..1
+    damping: float = 0.1                    # share of the velocity lost per 1/60 s, 0..1 (velocity_kept)
     global_stiffness: float = 0.2           # pull toward the rest pose carried by the head, 0..1
     global_range: float = 0.3               # share of each strand from the root that the pull reaches
     local_stiffness: float = 0.5            # pull of each segment toward its rest bend, 0..1

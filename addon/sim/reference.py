@@ -7,7 +7,8 @@ A step of ``dt`` seconds, per substep:
    share of the head's rigid motion to the rest of each strand (all of it when the root's
    acceleration or speed passes its threshold: a teleporting head, whose jump the substeps
    spread over the frame, does not stretch the hair);
-2. Verlet integration with damping, gravity and wind (the wind's part across the segment);
+2. Verlet integration with damping (the share kept per substep follows from the per-1/60 s
+   damping: params.velocity_kept), gravity and wind (the wind's part across the segment);
 3. global shape constraints: the vertices within the effective range pulled toward the rest
    pose carried by the head;
 4. local shape constraints, sequential from the root: each segment pulled toward its rest
@@ -27,7 +28,7 @@ import numpy as np
 
 from .frames import any_perpendicular, safe_normalize, transported
 from .hair import SimHair, Targets
-from .params import SimParams
+from .params import SimParams, velocity_kept
 
 F32 = np.float32
 
@@ -116,8 +117,8 @@ def shock_propagation(p, q, params: SimParams, h, g_before, g_after, root_before
 
 
 def integrate(p, q, params: SimParams, h, gravity, wind_dir, strands, index: int):
-    """Verlet with damping: x' = x + (1 - damping)(x - x_prev) + a h^2, a = gravity + the
-    wind's part across the segment into the vertex."""
+    """Verlet with damping: x' = x + k (x - x_prev) + a h^2, k = velocity_kept(damping, h), a =
+    gravity + the wind's part across the segment into the vertex."""
     acceleration = np.broadcast_to(gravity, p.shape).astype(np.float32)
     if params.wind_strength > 0.0:
         gust = wind_dir + F32(params.wind_turbulence) * wind_noise(params.wind_seed, strands, index)
@@ -126,7 +127,7 @@ def integrate(p, q, params: SimParams, h, gravity, wind_dir, strands, index: int
         across = wind[:, None] - np.einsum("sni,si->sn", tangent, wind)[..., None] * tangent
         acceleration = acceleration.copy()
         acceleration[:, 1:] += across
-    moved = p + F32(1.0 - params.damping) * (p - q) + acceleration * (h * h)
+    moved = p + F32(velocity_kept(params.damping, float(h))) * (p - q) + acceleration * (h * h)
     return moved.astype(np.float32), p
 
 
