@@ -269,6 +269,62 @@ def test_many_work_groups_go_along_y(gpu, monkeypatch):
     check(worst, moved, 2e-5)          # measured 4.6e-06
 
 
+# -- the layout: 64 / N strands of padded size N in a work group ------------------------------------
+MIXED = (2, 3, 4, 5, 8, 16, 17, 33, 64)     # six padded sizes, four of them with two vertex counts
+
+
+def test_padded_sizes_and_their_strand_lists():
+    assert [sim_gpu.strand_lanes(n) for n in (2, 3, 4, 5, 8, 9, 16, 17, 32, 33, 64)] == \
+        [2, 4, 4, 8, 8, 16, 16, 32, 32, 64, 64]
+    offsets = np.cumsum([0, 5, 2, 64, 3, 4, 17, 8])
+    assert [(n, s.tolist()) for n, s in sim_gpu.lane_lists(offsets)] == \
+        [(2, [1]), (4, [3, 4]), (8, [0, 6]), (32, [5]), (64, [2])]
+
+
+@pytest.mark.parametrize("scene", ["constraints", "ftl", "wind", "collisions"])
+def test_a_mix_of_strand_lengths(gpu, scene):
+    """Strands of 2 .. 64 vertices in one groom, five of each, in a shuffled order: each padded
+    size on its own dispatch over its strand list, slots of N lanes holding strands of fewer
+    vertices (3 in 4, 5 in 8, 17 in 32, 33 in 64), the last group of every size but 64 part
+    empty. Each scene is an agreement test above, with its bound, on this groom. Its seed keeps
+    the strands from folding back on themselves (most seeds fold one of the 45 to 160 degrees or
+    more somewhere in a scene, which amplifies the rounding, see the module's docstring: the
+    one-strand-per-group layout gave these states bit for bit on llvmpipe, folds included)."""
+    rest = groom(counts=MIXED, per_count=5, seed=20)
+    order = np.random.default_rng(1).permutation(rest.strand_count)
+    counts = rest.points_per_strand[order]
+    rest = StrandSet.from_counts(np.concatenate([rest.points[rest.offsets[k]:rest.offsets[k + 1]] for k in order]),
+                                 counts)
+    constraints = SimParams(global_stiffness=0.3, global_range=0.4, local_stiffness=0.6, local_iterations=3,
+                            length_iterations=5, inextensible=False, collisions=False)
+    params, colliders, moving, bound = {
+        "constraints": (constraints, (), False, 6e-6),                # measured 1.06e-06
+        "ftl": (replace(constraints, inextensible=True), (), False, 1.5e-6),   # measured 5.4e-07
+        "wind": (replace(SimParams(wind_strength=6.0, wind_turbulence=0.8, wind_seed=5, wind_direction=(1.0, 0.5, 0.0)),
+                         collisions=False), (), False, 1e-5),          # measured 8.9e-07
+        "collisions": (SimParams(substeps=2, inextensible=True), (SPHERE, CAPSULE), True, 8e-6),   # measured 5.4e-07
+    }[scene]
+    assert [n for n, _ in sim_gpu.lane_lists(rest.offsets)] == [2, 4, 8, 16, 32, 64]
+    _, _, worst, _, moved = run_both(gpu, rest, params, 20, posed(rest.points, colliders, moving=moving),
+                                     slack=bool(colliders))
+    check(worst, moved, bound)
+
+
+def test_a_strand_count_not_a_multiple_of_the_slots(gpu, monkeypatch):
+    """69 four-vertex strands: four full groups of 16 slots and 5 strands in a fifth, whose other
+    11 slots compute a copy of the last strand and write nothing; the dispatch row cut to 2
+    groups makes the grid 2 x 3, its sixth group past the list. The speed limit counts every
+    vertex once (an idle slot's copy would count its strand's again)."""
+    monkeypatch.setattr(dispatch, "MAX_GROUPS_X", 2)
+    assert dispatch.dispatch_groups(69, sim_gpu.STRAND_GROUP // 4) == (2, 3, 1)
+    rest = groom(counts=(4,), per_count=69)
+    params = SimParams(max_speed=0.6, substeps=3, collisions=False)
+    _, _, worst, slowed, moved = run_both(gpu, rest, params, 15, posed(rest.points, moving=True, teleport_at=8))
+    check(worst, moved, 2e-5)          # measured 3.6e-07
+    assert sum(s for s, _ in slowed) > 100
+    assert [s for s, _ in slowed] == [s for _, s in slowed]
+
+
 # -- follow hairs --------------------------------------------------------------------------------
 def test_follow_hairs_match_the_follow_map(gpu):
     n, follow = 16, 3

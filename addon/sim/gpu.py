@@ -3,13 +3,16 @@ state that stays on the GPU between steps; the follow hairs carried on the GPU t
 
 A substep is two dispatches: ``sim/head_motion.comp`` (one strand per thread: the roots'
 targets, the head-carried root frames, the turn and share shock propagation gives each strand,
-the root velocity) and ``sim/step_strands.comp`` (one strand per work group of MAX_VERTICES
-threads, thread i on vertex i: the stages of reference.substep in order, the strand in shared
-memory where a stage reads neighbours; the stages the parameters turn off compiled out). What
+the root velocity) and ``sim/step_strands.comp`` once per padded size N (TressFX's layout: a
+work group of STRAND_GROUP threads holds STRAND_GROUP / N strands whose vertex counts round up
+to the power of two N, lane i on vertex i; the stages of reference.substep in order, the
+strands in shared memory where a stage reads neighbours; one program per N and per set of the
+stages the parameters turn off, those compiled out). Short strands so fill a group as one long
+strand does: on llvmpipe a group costs the same however few of its lanes have a vertex. What
 the kernels need of the poses goes up once a step: the start and end target points (the
 substeps' poses are lerped on the GPU with Targets.lerp's rounding) and a small table per
 substep (the head's rotation before and after, from Targets.lerp on the CPU, and the colliders
-after). The rest data goes up once.
+after). The rest data goes up once, the strand list of each padded size with it.
 
 Tier 3.3 has no compute shaders: GpuSolver raises SimError and the caller steps the numpy
 reference. Every public call leaves the GL state as it found it (gl_state.preserved)."""
@@ -30,20 +33,22 @@ from .params import MAX_VERTICES, SimError, SimParams, velocity_kept
 F32 = np.float32
 
 # Shader storage bindings of the sim kernels (HP_SIM_SSBO_<NAME> in the shaders). Each call
-# binds what it uses and gives the previous bindings back.
+# binds what it uses and gives the previous bindings back (gl_state.preserved keeps 0 .. 15);
+# 14 is the mesh colliders' (sdf.glsl's HP_SIM_SSBO_SDF).
 SIM_SSBO = {"OFFSETS": 0, "REST_FRAMES": 1, "REST_SEGMENTS": 2, "STATE": 3, "TARGETS": 4, "SUBSTEPS": 5,
             "COUNTER": 6, "FOLLOW_ROOTS": 7, "FOLLOW_FRAMES": 8, "FOLLOW_GUIDES": 9, "FOLLOW_OFFSETS": 10,
-            "FOLLOW_POINTS": 11, "SLACK": 12, "MOTION": 13}
+            "FOLLOW_POINTS": 11, "SLACK": 12, "MOTION": 13, "STRAND_LIST": 15}
 SUBSTEP_VEC4S = 7       # per substep: rotation before (3 columns), after (3), the lerp factors
 MOTION_VEC4S = 8        # per strand: turn (3 columns), root before + share, root after, root frame (3)
 ITEM_GROUP = 64         # the work group of the one-item-per-thread kernels (all but step_strands)
+STRAND_GROUP = MAX_VERTICES   # step_strands' work group: one strand of the most vertices fills it
 _NO_POINTS = np.zeros((0, 3), np.float32)
 
 
 def sim_defines() -> dict:
     """The defines every sim kernel is built with (the solver's shader interface: the kernels use
     these names, never the numbers)."""
-    out = {"HP_SIM_GROUP_SIZE": MAX_VERTICES, "HP_SIM_ITEM_GROUP": ITEM_GROUP,
+    out = {"HP_SIM_GROUP_SIZE": STRAND_GROUP, "HP_SIM_ITEM_GROUP": ITEM_GROUP,
            "HP_SIM_SUBSTEP_VEC4S": SUBSTEP_VEC4S, "HP_SIM_MOTION_VEC4S": MOTION_VEC4S}
     out.update(prefixed("HP_SIM_SSBO_", SIM_SSBO))
     return out
@@ -53,6 +58,21 @@ def global_reach(global_range: float) -> np.ndarray:
     """Per vertex count n (0..MAX_VERTICES): how many vertices from the root global shape
     reaches (reference.global_shape: i < n * range; the root itself is never pulled)."""
     return np.array([sum(1 for i in range(n) if i < n * global_range) for n in range(MAX_VERTICES + 1)], np.int32)
+
+
+def strand_lanes(n: int) -> int:
+    """The padded size of a strand of ``n`` (2 .. MAX_VERTICES) vertices: the threads it takes
+    in step_strands.comp's group, the power of two at or above n."""
+    return 1 << max(int(n) - 1, 1).bit_length()
+
+
+def lane_lists(offsets: np.ndarray) -> list:
+    """(lanes N, the strands padded to N in strand order) per padded size, N ascending: the
+    strand list step_strands.comp's dispatch of each N reads."""
+    counts = np.diff(np.asarray(offsets))
+    sizes = np.unique(counts)
+    lanes = np.array([strand_lanes(n) for n in sizes], np.int64)[np.searchsorted(sizes, counts)]
+    return [(int(n), np.flatnonzero(lanes == n).astype(np.uint32)) for n in np.unique(lanes)]
 
 
 def _set_uniforms(program, values: dict) -> None:
@@ -99,7 +119,8 @@ class GpuSolver:
         self._defines = sim_defines()
         self._reach_cache: dict = {}
         self._slack_count = 0
-        self._step_programs: dict = {}      # by the step's flags (the ProgramCache owns them)
+        self._step_programs: dict = {}      # by the lanes and the step's flags (the ProgramCache owns them)
+        self._lists: list = []              # (lanes, first entry, strands) per padded size
         ctx = gpu.ctx
         gpu.make_current()
         try:
@@ -125,6 +146,10 @@ class GpuSolver:
             rest_segments[idx[:, :-1], :3] = hair.rest_local[b]
             rest_segments[idx[:, :-1], 3] = hair.rest_lengths[b]
         self.buffers["offsets"] = ctx.buffer(offsets.astype(np.uint32).tobytes())
+        lists = lane_lists(offsets)
+        firsts = np.cumsum([0] + [len(strands) for _, strands in lists])
+        self._lists = [(lanes, int(first), len(strands)) for (lanes, strands), first in zip(lists, firsts)]
+        self.buffers["strand_list"] = ctx.buffer(np.concatenate([strands for _, strands in lists]).tobytes())
         self.buffers["rest_frames"] = ctx.buffer(rest_frames.tobytes())
         self.buffers["rest_segments"] = ctx.buffer(rest_segments.tobytes())
         self.buffers["state"] = ctx.buffer(reserve=3 * 12 * points)
@@ -256,13 +281,14 @@ class GpuSolver:
             "sim_max_move": float(F32(max_move)),
         }
 
-    def _step_program(self, params: SimParams, colliders: int):
-        """step_strands.comp with the stages ``params`` turns off compiled out (the reference's
-        own tests: a stage with stiffness <= 0, no iterations or no colliders returns early)
-        and its iteration counts as constants: one program per combination used (each ~25 ms
-        to build on llvmpipe, kept in the context's ProgramCache)."""
+    def _step_program(self, params: SimParams, colliders: int, lanes: int):
+        """step_strands.comp for strands padded to ``lanes`` vertices with the stages ``params``
+        turns off compiled out (the reference's own tests: a stage with stiffness <= 0, no
+        iterations or no colliders returns early) and its iteration counts as constants: one
+        program per combination used (each ~25 ms to build on llvmpipe, kept in the context's
+        ProgramCache)."""
         local = max(int(params.local_iterations), 0) if params.local_stiffness > 0.0 else 0
-        flags = {"HP_SIM_WIND": int(params.wind_strength > 0.0),
+        flags = {"HP_SIM_STRAND_LANES": int(lanes), "HP_SIM_WIND": int(params.wind_strength > 0.0),
                  "HP_SIM_GLOBAL": int(params.global_stiffness > 0.0),
                  "HP_SIM_LOCAL": int(local > 0), "HP_SIM_LOCAL_ITERATIONS": local,
                  "HP_SIM_LENGTH_ITERATIONS": max(int(params.length_iterations), 0),
@@ -296,7 +322,8 @@ class GpuSolver:
         motion_uniforms, step_uniforms = self._uniforms(params, dt, n_sub, step_index, colliders)
         ctx, buffers = self.gpu.ctx, self.buffers
         with gl_state.preserved():
-            program = self._step_program(params, colliders)
+            programs = [(self._step_program(params, colliders, lanes), dispatch_groups(count, STRAND_GROUP // lanes))
+                        for lanes, _, count in self._lists]
             buffers["targets"].write(start_points)
             buffers["targets"].write(end_points, offset=12 * self.point_count)
             if table.nbytes > buffers["substeps"].size:
@@ -305,21 +332,22 @@ class GpuSolver:
             buffers["substeps"].write(table.tobytes())
             buffers["counter"].write(b"\0\0\0\0")
             _set_uniforms(self._motion_program, motion_uniforms)
-            _set_uniforms(program, step_uniforms)
+            for (program, _), (_, first, count) in zip(programs, self._lists):
+                _set_uniforms(program, {**step_uniforms, "sim_list_first": first, "sim_list_count": count})
             self._bind("offsets", "rest_frames", "rest_segments", "state", "targets", "substeps", "counter", "slack",
-                       "motion")
+                       "motion", "strand_list")
             motion_groups = dispatch_groups(self.strand_count, ITEM_GROUP)
-            strand_groups = dispatch_groups(self.strand_count)
 
             def substeps():
                 for k in range(n_sub):
                     self._motion_program["sim_substep"].value = k
-                    if "sim_substep" in program:
-                        program["sim_substep"].value = k
                     ctx.memory_barrier()
                     self._motion_program.run(*motion_groups)
                     ctx.memory_barrier()
-                    program.run(*strand_groups)
+                    for program, groups in programs:     # the padded sizes touch disjoint strands
+                        if "sim_substep" in program:
+                            program["sim_substep"].value = k
+                        program.run(*groups)
             self.gpu_ms = self.timers.measure("sim_step", substeps)
             ctx.memory_barrier()
             if isinstance(stats, dict):

@@ -72,7 +72,7 @@ class SimHair:
                            f"needs 2 or more")
         if counts.max() > MAX_VERTICES:
             raise SimError(f"strand {int(np.argmax(counts))} has {int(counts.max())} points; the solver takes up "
-                           f"to {MAX_VERTICES} per strand (one work group each)")
+                           f"to {MAX_VERTICES} per strand (the GPU step's work group)")
         self.offsets = rest.offsets.astype(np.int64)
         self.rest = rest.points.astype(np.float32)
         self.buckets = buckets_of(self.offsets)

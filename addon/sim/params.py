@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields, replace
 
 MAX_ITERATIONS = 50
 MAX_SUBSTEPS = 32
-MAX_VERTICES = 64                  # one strand per work group of 64 threads
+MAX_VERTICES = 64                  # the GPU step's work group: 64 threads, 64 / N strands padded to N
 # What the CLI and the project files may ask for, checked before any work. Every bound keeps the
 # float32 solver in normal numbers: a substep of (1/MAX_FPS)/MAX_SUBSTEPS = 3e-6 s to 1/MIN_FPS =
 # 1000 s, its square and the squared distances of points within MAX_COORDINATE of the origin

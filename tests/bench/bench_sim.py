@@ -3,7 +3,11 @@ reference in the same run, on the TressFX ponytail guides (4,714 x 16) and bear 
 (48,113 x 4) shaken by the head (``--motion shake``: 30 degrees, 0.6 s), 24 fps.
 
 - ms per step (one frame of 1/24 s, its substeps included) with the follow hairs updated
-  (ponytail 28 per guide, bear 19), GPU timer sum and wall clock, against the reference;
+  (ponytail 28 per guide, bear 19), GPU timer sum and wall clock, against the reference; each
+  the best of ``--repeats`` runs (the median step of each), the variants interleaved so that
+  a busy spell of the machine hits them alike;
+- ``--before``: the GPU step in the layout before issue 25 item 5 too (every strand padded
+  to MAX_VERTICES lanes: one strand per work group), in the same runs;
 - ``--sweep``: error against run time -- iterations 1..20 (local shape and length alike)
   at the default substeps, and substeps 1..8 at the default iterations, each on both
   backends: the mean length error and the shape residual over the run (the constraints'
@@ -11,9 +15,11 @@ reference in the same run, on the TressFX ponytail guides (4,714 x 16) and bear 
   (20 iterations, 8 substeps) as a share of the strand length; a table, and with ``--plot
   FILE`` a plot (log time axis, the default marked).
 
-Run: ``.venv/bin/python tests/bench/bench_sim.py [--sweep] [--frames N] [--plot F.png] [--json F]``.
+Run: ``.venv/bin/python tests/bench/bench_sim.py [--repeats R] [--before] [--sweep] [--frames N]
+[--plot F.png] [--json F]``.
 """
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -22,9 +28,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from hair_preview.addon.sim import gpu as sim_gpu
 from hair_preview.addon.sim.assets import tfxproj_asset
 from hair_preview.addon.sim.motion import parse_motion
-from hair_preview.addon.sim.params import SimParams
+from hair_preview.addon.sim.params import MAX_VERTICES, SimParams
 from hair_preview.addon.sim.simulation import HeadPose, Simulation
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
@@ -39,6 +46,18 @@ def load(name: str, follow: int):
     path, _ = ASSETS[name]
     base = SimParams(gravity_direction=(0.0, -1.0, 0.0), units_per_metre=100.0)
     return tfxproj_asset(os.path.join(DATA, path), follow, 0, False, base)
+
+
+@contextlib.contextmanager
+def one_strand_per_group():
+    """The GPU solvers made inside take every strand as MAX_VERTICES lanes: one strand per work
+    group, thread i on vertex i, the layout before issue 25 item 5."""
+    packed = sim_gpu.strand_lanes
+    sim_gpu.strand_lanes = lambda n: MAX_VERTICES
+    try:
+        yield
+    finally:
+        sim_gpu.strand_lanes = packed
 
 
 def run(asset, backend: str, frames: int, changes: dict, keep: bool = False) -> dict:
@@ -85,23 +104,47 @@ def drift(tracks, converged, lengths) -> float:
                           for a, b in zip(tracks, converged)]))
 
 
-def bench(frames: int, names: list) -> list:
+VARIANTS = {"gpu": ("gpu", contextlib.nullcontext), "numpy": ("numpy", contextlib.nullcontext),
+            "before": ("gpu", one_strand_per_group)}
+BEST_OF = ("wall_ms", "gpu_ms", "follow_ms")
+
+
+def best_runs(asset, variants: list, frames: int, repeats: int) -> dict:
+    """{variant: its first run, each of BEST_OF in it the least over ``repeats`` interleaved runs}."""
+    best: dict = {}
+    for _ in range(repeats):
+        for variant in variants:
+            backend, layout = VARIANTS[variant]
+            with layout():
+                r = run(asset, backend, frames, {})
+            kept = best.setdefault(variant, r)
+            for key in BEST_OF:
+                kept[key] = min(kept[key], r[key])
+    return best
+
+
+def bench(frames: int, names: list, repeats: int = 1, before: bool = False) -> list:
     rows = []
+    variants = ["gpu", "numpy"] + (["before"] if before else [])
     for name in names:
         follow = ASSETS[name][1]
         asset = load(name, follow)
         guides = sum(g.guides.strand_count for g in asset.groups)
-        for backend in ("gpu", "numpy"):
-            r = run(asset, backend, frames, {})
-            rows.append({"asset": name, "guides": guides, **{k: v for k, v in r.items() if k != "tracks"}})
-        gpu, ref = rows[-2], rows[-1]
+        best = best_runs(asset, variants, frames, repeats)
+        rows += [{"asset": name, "guides": guides, "variant": v, **{k: x for k, x in best[v].items() if k != "tracks"}}
+                 for v in variants]
+        gpu, ref = best["gpu"], best["numpy"]
         print(f"{name}: {guides} guides, {gpu['points']} points with {follow} follow hairs per guide, "
-              f"substeps {gpu['substeps'][0]}")
+              f"substeps {gpu['substeps'][0]}, best of {repeats}")
         print(f"  GPU step {gpu['wall_ms']:.1f} ms wall ({gpu['gpu_ms']:.1f} ms GPU timer), follow hairs "
               f"{gpu['follow_ms']:.1f} ms; numpy step {ref['wall_ms']:.1f} ms, follow hairs {ref['follow_ms']:.1f} ms")
         print(f"  GPU {ref['wall_ms'] / max(gpu['wall_ms'], 1e-9):.1f}x faster than the reference per step, "
               f"{(ref['wall_ms'] + ref['follow_ms']) / max(gpu['wall_ms'] + gpu['follow_ms'], 1e-9):.1f}x with "
               f"the follow hairs")
+        if before:
+            old = best["before"]
+            print(f"  one strand per group (before): GPU step {old['wall_ms']:.1f} ms wall ({old['gpu_ms']:.1f} ms "
+                  f"GPU timer), {old['wall_ms'] / max(gpu['wall_ms'], 1e-9):.1f}x the packed layout's")
     return rows
 
 
@@ -164,6 +207,9 @@ def draw(rows: list, path: str) -> None:
 def main(argv) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=24)
+    parser.add_argument("--repeats", type=int, default=1, help="runs of each variant, the best kept")
+    parser.add_argument("--before", action="store_true",
+                        help="also the layout before issue 25 item 5 (one strand per work group)")
     parser.add_argument("--sweep", action="store_true", help="error against run time (items 7)")
     parser.add_argument("--plot", default=None)
     parser.add_argument("--json", default=None)
@@ -174,7 +220,7 @@ def main(argv) -> int:
     if not os.path.isdir(DATA):
         print(f"shared TressFX data not found at {DATA}")
         return 0
-    rows = bench(args.frames, names)
+    rows = bench(args.frames, names, max(args.repeats, 1), args.before)
     if args.sweep:
         print("error against run time (shake, 24 fps; mean over the run):")
         rows += sweep(args.frames, args.plot, names)
