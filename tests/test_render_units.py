@@ -162,8 +162,9 @@ def test_settings_in_scene_units_scale_only_lengths():
     assert cm.default_thickness == pytest.approx(base.default_thickness * 100)
     assert cm.strand_spacing == pytest.approx(base.strand_spacing * 100)
     assert cm.shadow_epsilon == pytest.approx(base.shadow_epsilon * 100)
+    assert cm.mesh_shadow_bias == pytest.approx(base.mesh_shadow_bias * 100)
     assert cm.replace(default_thickness=base.default_thickness, strand_spacing=base.strand_spacing,
-                      shadow_epsilon=base.shadow_epsilon) == base
+                      shadow_epsilon=base.shadow_epsilon, mesh_shadow_bias=base.mesh_shadow_bias) == base
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="units per metre"):
             base.in_scene_units(bad)
