@@ -390,9 +390,10 @@ class Renderer:
             return {}
         plan, bg = frame.plan, frame.plan.settings.background_depth
         images = {}
-        if frame.raster_layer is not None:
-            images = frame.raster_layer.read(read, bg, readback)
         in_image = frame.mesh_layer is not None and plan.settings.meshes_in_image
+        if frame.raster_layer is not None:       # with meshes in the image its colour comes from the target
+            own = tuple(n for n in read if not (in_image and n in ("color", "coverage")))
+            images = frame.raster_layer.read(own, bg, readback)
         if in_image:                         # hair over meshes: the composite's target
             images.update(frame.target.read(read, bg, readback))
         elif plan.volume:
