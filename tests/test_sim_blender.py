@@ -14,8 +14,10 @@ import pytest
 
 from hair_preview.addon.jobs import sim_cache
 from hair_preview.addon.blender import hair_export, hair_io, live_updates, sim_bake, sim_runtime, sim_scene
+from hair_preview.addon.blender.sim_colliders import FieldCache
 from hair_preview.addon.jobs.frame_files import read_exr
 from hair_preview.addon.sim.params import PROFILES, blend
+from hair_preview.addon.sim.sdf import sample_transformed
 from hair_preview.addon.sim.simulation import Simulation
 from hair_preview.addon.strands import HairError, StrandSet
 from hair_preview.addon.formats import hair_format
@@ -367,7 +369,7 @@ def test_frame_is_a_blend_option_within_blenders_range(tmp_path):
 
 # ---- colliders -------------------------------------------------------------------------------
 
-def test_meshes_become_spheres_or_capsules_in_world_space(scene):
+def test_collider_meshes_become_fields_or_two_radius_capsules_in_world_space(scene):
     bpy.ops.mesh.primitive_uv_sphere_add(radius=0.5, location=(1.0, 2.0, 3.0))
     ball = bpy.context.active_object
     bpy.ops.mesh.primitive_cylinder_add(radius=0.1, depth=1.0, location=(0.0, 0.0, 0.0),
@@ -376,15 +378,19 @@ def test_meshes_become_spheres_or_capsules_in_world_space(scene):
     rod.scale = (1.0, 1.0, 2.0)            # 2 m along its local Z: world X
     for o in (ball, rod):
         o.hair_preview.collider = True
+    rod.hair_preview.collider_shape = "CAPSULE"
     depsgraph = bpy.context.evaluated_depsgraph_get()
     objects = sim_scene.collider_objects(scene)
     assert [o.name for o in objects] == ["Cylinder", "Sphere"]
-    rod_row, ball_row = sim_scene.collider_rows(objects, depsgraph)
-    assert np.allclose(ball_row[:3], (1.0, 2.0, 3.0), atol=1e-5) and np.array_equal(ball_row[:3], ball_row[3:6])
-    assert ball_row[6] == pytest.approx(0.5, abs=1e-5)
-    ends = sorted([rod_row[0], rod_row[3]])
-    assert np.allclose(rod_row[[1, 2, 4, 5]], 0.0, atol=1e-5) and ends[0] < -0.8 and ends[1] > 0.8
-    assert 0.1 - 1e-5 <= rod_row[6] <= 0.1 * math.sqrt(2) + 1e-5      # every vertex inside, the rim's too
+    capsules, fields = FieldCache().colliders(objects, depsgraph)
+    assert [f.name for f in fields] == ["Sphere"] and capsules.shape == (1, 8)
+    probe = np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.6]], np.float32)
+    distance, _ = sample_transformed(fields[0].field, fields[0].world_to_local, probe)
+    assert distance[0] == pytest.approx(-0.5, abs=0.04) and distance[1] == pytest.approx(0.1, abs=0.02)   # facets
+    row = capsules[0]
+    ends = sorted([row[0], row[4]])
+    assert np.allclose(row[[1, 2, 5, 6]], 0.0, atol=1e-4) and ends[0] < -0.7 and ends[1] > 0.7
+    assert 0.1 - 1e-4 <= min(row[3], row[7]) and max(row[3], row[7]) <= 0.1 * math.sqrt(2) + 1e-4
 
 
 def test_a_collider_pushes_the_strands_out(scene):

@@ -76,7 +76,7 @@ def test_param_wins_over_the_profile_the_files_and_the_flags(tmp_path):
     path = project(tmp_path)                    # its .tfxsim: damping 0.1, lengthConstraintIterations 3
     rep = tmp_path / "sim.json"
     res = run_cli("simulate", path, "--frames", 1, "--backend", "numpy", "--profile", "wet", "--iterations", 5,
-                  "--substeps", 3, "--param", "length_iterations=7", "--param", "substeps=4",
+                  "--substeps", 3, "--param", "length_iterations=7", "--param", "substeps=4", "--param", "max_substep=1",
                   "--param", "gravity=3", "--report", rep, env=STRICT)
     assert res.returncode == 0, res.stderr
     settings = json.loads(rep.read_text())["settings"]

@@ -16,7 +16,8 @@ def test_a_free_vertex_keeps_the_same_share_of_its_speed_per_second(backend, fps
     """No gravity, no constraints: after one second at 1 m/s a vertex moves at (1 - d)^60."""
     points = np.array([[0, 0, 0], [0.1, 0, 0]], np.float32)
     params = SimParams(damping=0.05, global_stiffness=0.0, local_stiffness=0.0, length_iterations=0,
-                       inextensible=False, gravity=0.0, collisions=False, substeps=substeps, max_speed=1e3)
+                       inextensible=False, gravity=0.0, collisions=False, substeps=substeps, max_speed=1e3,
+                       max_substep=1.0)                            # the substeps as asked
     sim = Simulation([SimGroup("s", StrandSet.from_counts(points, 2), params)], fps, lambda f: HeadPose(np.eye(4)),
                      backend=backend, measure=False)
     hair = sim.groups[0].hair

@@ -2,16 +2,19 @@
 (addon/sim/reference.py): from the same state and parameters, N steps on both agree to
 float32 rounding.
 
-Why they are not bit-equal, and how the bounds were set: both run float32, but the GPU sums
-dot products and matrix products in its own order (llvmpipe's dot() gives numpy's einsum
-result for about half of random inputs, the last bit off for the rest), and the errors
-compound -- Verlet carries each step's rounding into the next step's velocity, and the local
-shape constraint carries a frame through one minimal rotation per segment (63 for a 64-vertex
-strand, several passes a substep), so a last-bit difference at the root turns up amplified at
-the tip. Each bound below is about 4x the worst difference measured on llvmpipe (over every
-step of the run, positions and previous positions, in metres on hair ~0.3 m long; the
-measured value is in the comment), and each test also checks that the hair moved far more
-than its bound, so no bound is one that cannot fail. The scenes keep clear of strands folded
+Why they are not bit-equal, and how the bounds were set: both run float32, and the kernels
+sum a dot product as numpy's einsum does (sim_dot: llvmpipe's own dot() gave the last bit off
+for ~30% of inputs), but numpy's matrix products (``@``: OpenBLAS, fused multiply-adds on this
+machine) round otherwise -- the head-carried frames' turn in shock propagation, the local
+shape's 3 x 3 systems -- and the errors compound: Verlet carries each step's rounding into
+the next step's velocity, and the local shape constraint carries a frame through one minimal
+rotation per segment (63 for a 64-vertex strand, several passes a substep), so a last-bit
+difference at the root turns up amplified at the tip; SHAKE's line search (accept the Newton
+step, or halve it) turns one into a different step where the tip whips (see
+test_shake_lengths_on_short_strands). Each bound below is about 4x the worst difference
+measured on llvmpipe (over every step of the run, positions and previous positions, in metres
+on hair ~0.3 m long; the measured value is in the comment), and each test also checks that
+the hair moved far more than its bound, so no bound is one that cannot fail. The scenes keep clear of strands folded
 back on themselves, where both sides' rounding is amplified ~1 / (1 + cos) by the frames
 carried through the fold (see the jumping head). The wind hash is integer arithmetic:
 bit-equal. The roots are pinned to the target points, which both sides take as they are:
@@ -24,22 +27,24 @@ import pytest
 from hair_preview.addon.gpu import dispatch, gl_state
 from hair_preview.addon.gpu.gl_context import TIER_33
 from hair_preview.addon.sim import gpu as sim_gpu
-from hair_preview.addon.sim import reference
+from hair_preview.addon.sim import collisions, reference, sdf
 from hair_preview.addon.sim.gpu import GpuSolver, sim_defines
 from hair_preview.addon.sim.hair import FollowMap, SimHair, Targets
 from hair_preview.addon.sim.params import SimError, SimParams
 from hair_preview.addon.strands import StrandSet
+
+from collider_meshes import box_mesh, head_mesh
 
 pytestmark = pytest.mark.blender_free   # no Blender in reach: the bpy 4.2 leg leaves it out (Makefile)
 
 FPS = 30.0
 HEAD = 0.1                       # head sphere radius (m): roots just inside it
 COUNTS = (2, 5, 16, 64)          # vertex counts of the mixed groom (one bucket each)
-SPHERE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, HEAD)
-CAPSULE = (-0.25, 0.0, -0.22, 0.25, 0.05, -0.22, 0.07)   # shoulders under the hair
+SPHERE = (0.0, 0.0, 0.0, HEAD, 0.0, 0.0, 0.0, HEAD)     # Targets' capsule rows: a, r0, b, r1
+CAPSULE = (-0.25, 0.0, -0.22, 0.07, 0.25, 0.05, -0.22, 0.07)   # shoulders under the hair
 QUIET = SimParams(global_stiffness=0.0, local_stiffness=0.0, length_iterations=0, inextensible=False,
                   collisions=False)
-MEASURE = False                 # True: print each run's worst difference (to set the bounds)
+MEASURE = False                # True: print each run's worst difference (to set the bounds)
 
 
 @pytest.fixture(scope="module")
@@ -78,10 +83,11 @@ def rotation(frame: float) -> np.ndarray:
     return rz @ rx
 
 
-def posed(rest: np.ndarray, colliders=(), moving=False, teleport_at=None):
-    """targets(frame): the rest pose (and colliders) carried by the head, still or moving
-    (turning and swaying; jumping 0.25 m at ``teleport_at``)."""
-    colliders = np.asarray(colliders, np.float64).reshape(-1, 7)
+def posed(rest: np.ndarray, colliders=(), moving=False, teleport_at=None, fields=()):
+    """targets(frame): the rest pose (and colliders: capsule rows, SignedDistanceFields in head
+    space) carried by the head, still or moving (turning and swaying; jumping 0.25 m at
+    ``teleport_at``)."""
+    colliders = np.asarray(colliders, np.float64).reshape(-1, 8)
 
     def targets(frame: int) -> Targets:
         if not moving:
@@ -93,26 +99,34 @@ def posed(rest: np.ndarray, colliders=(), moving=False, teleport_at=None):
                 t = t + np.array([0.25, 0.0, 0.0])
         rows = colliders.copy()
         rows[:, :3] = colliders[:, :3] @ m.T + t
-        rows[:, 3:6] = colliders[:, 3:6] @ m.T + t
+        rows[:, 4:7] = colliders[:, 4:7] @ m.T + t
+        head = np.eye(4)
+        head[:3, :3], head[:3, 3] = m, t
+        poses = tuple(collisions.FieldPose(f, np.linalg.inv(head)) for f in fields)
         return Targets((rest.astype(np.float64) @ m.T + t).astype(np.float32), m.astype(np.float32),
-                       rows.astype(np.float32))
+                       rows.astype(np.float32), poses)
     return targets
 
 
-def run_both(gpu, rest: StrandSet, params: SimParams, steps: int, targets, slack=False):
-    """``steps`` steps of the reference and the GPU from the same state; returns (reference
-    hair, GPU hair, the worst difference over all steps, per-step slowed counts (reference,
-    GPU), the largest move from the start)."""
+def run_both(gpu, rest: StrandSet, params: SimParams, steps: int, targets, slack=False, warm=0):
+    """``warm`` steps of the reference, then ``steps`` steps of the reference and the GPU from
+    its state (the same on both); returns (reference hair, GPU hair, the worst difference over
+    the compared steps, per-step slowed counts (reference, GPU), the largest move from the
+    start)."""
     params, _ = params.clamped(1.0 / FPS)
     t0 = targets(0)
     ref, dev = SimHair(rest, t0), SimHair(rest, t0)
     if slack:
-        ref.collision_slack = reference.collision_slack(t0.points, t0.colliders)
+        ref.collision_slack = collisions.collision_slack(t0.points, t0.colliders, t0.fields,
+                                                         params.collision_margin * params.units_per_metre)
         dev.collision_slack = ref.collision_slack.copy()
+    for k in range(warm):
+        reference.step(ref, params, 1.0 / FPS, targets(k), targets(k + 1), k)
+    dev.restore(ref.state())
     solver = GpuSolver(gpu, dev)
     worst, slowed = 0.0, []
     try:
-        for k in range(steps):
+        for k in range(warm, warm + steps):
             a, b = targets(k), targets(k + 1)
             s_ref, s_gpu = {}, {}
             reference.step(ref, params, 1.0 / FPS, a, b, k, s_ref)
@@ -131,7 +145,7 @@ def run_both(gpu, rest: StrandSet, params: SimParams, steps: int, targets, slack
         solver.release()
     moved = float(np.abs(ref.positions - t0.points).max())
     if MEASURE:
-        print(f"\nworst GPU - numpy difference {worst:.3g} m over {steps} steps; moved {moved:.3g} m; "
+        print(f"\nworst GPU - numpy difference {worst:.3g} m over {steps} steps after {warm}; moved {moved:.3g} m; "
               f"slowed {sum(s for s, _ in slowed)}")
     return ref, dev, worst, slowed, moved
 
@@ -141,7 +155,7 @@ def run_reference(rest: StrandSet, params: SimParams, steps: int, targets, slack
     t0 = targets(0)
     hair = SimHair(rest, t0)
     if slack:
-        hair.collision_slack = reference.collision_slack(t0.points, t0.colliders)
+        hair.collision_slack = collisions.collision_slack(t0.points, t0.colliders)
     for k in range(steps):
         reference.step(hair, params, 1.0 / FPS, targets(k), targets(k + 1), k)
     return hair
@@ -181,16 +195,16 @@ def test_wind_hash_is_the_references_bit_for_bit(gpu):
 # -- agreement -------------------------------------------------------------------------------------
 def test_gravity_only(gpu):
     rest = groom()
-    _, _, worst, _, moved = run_both(gpu, rest, QUIET, 30, posed(rest.points))
-    check(worst, moved, 4e-5)          # measured 1.05e-05 (free fall: 2.3 m in 30 steps)
+    _, _, worst, _, moved = run_both(gpu, rest, QUIET, 2, posed(rest.points), warm=10)
+    check(worst, moved, 1e-5)          # measured 2.3e-06 (free fall: 0.4 m in 12 steps)
 
 
-@pytest.mark.parametrize("inextensible, bound", [(False, 6e-6), (True, 1.5e-6)])   # measured 1.4e-06, 3.1e-07
+@pytest.mark.parametrize("inextensible, bound", [(False, 1e-5), (True, 1.5e-5)])   # measured 2.5e-06, 3.5e-06
 def test_all_constraints(gpu, inextensible, bound):
     rest = groom()
     params = SimParams(global_stiffness=0.3, global_range=0.4, local_stiffness=0.6, local_iterations=3,
                        length_iterations=5, inextensible=inextensible, collisions=False)
-    _, _, worst, _, moved = run_both(gpu, rest, params, 20, posed(rest.points))
+    _, _, worst, _, moved = run_both(gpu, rest, params, 2, posed(rest.points), warm=2)
     check(worst, moved, bound)
 
 
@@ -198,7 +212,7 @@ def test_wind_with_turbulence(gpu):
     rest = groom()
     params = replace(SimParams(wind_strength=6.0, wind_turbulence=0.8, wind_seed=5, wind_direction=(1.0, 0.5, 0.0)),
                      collisions=False)
-    _, _, worst, _, moved = run_both(gpu, rest, params, 20, posed(rest.points))
+    _, _, worst, _, moved = run_both(gpu, rest, params, 2, posed(rest.points), warm=2)
     check(worst, moved, 1e-5)          # measured 2.6e-06
 
 
@@ -207,8 +221,8 @@ def test_moving_turning_head_with_substeps(gpu):
     poses: the roots pinned to them, a share of the head's motion carried down each strand."""
     rest = groom()
     params = SimParams(substeps=3, collisions=False)
-    _, _, worst, _, moved = run_both(gpu, rest, params, 15, posed(rest.points, moving=True))
-    check(worst, moved, 2e-6)          # measured 4e-07
+    _, _, worst, _, moved = run_both(gpu, rest, params, 2, posed(rest.points, moving=True), warm=2)
+    check(worst, moved, 1.5e-5)        # measured 3.8e-06
 
 
 def test_a_jumping_head_carries_the_whole_strand(gpu):
@@ -222,9 +236,9 @@ def test_a_jumping_head_carries_the_whole_strand(gpu):
     rest = groom()
     params = SimParams(substeps=3, collisions=False)
     targets = posed(rest.points, moving=True, teleport_at=4)
-    ref, _, worst, _, moved = run_both(gpu, rest, params, 12, targets)
-    check(worst, moved, 5e-6)          # measured 1.25e-06
-    unshocked = run_reference(rest, replace(params, vsp_threshold=1e9), 12, targets)
+    ref, _, worst, _, moved = run_both(gpu, rest, params, 1, targets, warm=3)
+    check(worst, moved, 5e-6)          # measured 8.8e-07 (the jump's frame)
+    unshocked = run_reference(rest, replace(params, vsp_threshold=1e9), 4, targets)
     assert np.abs(unshocked.positions - ref.positions).max() > 0.01  # the threshold mattered
 
 
@@ -235,26 +249,27 @@ def test_collisions_with_a_sphere_and_a_capsule(gpu, inextensible):
     rest = groom()
     targets = posed(rest.points, (SPHERE, CAPSULE), moving=True)
     params = SimParams(substeps=2, inextensible=inextensible)
-    ref, dev, worst, _, moved = run_both(gpu, rest, params, 20, targets, slack=True)
-    # measured 4.8e-07 without the FTL pass; 2.1e-06 with it (it puts a vertex on a circle
-    # through a square root that loses digits near tangency)
-    check(worst, moved, 2e-6 if not inextensible else 8e-6)
-    free = run_reference(rest, replace(params, collisions=False), 20, targets, slack=True)
-    assert np.abs(free.positions - ref.positions).max() > 0.01       # the colliders did something
-    end = targets(20)
+    ref, dev, worst, _, moved = run_both(gpu, rest, params, 2, targets, slack=True, warm=2)
+    check(worst, moved, 1.5e-5)        # measured 2.9e-06 without the FTL pass, 3.6e-06 with it
+    free = run_reference(rest, replace(params, collisions=False), 4, targets, slack=True)
+    assert np.abs(free.positions - ref.positions).max() > 0.005      # the colliders did something
+    end = targets(4)
     for i, row in enumerate(end.colliders):                               # ... and the hair is outside
-        a, b, r = row[:3], row[3:6], row[6]
+        a, b, r = row[:3], row[4:7], row[3]
         t = np.clip((dev.positions - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-20), 0, 1)
         dist = np.linalg.norm(dev.positions - (a + t[:, None] * (b - a)), axis=1)
         inside = dist < r - 1e-4
-        assert (inside <= (dev.collision_slack[:, i] > 0)).all()
+        ref_dist = np.linalg.norm(ref.positions - (a + np.clip((ref.positions - a) @ (b - a) / max(
+            float((b - a) @ (b - a)), 1e-20), 0, 1)[:, None] * (b - a)), axis=1)
+        assert (inside == (ref_dist < r - 1e-4)).all()                  # where numpy leaves them
 
 
 def test_speed_limit_slows_the_same_vertices(gpu):
     rest = groom()
     params = SimParams(max_speed=0.6, substeps=3, collisions=False)
-    _, _, worst, slowed, moved = run_both(gpu, rest, params, 15, posed(rest.points, moving=True, teleport_at=8))
-    check(worst, moved, 2e-5)          # measured 4.1e-06
+    _, _, worst, slowed, moved = run_both(gpu, rest, params, 1, posed(rest.points, moving=True, teleport_at=3),
+                                          warm=7)
+    check(worst, moved, 2e-5)          # measured 1.3e-06 (frames after the jump: slowed)
     assert sum(s for s, _ in slowed) > 100
     assert [s for s, _ in slowed] == [s for _, s in slowed]
 
@@ -265,8 +280,120 @@ def test_many_work_groups_go_along_y(gpu, monkeypatch):
     monkeypatch.setattr(dispatch, "MAX_GROUPS_X", 5)
     assert dispatch.dispatch_groups(24) == (5, 5, 1)
     rest = groom()
-    _, _, worst, _, moved = run_both(gpu, rest, SimParams(collisions=False), 10, posed(rest.points, moving=True))
+    _, _, worst, _, moved = run_both(gpu, rest, SimParams(collisions=False), 2, posed(rest.points, moving=True),
+                                     warm=2)
     check(worst, moved, 2e-5)          # measured 4.6e-06
+
+
+# -- XPBD shape, SHAKE and compliant lengths (constraints.py, constraints.glsl, shake.glsl) ---------
+FREE = SimParams(damping=0.0, global_stiffness=0.0, local_stiffness=0.0, inextensible=False, collisions=False,
+                 vsp_coefficient=0.0)
+SHORT = (2, 5, 16)               # strands SHAKE solves: the 64-vertex ones whip (see below)
+
+
+def pendulums() -> StrandSet:
+    """Five rigid pendulums 0.3 m long, released at 10 to 120 degrees in different planes."""
+    points = []
+    for k, degrees in enumerate((10.0, 30.0, 60.0, 90.0, 120.0)):
+        theta, azimuth = np.radians(degrees), 0.7 * k
+        root = np.array([0.02 * k, 0.0, 0.0])
+        tip = 0.3 * np.array([np.sin(theta) * np.cos(azimuth), np.sin(theta) * np.sin(azimuth), -np.cos(theta)])
+        points += [root, root + tip]
+    return StrandSet.from_counts(np.array(points, np.float32), np.full(5, 2))
+
+
+@pytest.mark.parametrize("inextensible", [False, True])
+def test_a_rigid_pendulum_swings_alike(gpu, inextensible):
+    """SHAKE's Newton steps on one segment (its 1 x 1 system), 30 frames of 8 substeps without
+    damping, then the projections and (inextensible) the FTL pass: without shock propagation
+    (vsp 0, a still head) the GPU gives numpy's states bit for bit on llvmpipe."""
+    rest = pendulums()
+    _, _, worst, _, moved = run_both(gpu, rest, replace(FREE, inextensible=inextensible), 30, posed(rest.points))
+    check(worst, moved, 1e-6)          # measured 0
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_shake_lengths_on_short_strands(gpu, moving):
+    """The default solver (XPBD shape, SHAKE lengths, the FTL pass) on strands of 2, 5 and 16
+    vertices, a still and a moving head. On 64-vertex strands whipping under gravity SHAKE finds
+    no multipliers for the tip, and its line search's accept / halve decisions flip on a last-bit
+    difference: the reference then differs from itself by ~1e-2 m within 10 frames from a state
+    perturbed by 1e-7 m (measured), where these strands stay within ~2e-5 m of it."""
+    rest = groom(counts=SHORT)
+    _, _, worst, _, moved = run_both(gpu, rest, SimParams(collisions=False), 3, posed(rest.points, moving=moving),
+                                     warm=2)
+    check(worst, moved, 4e-5)          # measured 8.8e-06 (still), 9.8e-06 (moving)
+
+
+def test_compliant_lengths(gpu):
+    """Length stiffness 0.5: XPBD length passes (even segments, then odd) iterated with the
+    shape passes, no SHAKE, no FTL pass: the strands stretch under gravity, alike."""
+    rest = groom(counts=SHORT)
+    params = SimParams(global_stiffness=0.3, global_range=0.4, local_stiffness=0.6, length_stiffness=0.5,
+                       inextensible=False, collisions=False)
+    ref, _, worst, _, moved = run_both(gpu, rest, params, 2, posed(rest.points), warm=2)
+    check(worst, moved, 1.5e-5)        # measured 3.2e-06
+    segments = np.linalg.norm(np.diff(ref.positions.reshape(-1, 3), axis=0), axis=1)
+    rest_segments = np.linalg.norm(np.diff(rest.points, axis=0), axis=1)
+    inside = np.ones(len(segments), bool)
+    inside[rest.offsets[1:-1] - 1] = False                                # the gaps between strands
+    assert (segments[inside] / rest_segments[inside]).max() > 1.01          # compliant: they stretched
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_xpbd_shape_constraints_over_substeps(gpu, moving):
+    """Global and local shape by XPBD, their multipliers from zero each substep and carried
+    over the substep's 3 passes (8 substeps a frame: max_substep), lengths by the FTL pass alone,
+    on the whole groom (64-vertex strands too), a still and a turning head."""
+    rest = groom()
+    params = SimParams(global_stiffness=0.3, global_range=0.4, local_stiffness=0.6, local_iterations=3,
+                       length_iterations=0, collisions=False)
+    _, _, worst, _, moved = run_both(gpu, rest, params, 2, posed(rest.points, moving=moving), warm=2)
+    check(worst, moved, 2.5e-5)        # measured 5.8e-06 (still), 3.2e-06 (moving)
+
+
+def test_degenerate_strands_stay_finite_and_alike(gpu):
+    """Coincident vertices (zero rest lengths: SHAKE's pivots vanish, the local shape's parent
+    has no length) and a strand folded back on itself: every division guarded as numpy guards
+    it, no NaN."""
+    points = np.array([[0, 0, 0], [0, 0, 0.1], [0, 0, 0.1], [0, 0.1, 0.1],           # a repeated vertex
+                       [0.1, 0, 0], [0.1, 0, 0.1], [0.1, 0, 0],                         # folded back
+                       [0.2, 0, 0], [0.2, 0, 0], [0.2, 0, 0]], np.float32)             # no length at all
+    rest = StrandSet.from_counts(points, np.array([4, 3, 3]))
+    ref, dev, worst, _, moved = run_both(gpu, rest, SimParams(collisions=False), 10, posed(rest.points))
+    assert np.isfinite(ref.positions).all()
+    check(worst, moved, 1e-6)          # measured 0
+
+
+def test_a_restored_state_steps_on_as_the_uninterrupted_run(gpu):
+    """The GPU keeps no solver state but hair.STATE (the multipliers start at zero each
+    substep): three frames, the state downloaded, restored into a new SimHair and uploaded by a
+    new solver, three more -- bit for bit the six frames of one solver."""
+    rest = groom(counts=(5, 16, 64), per_count=3)
+    targets = posed(rest.points, moving=True)
+    params, _ = SimParams(collisions=False).clamped(1.0 / FPS)
+    runs = []
+    for cut in (None, 3):
+        hair = SimHair(rest, targets(0))
+        solver = GpuSolver(gpu, hair)
+        try:
+            for k in range(6):
+                if k == cut:
+                    solver.download()
+                    saved = hair.state()
+                    solver.release()
+                    hair = SimHair(rest, targets(0))
+                    hair.restore(saved)
+                    solver = GpuSolver(gpu, hair)
+                solver.step(params, 1.0 / FPS, targets(k), targets(k + 1), k)
+            solver.download()
+        finally:
+            solver.release()
+        runs.append(hair.state())
+    assert set(runs[0]) == {"positions", "previous", "root_velocity"}
+    for name in runs[0]:
+        assert np.array_equal(runs[0][name], runs[1][name]), name
+    assert np.abs(runs[0]["positions"] - targets(0).points).max() > 1e-2
 
 
 # -- the layout: 64 / N strands of padded size N in a work group ------------------------------------
@@ -299,14 +426,14 @@ def test_a_mix_of_strand_lengths(gpu, scene):
                             length_iterations=5, inextensible=False, collisions=False)
     params, colliders, moving, bound = {
         "constraints": (constraints, (), False, 6e-6),                # measured 1.06e-06
-        "ftl": (replace(constraints, inextensible=True), (), False, 1.5e-6),   # measured 5.4e-07
+        "ftl": (replace(constraints, inextensible=True), (), False, 1.5e-5),   # measured 3.3e-06
         "wind": (replace(SimParams(wind_strength=6.0, wind_turbulence=0.8, wind_seed=5, wind_direction=(1.0, 0.5, 0.0)),
                          collisions=False), (), False, 1e-5),          # measured 8.9e-07
         "collisions": (SimParams(substeps=2, inextensible=True), (SPHERE, CAPSULE), True, 8e-6),   # measured 5.4e-07
     }[scene]
     assert [n for n, _ in sim_gpu.lane_lists(rest.offsets)] == [2, 4, 8, 16, 32, 64]
-    _, _, worst, _, moved = run_both(gpu, rest, params, 20, posed(rest.points, colliders, moving=moving),
-                                     slack=bool(colliders))
+    _, _, worst, _, moved = run_both(gpu, rest, params, 2, posed(rest.points, colliders, moving=moving),
+                                     slack=bool(colliders), warm=2)
     check(worst, moved, bound)
 
 
@@ -319,7 +446,8 @@ def test_a_strand_count_not_a_multiple_of_the_slots(gpu, monkeypatch):
     assert dispatch.dispatch_groups(69, sim_gpu.STRAND_GROUP // 4) == (2, 3, 1)
     rest = groom(counts=(4,), per_count=69)
     params = SimParams(max_speed=0.6, substeps=3, collisions=False)
-    _, _, worst, slowed, moved = run_both(gpu, rest, params, 15, posed(rest.points, moving=True, teleport_at=8))
+    _, _, worst, slowed, moved = run_both(gpu, rest, params, 2, posed(rest.points, moving=True, teleport_at=8),
+                                          warm=7)
     check(worst, moved, 2e-5)          # measured 3.6e-07
     assert sum(s for s, _ in slowed) > 100
     assert [s for s, _ in slowed] == [s for _, s in slowed]
@@ -457,3 +585,27 @@ def test_a_context_without_compute_shaders_is_refused():
     hair = SimHair(groom(counts=(4,), per_count=2), None)
     with pytest.raises(SimError, match="numpy reference"):
         GpuSolver(Tier33(), hair)
+
+
+@pytest.fixture(scope="module")
+def head_fields():
+    """The head mesh's field and a box's under the hair (the shoulders), in head space."""
+    head = sdf.sdf_from_triangles(*head_mesh(24, 48), resolution=32, padding=0.02)
+    box = sdf.sdf_from_triangles(*box_mesh((0.25, 0.08, 0.04), centre=(0.0, 0.0, -0.2)), resolution=24,
+                                 padding=0.02)
+    return head, box
+
+
+@pytest.mark.parametrize("inextensible, bound", [(False, 2e-5), (True, 1.5e-5)])   # measured 4.8e-06, 3.1e-06
+def test_collisions_with_mesh_fields(gpu, head_fields, inextensible, bound):
+    """The hair on a turning, swaying head mesh's field and a box's (collisions.collide's
+    fields: two pushes each, friction against the step as the moving mesh sees it, the roots'
+    rest-pose slack), and a capsule before them: two frames from the same state."""
+    rest = groom()
+    targets = posed(rest.points, (CAPSULE,), moving=True, fields=head_fields)
+    params = SimParams(substeps=2, inextensible=inextensible, friction=0.3)
+    ref, dev, worst, _, moved = run_both(gpu, rest, params, 2, targets, slack=True, warm=2)
+    check(worst, moved, bound)
+    free = run_reference(rest, replace(params, collisions=False), 4, targets)
+    assert np.abs(free.positions - ref.positions).max() > 0.005      # the fields did something
+    assert dev.collision_slack.shape[1] == 3

@@ -78,6 +78,10 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
             layout.prop(obj.hair_preview, "enabled", text=f"Preview {obj.name}")
         elif active is not None and active.type == "MESH":
             layout.prop(active.hair_preview, "collider")
+            if active.hair_preview.collider:
+                layout.prop(active.hair_preview, "collider_shape")
+                if active.hair_preview.collider_shape == "FIELD":
+                    layout.prop(active.hair_preview, "collider_resolution")
 
 
 def object_entry(report, obj):

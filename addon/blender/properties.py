@@ -111,7 +111,7 @@ class HairPreviewSimulationSettings(bpy.types.PropertyGroup):
 
     # overrides of the blend, each used only when its switch is on
     use_damping: _override("Damping")
-    damping: _float("Damping", DRY.damping, "Share of the velocity lost per step", min=0.0, max=1.0)
+    damping: _float("Damping", DRY.damping, "Share of the velocity lost per 1/60 s (the same at every frame rate and substep count)", min=0.0, max=1.0)
     use_global_stiffness: _override("Global Stiffness")
     global_stiffness: _float("Global Stiffness", DRY.global_stiffness, "Pull toward the rest pose carried by "
                              "the head", min=0.0, max=1.0)
@@ -150,6 +150,10 @@ class HairPreviewSimulationSettings(bpy.types.PropertyGroup):
 
     collisions: _bool("Collisions", DRY.collisions, "Push the strands out of the scene's collider meshes "
                       "(Object > Hair Preview > Hair Collider)")
+    use_friction: _override("Friction")
+    friction: _float("Friction", DRY.friction, "How strongly colliders hold the hair sliding on them: the "
+                     "slide removed per unit of depth (0 slides freely; TressFX's default 0.4)", min=0.0,
+                     soft_max=2.0)
 
     # where and from when
     cache_folder: bpy.props.StringProperty(
@@ -244,8 +248,14 @@ class HairPreviewObjectSettings(bpy.types.PropertyGroup):
     # simulation
     simulation: bpy.props.PointerProperty(type=HairPreviewSimulationSettings, name="Simulation",
                                           description="This hair object's strand simulation settings")
-    collider: _bool("Hair Collider", False, "Hair simulations push their strands out of this mesh: its "
-                    "bounding sphere, or a capsule along its longest side when it is clearly elongated")
+    collider: _bool("Hair Collider", False, "Hair simulations push their strands out of this mesh")
+    collider_shape: bpy.props.EnumProperty(
+        name="Collider Shape", items=(
+            ("FIELD", "Mesh", "A signed distance field of the evaluated mesh, rebuilt when it deforms"),
+            ("CAPSULE", "Capsule", "A two-radius capsule fitted to the evaluated mesh: cheaper, rounder")),
+        default="FIELD", description="What the simulation collides with for this mesh")
+    collider_resolution: _int("Collider Resolution", 48, "Distance field nodes along the mesh's longest side "
+                              "(48: ~4 mm on a head; 256^3 is 64 MiB)", min=8, max=256)
 
 
 # Object settings stored under an old name in earlier files: old key -> current property.

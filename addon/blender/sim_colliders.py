@@ -1,7 +1,8 @@
 """Collider meshes for the strand solver's mesh collisions: per mesh flagged as a hair collider
 (sim_scene.collider_objects) a signed distance field of its evaluated mesh (modifiers, shape
-keys, armatures) in the object's own space with its world-to-local matrix of the frame, or a
-two-radius capsule fitted to its evaluated vertices in world space.
+keys, armatures) in the object's own space with its world-to-local matrix of the frame (the
+object's Collider Shape "Mesh", at its Collider Resolution), or a two-radius capsule fitted to
+its evaluated vertices in world space ("Capsule").
 
 A field is rebuilt only when the evaluated geometry changed: other triangles, another
 resolution, or a vertex that moved by more than REBUILD_SHARE of a voxel since the build (not
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sim.capsules import fit_capsule
+from ..sim.collisions import FieldPose
 from ..sim.params import SimError
 from ..sim.sdf import SignedDistanceField, sdf_from_triangles
 from ..strands import HairError
@@ -25,14 +27,6 @@ from .sim_scene import collider_objects
 DEFAULT_RESOLUTION = 48        # nodes along the mesh's longest side (a head: ~4 mm voxels)
 PADDING_VOXELS = 3             # grid beyond the mesh on every side, in its own voxels
 REBUILD_SHARE = 0.01           # of a voxel: a vertex moved farther than this rebuilds the field
-
-
-@dataclass(frozen=True)
-class ColliderField:
-    """One collider's field in its local space and where the object is this frame."""
-    name: str                           # the object's name_full
-    field: SignedDistanceField
-    world_to_local: np.ndarray          # (4, 4) float64, the inverse of its matrix_world
 
 
 def evaluated_triangles(obj, depsgraph) -> tuple:
@@ -81,30 +75,42 @@ class FieldCache:
         self._built: dict = {}
         self.builds = 0
 
-    def fields(self, objects, depsgraph, resolution: int = DEFAULT_RESOLUTION) -> list:
-        """A ColliderField per mesh in ``objects`` with triangles and an invertible matrix, in
-        their order; the objects no longer listed are forgotten."""
+    def fields(self, objects, depsgraph, resolution=None) -> list:
+        """A collisions.FieldPose per mesh in ``objects`` with triangles and an invertible matrix,
+        in their order, at ``resolution`` (None: each object's Collider Resolution); the objects
+        no longer listed are forgotten."""
         out, built = [], {}
         for obj in objects:
             vertices, triangles, matrix = evaluated_triangles(obj, depsgraph)
             if not len(triangles) or abs(np.linalg.det(matrix[:3, :3])) < 1e-18:
                 continue
+            size = int(resolution or getattr(obj.hair_preview, "collider_resolution", DEFAULT_RESOLUTION))
             known = self._built.get(obj.name_full)
-            if known is None or not known.still_fits(vertices, triangles, resolution):
+            if known is None or not known.still_fits(vertices, triangles, size):
                 try:
-                    field = sdf_from_triangles(vertices, triangles, resolution, padding_for(vertices, resolution))
+                    field = sdf_from_triangles(vertices, triangles, size, padding_for(vertices, size))
                 except SimError as exc:
                     raise HairError(f"collider {obj.name!r}: {exc}") from None
-                known = _Built(field, vertices, triangles, resolution)
+                known = _Built(field, vertices, triangles, size)
                 self.builds += 1
             built[obj.name_full] = known
-            out.append(ColliderField(obj.name_full, known.field, np.linalg.inv(matrix)))
+            out.append(FieldPose(known.field, np.linalg.inv(matrix), obj.name_full))
         self._built = built
         return out
 
-    def scene_fields(self, scene, depsgraph, resolution: int = DEFAULT_RESOLUTION) -> list:
-        """fields() of the scene's flagged collider meshes."""
-        return self.fields(collider_objects(scene), depsgraph, resolution)
+    def scene_fields(self, scene, depsgraph, resolution=None) -> list:
+        """fields() of the scene's flagged collider meshes whose shape is a field."""
+        return self.fields(field_objects(collider_objects(scene)), depsgraph, resolution)
+
+    def colliders(self, objects, depsgraph) -> tuple:
+        """(capsule rows (C, 8), field poses) of the collider ``objects``, by their shapes."""
+        capsules = [o for o in objects if getattr(o.hair_preview, "collider_shape", "FIELD") == "CAPSULE"]
+        return capsule_rows(capsules, depsgraph), tuple(self.fields(field_objects(objects), depsgraph))
+
+
+def field_objects(objects) -> list:
+    """The collider objects that collide as a distance field (the default shape)."""
+    return [o for o in objects if getattr(o.hair_preview, "collider_shape", "FIELD") == "FIELD"]
 
 
 def capsule_rows(objects, depsgraph) -> np.ndarray:

@@ -34,7 +34,8 @@ from ..sim.simulation import HeadPose, SimGroup, Simulation
 from ..jobs.sim_cache import frame_files, frame_path, read_frame
 from ..strands import HairError, StrandSet
 from .hair_io import curve_positions
-from .sim_scene import (cache_folder, collider_objects, collider_rows, frames_per_second, sim_params,
+from .sim_colliders import FieldCache
+from .sim_scene import (cache_folder, collider_objects, frames_per_second, sim_params,
                         simulation_settings, start_frame, wind_axis)
 
 POSE_BYTES = 256 << 20      # poses kept per object; past it, those before the simulated frame go
@@ -46,7 +47,8 @@ class Pose:
 
     matrix: np.ndarray          # the object's matrix_world, 4x4 float64
     points: np.ndarray          # the evaluated curves in world space, (P, 3) float32
-    colliders: np.ndarray       # (C, 7) float32 world rows
+    colliders: np.ndarray       # (C, 8) float32 world capsule rows
+    fields: tuple               # collisions.FieldPose per collider mesh that collides as a field
     wind: Optional[tuple]       # the wind object's direction, None without one
 
 
@@ -75,6 +77,7 @@ class ObjectSim:
     key: Optional[tuple] = None
     note: str = ""                                  # the backend's fallback, if any
     error: str = ""
+    field_cache: FieldCache = field(default_factory=FieldCache)   # the collider meshes' fields
 
     def record(self, obj, depsgraph, frame: int, colliders: list, edited: bool = True) -> np.ndarray:
         """Store the pose at ``frame`` from ``depsgraph`` (evaluated there); the evaluated
@@ -97,7 +100,8 @@ class ObjectSim:
         self.offsets, self.colliders, self.wind = offsets, names, wind
         matrix = np.array(evaluated.matrix_world, np.float64)
         world = StrandSet(points=local, offsets=offsets).transformed(matrix).points
-        self.poses[frame] = Pose(matrix, world, collider_rows(colliders, depsgraph), wind_axis(obj, depsgraph))
+        capsules, fields = self.field_cache.colliders(colliders, depsgraph)
+        self.poses[frame] = Pose(matrix, world, capsules, fields, wind_axis(obj, depsgraph))
         self._trim()
         return local
 
@@ -111,7 +115,8 @@ class ObjectSim:
         pose = self.poses.get(frame)
         if pose is None:
             raise _MissingPose(frame)
-        return HeadPose(pose.matrix @ start_inverse, points=[pose.points], colliders=pose.colliders)
+        return HeadPose(pose.matrix @ start_inverse, points=[pose.points], colliders=pose.colliders,
+                        fields=pose.fields)
 
     def ensure(self, obj, scene, backend: str) -> None:
         """A Simulation for the object's settings now (rebuilt when they changed)."""

@@ -1,12 +1,7 @@
 """What the solver needs from a Blender scene, read in one place: an object's SimParams from its
 ``hair_preview.simulation`` settings (the profiles blended, the overrides over them, wind,
-collisions, the scene's units), the frames it runs over, and the collider meshes as world-space
-spheres and capsules.
-
-Colliders are fitted to the evaluated mesh's vertices in world space each frame (so armatures,
-shape keys and animation move them): a capsule along the longest side of the object's own
-bounding box when that side is clearly the longest, else the bounding sphere about the box's
-centre. Both enclose every vertex: the strands may stand off a little, never sink in."""
+collisions, the scene's units), the frames it runs over, and which meshes are colliders (their
+fields and capsules: sim_colliders.py)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -18,9 +13,8 @@ from ..sim.params import SimError, SimParams, blend
 from ..strands import HairError
 
 OVERRIDES = ("damping", "global_stiffness", "global_range", "local_stiffness", "local_iterations",
-             "length_iterations", "substeps", "gravity")
+             "length_iterations", "substeps", "gravity", "friction")
 PROFILE_WEIGHTS = {"dry": "weight_dry", "wet": "weight_wet", "stiff": "weight_stiff"}
-ELONGATED = 1.5          # a side this many times the next longest makes a capsule
 GRAVITY_DIRECTION = (0.0, 0.0, -1.0)     # Blender is Z up
 
 
@@ -78,47 +72,6 @@ def collider_objects(scene) -> list:
     are), by name."""
     return sorted((o for o in scene.objects if o.type == "MESH" and getattr(o, "hair_preview", None) is not None
                    and o.hair_preview.collider), key=lambda o: o.name_full)
-
-
-def collider_rows(objects, depsgraph) -> np.ndarray:
-    """(C, 7) float32 world-space rows (ax ay az bx by bz r; a sphere has b = a), one per
-    object with vertices."""
-    rows = []
-    for obj in objects:
-        evaluated = obj.evaluated_get(depsgraph)
-        mesh = evaluated.to_mesh()
-        try:
-            local = np.empty(len(mesh.vertices) * 3, np.float32)
-            mesh.vertices.foreach_get("co", local)
-        finally:
-            evaluated.to_mesh_clear()
-        if not len(local):
-            continue
-        m = np.array(evaluated.matrix_world, np.float64)
-        rows.append(fit_collider(local.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3], m[:3, :3]))
-    return np.array(rows, np.float32).reshape(-1, 7)
-
-
-def fit_collider(world: np.ndarray, linear: np.ndarray) -> list:
-    """A capsule or sphere row enclosing the points ``world`` (V, 3) float64; the object's box
-    axes are the columns of ``linear`` (its world matrix's 3x3)."""
-    lengths = np.linalg.norm(linear, axis=0)
-    axes = linear / np.where(lengths > 1e-12, lengths, 1.0)
-    along = world @ axes                                      # (V, 3): coordinates on the box axes
-    low, high = along.min(axis=0), along.max(axis=0)
-    half = (high - low) / 2.0
-    centre = axes @ ((low + high) / 2.0)
-    offset = world - centre
-    longest, second = np.argsort(half)[::-1][:2]
-    if half[longest] >= ELONGATED * half[second]:
-        u = axes[:, longest]
-        t = offset @ u
-        across = float(np.linalg.norm(offset - t[:, None] * u, axis=1).max())
-        reach = max(float(half[longest]) - across, 0.0)
-        radius = float(np.linalg.norm(offset - np.clip(t, -reach, reach)[:, None] * u, axis=1).max())
-        return [*(centre - reach * u), *(centre + reach * u), radius]
-    radius = float(np.linalg.norm(offset, axis=1).max())
-    return [*centre, *centre, radius]
 
 
 def cache_folder(obj, required: bool = True):

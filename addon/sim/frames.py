@@ -11,6 +11,14 @@ import numpy as np
 EPS = np.float32(1e-12)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis: np.cross's products and differences, without its axis
+    handling (which costs more than the arithmetic on the solver's small blocks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def safe_normalize(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     """``v`` / |v| per row, ``fallback`` (unit, broadcast) where |v| is zero or not finite."""
     length = np.sqrt(np.einsum("...i,...i->...", v, v))
@@ -22,13 +30,13 @@ def safe_normalize(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
 def any_perpendicular(a: np.ndarray) -> np.ndarray:
     """A unit vector perpendicular to each unit row of ``a``."""
     helper = np.where((np.abs(a[..., :1]) < 0.9), np.float32([1, 0, 0]), np.float32([0, 1, 0]))
-    return safe_normalize(np.cross(a, helper), np.float32([0, 0, 1]))
+    return safe_normalize(cross(a, helper), np.float32([0, 0, 1]))
 
 
 def minimal_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The rotation taking unit ``a`` to unit ``b`` about their common normal (Rodrigues);
     half a turn about a perpendicular where they are opposite."""
-    v = np.cross(a, b)
+    v = cross(a, b)
     c = np.einsum("...i,...i->...", a, b)
     shape = a.shape[:-1]
     k = np.zeros(shape + (3, 3), np.float32)
@@ -49,7 +57,7 @@ def root_frames(first_segments: np.ndarray) -> np.ndarray:
     """A frame per strand with x along its first segment (z up where that is undefined)."""
     x = safe_normalize(first_segments, np.float32([0, 0, 1]))
     y = any_perpendicular(x)
-    z = np.cross(x, y).astype(np.float32)
+    z = cross(x, y).astype(np.float32)
     return np.stack([x, y, z], axis=-1)
 
 
@@ -62,7 +70,7 @@ def transported(frame: np.ndarray, direction: np.ndarray) -> np.ndarray:
     d = safe_normalize(direction, x)
     turned_y = np.einsum("...ij,...j->...i", minimal_rotation(x, d), frame[..., :, 1])
     y = safe_normalize(turned_y - np.einsum("...i,...i->...", turned_y, d)[..., None] * d, any_perpendicular(d))
-    z = np.cross(d, y)
+    z = cross(d, y)
     return np.stack([d, y, z], axis=-1).astype(np.float32)
 
 

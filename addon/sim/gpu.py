@@ -11,8 +11,8 @@ stages the parameters turn off, those compiled out). Short strands so fill a gro
 strand does: on llvmpipe a group costs the same however few of its lanes have a vertex. What
 the kernels need of the poses goes up once a step: the start and end target points (the
 substeps' poses are lerped on the GPU with Targets.lerp's rounding) and a small table per
-substep (the head's rotation before and after, from Targets.lerp on the CPU, and the colliders
-after). The rest data goes up once, the strand list of each padded size with it.
+substep (gpu_substeps.substep_table: the head's rotation before and after, from Targets.lerp on
+the CPU, the capsules before and after, the collider meshes' fields after with their carries). The rest data goes up once, the strand list of each padded size with it.
 
 Tier 3.3 has no compute shaders: GpuSolver raises SimError and the caller steps the numpy
 reference. Every public call leaves the GL state as it found it (gl_state.preserved)."""
@@ -26,9 +26,12 @@ from ..gpu.gl_context import GpuContext
 from ..gpu.shader_interface import prefixed
 from ..gpu.timers import TimerPool
 from ..gpu.uniforms import set_uniforms
+from .constraints import BACKTRACKS, scaled_compliance
 from .frames import safe_normalize
-from .hair import FollowMap, SimHair, Targets
+from .hair import STATE, FollowMap, SimHair, Targets
 from .params import MAX_VERTICES, SimError, SimParams, velocity_kept
+from .gpu_substeps import MAX_FIELDS, SUBSTEP_VEC4S, columns, substep_table
+from .sdf import gpu_record, sdf_defines
 
 F32 = np.float32
 
@@ -37,26 +40,26 @@ F32 = np.float32
 # 14 is the mesh colliders' (sdf.glsl's HP_SIM_SSBO_SDF).
 SIM_SSBO = {"OFFSETS": 0, "REST_FRAMES": 1, "REST_SEGMENTS": 2, "STATE": 3, "TARGETS": 4, "SUBSTEPS": 5,
             "COUNTER": 6, "FOLLOW_ROOTS": 7, "FOLLOW_FRAMES": 8, "FOLLOW_GUIDES": 9, "FOLLOW_OFFSETS": 10,
-            "FOLLOW_POINTS": 11, "SLACK": 12, "MOTION": 13, "STRAND_LIST": 15}
-SUBSTEP_VEC4S = 7       # per substep: rotation before (3 columns), after (3), the lerp factors
+            "FOLLOW_POINTS": 11, "SLACK": 12, "MOTION": 13, "SDF": 14, "STRAND_LIST": 15}
 MOTION_VEC4S = 8        # per strand: turn (3 columns), root before + share, root after, root frame (3)
 ITEM_GROUP = 64         # the work group of the one-item-per-thread kernels (all but step_strands)
 STRAND_GROUP = MAX_VERTICES   # step_strands' work group: one strand of the most vertices fills it
-_NO_POINTS = np.zeros((0, 3), np.float32)
 
 
 def sim_defines() -> dict:
     """The defines every sim kernel is built with (the solver's shader interface: the kernels use
     these names, never the numbers)."""
     out = {"HP_SIM_GROUP_SIZE": STRAND_GROUP, "HP_SIM_ITEM_GROUP": ITEM_GROUP,
-           "HP_SIM_SUBSTEP_VEC4S": SUBSTEP_VEC4S, "HP_SIM_MOTION_VEC4S": MOTION_VEC4S}
+           "HP_SIM_SUBSTEP_VEC4S": SUBSTEP_VEC4S, "HP_SIM_MOTION_VEC4S": MOTION_VEC4S,
+           "HP_SIM_BACKTRACKS": BACKTRACKS, "HP_SIM_MAX_FIELDS": MAX_FIELDS}
     out.update(prefixed("HP_SIM_SSBO_", SIM_SSBO))
+    out.update(sdf_defines())
     return out
 
 
 def global_reach(global_range: float) -> np.ndarray:
     """Per vertex count n (0..MAX_VERTICES): how many vertices from the root global shape
-    reaches (reference.global_shape: i < n * range; the root itself is never pulled)."""
+    reaches (constraints.global_reach: i < n * range; the root itself is never pulled)."""
     return np.array([sum(1 for i in range(n) if i < n * global_range) for n in range(MAX_VERTICES + 1)], np.int32)
 
 
@@ -84,14 +87,10 @@ def _set_uniforms(program, values: dict) -> None:
     set_uniforms(program, values)
 
 
-def _how(f: float) -> float:
-    """Which pose Targets.lerp gives at ``f``: 0 the start, 1 the end, 2 the lerp."""
-    return 0.0 if f <= 0.0 else 1.0 if f >= 1.0 else 2.0
-
-
-def _mat3_columns(m) -> np.ndarray:
-    """A 3x3 as its three columns (rows of the result), float32."""
-    return np.ascontiguousarray(np.asarray(m, np.float32).T)
+def _alpha(stiffness: float, h) -> float:
+    """constraints.scaled_compliance of a stiffness the step uses (a stage with stiffness <= 0 is
+    compiled out: 0 for its uniform, not the infinite compliance)."""
+    return float(scaled_compliance(stiffness, h)) if stiffness > 0.0 else 0.0
 
 
 class GpuSolver:
@@ -104,7 +103,7 @@ class GpuSolver:
             raise SimError(f"the GPU solver needs compute shaders (GL 4.3); this context is tier {gpu.tier.name}: "
                            f"step with the numpy reference (addon.sim.reference.step)")
         points = len(hair.positions)
-        state_bytes = 3 * 12 * points
+        state_bytes = len(STATE) * 12 * points
         if gpu.max_storage_block_bytes and state_bytes > gpu.max_storage_block_bytes:
             raise SimError(f"{points} simulated points need a {state_bytes} byte state buffer; this GPU binds at "
                            f"most {gpu.max_storage_block_bytes} bytes to one shader storage block")
@@ -119,6 +118,7 @@ class GpuSolver:
         self._defines = sim_defines()
         self._reach_cache: dict = {}
         self._slack_count = 0
+        self._field_key, self._field_firsts, self._field_refs = None, np.zeros(MAX_FIELDS, np.uint32), ()
         self._step_programs: dict = {}      # by the lanes and the step's flags (the ProgramCache owns them)
         self._lists: list = []              # (lanes, first entry, strands) per padded size
         ctx = gpu.ctx
@@ -152,7 +152,7 @@ class GpuSolver:
         self.buffers["strand_list"] = ctx.buffer(np.concatenate([strands for _, strands in lists]).tobytes())
         self.buffers["rest_frames"] = ctx.buffer(rest_frames.tobytes())
         self.buffers["rest_segments"] = ctx.buffer(rest_segments.tobytes())
-        self.buffers["state"] = ctx.buffer(reserve=3 * 12 * points)
+        self.buffers["state"] = ctx.buffer(reserve=len(STATE) * 12 * points)
         self.buffers["targets"] = ctx.buffer(reserve=2 * 12 * points)
         self.buffers["substeps"] = ctx.buffer(reserve=16 * SUBSTEP_VEC4S)
         self.buffers["counter"] = ctx.buffer(reserve=4)
@@ -167,7 +167,7 @@ class GpuSolver:
 
     def _upload(self) -> None:
         state, size = self.buffers["state"], 12 * self.point_count
-        for region, name in enumerate(("positions", "previous", "root_velocity")):
+        for region, name in enumerate(STATE):
             state.write(np.ascontiguousarray(getattr(self.hair, name), np.float32), offset=region * size)
         slack = getattr(self.hair, "collision_slack", None)
         if slack is None:
@@ -185,8 +185,8 @@ class GpuSolver:
         self._slack_count = slack.shape[1] if slack.size else 0
 
     def upload(self) -> None:
-        """The SimHair's positions, previous positions, root velocities and collision slack to
-        the GPU (after a reset or restore on the CPU side)."""
+        """The SimHair's state (hair.STATE: positions, previous positions, root velocities) and
+        collision slack to the GPU (after a reset or restore on the CPU side)."""
         self._check()
         with gl_state.preserved():
             self._upload()
@@ -195,7 +195,7 @@ class GpuSolver:
         """The GPU state into the SimHair's arrays (in place)."""
         self._check()
         size = 12 * self.point_count
-        names = ("positions", "previous", "root_velocity")
+        names = STATE
         for name in names:
             array = getattr(self.hair, name)
             if array.dtype != np.float32 or not array.flags.c_contiguous or array.shape != (self.point_count, 3):
@@ -213,31 +213,24 @@ class GpuSolver:
                            f"({self.point_count}, 3)")
         return np.ascontiguousarray(points, np.float32)
 
-    def _substep_table(self, params: SimParams, start: Targets, end: Targets, n_sub: int) -> tuple:
-        """(vec4 rows (n_sub, SUBSTEP_VEC4S + 2 C, 4), C): each substep's rotations before and
-        after and the colliders after, from Targets.lerp exactly as reference.step makes them."""
-        s = Targets(_NO_POINTS, start.rotation, start.colliders)
-        e = Targets(_NO_POINTS, end.rotation, end.colliders)
-        rows, count = [], None
-        for k in range(n_sub):
-            f0, f1 = k / n_sub, (k + 1) / n_sub
-            before, after = s.lerp(e, f0), s.lerp(e, f1)
-            colliders = after.colliders
-            colliders = np.zeros((0, 7), np.float32) if (not params.collisions or colliders is None) \
-                else np.asarray(colliders).astype(np.float32).reshape(-1, 7)
-            if count is None:
-                count = len(colliders)
-            elif len(colliders) != count:
-                raise SimError(f"substep {k} has {len(colliders)} colliders, substep 0 {count}")
-            row = np.zeros((SUBSTEP_VEC4S + 2 * count, 4), np.float32)
-            row[0:3, :3] = _mat3_columns(before.rotation)
-            row[3:6, :3] = _mat3_columns(after.rotation)
-            row[6] = (F32(f0), F32(f1), _how(f0), _how(f1))
-            row[SUBSTEP_VEC4S::2, :3] = colliders[:, :3]
-            row[SUBSTEP_VEC4S::2, 3] = colliders[:, 6]
-            row[SUBSTEP_VEC4S + 1::2, :3] = colliders[:, 3:6]
-            rows.append(row)
-        return np.stack(rows), count
+    def _upload_fields(self, fields: tuple) -> np.ndarray:
+        """The fields' records (sdf.gpu_record) to the sdf buffer, uploaded again only when
+        the fields themselves change; each record's first float."""
+        key = tuple(id(pose.field) for pose in fields)
+        if key != self._field_key:
+            records = [gpu_record(pose.field, pose.world_to_local) for pose in fields]
+            data = np.concatenate(records) if records else np.zeros(4, np.float32)
+            old = self.buffers.get("sdf")
+            if old is None or old.size < data.nbytes:
+                if old is not None:
+                    old.release()
+                self.buffers["sdf"] = self.gpu.ctx.buffer(reserve=data.nbytes)
+            self.buffers["sdf"].write(data.tobytes())
+            firsts = np.zeros(MAX_FIELDS, np.uint32)
+            firsts[:len(records)] = np.cumsum([0] + [len(r) for r in records])[:-1]
+            self._field_key, self._field_firsts = key, firsts
+            self._field_refs = tuple(pose.field for pose in fields)     # the ids stay theirs
+        return self._field_firsts
 
     def _reach(self, global_range: float) -> bytes:
         key = float(global_range)
@@ -245,7 +238,8 @@ class GpuSolver:
             self._reach_cache[key] = global_reach(key).tobytes()
         return self._reach_cache[key]
 
-    def _uniforms(self, params: SimParams, dt: float, n_sub: int, step_index: int, colliders: int) -> tuple:
+    def _uniforms(self, params: SimParams, dt: float, n_sub: int, step_index: int, colliders: int,
+                  firsts: np.ndarray, fields: int) -> tuple:
         """The kernels' uniforms, each computed as reference.substep computes it (float32):
         (head_motion.comp's, which sim_common.glsl and sim_step.glsl declare; step_strands.comp's,
         those and its own)."""
@@ -258,7 +252,7 @@ class GpuSolver:
         seed = int(params.wind_seed)
         motion = {
             "sim_point_count": self.point_count, "sim_strand_count": self.strand_count,
-            "sim_collider_count": colliders, "sim_h": float(h),
+            "sim_collider_count": colliders, "sim_field_count": fields, "sim_h": float(h),
             "sim_vsp_threshold": float(F32(params.vsp_threshold * params.units_per_metre)),
             "sim_vsp_speed": float(F32(params.vsp_speed * params.units_per_metre)),
             "sim_vsp_share": float(F32(params.vsp_coefficient)),
@@ -267,10 +261,11 @@ class GpuSolver:
             **motion,
             "sim_h2": float(h * h), "sim_keep": float(F32(velocity_kept(params.damping, float(h)))),
             "sim_gravity": tuple(float(x) for x in gravity),
-            "sim_global_stiffness": float(F32(params.global_stiffness)),
+            "sim_global_alpha": _alpha(params.global_stiffness, h),
             "sim_global_reach": self._reach(params.global_range),
-            "sim_local_stiffness": float(F32(params.local_stiffness)),
-            "sim_length_stiffness": float(F32(params.length_stiffness)),
+            "sim_local_alpha": _alpha(params.local_stiffness, h),
+            "sim_local_damping": float(F32(params.local_damping)),
+            "sim_length_alpha": _alpha(params.length_stiffness, h),
             "sim_wind_direction": tuple(float(x) for x in wind_dir),
             "sim_wind_turbulence": float(F32(params.wind_turbulence)),
             "sim_wind_scale": float(F32(params.wind_strength * params.units_per_metre)),
@@ -279,22 +274,29 @@ class GpuSolver:
             "sim_ftl_damping": float(F32(params.ftl_damping)),
             "sim_slack_count": self._slack_count,
             "sim_max_move": float(F32(max_move)),
+            "sim_field_first": firsts.astype(np.uint32).tobytes(),
+            "sim_margin": float(F32(params.collision_margin * params.units_per_metre)),
+            "sim_friction": float(F32(params.friction)),
         }
 
-    def _step_program(self, params: SimParams, colliders: int, lanes: int):
+    def _step_program(self, params: SimParams, colliders: int, lanes: int, h):
         """step_strands.comp for strands padded to ``lanes`` vertices with the stages ``params``
         turns off compiled out (the reference's own tests: a stage with stiffness <= 0, no
-        iterations or no colliders returns early) and its iteration counts as constants: one
-        program per combination used (each ~25 ms to build on llvmpipe, kept in the context's
-        ProgramCache)."""
+        iterations or no colliders -- ``colliders`` counts the capsules and fields -- returns early), its iteration counts as constants, and SHAKE
+        for rigid lengths or the XPBD passes for compliant ones (constraints.shape_and_lengths:
+        alpha / h^2 > 0 at the substep ``h``): one program per combination used (each ~25 ms to
+        build on llvmpipe, kept in the context's ProgramCache)."""
         local = max(int(params.local_iterations), 0) if params.local_stiffness > 0.0 else 0
+        lengths = max(int(params.length_iterations), 0) if params.length_stiffness > 0.0 else 0
         flags = {"HP_SIM_STRAND_LANES": int(lanes), "HP_SIM_WIND": int(params.wind_strength > 0.0),
                  "HP_SIM_GLOBAL": int(params.global_stiffness > 0.0),
                  "HP_SIM_LOCAL": int(local > 0), "HP_SIM_LOCAL_ITERATIONS": local,
-                 "HP_SIM_LENGTH_ITERATIONS": max(int(params.length_iterations), 0),
+                 "HP_SIM_LENGTH_ITERATIONS": lengths,
                  "HP_SIM_INEXTENSIBLE": int(bool(params.inextensible)),
                  "HP_SIM_COLLIDE": int(bool(params.collisions) and colliders > 0)}
-        key = tuple(flags.values())
+        if lengths and _alpha(params.length_stiffness, h) > 0.0:
+            flags["HP_SIM_COMPLIANT_LENGTHS"] = 1       # a switch: SHAKE where it is not defined
+        key = tuple(flags.items())
         program = self._step_programs.get(key)
         if program is None:
             program = self._step_programs[key] = self.gpu.programs.compute(
@@ -318,12 +320,15 @@ class GpuSolver:
             raise SimError(f"the time step must be finite and > 0 seconds (in float32, per substep), got {dt}")
         start_points = self._targets_points(start, "start")
         end_points = self._targets_points(end, "end")
-        table, colliders = self._substep_table(params, start, end, n_sub)
-        motion_uniforms, step_uniforms = self._uniforms(params, dt, n_sub, step_index, colliders)
+        table, colliders, fields = substep_table(params, start, end, n_sub)
         ctx, buffers = self.gpu.ctx, self.buffers
         with gl_state.preserved():
-            programs = [(self._step_program(params, colliders, lanes), dispatch_groups(count, STRAND_GROUP // lanes))
-                        for lanes, _, count in self._lists]
+            firsts = self._upload_fields(fields)
+            motion_uniforms, step_uniforms = self._uniforms(params, dt, n_sub, step_index, colliders, firsts,
+                                                            len(fields))
+            h = F32(dt / n_sub)
+            programs = [(self._step_program(params, colliders + len(fields), lanes, h),
+                         dispatch_groups(count, STRAND_GROUP // lanes)) for lanes, _, count in self._lists]
             buffers["targets"].write(start_points)
             buffers["targets"].write(end_points, offset=12 * self.point_count)
             if table.nbytes > buffers["substeps"].size:
@@ -335,7 +340,7 @@ class GpuSolver:
             for (program, _), (_, first, count) in zip(programs, self._lists):
                 _set_uniforms(program, {**step_uniforms, "sim_list_first": first, "sim_list_count": count})
             self._bind("offsets", "rest_frames", "rest_segments", "state", "targets", "substeps", "counter", "slack",
-                       "motion", "strand_list")
+                       "motion", "sdf", "strand_list")
             motion_groups = dispatch_groups(self.strand_count, ITEM_GROUP)
 
             def substeps():
@@ -406,7 +411,7 @@ class GpuSolver:
             self.buffers["follow_roots"].write(roots.tobytes())
             set_uniforms(self._frames_program, {
                 "sim_point_count": self.point_count, "sim_guide_count": guides, "sim_guide_points": n,
-                "sim_rotation": _mat3_columns(guide_rotation_targets.rotation).tobytes()})
+                "sim_rotation": columns(guide_rotation_targets.rotation).tobytes()})
             set_uniforms(self._follow_program, {
                 "sim_point_count": self.point_count, "sim_follow_vertex_count": count * n, "sim_guide_points": n})
             self._bind("offsets", "rest_frames", "state", "follow_roots", "follow_frames", "follow_guides",

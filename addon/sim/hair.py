@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..strands import StrandSet
+from .collisions import lerp_fields
 from .frames import rest_frames_and_vectors, root_frames, transported
 from .params import MAX_VERTICES, SimError
 
@@ -17,12 +18,14 @@ from .params import MAX_VERTICES, SimError
 @dataclass
 class Targets:
     """The rest pose where the scalp puts it: world points (P, 3) float32, the head's rotation
-    (3x3; the root frames turn with it) and the colliders in world space (C, 7 rows: ax ay az
-    bx by bz r; a sphere has b = a)."""
+    (3x3; the root frames turn with it), the capsules in world space (C, 8 rows: ax ay az r0 bx
+    by bz r1; a sphere has b = a, r1 = r0) and the collider meshes' fields where the meshes are
+    (collisions.FieldPose)."""
 
     points: np.ndarray
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3, dtype=np.float32))
-    colliders: np.ndarray = field(default_factory=lambda: np.zeros((0, 7), np.float32))
+    colliders: np.ndarray = field(default_factory=lambda: np.zeros((0, 8), np.float32))
+    fields: tuple = ()
 
     def lerp(self, other: "Targets", f: float) -> "Targets":
         if f <= 0.0:
@@ -34,7 +37,8 @@ class Targets:
         rotation = orthonormal(self.rotation + f32 * (other.rotation - self.rotation))
         colliders = (self.colliders + f32 * (other.colliders - self.colliders)).astype(np.float32) \
             if self.colliders.shape == other.colliders.shape else other.colliders
-        return replace(self, points=points, rotation=rotation, colliders=colliders)
+        return replace(self, points=points, rotation=rotation, colliders=colliders,
+                       fields=lerp_fields(self.fields, other.fields, f))
 
 
 def orthonormal(m: np.ndarray) -> np.ndarray:
@@ -56,6 +60,9 @@ def buckets_of(offsets: np.ndarray) -> list:
         strands = np.flatnonzero(counts == n)
         out.append(offsets[strands][:, None] + np.arange(n)[None, :])
     return out
+
+
+STATE = ("positions", "previous", "root_velocity")
 
 
 class SimHair:
@@ -87,7 +94,7 @@ class SimHair:
         self.positions = np.array(start, np.float32)
         self.previous = self.positions.copy()
         self.root_velocity = np.zeros_like(self.positions)
-        self.collision_slack = None       # (P, C) float32: see reference.collision_slack
+        self.collision_slack = None       # (P, C + F) float32: see collisions.collision_slack
 
     @property
     def strand_count(self) -> int:
@@ -96,14 +103,14 @@ class SimHair:
     def reset(self, targets: Targets) -> None:
         self.positions[:] = targets.points
         self.previous[:] = targets.points
-        self.root_velocity[:] = 0.0
+        for name in STATE[2:]:
+            getattr(self, name)[:] = 0.0
 
     def state(self) -> dict:
-        return {"positions": self.positions.copy(), "previous": self.previous.copy(),
-                "root_velocity": self.root_velocity.copy()}
+        return {name: getattr(self, name).copy() for name in STATE}
 
     def restore(self, state: dict) -> None:
-        for name in ("positions", "previous", "root_velocity"):
+        for name in STATE:
             getattr(self, name)[:] = state[name]
 
 

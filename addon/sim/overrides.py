@@ -104,7 +104,8 @@ def check_range(name: str, value) -> None:
         lo, hi = FILE_RANGES[name]
         if not lo <= value <= hi:
             raise SimError(f"{value:g} is outside {lo:g}..{hi:g}")
-    fixed, notes = replace(SimParams(), **{name: value}).clamped(CLAMP_STEP)
+    one_substep = {"max_substep": CLAMP_STEP} if name != "max_substep" else {}     # no substeps raised
+    fixed, notes = replace(SimParams(), **one_substep, **{name: value}).clamped(CLAMP_STEP)
     if getattr(fixed, name) != value:
         raise SimError(f"outside the solver's range ({'; '.join(notes)})")
 

@@ -4,10 +4,16 @@ solver's own limits; profiles that blend; clamping that says what it changed.
 Lengths and accelerations are in metres and m/s^2; ``in_scene_units`` scales them for a scene
 measured in other units (TressFX assets are in centimetres).
 
-``damping`` d is the share of the velocity lost per 1/60 s -- the TressFX 3 value at 60 fps with
-one step -- so a substep of h seconds keeps (1 - d)^(60 h) of it (``velocity_kept``): the energy
-lost per second is the same at any frame rate and substep count (TressFX 4.1 normalises it
-likewise). A .tfxsim's damping keeps its meaning at the assets' 60 fps."""
+What the shares mean at every frame rate and step (so a groom is tuned once):
+- ``damping`` d: the share of the velocity lost per 1/60 s, the TressFX 3 value at 60 fps with
+  one step; a substep of h seconds keeps (1 - d)^(60 h) of it (``velocity_kept``), so the energy
+  lost per second is the same at any fps and substep count (TressFX 4.1 normalises it likewise).
+- a stiffness s (global, local, length): the share of its constraint's violation one 1/60 s step
+  of one iteration removes -- TressFX's meaning at 60 fps -- taken as the compliance
+  alpha = (1/60 s)^2 (1/s - 1) (``compliance``, unit mass per vertex). The solver is XPBD (Macklin,
+  Mueller and Chentanez 2016): one constraint alone at rest under gravity g settles alpha g from
+  its goal whatever the step and the iteration count; s = 1 is rigid (alpha 0), s = 0 turns the
+  constraint off. A .tfxsim's stiffnesses keep their TressFX meaning at the assets' 60 fps."""
 from __future__ import annotations
 
 import math
@@ -25,13 +31,19 @@ MAX_ACCELERATION = 1e4             # m/s^2, gravity and wind: a thousand g
 MAX_COORDINATE = 1e6               # scene units: a collision sphere's centre (each axis) and radius
 
 
-DAMPING_STEP = 1.0 / 60.0          # the step (s) the damping share is defined at
+STIFFNESS_STEP = 1.0 / 60.0        # the step (s) a stiffness share and the damping are defined at
+
+
+def compliance(stiffness: float) -> float:
+    """XPBD compliance (s^2, unit mass) of a stiffness share: what one 1/60 s step removes."""
+    s = min(max(float(stiffness), 0.0), 1.0)
+    return math.inf if s <= 0.0 else STIFFNESS_STEP ** 2 * (1.0 / s - 1.0)
 
 
 def velocity_kept(damping: float, h: float) -> float:
     """The share of the velocity a substep of ``h`` seconds keeps: (1 - d)^(60 h)."""
     d = min(max(float(damping), 0.0), 1.0)
-    return 0.0 if d >= 1.0 else math.exp(math.log1p(-d) * h / DAMPING_STEP)
+    return 0.0 if d >= 1.0 else math.exp(math.log1p(-d) * h / STIFFNESS_STEP)
 
 
 class SimError(ValueError):
@@ -41,10 +53,11 @@ class SimError(ValueError):
 @dataclass(frozen=True)
 class SimParams:
     damping: float = 0.1                    # share of the velocity lost per 1/60 s, 0..1 (velocity_kept)
-    global_stiffness: float = 0.2           # pull toward the rest pose carried by the head, 0..1
+    global_stiffness: float = 0.2           # pull toward the rest pose carried by the head, 0..1 (compliance)
     global_range: float = 0.3               # share of each strand from the root that the pull reaches
     local_stiffness: float = 0.5            # pull of each segment toward its rest bend, 0..1
     local_iterations: int = 3
+    local_damping: float = 0.9              # share of the local shape's moves not kept as velocity (constraints.py)
     length_iterations: int = 3
     length_stiffness: float = 1.0
     inextensible: bool = True               # a follow-the-leader pass after the length iterations
@@ -60,7 +73,10 @@ class SimParams:
     vsp_speed: float = 10.0                 # root speed (m/s) past which it does too: a teleport spread over substeps
     max_speed: float = 30.0                 # m/s: faster vertices are slowed (keeps the energy bounded)
     substeps: int = 2                       # the knee of error against time (bench_sim.py --sweep, ponytail)
+    max_substep: float = 1.0 / 240.0        # s: more substeps where a frame's would be longer (substeps_for)
     collisions: bool = True
+    friction: float = 0.4                   # collisions: tangential step removed per unit depth (TressFX 4.1's)
+    collision_margin: float = 0.001         # m: how far outside a collider's surface the hair is kept
     units_per_metre: float = 1.0            # scene units of one metre (lengths above are scaled by it)
 
     def in_scene_units(self, units_per_metre: float) -> "SimParams":
@@ -75,7 +91,7 @@ class SimParams:
         notes, changes = [], {}
         for name, hi in (("damping", 1.0), ("global_stiffness", 1.0), ("global_range", 1.0),
                          ("local_stiffness", 1.0), ("length_stiffness", 1.0), ("wind_turbulence", 1.0),
-                         ("vsp_coefficient", 1.0), ("ftl_damping", 1.0)):
+                         ("vsp_coefficient", 1.0), ("ftl_damping", 1.0), ("local_damping", 1.0)):
             value = float(getattr(self, name))
             fixed = 0.0 if not math.isfinite(value) else min(max(value, 0.0), hi)
             if fixed != value:
@@ -87,15 +103,29 @@ class SimParams:
             if fixed != value:
                 changes[name] = fixed
                 notes.append(f"{name} {value} clamped to {fixed} (0..{hi})")
-        for name in ("gravity", "wind_strength", "vsp_threshold", "vsp_speed", "max_speed", "units_per_metre"):
+        for name in ("gravity", "wind_strength", "vsp_threshold", "vsp_speed", "max_speed", "units_per_metre",
+                     "friction", "collision_margin"):
             value = float(getattr(self, name))
             if not math.isfinite(value) or value < 0.0:
                 raise SimError(f"{name} must be finite and >= 0, got {value}")
         substeps = min(max(int(self.substeps), 1), MAX_SUBSTEPS)
         if substeps != self.substeps:
             notes.append(f"substeps {self.substeps} clamped to {substeps} (1..{MAX_SUBSTEPS})")
-            changes["substeps"] = substeps
+        needed = substeps_for(frame_seconds, substeps, self.max_substep)
+        if needed != self.substeps:
+            changes["substeps"] = needed
         return replace(self, **changes), notes
+
+
+def substeps_for(frame_seconds: float, substeps: int, max_substep: float) -> int:
+    """The substeps of a frame: at least ``substeps``, and enough that none is longer than
+    ``max_substep`` seconds, at most MAX_SUBSTEPS. At the default 1/240 s a stiff groom's sag at
+    24 fps is within 4 % of its sag at 240 fps (6.5 % at 1/120 s substeps: the iterations do not
+    converge) and a whipping chain keeps its energy within 3 % (10 % lost at 1/120 s, where SHAKE
+    finds no solution for its tip); tests/test_sim_physics.py."""
+    if not (math.isfinite(max_substep) and max_substep > 0.0):
+        raise SimError(f"max_substep must be finite and > 0 seconds, got {max_substep}")
+    return min(max(substeps, math.ceil(frame_seconds / max_substep - 1e-9)), MAX_SUBSTEPS)
 
 
 def check_fps(fps: float) -> float:
@@ -182,15 +212,18 @@ def blend(weights: dict, base: SimParams | None = None) -> SimParams:
 
 @dataclass(frozen=True)
 class Collider:
-    """A sphere (``b`` None) or a capsule from ``a`` to ``b``, in the rest (head) space."""
+    """A sphere (``b`` None) or a capsule from ``a`` (``radius``) to ``b`` (``radius_b``, None:
+    the same), in the rest (head) space."""
     a: tuple
     radius: float
     b: tuple | None = None
+    radius_b: float | None = None
 
     def __post_init__(self):
-        numbers = list(self.a) + list(self.b or ()) + [self.radius]
+        radii = [self.radius, self.radius if self.radius_b is None else self.radius_b]
+        numbers = list(self.a) + list(self.b or ()) + radii
         if not all(math.isfinite(float(x)) and abs(float(x)) <= MAX_COORDINATE for x in numbers) \
-                or self.radius < 0:
+                or min(radii) < 0:
             raise SimError(f"a collider needs coordinates within +-{MAX_COORDINATE:g} and a radius in "
                            f"0..{MAX_COORDINATE:g} scene units, got {self}")
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..strands import StrandSet
 from . import reference
+from .collisions import FieldPose, collision_slack
 from .frames import safe_normalize, transported
 from .hair import FollowMap, SimHair, Targets
 from .params import Collider, SimError, SimParams
@@ -38,13 +39,15 @@ class SimGroup:
 class HeadPose:
     """Head space -> world (4x4); the Blender side may give the rest pose's world points
     directly (``points``, one array per group) when the scalp deforms the roots, and the
-    colliders' world rows (``colliders`` (C, 7): ax ay az bx by bz r) when they move on their
-    own rather than with the head (then ``Simulation.colliders`` is not used). The colliders
-    must be the same ones, in the same order, every frame."""
+    capsules' world rows (``colliders`` (C, 8): ax ay az r0 bx by bz r1) and the collider
+    meshes' fields where the meshes are (``fields``: collisions.FieldPose) when they move on
+    their own rather than with the head (then ``Simulation.colliders`` / ``fields`` are not
+    used). The colliders must be the same ones, in the same order, every frame."""
 
     matrix: np.ndarray
     points: Optional[list] = None
     colliders: Optional[np.ndarray] = None
+    fields: Optional[tuple] = None
 
 
 def group_from_interleaved(name: str, strands: StrandSet, follow: int, params: SimParams) -> SimGroup:
@@ -116,13 +119,14 @@ class Simulation:
     ponytail's guides); without it only the NaN count and the timings (playback)."""
 
     def __init__(self, groups: list, fps: float, pose: Callable[[int], HeadPose], colliders: tuple = (),
-                 start: int = 0, backend: str = "auto", gpu=None, measure: bool = True):
+                 start: int = 0, backend: str = "auto", gpu=None, measure: bool = True, fields: tuple = ()):
         if not (np.isfinite(fps) and fps > 0):
             raise SimError(f"frames per second must be finite and > 0, got {fps}")
         if backend not in ("auto", "gpu", "numpy"):
             raise SimError(f"backend must be auto, gpu or numpy, not {backend!r}")
         self.fps, self.pose, self.start, self.measure = float(fps), pose, int(start), bool(measure)
         self.colliders = [c if isinstance(c, Collider) else Collider(*c) for c in colliders]
+        self.fields = tuple(fields)          # SignedDistanceFields in head space: they move with it
         self.gpu, self.backend = self._backend(backend, gpu)
         self.groups = [_Group(g, self.fps, self.gpu) for g in groups]
         self.notes = sorted({n for g in self.groups for n in g.notes})
@@ -155,9 +159,14 @@ class Simulation:
         scale = float(np.cbrt(abs(np.linalg.det(m[:3, :3])))) or 1.0
         rotation = (m[:3, :3] / scale).astype(np.float32)
         if pose.colliders is not None:
-            colliders = np.asarray(pose.colliders, np.float32).reshape(-1, 7)
+            colliders = np.asarray(pose.colliders, np.float32).reshape(-1, 8)
         else:
-            colliders = np.array([self._collider_row(c, m, scale) for c in self.colliders], np.float32).reshape(-1, 7)
+            colliders = np.array([self._collider_row(c, m, scale) for c in self.colliders], np.float32).reshape(-1, 8)
+        if pose.fields is not None:
+            fields = tuple(pose.fields)
+        else:
+            head_from_world = np.linalg.inv(m) if self.fields else None
+            fields = tuple(FieldPose(f, head_from_world) for f in self.fields)
         out = []
         for i, g in enumerate(self.groups):
             if pose.points is not None:
@@ -165,21 +174,24 @@ class Simulation:
             else:
                 rest = g.hair.rest.astype(np.float64)
                 points = (rest @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
-            out.append(Targets(points, rotation, colliders))
+            out.append(Targets(points, rotation, colliders, fields))
         return out
 
     @staticmethod
     def _collider_row(c: Collider, m: np.ndarray, scale: float) -> list:
         a = m[:3, :3] @ np.asarray(c.a, np.float64) + m[:3, 3]
         b = m[:3, :3] @ np.asarray(c.b if c.b is not None else c.a, np.float64) + m[:3, 3]
-        return [*a, *b, c.radius * scale]
+        r1 = c.radius if c.radius_b is None else c.radius_b
+        return [*a, c.radius * scale, *b, r1 * scale]
 
     # -- stepping ---------------------------------------------------------------------------
     def reset(self) -> None:
         rest = self.targets(self.start)
         for g, t in zip(self.groups, rest):
             g.hair.reset(t)
-            g.hair.collision_slack = reference.collision_slack(t.points, t.colliders) if len(t.colliders) else None
+            margin = g.params.collision_margin * g.params.units_per_metre
+            g.hair.collision_slack = collision_slack(t.points, t.colliders, t.fields, margin) \
+                if len(t.colliders) or t.fields else None
             if g.solver is not None:
                 g.solver.upload()
         self._rest_points = [t.points.astype(np.float64) for t in rest]    # potential energy's zero

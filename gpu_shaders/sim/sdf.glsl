@@ -58,12 +58,10 @@ float sim_sdf_sample_local(uint base, vec3 p, out vec3 gradient) {
     return distance + out_distance;
 }
 
-// sdf.sample_transformed at world ``p``: the local distance and gradient through the record's
-// world-to-local matrix M (gradient M^T g), both divided by |M^T n|, n the unit local gradient.
-float sim_sdf_sample(uint base, vec3 p, out vec3 gradient) {
-    vec4 r0 = vec4(sim_sdf[base], sim_sdf[base + 1u], sim_sdf[base + 2u], sim_sdf[base + 3u]);
-    vec4 r1 = vec4(sim_sdf[base + 4u], sim_sdf[base + 5u], sim_sdf[base + 6u], sim_sdf[base + 7u]);
-    vec4 r2 = vec4(sim_sdf[base + 8u], sim_sdf[base + 9u], sim_sdf[base + 10u], sim_sdf[base + 11u]);
+// sdf.sample_transformed at world ``p``: the local distance and gradient through the
+// world-to-local matrix M with rows r0..r2 (gradient M^T g), both divided by |M^T n|, n the unit
+// local gradient.
+float sim_sdf_sample_rows(uint base, vec4 r0, vec4 r1, vec4 r2, vec3 p, out vec3 gradient) {
     vec3 local = vec3(dot(r0.xyz, p) + r0.w, dot(r1.xyz, p) + r1.w, dot(r2.xyz, p) + r2.w);
     vec3 g;
     float distance = sim_sdf_sample_local(base, local, g);
@@ -73,6 +71,14 @@ float sim_sdf_sample(uint base, vec3 p, out vec3 gradient) {
     float scale = stretch > 1e-12 ? 1.0 / stretch : 1.0;
     gradient = (g.x * r0.xyz + g.y * r1.xyz + g.z * r2.xyz) * scale;
     return distance * scale;
+}
+
+// sim_sdf_sample_rows through the record's own world-to-local matrix.
+float sim_sdf_sample(uint base, vec3 p, out vec3 gradient) {
+    vec4 r0 = vec4(sim_sdf[base], sim_sdf[base + 1u], sim_sdf[base + 2u], sim_sdf[base + 3u]);
+    vec4 r1 = vec4(sim_sdf[base + 4u], sim_sdf[base + 5u], sim_sdf[base + 6u], sim_sdf[base + 7u]);
+    vec4 r2 = vec4(sim_sdf[base + 8u], sim_sdf[base + 9u], sim_sdf[base + 10u], sim_sdf[base + 11u]);
+    return sim_sdf_sample_rows(base, r0, r1, r2, p, gradient);
 }
 
 // sdf.contact: a point closer than ``radius`` to a surface (``distance``, ``gradient``) pushed

@@ -40,12 +40,20 @@ mat3 sim_rest_frame(uint strand) {
                 sim_rest_frames[k + 6u], sim_rest_frames[k + 7u], sim_rest_frames[k + 8u]);
 }
 
+// numpy's dot product of 3-vectors (einsum, the reference's every dot): (x0 y0 + x1 y1) + x2 y2,
+// unfused; llvmpipe's dot() sums in another order (the last bit differs for ~30% of inputs).
+float sim_dot(vec3 a, vec3 b) {
+    precise float s = a.x * b.x + a.y * b.y;
+    precise float r = s + a.z * b.z;
+    return r;
+}
+
 // frames.EPS: a length at or below it (or not finite) has no direction.
 const float SIM_EPS = 1e-12;
 
 // frames.safe_normalize: v / |v|, ``fallback`` where |v| <= 1e-12 or is not finite.
 vec3 sim_normalize(vec3 v, vec3 fallback) {
-    float len = sqrt(dot(v, v));
+    float len = sqrt(sim_dot(v, v));
     return (len > SIM_EPS && len < 3.0e38) ? v / len : fallback;   // NaN fails both tests
 }
 
@@ -60,7 +68,7 @@ vec3 sim_any_perpendicular(vec3 a) {
 // opposite (c < -0.9999; 1 + c >= 1e-4 wherever the first is taken). Without a branch: both
 // are computed and one kept (llvmpipe runs both sides of a branch anyway).
 mat3 sim_minimal_rotation(vec3 a, vec3 b) {
-    float c = dot(a, b);
+    float c = sim_dot(a, b);
     bool opposite = c < -0.9999;
     vec3 v = cross(a, b);
     mat3 k = mat3(0.0, v.z, -v.y,     // columns of the cross-product matrix of v
@@ -78,7 +86,7 @@ mat3 sim_minimal_rotation(vec3 a, vec3 b) {
 mat3 sim_transported(mat3 frame, vec3 direction) {
     vec3 d = sim_normalize(direction, frame[0]);
     vec3 turned_y = sim_minimal_rotation(frame[0], d) * frame[1];
-    vec3 y = sim_normalize(turned_y - dot(turned_y, d) * d, sim_any_perpendicular(d));
+    vec3 y = sim_normalize(turned_y - sim_dot(turned_y, d) * d, sim_any_perpendicular(d));
     return mat3(d, y, cross(d, y));
 }
 
