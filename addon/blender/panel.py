@@ -77,11 +77,14 @@ class HAIRPREVIEW_PT_main(_Sidebar, bpy.types.Panel):
         if obj is not None:
             layout.prop(obj.hair_preview, "enabled", text=f"Preview {obj.name}")
         elif active is not None and active.type == "MESH":
-            layout.prop(active.hair_preview, "collider")
-            if active.hair_preview.collider:
-                layout.prop(active.hair_preview, "collider_shape")
-                if active.hair_preview.collider_shape == "FIELD":
-                    layout.prop(active.hair_preview, "collider_resolution")
+            settings = active.hair_preview
+            layout.prop(settings, "collider")
+            shape = layout.row()
+            shape.active = settings.collider
+            shape.prop(settings, "collider_shape")
+            resolution = layout.row()
+            resolution.active = settings.collider and settings.collider_shape == "FIELD"
+            resolution.prop(settings, "collider_resolution")
 
 
 def object_entry(report, obj):
