@@ -17,7 +17,7 @@ import signal
 import sys
 import numpy as np
 
-from . import notices
+from . import cli_tfx, notices
 from .files import safe_input
 from .files.atomic_write import check_distinct, check_target, interrupts_unwind
 from .formats import registry
@@ -88,6 +88,7 @@ def cmd_convert(args) -> int:
     _at_least(args, "seed", 0)
     thickness = _diameter(args)
     check_target(args.output, "OUT")
+    tfx = cli_tfx.options(args, args.output, [args.input])
     fmt = registry.get(registry.detect(args.input))
     check_distinct([(args.output, "OUT")], [args.input])
     if fmt.opened_by_blender:
@@ -98,6 +99,12 @@ def cmd_convert(args) -> int:
     loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
     check_distinct([(args.output, "OUT")], loaded.sources)
     strands = loaded.strands
+    if tfx is not None:
+        check_distinct([(args.output, "OUT")] + cli_tfx.companions(args, args.output), loaded.sources)
+        if thickness is not None:
+            strands.thickness = np.full(strands.point_count, thickness, np.float32)
+        cli_tfx.write(args.output, strands, tfx)
+        return 0
     if thickness is not None:
         strands.thickness = None
     default = thickness or DEFAULT_STRAND_DIAMETER * units_per_metre(loaded.kind)
@@ -296,7 +303,8 @@ def _info_parser(sub) -> None:
 
 
 def _convert_parser(sub) -> None:
-    p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair")
+    p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair or .tfx (points unmoved: "
+                       "the input's own axes and units)")
     p.add_argument("input")
     p.add_argument("output")
     p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
@@ -306,6 +314,7 @@ def _convert_parser(sub) -> None:
                         "hair without: 2e-4 m, 0.02 for TressFX centimetres)")
     p.add_argument("--plain", action="store_true", help="classic Cem Yuksel (bits 0-4 only)")
     _add_allow_outside(p)
+    cli_tfx.add_flags(p)
     p.set_defaults(run=cmd_convert)
 
 

@@ -78,7 +78,10 @@ def test_the_builtin_formats_and_their_rule(tmp_path, tressfx_dir):
     # bytes no format claims: an importer asked for formats reads them as the one the name says
     assert registry.detect(str(junk), ("tfx", "hair")) == "hair"
     assert registry.detect(str(junk), ("tfx", "tfxproj")) == "tfx"
-    assert registry.for_output("x.tfx").kind == "hair", "no .tfx writer yet: .hair, as before"
+    assert registry.for_output("x.tfx").kind == "tfx"
+    assert registry.for_output("x.out").kind == "hair", "an extension no format names: the default"
+    with pytest.raises(HairError, match=r"x.tfxproj: TressFX project files \(.tfxproj\) are read here, not written"):
+        registry.for_output("x.tfxproj")
     assert registry.glob(("tfx", "tfxproj")) == "*.tfx;*.tfxproj"
 
 

@@ -36,6 +36,8 @@ class WriteOptions:
     tangents: bool = False         # .hair: vkhr tangents (bit 5)
     info: str = "Hair Preview"     # the file's free text, where it has one
     default_thickness: float = DEFAULT_STRAND_DIAMETER  # the diameter of hair without thickness of its own
+    vertices: int | None = None    # .tfx: vertices per strand (None: from the median count)
+    smooth: bool = False           # .tfx: resample on the Catmull-Rom spline through the points
 
 
 @dataclass

@@ -11,8 +11,8 @@ The rule (``detect``), the same for the CLI and the Blender operators:
    what is wrong with the bytes; a caller that asked for none (the CLI) gets "unknown file
    type", naming the formats there are.
 
-An output has no bytes yet: its format is the writable one its extension names
-(``for_output``), else the default (.hair).
+An output has no bytes yet: its format is the one its extension names (``for_output``;
+refused where that format is only read), else the default (.hair).
 
 Adding a format: its module (a ``Format``; base.py) and its line in ``BUILTIN`` below; for
 Blender, its operator (addon/blender/operators.py), which takes its extensions from here.
@@ -93,10 +93,15 @@ def detect(path: str, expected=()) -> str:
 
 
 def for_output(path: str, default: str = DEFAULT_OUTPUT) -> Format:
-    """The format an output at ``path`` is written in: the writable one its extension names,
-    else ``default``."""
+    """The format an output at ``path`` is written in: the one its extension names, else
+    ``default``; an extension naming a format that is only read is refused (bytes of another
+    format under its name would mislead every reader)."""
     named = by_extension(path)
-    return named if named is not None and named.write is not None else get(default)
+    if named is not None and named.write is None:
+        writable = [f.kind for f in formats() if f.write is not None]
+        raise HairError(f"{named.name} files ({named.label}) are read here, not written; outputs are "
+                        f"{labels(writable)}", path)
+    return named if named is not None else get(default)
 
 
 def glob(kinds) -> str:

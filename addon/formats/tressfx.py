@@ -1,7 +1,10 @@
 """TressFX assets: ``.tfx`` (v3 and v4), ``.tfxproj`` and ``.tfxsim``.
 
 Byte layouts are in DESIGN.md. Assets are Y-up and come back unchanged (the
-Blender importer converts to Z-up). Follow hairs are generated as TressFX
+Blender importer converts to Z-up). A strand's UV (v4's strand UVs, v3's strand
+texcoords) becomes the UV of each of its points where the file has no per-vertex
+UVs; a v4 colour's alpha below 1 becomes transparency (1 − alpha). The writer is
+tfx_write.py. Follow hairs are generated as TressFX
 does: each follow hair is its guide offset by a random vector in the guide's
 root plane, the offset growing toward the tip by the tip separation factor.
 
@@ -21,7 +24,7 @@ import numpy as np
 
 from ..files.safe_input import MAX_TEXT_BYTES, check_point_count, checked_values, read_file
 from ..strands import HairError, StrandSet, concatenate
-from .base import Format, Read, ReadOptions
+from .base import Format, Read, ReadOptions, WriteOptions
 
 V3_HEADER = 296
 V4_HEADER = 160
@@ -89,6 +92,8 @@ def _decode_v3(data: bytes, path: str) -> TfxAsset:
         extra["color"] = rgba[:, :3]
         arrays.append("color")
     if off_tex:
+        strand_uv = _array(data, path, "strand texcoord", off_tex, "<f4", n_strands * 2).reshape(-1, 2)
+        extra["uv"] = np.repeat(strand_uv, n_verts, axis=0)
         arrays.append("strand_texcoord")
     if off_guide:
         arrays.append("guide_index")
@@ -109,6 +114,8 @@ def _decode_v4(data: bytes, path: str) -> TfxAsset:
     arrays = ["positions"]
     extra = {}
     if off_suv:
+        strand_uv = _array(data, path, "strand uv", off_suv, "<f4", n_strands * 2).reshape(-1, 2)
+        extra["uv"] = np.repeat(strand_uv, n_verts, axis=0)
         arrays.append("strand_uv")
     if off_vuv:
         extra["uv"] = _array(data, path, "vertex uv", off_vuv, "<f4", n_points * 2).reshape(-1, 2)
@@ -117,7 +124,10 @@ def _decode_v4(data: bytes, path: str) -> TfxAsset:
         extra["thickness"] = np.repeat(_array(data, path, "thickness", off_thick, "<f4", n_strands), n_verts)
         arrays.append("thickness")
     if off_color:
-        extra["color"] = _array(data, path, "colour", off_color, "<f4", n_points * 4).reshape(-1, 4)[:, :3]
+        rgba = _array(data, path, "colour", off_color, "<f4", n_points * 4).reshape(-1, 4)
+        extra["color"] = rgba[:, :3]
+        if (rgba[:, 3] != 1.0).any():
+            extra["transparency"] = 1.0 - rgba[:, 3]
         arrays.append("color")
     return TfxAsset(_strands(points, n_verts, path, extra), 4, arrays)
 
@@ -340,7 +350,12 @@ def _read_tfxproj_format(path: str, options: ReadOptions) -> Read:
     return Read(sets, {"format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}, grouped=True)
 
 
-TFX = Format("tfx", "TressFX", (".tfx",), detect=is_tfx, read=_read_tfx_format, up="Y",
+def _write_tfx_format(path: str, strands: StrandSet, options: WriteOptions) -> int:
+    from .tfx_export import TfxOptions, export_tfx   # it builds on this module
+    return export_tfx(path, strands, TfxOptions(vertices=options.vertices, smooth=options.smooth)).bytes
+
+
+TFX = Format("tfx", "TressFX", (".tfx",), detect=is_tfx, read=_read_tfx_format, write=_write_tfx_format, up="Y",
              units_per_metre=UNITS_PER_METRE)
 TFXPROJ = Format("tfxproj", "TressFX project", (".tfxproj",), detect=None, read=_read_tfxproj_format, up="Y",
                  units_per_metre=UNITS_PER_METRE, options=("follow", "seed", "allow_outside"))
