@@ -88,9 +88,9 @@ def cmd_convert(args) -> int:
     _at_least(args, "seed", 0)
     thickness = _diameter(args)
     check_target(args.output, "OUT")
+    check_distinct([(args.output, "OUT")], [args.input])
     tfx = cli_tfx.options(args, args.output, [args.input])
     fmt = registry.get(registry.detect(args.input))
-    check_distinct([(args.output, "OUT")], [args.input])
     if fmt.opened_by_blender:
         # the format convert writes by default named last: "reads .tfx, .tfxproj or .hair"
         readable = sorted((f.kind for f in registry.formats() if f.read is not None),
@@ -98,13 +98,9 @@ def cmd_convert(args) -> int:
         raise HairError(f"convert reads {registry.labels(readable)}; for a {fmt.label} use export", args.input)
     loaded = load_strands(args.input, args.follow, args.seed, args.allow_outside)
     check_distinct([(args.output, "OUT")], loaded.sources)
-    strands = loaded.strands
     if tfx is not None:
-        check_distinct([(args.output, "OUT")] + cli_tfx.companions(args, args.output), loaded.sources)
-        if thickness is not None:
-            strands.thickness = np.full(strands.point_count, thickness, np.float32)
-        cli_tfx.write(args.output, strands, tfx)
-        return 0
+        return cli_tfx.convert(args, loaded, tfx, thickness)
+    strands = loaded.strands
     if thickness is not None:
         strands.thickness = None
     default = thickness or DEFAULT_STRAND_DIAMETER * units_per_metre(loaded.kind)
@@ -261,6 +257,7 @@ def cmd_export(args) -> int:
     _check_frame(args.frame, "blend", args.scene)
     check_target(args.output, "OUT")
     check_distinct([(args.output, "OUT")], [args.scene])
+    args.tfx = cli_tfx.options(args, args.output, [args.scene])
     from .blender import cli_verbs
     return cli_verbs.export(args)
 
@@ -455,15 +452,16 @@ def _demo_scene_parser(sub) -> None:
 
 
 def _export_parser(sub) -> None:
-    p = sub.add_parser("export", help="export a .blend's hair to .hair")
+    p = sub.add_parser("export", help="export a .blend's hair to .hair or .tfx")
     p.add_argument("scene")
     p.add_argument("output")
     p.add_argument("--object", default="")
     p.add_argument("--plain", action="store_true")
-    p.add_argument("--up", choices=("Z", "Y"), default="Z")
+    p.add_argument("--up", choices=("Z", "Y"), default=None, help="the file's up axis (default: Z, Y for .tfx)")
     p.add_argument("--thickness", type=float, default=None,
                    help="every strand's diameter, in scene units (default: the curves' radius x 2)")
     _add_frame(p, "export")
+    cli_tfx.add_flags(p, scene=True)
     p.set_defaults(run=cmd_export)
 
 

@@ -16,11 +16,12 @@ from .strands import HairError
 
 FLAGS = {"vertices": "--vertices", "smooth": "--smooth", "tolerance": "--tolerance", "project": "--project",
          "follow_hairs": "--follow-hairs", "follow_radius": "--follow-radius",
-         "tip_separation": "--tip-separation", "bones": "--bones"}
+         "tip_separation": "--tip-separation", "bones": "--bones", "scale": "--scale"}
 PROJECT_FLAGS = ("follow_hairs", "follow_radius", "tip_separation")
 
 
-def add_flags(p, bones: bool = False) -> None:
+def add_flags(p, scene: bool = False) -> None:
+    """The flags; ``scene``: with those of an export from a scene (bones, scale)."""
     g = p.add_argument_group("TressFX output (OUT.tfx)")
     g.add_argument("--vertices", type=int, default=None,
                    help=f"vertices per strand, one of {', '.join(map(str, VERTEX_COUNTS))} (default: the smallest "
@@ -33,9 +34,11 @@ def add_flags(p, bones: bool = False) -> None:
     g.add_argument("--follow-hairs", type=int, default=None, help="follow hairs per guide in the .tfxproj (0)")
     g.add_argument("--follow-radius", type=float, default=None, help="their root radius, file units (0)")
     g.add_argument("--tip-separation", type=float, default=None, help="their tip separation factor (0)")
-    if bones:
+    if scene:
         g.add_argument("--bones", action="store_true",
                        help="also write OUT.tfxbone: each root's four bones from its skinned surface")
+        g.add_argument("--scale", type=float, default=None,
+                       help="file units per scene unit (default 100: TressFX assets are in centimetres)")
 
 
 def _given(args) -> list:
@@ -51,6 +54,8 @@ def options(args, out: str, inputs=()) -> TfxOptions | None:
         if given:
             raise HairError(f"applies to a .tfx output only ({out} is a {fmt.label} file)", FLAGS[given[0]])
         return None
+    if getattr(args, "plain", False):
+        raise HairError("applies to a .hair output only", "--plain")
     if not args.project and set(given) & set(PROJECT_FLAGS):
         raise HairError("sets the .tfxproj's follow hairs: give --project too",
                         FLAGS[next(n for n in given if n in PROJECT_FLAGS)])
@@ -60,6 +65,9 @@ def options(args, out: str, inputs=()) -> TfxOptions | None:
         value = getattr(args, name)
         if value is not None and not (np.isfinite(value) and value >= 0.0):
             raise HairError(f"must be finite and 0 or more (got {value})", FLAGS[name])
+    scale = getattr(args, "scale", None)
+    if scale is not None and not (np.isfinite(scale) and scale > 0.0):
+        raise HairError(f"must be finite and > 0 (got {scale})", FLAGS["scale"])
     if (args.follow_hairs or 0) < 0:
         raise HairError(f"must be 0 or more (got {args.follow_hairs})", FLAGS["follow_hairs"])
     for path, label in companions(args, out):
@@ -76,9 +84,13 @@ def companions(args, out: str) -> list:
     return paths + ([(bone_path(out), "the .tfxbone")] if getattr(args, "bones", False) else [])
 
 
-def write(out: str, strands, tfx: TfxOptions, bones=None, unit: str = "") -> dict:
-    """Export to OUT.tfx (and companions) and note what resampling cost."""
-    done = export_tfx(out, strands, tfx, bones)
-    note(done.resampled.summary(unit), out)
-    return done.as_dict()
+def convert(args, loaded, tfx: TfxOptions, thickness: float | None) -> int:
+    """``convert`` to OUT.tfx (and companions) from ``loaded`` (formats.loading.Loaded), noting
+    what resampling cost; ``thickness``: every strand's diameter instead of the input's."""
+    check_distinct([(args.output, "OUT")] + companions(args, args.output), loaded.sources)
+    strands = loaded.strands
+    if thickness is not None:
+        strands.thickness = np.full(strands.point_count, thickness, np.float32)
+    note(export_tfx(args.output, strands, tfx).resampled.summary(), args.output)
+    return 0
 

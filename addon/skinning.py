@@ -31,7 +31,7 @@ def _nearest_vertices(roots: np.ndarray, vertices: np.ndarray, k: int) -> np.nda
 
 
 def _incident_triangles(triangles: np.ndarray, vertex_count: int) -> np.ndarray:
-    """(V, M) the triangles around each vertex, padded by repeating the first (-1: none)."""
+    """(V, M) the triangles around each vertex, padded by repeating its last (-1: none)."""
     corner_vertex = triangles.ravel()
     order = np.argsort(corner_vertex, kind="stable")
     counts = np.bincount(corner_vertex, minlength=vertex_count)
@@ -47,6 +47,7 @@ def _incident_triangles(triangles: np.ndarray, vertex_count: int) -> np.ndarray:
 def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple:
     """(squared distance, barycentric (…, 3)) of each point's closest point on its triangle:
     the plane projection where it falls inside, else the nearest of the three edges."""
+    p = np.broadcast_to(p, a.shape)
     ab, ac, ap = b - a, c - a, p - a
     d00, d01, d11 = (ab * ab).sum(-1), (ab * ac).sum(-1), (ac * ac).sum(-1)
     d20, d21 = (ap * ab).sum(-1), (ap * ac).sum(-1)
@@ -61,8 +62,9 @@ def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nda
     for i, j in ((0, 1), (1, 2), (2, 0)):
         e0, e1 = (a, b, c)[i], (a, b, c)[j]
         edge = e1 - e0
-        t = np.clip(np.divide(((p - e0) * edge).sum(-1), (edge * edge).sum(-1),
-                              out=np.zeros(p.shape[:-1]), where=(edge * edge).sum(-1) > 1e-30), 0.0, 1.0)
+        span = (edge * edge).sum(-1)
+        t = np.clip(np.divide(((p - e0) * edge).sum(-1), span, out=np.zeros(span.shape), where=span > 1e-30),
+                    0.0, 1.0)
         dist = ((p - (e0 + t[..., None] * edge)) ** 2).sum(-1)
         bary = np.zeros(p.shape[:-1] + (3,))
         bary[..., i], bary[..., j] = 1.0 - t, t
@@ -92,15 +94,16 @@ def surface_points(roots: np.ndarray, vertices: np.ndarray, triangles: np.ndarra
     return tri[rows, pick], bary[rows, pick], np.sqrt(np.maximum(dist[rows, pick], 0.0))
 
 
-def root_weights(corner_weights: np.ndarray, bary: np.ndarray) -> tuple:
-    """(bone indices (S, 4) int32, weights (S, 4) float32) from each root's corners' weights
-    (S, 3, B): blended by ``bary``, the four largest, normalised. A root whose corners carry no
-    weight cannot be bound (TressFX needs a positive sum): refused, naming it."""
-    blended = np.einsum("sc,scb->sb", np.asarray(bary, np.float64), np.asarray(corner_weights, np.float64))
-    bones = blended.shape[1]
-    if bones == 0:
+def root_weights(vertex_weights: np.ndarray, corners: np.ndarray, bary: np.ndarray) -> tuple:
+    """(bone indices (S, 4) int32, weights (S, 4) float32): each root's corners' bone weights
+    (rows of ``vertex_weights`` (U, B) that ``corners`` (S, 3) index) blended by ``bary``, the
+    four largest, normalised. A root whose corners carry no weight cannot be bound (TressFX
+    needs a positive sum): refused, naming it."""
+    table = np.asarray(vertex_weights, np.float64)
+    if table.ndim != 2 or table.shape[1] == 0:
         raise HairError("the surface's armature has no deforming bones with weights")
-    take = min(4, bones)
+    blended = sum(np.asarray(bary, np.float64)[:, c, None] * table[corners[:, c]] for c in range(3))
+    take = min(4, table.shape[1])
     top = np.argsort(-blended, axis=1, kind="stable")[:, :take]
     weights = np.take_along_axis(blended, top, axis=1)
     total = weights.sum(axis=1)

@@ -31,6 +31,16 @@ def random_strands(n_strands=50, seed=0, min_points=2, max_points=12, attributes
     return StrandSet.from_counts(rng.normal(size=(n, 3)), counts, **arrays)
 
 
+def uniform_strands(strands=40, n=8, seed=1) -> StrandSet:
+    """Strands of one count: random walks with per-strand thickness and UV, per-point colour and transparency."""
+    rng = np.random.default_rng(seed)
+    points = np.cumsum(rng.normal(size=(strands, n, 3)), axis=1).reshape(-1, 3)
+    uv = np.repeat(rng.uniform(0, 1, (strands, 2)), n, axis=0)
+    return StrandSet.from_counts(points, n, thickness=np.repeat(rng.uniform(0.01, 0.05, strands), n),
+                                 color=rng.uniform(0, 1, (strands * n, 3)),
+                                 transparency=rng.uniform(0, 0.5, strands * n), uv=uv)
+
+
 def run_cli(*args, timeout=300, env=None):
     """Run ``python -m hair_preview`` in a fresh process (``env``: variables over this one's)."""
     return subprocess.run([sys.executable, "-m", "hair_preview", *map(str, args)],

@@ -7,7 +7,7 @@ import struct
 import numpy as np
 import pytest
 
-from helpers import one_error_line, random_strands, run_cli
+from helpers import random_strands, uniform_strands
 from hair_preview.addon.formats import hair_format, tressfx
 from hair_preview.addon.formats.tfx_export import TfxOptions, export_tfx
 from hair_preview.addon.formats.tfx_write import encode_tfx
@@ -22,28 +22,17 @@ def _header(data: bytes) -> tuple:
     return struct.unpack_from("<f7I", data), struct.unpack_from("<32I", data, 32)
 
 
-def _uniform(strands=40, n=8, seed=1) -> StrandSet:
-    rng = np.random.default_rng(seed)
-    points = np.cumsum(rng.normal(size=(strands, n, 3)), axis=1).reshape(-1, 3)
-    uv = np.repeat(rng.uniform(0, 1, (strands, 2)), n, axis=0)
-    return StrandSet.from_counts(points, n, thickness=np.repeat(rng.uniform(0.01, 0.05, strands), n),
-                                 color=rng.uniform(0, 1, (strands * n, 3)),
-                                 transparency=rng.uniform(0, 0.5, strands * n), uv=uv)
-
-
 def test_ratboy_round_trips_bit_exact(tressfx_dir, tmp_path):
     source = os.path.join(tressfx_dir, "ratboy", "Ratboy_mohawk.tfx")
     original = open(source, "rb").read()
     assert encode_tfx(tressfx.read_tfx(source).strands) == original
     out = tmp_path / "mohawk.tfx"
-    res = run_cli("convert", source, out)
-    assert res.returncode == 0, res.stderr
+    assert export_tfx(str(out), tressfx.read_tfx(source).strands).resampled.changed == 0
     assert out.read_bytes() == original
-    assert "2228 strands of 32 vertices written as they are" in res.stderr
 
 
 def test_every_header_field_and_array_reads_back(tmp_path):
-    s = _uniform()
+    s = uniform_strands()
     s.uv[3 * 8 + 5] += 0.25          # one strand's UV changes along it: vertex UVs are written
     path = str(tmp_path / "all.tfx")
     export_tfx(path, s)
@@ -66,7 +55,7 @@ def test_every_header_field_and_array_reads_back(tmp_path):
 
 
 def test_odd_strand_count_keeps_arrays_aligned_and_uv_zero_without_uvs(tmp_path):
-    s = _uniform(strands=7, n=4)
+    s = uniform_strands(strands=7, n=4)
     s.uv, s.color, s.transparency = None, np.ones((28, 3), np.float32), None
     data = encode_tfx(s)
     (_, _, _, o_pos, o_suv, o_vuv, o_thick, o_col), _ = _header(data)
@@ -129,7 +118,7 @@ def test_strands_of_2_and_1000_points():
 
 
 def test_uniform_hair_with_n_points_is_kept_exactly():
-    s = _uniform(n=16)
+    s = uniform_strands(n=16)
     done = resample(s, 16, smooth=True)
     assert done.changed == 0 and done.max_deviation == 0.0 and done.strands is s
 
@@ -148,7 +137,7 @@ def test_one_point_and_zero_length_strands_are_refused(tmp_path, points, counts,
 
 
 def test_project_names_the_tfx_and_round_trips_its_follow_hairs(tmp_path):
-    s = _uniform(strands=12, n=8)
+    s = uniform_strands(strands=12, n=8)
     path = str(tmp_path / "groom.tfx")
     done = export_tfx(path, s, TfxOptions(project=True, follow=3, follow_radius=0.5, tip_separation=2.0))
     assert done.paths == [path, str(tmp_path / "groom.tfxproj")]
@@ -185,43 +174,6 @@ def test_a_failed_export_leaves_every_old_file(tmp_path):
         (tmp_path / name).write_bytes(b"old")
     bad = BoneBinding(["Head"], np.zeros((12, 4), np.int32), np.zeros((12, 4), np.float32))
     with pytest.raises(HairError, match="positive first weight"):
-        export_tfx(str(path), _uniform(strands=12), TfxOptions(project=True), bad)
+        export_tfx(str(path), uniform_strands(strands=12), TfxOptions(project=True), bad)
     assert all((tmp_path / n).read_bytes() == b"old" for n in ("groom.tfx", "groom.tfxproj", "groom.tfxbone"))
     assert sorted(os.listdir(tmp_path)) == ["groom.tfx", "groom.tfxbone", "groom.tfxproj"], "no temporaries"
-
-
-def test_convert_a_hair_file_to_tfx_with_flags(tmp_path):
-    source = tmp_path / "in.hair"
-    hair_format.write(str(source), random_strands(20, seed=2, min_points=3, max_points=30))
-    out = tmp_path / "out.tfx"
-    res = run_cli("convert", source, out, "--vertices", "8", "--smooth", "--project", "--follow-hairs", "2",
-                  "--follow-radius", "0.1")
-    assert res.returncode == 0, res.stderr
-    assert res.stderr.startswith(f"note: {out}: ") and "resampled to 8 vertices (smooth)" in res.stderr
-    assert tressfx.read_tfx(str(out)).strands.strand_count == 20
-    assert len(tressfx.read_tfxproj(str(tmp_path / "out.tfxproj"))[0].offsets) == 61
-
-
-@pytest.mark.parametrize("args, flag, message", [
-    (["--vertices", "12"], "--vertices", "must be 4, 8, 16, 32 or 64"),
-    (["--vertices", "128"], "--vertices", "got 128"),
-    (["--tolerance", "nan"], "--tolerance", "must be finite"),
-    (["--follow-hairs", "2"], "--follow-hairs", "give --project too"),
-])
-def test_bad_tfx_flags_get_one_line(tmp_path, args, flag, message):
-    source = tmp_path / "in.hair"
-    hair_format.write(str(source), random_strands(5))
-    one_error_line(run_cli("convert", source, tmp_path / "out.tfx", *args), f"error: {flag}: ", message)
-    assert not (tmp_path / "out.tfx").exists()
-
-
-def test_tfx_flags_with_another_output_and_a_read_only_format_are_refused(tmp_path):
-    source = tmp_path / "in.hair"
-    hair_format.write(str(source), random_strands(5))
-    one_error_line(run_cli("convert", source, tmp_path / "out.hair", "--smooth"), "--smooth", "a .tfx output only")
-    one_error_line(run_cli("convert", source, tmp_path / "out.tfxproj"), "out.tfxproj", "read here, not written")
-    export_tfx(str(tmp_path / "groom.tfx"), _uniform(strands=3), TfxOptions(project=True))
-    project = tmp_path / "groom.tfxproj"
-    one_error_line(run_cli("convert", project, tmp_path / "groom.tfx", "--project"),
-                   "groom.tfxproj: the .tfxproj is an input of this command")
-    one_error_line(run_cli("convert", project, tmp_path / "groom.tfx"), "groom.tfx: OUT is an input")

@@ -8,6 +8,7 @@ import os
 import bpy
 
 from ..files.atomic_write import replaced_on_success
+from ..notices import note
 from ..strands import HairError
 from . import hair_export
 from ..jobs.calibration import with_lod_thresholds
@@ -35,11 +36,20 @@ def demo_scene(args) -> int:
 
 def export(args) -> int:
     """Export a .blend's hair at ``--frame`` (its simulated or baked points where its simulation
-    is on: the settings classes registered, so the objects' settings read)."""
+    is on: the settings classes registered, so the objects' settings read); ``args.tfx``
+    (TfxOptions) for a TressFX output, whose summary becomes a note."""
     from .properties import registered
     with registered():
-        hair_export.export_scene_file(args.scene, args.output, args.object, extended=not args.plain, up=args.up,
-                                      thickness=args.thickness, frame=args.frame)
+        objects = hair_export.scene_hair_objects(args.scene, args.object, args.frame)
+        if args.tfx is None:
+            hair_export.export_hair(args.output, objects, up=args.up or "Z", extended=not args.plain,
+                                    thickness=args.thickness)
+            return 0
+        from .tressfx_export import UNITS_PER_METRE, export_tressfx
+        result = export_tressfx(args.output, objects, args.tfx, up=args.up or "Y",
+                                scale=UNITS_PER_METRE if args.scale is None else args.scale, bones=args.bones,
+                                thickness=args.thickness)
+    note(result["summary"], args.output)
     return 0
 
 

@@ -19,17 +19,19 @@ from .hair_io import add_curves_object, hair_objects, object_to_strands
 UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
 
 
-def object_strands(obj, depsgraph, evaluated: bool = True, replay: bool = True) -> StrandSet:
+def object_strands(obj, depsgraph, evaluated: bool = True, replay: bool = True,
+                   surface_uv: bool = False) -> StrandSet:
     """An object's hair as a world-space StrandSet; a Curves object with no curves
     is valid, empty hair. The one reader of the overlay, headless renders and exports: a
     Curves object whose simulation is on gives its simulated or baked points at the scene's
     frame (sim_runtime), its other attributes its curves' own; ``replay`` False (while Blender
-    draws) leaves frames never seen to a timer and gives the rest pose meanwhile."""
+    draws) leaves frames never seen to a timer and gives the rest pose meanwhile; ``surface_uv``
+    adds the curves' surface UVs (hair_io.curves_to_strands)."""
     source = obj.evaluated_get(depsgraph) if evaluated and obj.type == "CURVES" else obj
     if obj.type == "CURVES" and not len(source.data.curves):
         return StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64), name=obj.name)
     positions = sim_runtime.simulated_positions(obj, depsgraph, replay) if evaluated else None
-    return object_to_strands(obj, depsgraph, evaluated, positions)
+    return object_to_strands(obj, depsgraph, evaluated, positions, surface_uv)
 
 
 def collect_strands(objects, evaluated: bool = True, progress=None):
@@ -50,7 +52,9 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
                 kind: str | None = None) -> dict:
     """Write the objects' hair to ``path`` in format ``kind`` (None: the one the path's
     extension names, else .hair: registry.for_output), ``up`` unless the format has an axis of
-    its own; returns counts for the report.
+    its own, in the format's units (metres for .hair, centimetres for TressFX: what the
+    importer undoes); returns counts for the report. (File > Export > TressFX and ``export
+    OUT.tfx`` go through tressfx_export.py, with its resampling and bone options.)
     ``thickness``: every strand's diameter instead of the curves' own."""
     if up not in UP_AXES:
         raise HairError(f"up axis must be Z or Y, not {up!r}")
@@ -64,11 +68,13 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
         wm.progress_begin(0, len(objects) + 1)
     try:
         strands = collect_strands(objects, evaluated, wm.progress_update if wm else None)
-        if UP_AXES[up] is not None:
-            strands = strands.transformed(UP_AXES[up])
+        strands = strands.transformed(scaled(UP_AXES[up] if UP_AXES[up] is not None else np.eye(4),
+                                             fmt.units_per_metre))
+        if strands.thickness is not None and fmt.units_per_metre != 1.0:
+            strands.thickness = strands.thickness * np.float32(fmt.units_per_metre)
         options = {}
         if thickness is not None:
-            strands.thickness, options["default_thickness"] = None, thickness
+            strands.thickness, options["default_thickness"] = None, thickness * fmt.units_per_metre
         size = fmt.write(path, strands, WriteOptions(extended=extended, tangents=tangents,
                                                      info=f"Hair Preview, {up} up", **options))
     finally:
@@ -77,9 +83,9 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
     return {"strands": strands.strand_count, "points": strands.point_count, "bytes": size}
 
 
-def export_scene_file(blend: str, out: str, object_name: str = "", extended: bool = True, up: str = "Z",
-                      thickness: float | None = None, frame: int | None = None) -> dict:
-    """Export a .blend's hair at ``frame`` (None: the frame it was saved at)."""
+def scene_hair_objects(blend: str, object_name: str = "", frame: int | None = None) -> list:
+    """Open a .blend at ``frame`` (None: the frame it was saved at): the object named, else
+    every hair object of its scene."""
     open_blend(blend)
     scene = bpy.context.scene
     go_to_frame(scene, frame)
@@ -87,12 +93,11 @@ def export_scene_file(blend: str, out: str, object_name: str = "", extended: boo
         obj = scene.objects.get(object_name)
         if obj is None:
             raise HairError(f"no object named {object_name!r} in the scene", blend)
-        objects = [obj]
-    else:
-        objects = hair_objects(scene)
-        if not objects:
-            raise HairError("the scene holds no hair objects", blend)
-    return export_hair(out, objects, up=up, extended=extended, thickness=thickness)
+        return [obj]
+    objects = hair_objects(scene)
+    if not objects:
+        raise HairError("the scene holds no hair objects", blend)
+    return objects
 
 
 def go_to_frame(scene, frame: int | None) -> None:

@@ -17,6 +17,7 @@ from . import compat
 
 COLOR_TYPES = ("FLOAT_COLOR", "BYTE_COLOR")
 DEFAULT_RADIUS = 0.01  # what Blender assumes for hair curves without a radius attribute
+SURFACE_UV = "surface_uv_coordinate"  # Blender's per-curve root UV on the surface mesh
 
 
 def _attribute_values(curves, attr, width: int) -> np.ndarray:
@@ -87,10 +88,13 @@ def color_attribute(curves, name: str = ""):
     return min(colours, key=lambda a: a.name, default=None)
 
 
-def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "", positions=None) -> StrandSet:
+def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "", positions=None,
+                      surface_uv: bool = False) -> StrandSet:
     """A Curves datablock (already evaluated) to a StrandSet in world space; ``positions``
     (P, 3) float32 in the curves' space replace the curves' own (a simulated frame), every
-    other attribute is the curves'.
+    other attribute is the curves'. ``surface_uv``: each curve's surface UV (Blender's
+    ``surface_uv_coordinate``, where it has one) as the UV of its points (what a TressFX
+    export writes as strand UVs; the preview has no use for it).
 
     Each array is read by one foreach_get into a buffer of its own and then
     changed in place (radius to diameter, opacity to transparency, RGBA to
@@ -118,6 +122,11 @@ def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "",
     if opacity is not None:
         transparency = _attribute_values(curves, opacity, 1)
         arrays["transparency"] = np.subtract(1.0, transparency, out=transparency)
+    uv = curves.attributes.get(SURFACE_UV) if surface_uv else None
+    if uv is not None and uv.domain == "CURVE" and uv.data_type == "FLOAT2":
+        per_curve = np.empty(len(uv.data) * 2, np.float32)
+        uv.data.foreach_get("vector", per_curve)
+        arrays["uv"] = np.repeat(per_curve.reshape(-1, 2), np.diff(_offsets(curves)), axis=0)
     strands = StrandSet(points=positions, offsets=_offsets(curves),
                         name=name or curves.name, **arrays)
     return strands if m is None else strands.transformed(m)
@@ -128,23 +137,26 @@ def object_color_name(obj) -> str:
     return getattr(settings, "color_attribute", "") if settings is not None else ""
 
 
-def object_to_strands(obj, depsgraph=None, evaluated: bool = True, positions=None) -> StrandSet:
+def object_to_strands(obj, depsgraph=None, evaluated: bool = True, positions=None,
+                      surface_uv: bool = False) -> StrandSet:
     """A Curves object, or a mesh with hair particle systems, to a world-space StrandSet
     (its level-of-detail override, if any, in ``meta['lod']``); ``positions``: a Curves
-    object's points in object space instead of its curves' own (see curves_to_strands)."""
-    strands = _object_strands(obj, depsgraph or bpy.context.evaluated_depsgraph_get(), evaluated, positions)
+    object's points in object space instead of its curves' own, ``surface_uv``: with the
+    curves' surface UVs (see curves_to_strands)."""
+    strands = _object_strands(obj, depsgraph or bpy.context.evaluated_depsgraph_get(), evaluated, positions,
+                              surface_uv)
     lod = getattr(getattr(obj, "hair_preview", None), "lod", "AUTO")
     if lod != "AUTO":
         strands.meta["lod"] = lod.lower()
     return strands
 
 
-def _object_strands(obj, depsgraph, evaluated: bool, positions) -> StrandSet:
+def _object_strands(obj, depsgraph, evaluated: bool, positions, surface_uv: bool) -> StrandSet:
     if obj.type == "CURVES":
         source = obj.evaluated_get(depsgraph) if evaluated else obj
         try:
             return curves_to_strands(source.data, source.matrix_world, object_color_name(obj), obj.name,
-                                     positions).validate()
+                                     positions, surface_uv).validate()
         except HairError as exc:
             raise HairError(f"object {obj.name!r}: {exc.message}") from None
     if hair_particle_systems(obj):
@@ -211,6 +223,9 @@ def strands_to_curves(strands: StrandSet, name: str, color_name: str = "Color"):
         colour = curves.attributes.new(color_name, "FLOAT_COLOR", "POINT")
         rgba = np.concatenate([strands.color, np.ones((strands.point_count, 1), np.float32)], axis=1)
         colour.data.foreach_set("color", rgba.ravel())
+    if strands.uv is not None:
+        uv = curves.attributes.new(SURFACE_UV, "FLOAT2", "CURVE")
+        uv.data.foreach_set("vector", strands.uv[strands.offsets[:-1]].ravel())
     if strands.transparency is not None and bool(np.any(strands.transparency != 0.0)):
         opacity = curves.attributes.new("opacity", "FLOAT", "POINT")
         opacity.data.foreach_set("value", (1.0 - strands.transparency).astype(np.float32))

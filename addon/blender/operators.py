@@ -6,11 +6,18 @@ import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from ..formats import registry
+from ..formats.tfx_export import TfxOptions
+from ..resample import DEFAULT_TOLERANCE, VERTEX_COUNTS
 from ..strands import HairError
 from . import hair_export
 from .hair_io import hair_objects
+from .tressfx_export import UNITS_PER_METRE, export_tressfx
 
 UP_ITEMS = (("Z", "Z Up", "Blender's convention"), ("Y", "Y Up", "Y-up engines and assets"))
+
+
+def bool_property(name: str, description: str, default: bool = False):
+    return bpy.props.BoolProperty(name=name, description=description, default=default)
 
 
 def glob_property(kinds):
@@ -112,8 +119,52 @@ class HAIRPREVIEW_OT_export_hair(bpy.types.Operator, ExportHelper):
         return {"FINISHED"}
 
 
+VERTEX_ITEMS = (("AUTO", "Auto", "The smallest count at or above the median points per strand"),) + tuple(
+    (str(n), str(n), f"{n} vertices per strand") for n in VERTEX_COUNTS)
+
+
+class HAIRPREVIEW_OT_export_tressfx(bpy.types.Operator, ExportHelper):
+    """Export hair curves and particle hair to a TressFX 4 .tfx asset, strands resampled to one
+    power-of-two vertex count"""
+    bl_idname = "export_scene.tressfx"
+    bl_label = "Export TressFX"
+    kind = "tfx"
+    filename_ext = registry.get(kind).label
+    filter_glob: glob_property((kind,))
+    vertices: bpy.props.EnumProperty(name="Vertices per Strand", items=VERTEX_ITEMS, default="AUTO")
+    smooth: bool_property("Smooth", "Resample on the Catmull-Rom spline through the points (Blender's curves)")
+    tolerance: bpy.props.FloatProperty(name="Tolerance", default=DEFAULT_TOLERANCE, min=0.0, max=1.0,
+                                       description="Deviation, as a share of a strand's length, above which "
+                                                   "resampled strands are counted in the report")
+    up_axis: bpy.props.EnumProperty(name="Up Axis", items=UP_ITEMS, default="Y")
+    scale: bpy.props.FloatProperty(name="Scale", default=UNITS_PER_METRE, min=1e-6,
+                                   description="File units per scene unit (TressFX assets are in centimetres)")
+    selected_only: bool_property("Selected Only", "Only the selected hair objects")
+    evaluated: bool_property("Evaluated", "Apply modifiers and animation (the evaluated depsgraph)", True)
+    write_bones: bool_property("Write .tfxbone", "Bind each root to the armature that skins its surface")
+    write_project: bool_property("Write .tfxproj", "A project naming the .tfx with its follow hairs")
+    follow_hairs: bpy.props.IntProperty(name="Follow Hairs", default=0, min=0, max=64,
+                                        description="Follow hairs per guide the project asks for")
+    follow_radius: bpy.props.FloatProperty(name="Follow Radius", default=0.0, min=0.0,
+                                           description="Their root radius, in file units")
+    tip_separation: bpy.props.FloatProperty(name="Tip Separation", default=0.0, min=0.0)
+
+    def execute(self, context):
+        objects = hair_objects(context.scene, self.selected_only, context.view_layer)
+        options = TfxOptions(None if self.vertices == "AUTO" else int(self.vertices), self.smooth, self.tolerance,
+                             self.write_project, self.follow_hairs, self.follow_radius, self.tip_separation)
+        try:
+            result = export_tressfx(self.filepath, objects, options, self.evaluated, self.up_axis, self.scale,
+                                    self.write_bones)
+        except HairError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, result["summary"])
+        return {"FINISHED"}
+
+
 IMPORTERS = (HAIRPREVIEW_OT_import_hair, HAIRPREVIEW_OT_import_tressfx)
-EXPORTERS = (HAIRPREVIEW_OT_export_hair,)
+EXPORTERS = (HAIRPREVIEW_OT_export_hair, HAIRPREVIEW_OT_export_tressfx)
 
 
 def menu_import(self, context):

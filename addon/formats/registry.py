@@ -21,12 +21,12 @@ from __future__ import annotations
 
 from ..files.safe_input import read_file
 from ..strands import HairError
-from . import blend, hair_format, tressfx
+from . import blend, hair_format, tfx_export, tressfx
 from .base import HEAD_BYTES, Format
 
 BUILTIN = (
     hair_format.FORMAT,
-    tressfx.TFX,
+    tfx_export.TFX,
     tressfx.TFXPROJ,
     blend.FORMAT,
 )

@@ -11,9 +11,10 @@ from dataclasses import dataclass, field
 from ..files.atomic_write import staged_outputs
 from ..resample import DEFAULT_TOLERANCE, Resampled, check_vertex_count, default_vertex_count, resample
 from ..strands import HairError, StrandSet
+from .base import Format, WriteOptions
 from .tfx_write import encode_tfxproj, project_path, tfx_layout
 from .tfxbone import BoneBinding, encode_tfxbone
-from .tressfx import TfxProjGroup
+from .tressfx import UNITS_PER_METRE, TfxProjGroup, is_tfx, read_tfx_format
 
 
 @dataclass(frozen=True)
@@ -76,3 +77,11 @@ def export_tfx(path: str, strands: StrandSet, options: TfxOptions = TfxOptions()
             result.paths.append(target)
             result.bytes += sum(len(part) for part in parts)
     return result
+
+
+def _write_format(path: str, strands: StrandSet, options: WriteOptions) -> int:
+    return export_tfx(path, strands, TfxOptions(vertices=options.vertices, smooth=options.smooth)).bytes
+
+
+TFX = Format("tfx", "TressFX", (".tfx",), detect=is_tfx, read=read_tfx_format, write=_write_format, up="Y",
+             units_per_metre=UNITS_PER_METRE)

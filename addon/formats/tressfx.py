@@ -24,7 +24,7 @@ import numpy as np
 
 from ..files.safe_input import MAX_TEXT_BYTES, check_point_count, checked_values, read_file
 from ..strands import HairError, StrandSet, concatenate
-from .base import Format, Read, ReadOptions, WriteOptions
+from .base import Format, Read, ReadOptions
 
 V3_HEADER = 296
 V4_HEADER = 160
@@ -340,7 +340,8 @@ def read_tfxsim(path: str) -> SimSettings:
     return settings
 
 
-def _read_tfx_format(path: str, options: ReadOptions) -> Read:
+def read_tfx_format(path: str, options: ReadOptions) -> Read:
+    """The registry's reader of .tfx files (its Format is in tfx_export.py, beside the writer)."""
     asset = read_tfx(path)
     return Read([asset.strands], {"format": f"tfx{asset.version}", "arrays": asset.arrays})
 
@@ -350,12 +351,5 @@ def _read_tfxproj_format(path: str, options: ReadOptions) -> Read:
     return Read(sets, {"format": "tfxproj", "arrays": ["vertices"], "groups": [s.name for s in sets]}, grouped=True)
 
 
-def _write_tfx_format(path: str, strands: StrandSet, options: WriteOptions) -> int:
-    from .tfx_export import TfxOptions, export_tfx   # it builds on this module
-    return export_tfx(path, strands, TfxOptions(vertices=options.vertices, smooth=options.smooth)).bytes
-
-
-TFX = Format("tfx", "TressFX", (".tfx",), detect=is_tfx, read=_read_tfx_format, write=_write_tfx_format, up="Y",
-             units_per_metre=UNITS_PER_METRE)
 TFXPROJ = Format("tfxproj", "TressFX project", (".tfxproj",), detect=None, read=_read_tfxproj_format, up="Y",
                  units_per_metre=UNITS_PER_METRE, options=("follow", "seed", "allow_outside"))

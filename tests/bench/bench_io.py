@@ -7,7 +7,10 @@ measured in the same run:
     (``atomic_open``): replacing a file costs ext4 here about as much as
     writing it (it frees the old file's blocks), and the peer pays it too;
 (c) our .hair export of a Curves object vs Blender's Alembic export of it
-    (which leaves the colour out: the sizes are printed).
+    (which leaves the colour out: the sizes are printed);
+(d) .tfx export of the bear (4 vertices a strand already: packed as it is) vs our
+    .hair export of it (issue 26: within 2x), and (e) the same resampled to 8
+    vertices on the Catmull-Rom spline (what resampling costs; no aim).
 
 Ours and the peer run alternately, best of N each, so that drift on a shared
 machine hits both alike. Before each timed write both outputs are flushed to
@@ -29,6 +32,7 @@ import numpy as np
 from hair_preview.addon.blender import hair_export, hair_io
 from hair_preview.addon.groom import scalp_groom
 from hair_preview.addon.formats import hair_format, tressfx
+from hair_preview.addon.formats.tfx_export import TfxOptions, export_tfx
 from hair_preview.addon.files.atomic_write import atomic_open
 
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "tressfx")
@@ -96,6 +100,15 @@ def bench_bear_export(tmp):
     ours, peer = best_of_pair(lambda: hair_format.write(out, bear), numpy_raw, settle=lambda: on_disk(out, raw))
     report(f"(b) bear .hair export, {bear.strand_count} strands / {bear.point_count} points",
            ours, peer, "numpy raw write", "<= 1.5x")
+    tfx = os.path.join(tmp, "bear.tfx")
+    ours, peer = best_of_pair(lambda: export_tfx(tfx, bear), lambda: hair_format.write(out, bear),
+                              settle=lambda: on_disk(out, tfx))
+    report(f"(d) bear .tfx export ({os.path.getsize(tfx) / 1e6:.0f} MB; .hair {os.path.getsize(out) / 1e6:.0f} MB)",
+           ours, peer, "our .hair export", "<= 2x")
+    smooth = os.path.join(tmp, "bear8.tfx")
+    ours, peer = best_of_pair(lambda: export_tfx(smooth, bear, TfxOptions(vertices=8, smooth=True)),
+                              lambda: hair_format.write(out, bear), 3, settle=lambda: on_disk(out, smooth))
+    report("(e) bear .tfx export resampled 4 -> 8 vertices, smooth", ours, peer, "our .hair export", "(no aim)")
 
 
 def bench_against_alembic(tmp, obj):
