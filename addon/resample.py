@@ -82,11 +82,11 @@ def resample(strands: StrandSet, vertices: int, smooth: bool = False,
     check_vertex_count(vertices, "vertices")
     if not (np.isfinite(tolerance) and tolerance >= 0.0):
         raise HairError(f"the tolerance must be a finite share >= 0, got {tolerance}", "--tolerance")
-    strands.validate()
     counts = strands.points_per_strand
     moved = np.flatnonzero(counts != vertices)
     if not len(moved):
         return Resampled(strands, vertices, tolerance=tolerance, smooth=smooth)
+    strands.validate()   # (hair kept as it is is validated by its writer)
     sub = strands.select(moved)
     points, arrays, deviation, length = _resample_all(sub, vertices, smooth)
     fraction = deviation / np.maximum(length, 1e-30)

@@ -124,3 +124,18 @@ def test_export_verb_writes_tfx_and_tfxbone_from_a_blend(empty_scene, tmp_path):
     assert f"note: {out}: " in res.stderr and "resampled to 16 vertices (smooth)" in res.stderr
     assert (tressfx.read_tfx(str(out)).strands.points_per_strand == 16).all()
     assert read_tfxbone(str(tmp_path / "out.tfxbone")).names == ["Skull", "Jaw"]
+
+
+def test_particle_hair_on_a_skinned_mesh_is_bound_too(empty_scene, tmp_path):
+    head, _, _, _ = _head()
+    head.modifiers.new("Fur", "PARTICLE_SYSTEM")
+    settings = head.particle_systems[0].settings
+    settings.type, settings.count, settings.hair_length = "HAIR", 40, 0.03
+    bpy.context.view_layer.update()
+    result = export_tressfx(str(tmp_path / "fur.tfx"), [head], bones=True)
+    binding = read_tfxbone(str(tmp_path / "fur.tfxbone"))
+    assert result["strands"] == len(binding.weights) == 40 and binding.names == ["Skull", "Jaw"]
+    np.testing.assert_allclose(binding.weights.sum(axis=1), 1.0, atol=1e-6)
+    roots = tressfx.read_tfx(str(tmp_path / "fur.tfx")).strands.points[::result["vertices"]]
+    upper = roots[:, 1] > 0.5 * RADIUS * 100          # Y up, centimetres: well above the blend band
+    assert upper.any() and (binding.bones[upper, 0] == 0).all(), "roots high on the head follow the skull"

@@ -12,7 +12,7 @@ from ..files.atomic_write import staged_outputs
 from ..resample import DEFAULT_TOLERANCE, Resampled, check_vertex_count, default_vertex_count, resample
 from ..strands import HairError, StrandSet
 from .base import Format, WriteOptions
-from .tfx_write import encode_tfxproj, project_path, tfx_layout
+from .tfx_write import encode_tfxproj, pieces, project_path, tfx_layout
 from .tfxbone import BoneBinding, encode_tfxbone
 from .tressfx import UNITS_PER_METRE, TfxProjGroup, is_tfx, read_tfx_format
 
@@ -71,7 +71,8 @@ def export_tfx(path: str, strands: StrandSet, options: TfxOptions = TfxOptions()
             try:
                 with open(tmp, "wb") as handle:
                     for part in parts:
-                        handle.write(part)
+                        for piece in pieces(part):
+                            handle.write(piece)
             except OSError as exc:
                 raise HairError(f"cannot write ({exc.strerror})", target) from None
             result.paths.append(target)

@@ -20,7 +20,6 @@ import struct
 
 import numpy as np
 
-from ..files.atomic_write import atomic_open
 from ..resample import check_vertex_count
 from ..strands import HairError, StrandSet
 from .tressfx import V4_HEADER, TfxProjGroup
@@ -44,18 +43,50 @@ def tfx_layout(strands: StrandSet) -> list:
                         f"{int(counts.max())} (resample them first)")
     check_vertex_count(n, "vertices per strand")
     s = strands.strand_count
-    positions = np.empty((s, n, 4), "<f4")
-    positions[..., :3] = strands.points.reshape(s, n, 3)
-    positions[..., 3] = 1.0
-    positions[:, :PINNED_VERTICES, 3] = 0.0
     uv = strands.uv.reshape(s, n, 2) if strands.uv is not None else None
-    arrays = [positions, np.ascontiguousarray(uv[:, 0], "<f4") if uv is not None else np.zeros((s, 2), "<f4")]
+    arrays = [Positions(strands.points, n),
+              np.ascontiguousarray(uv[:, 0], "<f4") if uv is not None else np.zeros((s, 2), "<f4")]
     varying_uv = uv is not None and bool((uv != uv[:, :1]).any())
     arrays.append(np.ascontiguousarray(uv, "<f4") if varying_uv else None)
     arrays.append(np.ascontiguousarray(strands.thickness.reshape(s, n)[:, 0], "<f4")
                   if strands.thickness is not None else None)
     arrays.append(_colour(strands) if strands.color is not None else None)
     return _with_header(s, n, arrays)
+
+
+class Positions:
+    """The float4 positions (w the inverse mass), made a block of strands at a time in one
+    8 MB buffer that is reused: the bear's whole 62 MB array cost its page faults and a
+    second trip through memory before the file got it (bench_io (d): 2.2x the .hair export,
+    1.5-1.8x this way). Iterate, writing each piece before taking the next."""
+
+    BLOCK_ROWS = 1 << 19
+
+    def __init__(self, points: np.ndarray, n: int):
+        self.points, self.n = points, n
+        self.nbytes = len(points) * 16
+
+    def __len__(self) -> int:
+        return self.nbytes
+
+    def __iter__(self):
+        rows = max(self.n, self.BLOCK_ROWS // self.n * self.n)
+        block = np.empty((rows // self.n, self.n, 4), "<f4")
+        block[..., 3] = 1.0
+        block[:, :PINNED_VERTICES, 3] = 0.0
+        flat = block.reshape(-1, 4)
+        # xyz moved as one 12-byte item per row: a third of the time of numpy's strided float copy
+        xyz = np.ndarray((rows,), "V12", buffer=flat, strides=(16,))
+        source = np.ascontiguousarray(self.points, "<f4").view("V12").reshape(-1)
+        for a in range(0, len(source), rows):
+            b = min(len(source), a + rows)
+            np.copyto(xyz[:b - a], source[a:b])
+            yield memoryview(flat[:b - a]).cast("B")
+
+
+def pieces(part):
+    """A layout part as the buffers to write, in order."""
+    return part if isinstance(part, Positions) else (part,)
 
 
 def _colour(strands: StrandSet) -> np.ndarray:
@@ -76,23 +107,14 @@ def _with_header(s: int, n: int, arrays: list) -> list:
         if start > at:
             parts.append(bytes(start - at))
         offsets.append(start)
-        parts.append(memoryview(np.ascontiguousarray(array).reshape(-1)).cast("B"))
+        parts.append(array if isinstance(array, Positions) else memoryview(array.reshape(-1)).cast("B"))
         at = start + array.nbytes
     header = struct.pack("<f7I", 4.0, s, n, *offsets) + bytes(4 * 32)
     return [header] + parts
 
 
 def encode_tfx(strands: StrandSet) -> bytes:
-    return b"".join(bytes(part) for part in tfx_layout(strands))
-
-
-def write_tfx(path: str, strands: StrandSet) -> int:
-    """Write ``strands`` (one vertex count of 4..64, a power of two) to ``path`` atomically."""
-    parts = tfx_layout(strands)
-    with atomic_open(path) as handle:
-        for part in parts:
-            handle.write(part)
-    return sum(len(part) for part in parts)
+    return b"".join(bytes(piece) for part in tfx_layout(strands) for piece in pieces(part))
 
 
 def encode_tfxproj(groups: list[TfxProjGroup], project_name: str = "") -> bytes:

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..files.atomic_write import atomic_open
 from ..files.safe_input import read_file
 from ..strands import HairError
 
@@ -63,13 +62,6 @@ def encode_tfxbone(binding: BoneBinding) -> bytes:
     parts.append(struct.pack("<i", len(records)))
     parts.append(records.tobytes())
     return b"".join(parts)
-
-
-def write_tfxbone(path: str, binding: BoneBinding) -> int:
-    data = encode_tfxbone(binding)
-    with atomic_open(path) as handle:
-        handle.write(data)
-    return len(data)
 
 
 def decode_tfxbone(data: bytes, path: str = "<bytes>") -> BoneBinding:

@@ -8,7 +8,8 @@ measured in the same run:
     writing it (it frees the old file's blocks), and the peer pays it too;
 (c) our .hair export of a Curves object vs Blender's Alembic export of it
     (which leaves the colour out: the sizes are printed);
-(d) .tfx export of the bear (4 vertices a strand already: packed as it is) vs our
+(d) .tfx export of the bear with 19 follow hairs a guide (961k strands, the thesis's;
+    4 vertices a strand already: packed as it is) vs our
     .hair export of it (issue 26: within 2x), and (e) the same resampled to 8
     vertices on the Catmull-Rom spline (what resampling costs; no aim).
 
@@ -100,11 +101,12 @@ def bench_bear_export(tmp):
     ours, peer = best_of_pair(lambda: hair_format.write(out, bear), numpy_raw, settle=lambda: on_disk(out, raw))
     report(f"(b) bear .hair export, {bear.strand_count} strands / {bear.point_count} points",
            ours, peer, "numpy raw write", "<= 1.5x")
+    bear = tressfx.merged(path, follow=19)   # the thesis's 961k strands
     tfx = os.path.join(tmp, "bear.tfx")
     ours, peer = best_of_pair(lambda: export_tfx(tfx, bear), lambda: hair_format.write(out, bear),
                               settle=lambda: on_disk(out, tfx))
-    report(f"(d) bear .tfx export ({os.path.getsize(tfx) / 1e6:.0f} MB; .hair {os.path.getsize(out) / 1e6:.0f} MB)",
-           ours, peer, "our .hair export", "<= 2x")
+    report(f"(d) bear .tfx export, {bear.strand_count} strands ({os.path.getsize(tfx) / 1e6:.0f} MB; .hair "
+           f"{os.path.getsize(out) / 1e6:.0f} MB)", ours, peer, "our .hair export", "<= 2x")
     smooth = os.path.join(tmp, "bear8.tfx")
     ours, peer = best_of_pair(lambda: export_tfx(smooth, bear, TfxOptions(vertices=8, smooth=True)),
                               lambda: hair_format.write(out, bear), 3, settle=lambda: on_disk(out, smooth))
