@@ -300,8 +300,7 @@ def _info_parser(sub) -> None:
 
 
 def _convert_parser(sub) -> None:
-    p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair or .tfx (points unmoved: "
-                       "the input's own axes and units)")
+    p = sub.add_parser("convert", help="convert .tfx/.tfxproj/.hair to .hair or .tfx (points unmoved)")
     p.add_argument("input")
     p.add_argument("output")
     p.add_argument("--follow", type=int, default=None, help="follow hairs per guide (.tfxproj; 0 = guides only)")
@@ -458,6 +457,8 @@ def _export_parser(sub) -> None:
     p.add_argument("--object", default="")
     p.add_argument("--plain", action="store_true")
     p.add_argument("--up", choices=("Z", "Y"), default=None, help="the file's up axis (default: Z, Y for .tfx)")
+    p.add_argument("--evaluated-curves", action="store_true", help="the points Blender draws the curves through, "
+                   "not their control points (every format's default)")
     p.add_argument("--thickness", type=float, default=None,
                    help="every strand's diameter, in scene units (default: the curves' radius x 2)")
     _add_frame(p, "export")

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .curve_eval import catmull_rom
 from .strands import HairError, StrandSet
 
 VERTEX_COUNTS = (4, 8, 16, 32, 64)
@@ -119,7 +120,7 @@ def _resample_all(sub: StrandSet, n: int, smooth: bool) -> tuple:
     j = np.clip(np.searchsorted(cum, target, side="right") - 1, first, last - 1)
     f = np.clip(np.divide(target - cum[j], seg[j], out=np.zeros_like(target), where=seg[j] > 0.0), 0.0, 1.0)
     linear = p[j] + f[..., None] * (p[j + 1] - p[j])
-    q = _catmull_rom(p, j, f, first, last) if smooth else linear
+    q = catmull_rom(p, j, f, first, last) if smooth else linear
     q[:, 0], q[:, -1] = p[first[:, 0]], p[last[:, 0]]
     arrays = {}
     for key in ("thickness", "transparency", "color", "uv"):
@@ -131,14 +132,6 @@ def _resample_all(sub: StrandSet, n: int, smooth: bool) -> tuple:
     at_new = np.linalg.norm(q - linear, axis=2).max(axis=1)
     at_old = _old_point_deviation(sub, p, cum, start, length, q)
     return q, arrays, np.maximum(at_new, at_old), length
-
-
-def _catmull_rom(p, j, f, first, last) -> np.ndarray:
-    """Uniform Catmull-Rom through each strand's points at segment j, parameter f; the ends doubled."""
-    p0, p1, p2, p3 = (p[np.maximum(j - 1, first)], p[j], p[j + 1], p[np.minimum(j + 2, last)])
-    t = f[..., None]
-    return 0.5 * (2.0 * p1 + (p2 - p0) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t * t
-                  + (3.0 * (p1 - p2) + p3 - p0) * t * t * t)
 
 
 def _old_point_deviation(sub: StrandSet, p, cum, start, length, q) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from hair_preview.addon.jobs.frame_files import read_exr
-from hair_preview.addon.formats import hair_format
+from hair_preview.addon.formats import hair_format, tressfx
 from helpers import REPO
 
 TOOL = os.path.join(REPO, "tools", "blender-chroot")
@@ -125,6 +125,23 @@ def test_info_and_convert_read_and_write_hair(demo, work, blender):
     plain = hair_format.read(os.path.join(here, "plain.hair"))
     assert plain.format == "hair" and plain.strands.point_count == STRANDS * POINTS
     np.testing.assert_array_equal(plain.strands.points, hair_format.read(demo[1]).strands.points)
+
+
+def test_export_and_convert_write_tressfx(demo, work, blender):
+    """The TressFX writer from the installed zip: a .blend's hair to .tfx (Y up, centimetres,
+    resampled 8 -> 16 on the spline) with its .tfxproj, and a .hair converted as it is."""
+    here, inside = work
+    _ok(blender("-b", "-c", "hair_preview", "export", f"{inside}/demo.blend", f"{inside}/demo.tfx",
+                "--vertices", "16", "--smooth", "--project"))
+    asset = tressfx.read_tfx(os.path.join(here, "demo.tfx"))
+    assert asset.version == 4 and (asset.strands.points_per_strand == 16).all()
+    hair = hair_format.read(demo[1]).strands
+    roots = hair.points[hair.offsets[:-1]]
+    np.testing.assert_allclose(asset.strands.points[::16], np.c_[roots[:, 0], roots[:, 2], -roots[:, 1]] * 100,
+                               atol=1e-3)
+    assert tressfx.read_tfxproj(os.path.join(here, "demo.tfxproj"))[0].strand_count == STRANDS
+    _ok(blender("-b", "-c", "hair_preview", "convert", f"{inside}/demo.hair", f"{inside}/as_is.tfx"))
+    np.testing.assert_array_equal(tressfx.read_tfx(os.path.join(here, "as_is.tfx")).strands.points, hair.points)
 
 
 def test_render_writes_the_exr_through_the_child_python(demo, work, blender):

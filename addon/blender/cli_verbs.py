@@ -43,12 +43,12 @@ def export(args) -> int:
         objects = hair_export.scene_hair_objects(args.scene, args.object, args.frame)
         if args.tfx is None:
             hair_export.export_hair(args.output, objects, up=args.up or "Z", extended=not args.plain,
-                                    thickness=args.thickness)
+                                    thickness=args.thickness, evaluated_curves=args.evaluated_curves)
             return 0
         from .tressfx_export import UNITS_PER_METRE, export_tressfx
         result = export_tressfx(args.output, objects, args.tfx, up=args.up or "Y",
                                 scale=UNITS_PER_METRE if args.scale is None else args.scale, bones=args.bones,
-                                thickness=args.thickness)
+                                thickness=args.thickness, evaluated_curves=args.evaluated_curves)
     note(result["summary"], args.output)
     return 0
 

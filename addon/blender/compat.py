@@ -23,6 +23,11 @@ def has_curves_add(curves) -> bool:
     return hasattr(curves, "add_curves")
 
 
+def has_set_types(curves) -> bool:
+    """Curves.set_types (Blender 4.3+): a curve type changed with its handles and caches."""
+    return hasattr(curves, "set_types")
+
+
 def gpu_backend() -> str:
     """The drawing backend: 'OPENGL', 'VULKAN', 'METAL' (OpenGL where Blender cannot say)."""
     get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)

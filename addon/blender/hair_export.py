@@ -14,32 +14,38 @@ from ..formats.base import ReadOptions, WriteOptions
 from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
 from ..strands import HairError, StrandSet, concatenate
 from . import properties, sim_runtime
-from .hair_io import add_curves_object, hair_objects, object_to_strands
+from .evaluated_curves import evaluated_strands
+from .hair_io import add_curves_object, curves_to_strands, hair_objects, object_color_name, object_to_strands
 
 UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
 
 
 def object_strands(obj, depsgraph, evaluated: bool = True, replay: bool = True,
-                   surface_uv: bool = False) -> StrandSet:
+                   surface_uv: bool = False, evaluated_curves: bool = False) -> StrandSet:
     """An object's hair as a world-space StrandSet; a Curves object with no curves
     is valid, empty hair. The one reader of the overlay, headless renders and exports: a
     Curves object whose simulation is on gives its simulated or baked points at the scene's
     frame (sim_runtime), its other attributes its curves' own; ``replay`` False (while Blender
     draws) leaves frames never seen to a timer and gives the rest pose meanwhile; ``surface_uv``
-    adds the curves' surface UVs (hair_io.curves_to_strands)."""
+    adds the curves' surface UVs (hair_io.curves_to_strands); ``evaluated_curves`` gives the
+    points Blender draws the curves through (evaluated_curves.py), not the control points."""
     source = obj.evaluated_get(depsgraph) if evaluated and obj.type == "CURVES" else obj
     if obj.type == "CURVES" and not len(source.data.curves):
         return StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64), name=obj.name)
     positions = sim_runtime.simulated_positions(obj, depsgraph, replay) if evaluated else None
-    return object_to_strands(obj, depsgraph, evaluated, positions, surface_uv)
+    strands = object_to_strands(obj, depsgraph, evaluated, positions, surface_uv)
+    if not evaluated_curves:
+        return strands
+    return evaluated_strands(obj, strands, lambda ev: curves_to_strands(
+        ev.data, ev.matrix_world, object_color_name(obj), obj.name, surface_uv=surface_uv))
 
 
-def collect_strands(objects, evaluated: bool = True, progress=None):
+def collect_strands(objects, evaluated: bool = True, progress=None, evaluated_curves: bool = False):
     """One world-space StrandSet from several hair objects."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
     sets = []
     for i, obj in enumerate(objects):
-        sets.append(object_strands(obj, depsgraph, evaluated))
+        sets.append(object_strands(obj, depsgraph, evaluated, evaluated_curves=evaluated_curves))
         if progress:
             progress(i + 1)
     if not sets:
@@ -49,13 +55,14 @@ def collect_strands(objects, evaluated: bool = True, progress=None):
 
 def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", extended: bool = True,
                 tangents: bool = False, window_manager=None, thickness: float | None = None,
-                kind: str | None = None) -> dict:
+                kind: str | None = None, evaluated_curves: bool = False) -> dict:
     """Write the objects' hair to ``path`` in format ``kind`` (None: the one the path's
     extension names, else .hair: registry.for_output), ``up`` unless the format has an axis of
     its own, in the format's units (metres for .hair, centimetres for TressFX: what the
     importer undoes); returns counts for the report. (File > Export > TressFX and ``export
     OUT.tfx`` go through tressfx_export.py, with its resampling and bone options.)
-    ``thickness``: every strand's diameter instead of the curves' own."""
+    ``thickness``: every strand's diameter instead of the curves' own; ``evaluated_curves``: the
+    points Blender draws the curves through instead of their control points."""
     if up not in UP_AXES:
         raise HairError(f"up axis must be Z or Y, not {up!r}")
     fmt = registry.get(kind) if kind else registry.for_output(path)
@@ -67,7 +74,7 @@ def export_hair(path: str, objects, evaluated: bool = True, up: str = "Z", exten
     if wm:
         wm.progress_begin(0, len(objects) + 1)
     try:
-        strands = collect_strands(objects, evaluated, wm.progress_update if wm else None)
+        strands = collect_strands(objects, evaluated, wm.progress_update if wm else None, evaluated_curves)
         strands = strands.transformed(scaled(UP_AXES[up] if UP_AXES[up] is not None else np.eye(4),
                                              fmt.units_per_metre))
         if strands.thickness is not None and fmt.units_per_metre != 1.0:

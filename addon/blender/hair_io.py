@@ -18,6 +18,8 @@ from . import compat
 COLOR_TYPES = ("FLOAT_COLOR", "BYTE_COLOR")
 DEFAULT_RADIUS = 0.01  # what Blender assumes for hair curves without a radius attribute
 SURFACE_UV = "surface_uv_coordinate"  # Blender's per-curve root UV on the surface mesh
+CURVE_TYPES = ("catmull_rom", "poly", "bezier", "nurbs")   # Blender's curve_type values, in order
+DEFAULT_RESOLUTION = 12   # Blender's evaluated segments per control segment without a resolution attribute
 
 
 def _attribute_values(curves, attr, width: int) -> np.ndarray:
@@ -129,7 +131,26 @@ def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "",
         arrays["uv"] = np.repeat(per_curve.reshape(-1, 2), np.diff(_offsets(curves)), axis=0)
     strands = StrandSet(points=positions, offsets=_offsets(curves),
                         name=name or curves.name, **arrays)
+    strands.meta["curve"] = curve_form(curves)
     return strands if m is None else strands.transformed(m)
+
+
+def _curve_values(curves, name: str, default: int) -> np.ndarray:
+    attr = curves.attributes.get(name)
+    if attr is None or attr.domain != "CURVE":
+        return np.full(1, default, np.int32)
+    values = np.empty(len(attr.data), np.int32)
+    attr.data.foreach_get("value", values)
+    return values
+
+
+def curve_form(curves) -> dict:
+    """How Blender draws these curves: {"type": one of CURVE_TYPES, or "mixed"; "resolution":
+    the largest}. Hair Curves are Catmull-Rom of resolution 12 unless their attributes say
+    otherwise (render/curve_subdivision.py draws them so)."""
+    kinds = np.unique(_curve_values(curves, "curve_type", 0))
+    kind = CURVE_TYPES[int(kinds[0])] if len(kinds) == 1 and 0 <= kinds[0] < len(CURVE_TYPES) else "mixed"
+    return {"type": kind, "resolution": int(max(_curve_values(curves, "resolution", DEFAULT_RESOLUTION).max(), 1))}
 
 
 def object_color_name(obj) -> str:

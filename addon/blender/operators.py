@@ -13,6 +13,8 @@ from . import hair_export
 from .hair_io import hair_objects
 from .tressfx_export import UNITS_PER_METRE, export_tressfx
 
+EVALUATED_CURVES = ("The points Blender draws the curves through (Catmull-Rom at their resolution, Bezier, "
+                    "NURBS) instead of the control points")
 UP_ITEMS = (("Z", "Z Up", "Blender's convention"), ("Y", "Y Up", "Y-up engines and assets"))
 
 
@@ -104,6 +106,7 @@ class HAIRPREVIEW_OT_export_hair(bpy.types.Operator, ExportHelper):
                                      description="Write the bounding box; off writes classic bits 0-4 only")
     tangents: bpy.props.BoolProperty(name="Include Tangents", default=False,
                                      description="vkhr tangents (bit 5); some readers take bit 5 as UVs")
+    evaluated_curves: bool_property("Evaluated Curves", EVALUATED_CURVES)
 
     def execute(self, context):
         objects = hair_objects(context.scene, self.selected_only, context.view_layer)
@@ -111,7 +114,8 @@ class HAIRPREVIEW_OT_export_hair(bpy.types.Operator, ExportHelper):
             if self.tangents and not self.extended:
                 raise HairError("tangents need the extended format")
             result = hair_export.export_hair(self.filepath, objects, self.evaluated, self.up_axis,
-                                             self.extended, self.tangents, context.window_manager, kind=self.kind)
+                                             self.extended, self.tangents, context.window_manager, kind=self.kind,
+                                             evaluated_curves=self.evaluated_curves)
         except HairError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
@@ -141,6 +145,7 @@ class HAIRPREVIEW_OT_export_tressfx(bpy.types.Operator, ExportHelper):
                                    description="File units per scene unit (TressFX assets are in centimetres)")
     selected_only: bool_property("Selected Only", "Only the selected hair objects")
     evaluated: bool_property("Evaluated", "Apply modifiers and animation (the evaluated depsgraph)", True)
+    evaluated_curves: bool_property("Evaluated Curves", EVALUATED_CURVES)
     write_bones: bool_property("Write .tfxbone", "Bind each root to the armature that skins its surface")
     write_project: bool_property("Write .tfxproj", "A project naming the .tfx with its follow hairs")
     follow_hairs: bpy.props.IntProperty(name="Follow Hairs", default=0, min=0, max=64,
@@ -155,7 +160,7 @@ class HAIRPREVIEW_OT_export_tressfx(bpy.types.Operator, ExportHelper):
                              self.write_project, self.follow_hairs, self.follow_radius, self.tip_separation)
         try:
             result = export_tressfx(self.filepath, objects, options, self.evaluated, self.up_axis, self.scale,
-                                    self.write_bones)
+                                    self.write_bones, evaluated_curves=self.evaluated_curves)
         except HairError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

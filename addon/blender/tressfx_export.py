@@ -97,9 +97,10 @@ def bone_binding(objects, sets, depsgraph) -> BoneBinding | None:
 
 def export_tressfx(path: str, objects, options: TfxOptions = TfxOptions(), evaluated: bool = True,
                    up: str = "Y", scale: float = UNITS_PER_METRE, bones: bool = False,
-                   thickness: float | None = None) -> dict:
+                   thickness: float | None = None, evaluated_curves: bool = False) -> dict:
     """Write the objects' hair to ``path`` as TressFX (``thickness``: every strand's diameter in
-    scene units instead of the curves' own); returns what was written and what
+    scene units instead of the curves' own; ``evaluated_curves``: Blender's evaluated points,
+    then resampled, instead of the control points); returns what was written and what
     resampling cost (``summary`` a line for the user, saying so where ``bones`` found no
     skinned surface to bind to)."""
     if up not in UP_AXES:
@@ -110,7 +111,8 @@ def export_tressfx(path: str, objects, options: TfxOptions = TfxOptions(), evalu
     if not objects:
         raise HairError("no hair objects to export")
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    sets = [object_strands(obj, depsgraph, evaluated, surface_uv=True) for obj in objects]
+    sets = [object_strands(obj, depsgraph, evaluated, surface_uv=True, evaluated_curves=evaluated_curves)
+            for obj in objects]
     binding = bone_binding(objects, sets, depsgraph) if bones else None
     strands = concatenate(sets, name=objects[0].name) if len(sets) > 1 else sets[0]
     strands = strands.transformed(scaled(UP_AXES[up], scale))

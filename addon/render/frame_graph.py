@@ -64,6 +64,7 @@ class FrameObject:
     volume_grid: object = None        # VoxelGrid, once the voxelize pass ran or kept it
     volume_report: Optional[dict] = None
     invisible: bool = False           # every point fully transparent: no pass draws it
+    subdivisions: int = 1             # pieces per control segment drawn (curve_subdivision.py)
 
 
 @dataclass

@@ -29,6 +29,7 @@ from .fallback_textures import FallbackTextures
 from .lights import Light
 from .passes.strand_shading import drawn_segments
 from .lod import choose_lod, projected_size_px, strand_width_px, with_share
+from .curve_subdivision import longest_segment, subdivisions
 from .thinning import groom_depth
 from .object_look import ObjectLook
 from .passes.voxelize import grid_resolution, strand_stride
@@ -304,6 +305,7 @@ class Renderer:
         lod = with_share(lod, strand_width_px(size, diameter, bbox),
                          strand_width_px(settings.shadow_map_size, diameter, bbox), layers, settings, look)
         fo = FrameObject(obj.key, strands, state, token, lod, bbox, look)
+        fo.subdivisions = subdivisions(strands, view, bbox, state.memo("longest", (token,), lambda: longest_segment(strands)))
         if state.memo("invisible", (token, settings.opaque_threshold), lambda: is_invisible(strands, settings)):
             # Lists and ShortCut would composite nothing of it, but forced-opaque strands (and the
             # 3.3 tier's) and the volume ignore transparency and would draw it solid.
@@ -415,7 +417,7 @@ class Renderer:
         for fo in plan.objects:
             entry = dict(fo.lod.as_report(), gpu_state=changes[fo.name])
             if any(fo is drawn for drawn in plan.raster):
-                entry["drawn_segments"] = drawn_segments(fo)
+                entry.update(drawn_segments=drawn_segments(fo), curve_pieces=fo.subdivisions)
             if fo.volume_resolution:
                 entry.update(grid=fo.volume_resolution, strand_stride=fo.volume_stride)
             objects.append(entry)

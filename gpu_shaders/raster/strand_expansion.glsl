@@ -7,6 +7,7 @@
 #include "common/math.glsl"
 #include "common/camera.glsl"
 #include "common/strand_layout.glsl"
+#include "raster/curve_pieces.glsl"
 
 uniform float hp_min_half_width_px;  // 0.5: every strand at least one pixel wide
 uniform float hp_aa_pad_px;          // quad grows this far past the strand edge (coverage AA)
@@ -31,12 +32,14 @@ struct StrandVertex {
 const int HP_CORNER_END[6] = int[6](0, 1, 0, 0, 1, 1);
 const float HP_CORNER_SIDE[6] = float[6](-1.0, -1.0, 1.0, 1.0, -1.0, 1.0);
 
-// Returns false when the whole segment lies behind the near plane.
-bool expand_strand_segment(int segment, int corner, out StrandVertex v) {
-    int i0 = segment_first_point(segment);
+// Expands piece `piece` of the object's curves (curve_pieces.glsl: with one piece per segment,
+// segment `piece`). Returns false when the whole piece lies behind the near plane.
+bool expand_strand_segment(int piece, int corner, out StrandVertex v) {
+    CurvePiece piece_of_curve = curve_piece(piece);
+    int i0 = piece_of_curve.i0;
     int i1 = i0 + 1;
-    vec4 a = point_position(i0);
-    vec4 b = point_position(i1);
+    vec4 a = piece_of_curve.a;
+    vec4 b = piece_of_curve.b;
     mat4 view_projection = hp_projection * hp_view;
     vec4 ca = view_projection * vec4(a.xyz, 1.0);
     vec4 cb = view_projection * vec4(b.xyz, 1.0);
@@ -52,7 +55,8 @@ bool expand_strand_segment(int segment, int corner, out StrandVertex v) {
     vec3 p = mix(a.xyz, b.xyz, t);
     float diameter = max(mix(a.w, b.w, t), 0.0) * hp_thinning.z;
     float fade = saturate((hp_thinning.y - point_rank(i0)) / max(hp_thinning.y - hp_thinning.x, 1e-6));
-    vec3 shading_tangent = safe_normalize(mix(point_tangent(i0), point_tangent(i1), t), vec3(0.0, 0.0, 1.0));
+    float along = mix(piece_of_curve.t0, piece_of_curve.t1, t);    // where the vertex lies along the control segment
+    vec3 shading_tangent = safe_normalize(mix(point_tangent(i0), point_tangent(i1), along), vec3(0.0, 0.0, 1.0));
     vec3 segment_tangent = safe_normalize(b.xyz - a.xyz, shading_tangent);
     vec3 eye_vec = view_vector(p);
     vec3 side_dir = safe_normalize(cross(segment_tangent, eye_vec), any_perpendicular(segment_tangent));
@@ -68,7 +72,7 @@ bool expand_strand_segment(int segment, int corner, out StrandVertex v) {
     v.world = world;
     v.center = p;
     v.tangent = shading_tangent;
-    v.color = mix(point_color(i0), point_color(i1), t);
+    v.color = mix(point_color(i0), point_color(i1), along);
     if (fade < 1.0 || hp_thinning.w != 1.0)      // (untouched otherwise: the full groom's exact bits)
         v.color.a = 1.0 - saturate((1.0 - v.color.a) * fade * hp_thinning.w);   // transparency
     v.fade = fade;

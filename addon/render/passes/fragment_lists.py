@@ -19,7 +19,7 @@ from ..shader_interface import GROUP, IMAGE, LIST_END, SSBO, render_defines
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .frame_camera import bind_camera
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, look_arrays,
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_vertices, look_arrays,
                              scene_defines,
                              shading_uniforms, strand_uniforms)
 
@@ -216,7 +216,7 @@ class FragmentListBuildPass(RenderPass):
             if extra:                                   # HP_DEFERRED: the node holds the object's index
                 set_uniforms(program, {"hp_object_index": index})
             self.storage.bind(program)
-            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+            vao.render(moderngl.TRIANGLES, vertices=drawn_vertices(hair))
         ctx.scissor = None
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         fbo.color_mask = ((True,) * 4, (True,) * 4)

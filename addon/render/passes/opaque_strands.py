@@ -9,7 +9,7 @@ import moderngl
 
 from ..settings import Settings
 from .base import ProgramVariants, RenderPass
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_segments, scene_defines, strand_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_vertices, scene_defines, strand_uniforms
 
 
 class OpaqueStrandPass(RenderPass):
@@ -41,7 +41,7 @@ class OpaqueStrandPass(RenderPass):
             program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius,
                                                     **scene_defines(frame))
             bind_strand_program(frame, hair, program, values)
-            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+            vao.render(moderngl.TRIANGLES, vertices=drawn_vertices(hair))
 
     def _draw_depth(self, frame, fbo, values) -> None:
         """The nearest strand's depth per pixel, colour writes off: with a PCF shadow lookup per
@@ -53,7 +53,7 @@ class OpaqueStrandPass(RenderPass):
         for hair in frame.plan.raster:
             program, vao = self.depth_programs.for_object(hair, **scene_defines(frame, shaded=False))
             bind_strand_program(frame, hair, program, values, shaded=False)
-            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+            vao.render(moderngl.TRIANGLES, vertices=drawn_vertices(hair))
         fbo.color_mask = mask
 
     def release(self):

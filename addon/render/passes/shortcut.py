@@ -28,7 +28,7 @@ from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_def
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
 from .frame_camera import bind_camera
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, scene_defines,
+from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_vertices, scene_defines,
                              shading_uniforms,
                              strand_uniforms)
 
@@ -126,7 +126,7 @@ def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, sha
         bind_strand_program(frame, hair, program, values, shaded)
         if bind is not None:
             bind(program)
-        vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+        vao.render(moderngl.TRIANGLES, vertices=drawn_vertices(hair))
 
 
 class ShortCutNearestDepthsPass(RenderPass):

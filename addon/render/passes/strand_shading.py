@@ -144,6 +144,11 @@ def drawn_segments(obj) -> int:
     return buffers.segments_drawn(strands_drawn(obj.lod.thinning, buffers.strand_count))
 
 
+def drawn_vertices(obj) -> int:
+    """The vertices of an object's strand draw: six per piece of each drawn segment."""
+    return 6 * drawn_segments(obj) * obj.subdivisions
+
+
 def shadow_segments(obj) -> int:
     """The segments it casts into the shadow maps: the prefix of its shadow share."""
     buffers = obj.state.buffers
@@ -158,7 +163,8 @@ def bind_strand_program(frame, obj, program, values: dict, shaded: bool = True):
     obj.state.buffers.bind(program)
     bind_camera(frame, program)
     bind_scene_depth(frame, program)
-    own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px, "hp_thinning": obj.lod.thinning.uniform()}
+    own = {"hp_min_half_width_px": 0.5 * obj.look.min_width_px, "hp_thinning": obj.lod.thinning.uniform(),
+           "hp_curve_subdivisions": obj.subdivisions, "hp_segment_total": obj.state.buffers.segment_count}
     if obj.lod.lod == "blend":
         own["hp_lod_raster_weight"] = obj.lod.raster_weight
     if shaded:
