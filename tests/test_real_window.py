@@ -117,6 +117,8 @@ def reference(case, gpu):
     arrays = {name: reference[name] for name in ("thickness", "color", "transparency", "tangents")
               if name in reference}
     strands = StrandSet(points=reference["points"], offsets=reference["offsets"], **arrays)
+    if meta.get("curve"):
+        strands.meta["curve"] = meta["curve"]      # drawn as the overlay drew it: Catmull-Rom pieces
     view = meta["view"]
     renderer = Renderer(gpu)
     try:

@@ -129,7 +129,8 @@ class Overlay:
         display = self.viewport.display_of(scene)
         meta = {"settings": dataclasses.asdict(settings), "look": dataclasses.asdict(look),
                 "lights": [dataclasses.asdict(light) for light in lights], "view": view,
-                "display": dataclasses.asdict(display), "key": self.live.object_key(hair)}
+                "display": dataclasses.asdict(display), "key": self.live.object_key(hair),
+                "curve": strands.meta.get("curve")}
         return dict(arrays, meta=np.array(json.dumps(meta, default=float)))
 
     def leftovers(self) -> list:
