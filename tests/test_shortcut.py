@@ -106,8 +106,8 @@ def test_memory_is_fixed_whatever_the_hair(renderer):
 def test_few_fragments_per_pixel_give_the_lists_image(renderer, layers):
     """At most K fragments: the near layers are the lists' sorted "over" with the same unorm8
     alphas (the lists round colour to half floats: ~3e-4 here). K = 1 with 2-deep crossings puts
-    one fragment in the tail, which ShortCut never shades: it takes the near layer's colour, so
-    only its coverage is exact (shadows off: the formula alone; measured mean 8e-4)."""
+    one fragment in the tail: shaded (one shadow tap) and alone there, it is the exact "over" too
+    where the shadows are off (the lists shade their 8 nearest with the PCF kernel)."""
     hair = crossing_strands()
     view = crossing_view(hair)
     settings = Settings(**FAST) if layers > 1 else Settings(shadows=False, **FAST)
@@ -117,38 +117,102 @@ def test_few_fragments_per_pixel_give_the_lists_image(renderer, layers):
     shortcut = draw(renderer, hair, view, settings.replace(oit_technique="shortcut", shortcut_layers=layers))
     assert_finite(shortcut)
     diff = np.abs(shortcut.color - lists.color)
-    if layers > 1:
-        assert diff.max() < 0.01 and diff.mean() < 1e-4, (diff.max(), diff.mean())
-    else:
-        assert diff.mean() < 2e-3, diff.mean()
+    assert diff.max() < 0.01 and diff.mean() < 1e-4, (diff.max(), diff.mean())
     np.testing.assert_array_equal(shortcut.depth, lists.depth)
     np.testing.assert_array_equal(shortcut.aovs["fragments"], fragments)
     np.testing.assert_allclose(shortcut.coverage, lists.coverage, atol=1e-5)
     assert np.abs(shortcut.aovs["shadow"] - lists.aovs["shadow"]).mean() < 2e-3
 
 
-def test_dense_hair_is_close_to_the_lists_and_nearer_with_more_layers(renderer):
-    """Measured (llvmpipe, 3000 strands, up to ~200 fragments a pixel), mean |difference| of the
-    image and on hair pixels: against the lists (8 sorted, the rest in list order) 0.0047 and
-    0.026 at K = 4 (the tail is not shaded: the near layers' colour, darkened by the shadow maps);
-    against lists sorting 32 (nearer the exact order) 0.0077, 0.0055 and 0.0036 at K = 1, 4, 8.
-    Alpha is the lists' (the same product of 1 - alpha)."""
-    hair = scalp_groom(3000, 12)
-    view = framed(hair, 128)
+def stacked_strands(alphas, colors, spacing=2e-3) -> StrandSet:
+    """Thick straight strands along x, one behind the other ``spacing`` apart (the first
+    nearest, looking down -z), each with its own opacity and colour: every pixel on their line
+    holds the whole stack."""
+    n = len(alphas)
+    strands = straight_strands([(-0.03, 0.0, -i * spacing) for i in range(n)], (1, 0, 0), 0.06, points=3,
+                               thickness=6e-3)
+    per_point = strands.point_count // n
+    return StrandSet(points=strands.points, offsets=strands.offsets, thickness=strands.thickness,
+                     transparency=np.repeat(1.0 - np.asarray(alphas, np.float32), per_point),
+                     color=np.repeat(np.asarray(colors, np.float32), per_point, axis=0))
+
+
+def tail_model(depths, alphas, colors, layers) -> np.ndarray:
+    """ShortCut's premultiplied RGB of one pixel stack by its formula: the K nearest's exact
+    "over", then the tail's mean weighted by alpha times T_tail^s (s from the K-th to the
+    farthest depth), less the fragments under the cut, under the near layers' coverage."""
+    a = np.round(np.asarray(alphas, np.float64) * 255.0) / 255.0
+    c, d = np.asarray(colors, np.float64), np.asarray(depths, np.float64)
+    in_front = np.concatenate([[1.0], np.cumprod(1.0 - a)[:-1]])
+    near = (c[:layers] * (a[:layers] * in_front[:layers])[:, None]).sum(axis=0)
+    near_t, total = np.prod(1.0 - a[:layers]), np.prod(1.0 - a)
+    s = (d[layers:] - d[layers - 1]) / (d[-1] - d[layers - 1])
+    behind = (total / near_t) ** s
+    keep = behind >= max(1.0 / 64.0, 1.0 / 1024.0 / near_t)
+    w = (a[layers:] * behind)[keep]
+    return near + (c[layers:][keep] * w[:, None]).sum(axis=0) / w.sum() * (near_t - total)
+
+
+@pytest.mark.parametrize("even", [True, False])
+def test_the_tail_weight_on_a_pixel_stack(renderer, even):
+    """24 strands one behind the other, lit by the ambient alone (colour = base colour), K = 4:
+    the centre pixel is tail_model's to float rounding, and the exact "over" (the lists sorting
+    32) to the model's own error: none where the alphas are even and evenly spaced (the tail's
+    estimate is then the exact transmittance in front), and it beats the alpha-weighted mean
+    TressFX's fill pass keeps where they are not."""
+    n, k = 24, 4
+    rng = np.random.default_rng(7)
+    alphas = np.full(n, 0.2) if even else rng.uniform(0.05, 0.5, n)
+    colors = np.stack([np.linspace(1.0, 0.1, n), np.full(n, 0.3), np.linspace(0.0, 0.9, n)], axis=1)
+    hair = stacked_strands(alphas, colors)
+    lo, hi = hair.bbox()
+    view = View.frame_bbox(lo, hi, 64, 64, direction=(0.0, 0.0, -1.0), up=(0.0, 1.0, 0.0))
+    settings = Settings(shadows=False, coverage_aa=False, ambient=(1.0, 1.0, 1.0), **FAST)
+    exact = draw(renderer, hair, view, settings.replace(sorted_fragments=32), lights=[])
+    short = draw(renderer, hair, view, settings.replace(oit_technique="shortcut", shortcut_layers=k), lights=[])
+    row, col = 32, 32
+    assert exact.aovs["fragments"][row, col] == n
+    centres = np.stack([np.zeros(n), np.zeros(n), -np.arange(n) * 2e-3, np.ones(n)], axis=1)
+    depths = -(np.asarray(view.view_matrix, np.float64) @ centres.T)[2]
+    model = tail_model(depths, alphas, colors, k)
+    pixel, truth = short.color[row, col, :3].astype(np.float64), exact.color[row, col, :3].astype(np.float64)
+    np.testing.assert_allclose(pixel, model, atol=3e-3)
+    np.testing.assert_allclose(short.color[row, col, 3], exact.color[row, col, 3], atol=1e-5)
+    a = np.round(alphas * 255.0) / 255.0
+    plain = (colors[k:] * a[k:, None]).sum(axis=0) / a[k:].sum() * (np.prod(1 - a[:k]) - np.prod(1 - a))
+    plain += (colors[:k] * (a[:k] * np.concatenate([[1.0], np.cumprod(1 - a[:k])[:-1]]))[:, None]).sum(axis=0)
+    if even:
+        np.testing.assert_allclose(pixel, truth, atol=4e-3)
+    assert np.abs(pixel - truth).max() < 0.5 * np.abs(plain - truth).max(), (pixel, truth, plain)
+
+
+def test_dense_low_alpha_hair_is_as_near_the_reference_as_the_lists(renderer):
+    """Dense, low-alpha hair (6000 strands at 0.85 transparency on 64 x 64 pixels, hundreds of
+    fragments a pixel), both against the lists sorting 32 (the exact order of the nearest 32) by
+    mean FLIP (the report's metric on the hair's crop): ShortCut's shaded, depth-weighted tail is
+    nearer than the lists' 8 sorted and the rest in list order (measured, llvmpipe: lists
+    0.0057; K = 1, 4, 8: 0.0023, 0.0020, 0.0017); the coverage is the lists' (the same product
+    of 1 - alpha)."""
+    from hair_preview.addon.jobs.quality_report import hair_crop
+    from hair_preview.addon.metrics import image_error
+    base = scalp_groom(6000, 12)
+    hair = StrandSet(points=base.points, offsets=base.offsets, thickness=base.thickness,
+                     transparency=np.full(base.point_count, 0.85, np.float32))
+    view = framed(hair, 64)
     lists = draw(renderer, hair, view, Settings(**FAST))
     sorted_32 = draw(renderer, hair, view, Settings(sorted_fragments=32, **FAST))
-    hair_px = lists.aovs["fragments"] > 0
     assert lists.aovs["fragments"].max() > 50
-    errors = {}
+
+    def flip(frame):
+        crop = hair_crop(sorted_32.color, frame.color)
+        return image_error(sorted_32.color[crop], frame.color[crop])[0].mean_flip
+    errors = {"lists": flip(lists)}
     for k in (1, 4, 8):
         f = draw(renderer, hair, view, Settings(**{**SHORTCUT, "shortcut_layers": k}))
         assert_finite(f)
-        errors[k] = float(np.abs(f.color - sorted_32.color).mean())
+        errors[k] = flip(f)
         np.testing.assert_allclose(f.coverage, lists.coverage, atol=2e-4)
-        if k == 4:
-            diff = np.abs(f.color - lists.color)
-            assert diff.mean() < 0.006 and diff[hair_px].mean() < 0.032, (diff.mean(), diff[hair_px].mean())
-    assert errors[8] < 0.75 * errors[1] and errors[4] < 0.0065, errors
+    assert errors[4] < errors["lists"] and errors[8] <= errors[1], errors
 
 
 def test_lod_band_and_ambient_occlusion_variants(renderer):

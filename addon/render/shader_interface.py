@@ -98,7 +98,7 @@ TEXTURE = {
     "SHADOW_ATLAS": 4, "AO_DENSITY": 5, "STRAND_DATA": 8,   # strand data: 8..11 (tier 3.3)
     "SCENE_COLOR": 5, "SCENE_DEPTH": 6, "MESH_SHADOW_ATLAS": 7,   # the meshes (the composite has no AO)
     "SHADOW_FAR_ATLAS": 5,                                      # the mesh surfaces (they have no AO)
-    "SHORTCUT_NEAR": 12, "SHORTCUT_DEEPEST": 13, "SHORTCUT_NEAREST": 14, "SHORTCUT_TRANSMITTANCE": 15,
+    "SHORTCUT_NEAR": 12, "SHORTCUT_TAIL": 13, "SHORTCUT_NEAREST": 14, "SHORTCUT_TRANSMITTANCE": 15,
 }
 
 

@@ -4,37 +4,39 @@ to overflow. Three passes over every raster object:
 
 1. nearest depths: the K nearest fragment keys per pixel (camera depth bits with the alpha in
    the low byte) by an atomic-min chain into a (K + 2)-layer r32ui image, the pixel's fragment
-   count and farthest key in its last two, and the product of (1 - alpha) over all fragments by multiplicative
-   blending; no shading;
-2. shaded accumulation: a fullscreen gate writes each pixel's K-th depth into a depth buffer,
-   so the strands drawn against it (LEQUAL, no depth writes) reach the shader only at or in
-   front of the K-th depth: those are shaded with the frame's PCF and summed front to back
-   "over" by additive blending (each knows the alphas in front of it from the keys); the tail
-   behind is never shaded;
-3. resolve: the near layers' sum, the tail beneath it in the K-th layer's colour darkened by
-   the shadow maps down to the tail's middle (shortcut/resolve.frag has the formula), into the raster layer's colour and aux as
-   the linked-list resolve writes them.
+   count and farthest key in its last two, and the product of (1 - alpha) over all fragments by
+   multiplicative blending; no shading;
+2. shaded accumulation: a fullscreen gate writes each pixel's cut depth (the K-th where the near
+   layers hide the rest, else where the tail estimate below falls under 1/256) into a depth
+   buffer, then the strands drawn against it (LEQUAL, no depth writes) are shaded once each and
+   summed by additive blending: the K nearest
+   with the frame's PCF, each weighted by its alpha and the near alphas in front of it (their
+   exact "over"); the tail behind them with one shadow tap, weighted by its own alpha and the
+   tail's transmittance in front of it as estimated from its depth (TressFX's fill pass keeps an
+   alpha-weighted colour of the fragments it shades; here the tail is shaded too, so dense,
+   low-alpha hair, where most of a pixel's colour comes from behind the K-th, is neither a guess
+   from the near layers' colour nor darkened by a shadow lookup at one point);
+3. resolve: the near layers' sum over the tail's weighted mean colour, laid under the coverage
+   the near layers leave (shortcut/resolve.frag has the formula), into the raster layer's colour
+   and aux as the linked-list resolve writes them.
 
-With at most K fragments in a pixel the image is the linked lists' sorted one; the tail's
-error grows with the fragments behind the K-th (measured: tests/bench/bench_shortcut.py). The
-storage belongs to the depth pass; the other two read it from ``frame.storage["shortcut"]``."""
+With at most K fragments in a pixel the image is the exact sorted "over" of its fragments; the
+tail's error is that of its order, which a weighted mean does not keep (measured:
+tests/bench/bench_shortcut.py, the report's ShortCut rows). The storage belongs to the depth
+pass; the other two read it from ``frame.storage["shortcut"]``."""
 from __future__ import annotations
 
 import moderngl
-import numpy as np
 
 from ...gpu.dispatch import grid_groups
 from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_defines
-from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
+from .base import ProgramVariants, RenderPass, set_uniforms
 from .lod_composite import depth_projection
-from .frame_camera import bind_camera
-from .strand_shading import (EXPANSION_VERTEX, bind_shading, bind_strand_program, drawn_segments, scene_defines,
-                             shading_uniforms,
-                             strand_uniforms)
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_segments, scene_defines, strand_uniforms
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
 CLEAR_GROUP = GROUP["SHORTCUT_CLEAR"]   # shortcut/nearest_depths_clear.comp's local size (x and y)
-ACCUMULATION_TARGETS = ("near", "nearest", "deepest")   # RGBA32F each, pass 2's attachments
+ACCUMULATION_TARGETS = ("near", "nearest", "tail")   # RGBA32F each, pass 2's attachments
 TARGET_BYTES_PER_PIXEL = 4 + 16 * len(ACCUMULATION_TARGETS) + 4   # transmittance R32F, those, the gate's depth
 EXTRA_LAYERS = len(SHORTCUT_SLOTS)   # after the K nearest: the fragment count and the farthest key
 
@@ -48,8 +50,8 @@ def shortcut_bytes(width: int, height: int, layers: int) -> dict:
 
 
 class ShortCutStorage:
-    """The key image (K nearest, then the farthest), the transmittance target (pass 1) and the
-    near, tail and nearest accumulation targets (pass 2), made for one size and layer count and
+    """The key image (K nearest, then the count and the farthest), the transmittance target
+    (pass 1) and the near, nearest and tail accumulation targets (pass 2), made for one size and layer count and
     kept across frames."""
 
     def __init__(self, gpu, tier, layers: int):
@@ -95,7 +97,7 @@ class ShortCutStorage:
     def bind_targets(self, program) -> None:
         """The resolve's samplers: the accumulation targets and the transmittance."""
         units = {"near": TEXTURE["SHORTCUT_NEAR"], "nearest": TEXTURE["SHORTCUT_NEAREST"],
-                 "deepest": TEXTURE["SHORTCUT_DEEPEST"]}
+                 "tail": TEXTURE["SHORTCUT_TAIL"]}
         for name, unit in units.items():
             self.targets[name].use(unit)
         set_uniforms(program, {f"hp_shortcut_{name}": unit for name, unit in units.items()})
@@ -169,10 +171,11 @@ class ShortCutAccumulationPass(RenderPass):
         super().__init__(gpu, tier)
         defines = {"HP_SHORTCUT_LAYERS": int(layers)}
         self.programs = ProgramVariants(gpu, tier, EXPANSION_VERTEX, "shortcut/shaded_accumulation.frag", defines)
-        self.gate = ProgramVariants(gpu, tier, "common/fullscreen.vert", "shortcut/kth_depth_gate.frag", defines)
+        self.gate = ProgramVariants(gpu, tier, "common/fullscreen.vert", "shortcut/tail_cut_gate.frag", defines)
 
     def run(self, frame, obj=None) -> None:
-        """The gate (each pixel's K-th depth into the depth buffer), then the strands against it."""
+        """The gate (each pixel's cut depth into the depth buffer), then the strands against it,
+        near and tail summed into their targets."""
         ctx = self.gpu.ctx
         storage = frame.storage["shortcut"]
         fbo = storage.accumulation_fbo
@@ -185,6 +188,7 @@ class ShortCutAccumulationPass(RenderPass):
         mask = fbo.color_mask
         fbo.color_mask = tuple((False,) * 4 for _ in mask)
         program, vao = self.gate.get()
+        storage.bind_transmittance(program)
         set_uniforms(program, {"hp_depth_projection": depth_projection(frame.plan.view.projection)})
         vao.render(moderngl.TRIANGLES, vertices=3)
         fbo.color_mask = mask
@@ -193,7 +197,8 @@ class ShortCutAccumulationPass(RenderPass):
         ctx.enable(moderngl.BLEND)
         ctx.blend_func = moderngl.ONE, moderngl.ONE
         values = strand_uniforms(frame, aa=frame.plan.settings.coverage_aa)
-        _draw_strands(frame, self.programs, values, HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
+        _draw_strands(frame, self.programs, values, bind=storage.bind_transmittance,
+                      HP_PCF_RADIUS=frame.plan.settings.pcf_radius)
         fbo.depth_mask = True
         ctx.disable(moderngl.BLEND | moderngl.DEPTH_TEST)
 
@@ -207,9 +212,8 @@ class ShortCutResolvePass(RenderPass):
 
     def __init__(self, gpu, tier, layers: int):
         super().__init__(gpu, tier)
-        # One shadow tap per light (lights_visibility): the PCF kernel is compiled, never run.
         self.programs = ProgramVariants(gpu, tier, "common/fullscreen.vert", "shortcut/resolve.frag",
-                                        {"HP_SHORTCUT_LAYERS": int(layers), "HP_PCF_RADIUS": 0})
+                                        {"HP_SHORTCUT_LAYERS": int(layers)})
         self.programs.get()
 
     def run(self, frame, obj=None) -> None:
@@ -224,11 +228,6 @@ class ShortCutResolvePass(RenderPass):
         ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
         frame.storage["shortcut"].bind_depths(write=False)
         frame.storage["shortcut"].bind_targets(program)
-        view = frame.plan.view
-        inverse = np.linalg.inv(np.asarray(view.projection, np.float64) @ np.asarray(view.view_matrix, np.float64))
-        set_uniforms(program, {**shading_uniforms(frame), "hp_inv_view_projection": mat4_bytes(inverse)})
-        bind_camera(frame, program)
-        bind_shading(frame, program)
         vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self):
