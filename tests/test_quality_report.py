@@ -55,8 +55,8 @@ def test_quick_report_writes_the_table_the_plot_and_the_page(quick_report):
     assert set(report["reference"]["convergence"]) == {"supersampling", "sorted_fragments", "shadow_map_size",
                                                        "pcf_radius"}
     rows = report["rows"]
-    assert len(rows) == len(knob_sweep(Settings(), quick=True)) + 2 * 5    # + the LoD at two distances:
-    #                                      every strand, thinned at two rules, the volume and auto
+    assert len(rows) == len(knob_sweep(Settings(), quick=True)) + 2 * 6    # + the LoD at two distances:
+    #                      every strand, by ShortCut too, thinned at two rules, the volume and auto
     for row in rows:
         assert ROW_KEYS <= set(row), row
         assert 0.0 <= row["flip"] <= 1.0 and row["wall_ms"] > 0.0 and row["psnr"] > 0.0
@@ -156,6 +156,8 @@ def test_calibrate_writes_thresholds_that_render_reads(small_hair, quick_report,
     report = json.loads((out / "report.json").read_text())
     found = report["calibration"]
     assert json.loads((out / "calibration.json").read_text()) == found
+    oit = found["oit_technique"]
+    assert oit["choice"] in ("lists", "shortcut") and [m["distance"] for m in oit["measured"]] == [None, 3.0, 12.0]
     rule = report["left_out"]
     assert set(rule["saved"]) == {"keep_outputs", "ambient_occlusion"}
     assert {p["pass"] for p in rule["passes"]} >= {"ambient_occlusion", "voxelize", "light_depth_maps"}
@@ -218,6 +220,31 @@ def test_calibration_picks_the_cheapest_tier_within_the_margin_of_every_strand()
     whole = size(3, 900.0, 0.3, ((8.0, 0.1, 120.0),))
     whole[-1]["tiers"] = ["strands"]                               # the rule kept every strand: the full frame
     assert calibrate(whole)["lod_strands_per_px"] == 8.0
+
+
+def test_calibration_says_which_transparency_technique_serves_at_every_size():
+    """A peer technique is the choice only where it is within FLIP_MARGIN of the scene's own and
+    faster at every size the report swept (the scene's view and each distance)."""
+    from hair_preview.addon.jobs.quality_report import FLIP_MARGIN, calibrate, technique_choice
+
+    def rows(peer_flip, peer_ms):
+        out = [{"knob": "default", "label": "scene settings", "distance": None, "projected_px": 1000.0,
+                "flip": 0.05, "wall_ms": 100.0},
+               {"knob": "oit_technique", "label": "shortcut", "distance": None, "flip": peer_flip[0],
+                "wall_ms": peer_ms[0]}]
+        for i, distance in enumerate((3.0, 12.0)):
+            out += [{"knob": "lod", "label": "raster", "distance": distance, "projected_px": 500.0 / (i + 1),
+                     "flip": 0.05, "wall_ms": 100.0, "config": {"lod": "raster"}},
+                    {"knob": "oit_technique_by_size", "label": "shortcut", "distance": distance,
+                     "flip": peer_flip[i + 1], "wall_ms": peer_ms[i + 1]}]
+        return out
+    close = 0.05 + FLIP_MARGIN * 0.5
+    found = technique_choice(rows((close,) * 3, (80.0,) * 3), "lists")
+    assert found["choice"] == "shortcut" and len(found["measured"]) == 3
+    assert found["measured"][0]["shortcut"]["time_ratio"] == 0.8 and found["measured"][0]["lists"]["flip"] == 0.05
+    assert technique_choice(rows((close,) * 3, (80.0, 80.0, 120.0)), "lists")["choice"] == "lists", "slower once"
+    assert technique_choice(rows((close, 0.1, close), (80.0,) * 3), "lists")["choice"] == "lists", "worse once"
+    assert calibrate(rows((close,) * 3, (80.0,) * 3))["oit_technique"]["choice"] == "shortcut"
 
 
 def test_errors_count_the_hairs_crop_not_the_empty_frame():

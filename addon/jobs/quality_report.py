@@ -116,11 +116,17 @@ def thinned_label(per_px: float) -> str:
     return f"thinned {per_px:g}/px"
 
 
-def lod_sweep(quick: bool) -> list:
-    """Per distance: every strand, the thinned tier at each share rule, the volume, and auto."""
+OIT_PEERS = ("lists", "shortcut")   # the transparency techniques that draw the same look (opaque does not)
+
+
+def lod_sweep(quick: bool, technique: str = "lists") -> list:
+    """Per distance: every strand, then by the other transparency techniques, the thinned tier
+    at each share rule, the volume, and auto."""
     out = []
     for distance in (QUICK_DISTANCES if quick else DISTANCES):
         out.append(Config("lod", "raster", {"lod": "raster"}, distance))
+        out += [Config("oit_technique_by_size", peer, {"lod": "raster", "oit_technique": peer}, distance)
+                for peer in OIT_PEERS if peer != technique]
         out += [Config("lod", thinned_label(k), {"lod": "thinned", "lod_strands_per_px": k}, distance)
                 for k in (QUICK_THIN_STEPS if quick else THIN_STEPS)]
         out += [Config("lod", lod, {"lod": lod}, distance) for lod in ("volume", "auto")]
@@ -245,7 +251,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
     base = reference_for(scene.view, None)
     images["reference"] = base
     convergence = converged(measure, hair, scene, exact, factor, base)
-    configs = knob_sweep(scene.settings, quick) + lod_sweep(quick)
+    configs = knob_sweep(scene.settings, quick) + lod_sweep(quick, scene.settings.oit_technique)
     for index, config in enumerate(configs):
         view = at_distance(scene.view, hair, config.distance) if config.distance else scene.view
         reference = reference_for(view, config.distance) if config.distance else base
@@ -274,7 +280,7 @@ def run_report(scene: ReportScene, ctx=None, quick: bool = False, repeat: int = 
               "metric": "on the hair's crop (where either frame has hair, 4 px around): mean FLIP (LDR) of the "
                         "sRGB composites over white; RMSE and PSNR of their linear RGB",
               "flip_implementation": flip_implementation(),
-              "rows": rows, "calibration": calibrate(rows), "left_out": left_out(rows, measure, scene, hair),
+              "rows": rows, "calibration": calibrate(rows, technique=scene.settings.oit_technique), "left_out": left_out(rows, measure, scene, hair),
               "meshes": [{"name": m.key, "triangles": m.triangle_count} for m in scene.meshes]}
     return report, images
 
@@ -380,13 +386,38 @@ def _share_rule(sizes: list, strand_sizes: list, margin: float) -> tuple:
     return best, misses[best]
 
 
-def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
+def technique_choice(rows: list, technique: str, margin: float = FLIP_MARGIN) -> dict:
+    """Which transparency technique the sweep supports for this scene: at each size it swept
+    (the scene's view, then each distance) every peer's mean FLIP and wall time beside the
+    scene's technique's, and whether it serves (within ``margin`` of that FLIP against the same
+    reference, and faster); the choice is the peer that serves at every size (the fastest of
+    those), else the scene's own."""
+    full = {r["distance"]: r for r in rows if r["knob"] == "lod" and r["label"] == "raster"}
+    full.update({None: r for r in rows if r["knob"] == "default"})
+    peers = [r for r in rows if r["knob"] in ("oit_technique", "oit_technique_by_size") and r["label"] in OIT_PEERS
+             and r["distance"] in full]
+    measured = []
+    for distance, own in sorted(full.items(), key=lambda pair: -1.0 if pair[0] is None else pair[0]):
+        entry = {"distance": distance, "projected_px": own.get("projected_px"),
+                 technique: {"flip": own["flip"], "wall_ms": own["wall_ms"]}}
+        for r in (r for r in peers if r["distance"] == distance):
+            entry[r["label"]] = {"flip": r["flip"], "wall_ms": r["wall_ms"], "time_ratio":
+                                 round(r["wall_ms"] / max(own["wall_ms"], 1e-9), 3),
+                                 "serves": r["flip"] <= own["flip"] + margin and r["wall_ms"] < own["wall_ms"]}
+        measured.append(entry)
+    serving = [p for p in OIT_PEERS if p != technique and measured
+               and all(p in m and m[p]["serves"] for m in measured)]
+    choice = min(serving, key=lambda p: sum(m[p]["wall_ms"] for m in measured)) if serving else technique
+    return {"choice": choice, "scene": technique, "measured": measured}
+
+
+def calibrate(rows: list, margin: float = FLIP_MARGIN, technique: str = "lists") -> dict:
     """The LoD choice the distance sweep supports. At each measured size the cheapest tier whose
     mean FLIP against the converged reference is within ``margin`` of the full strands' own
     (every tier is listed with both numbers). The volume takes over at the largest size at and
     below which (every size measured) it serves so; the strands keep the smallest measured size
     past that (auto blends the two between); the thinned tier's share rule is _share_rule's.
-    None where the sweep shows no such size."""
+    None where the sweep shows no such size. The transparency technique: technique_choice's."""
     sizes = _lod_rows_by_distance(rows)
     volume_px = None
     for px, d in sizes:
@@ -404,6 +435,7 @@ def calibrate(rows: list, margin: float = FLIP_MARGIN) -> dict:
         measured.append({"projected_px": px, "full_flip": d["raster"]["flip"], "tiers": tiers, "cheapest": cheapest})
     return {"flip_margin": margin, "lod_volume_px": volume_px, "lod_raster_px": min(worse) if worse else None,
             "lod_strands_per_px": rule, "share_rule_misses_px": misses, "measured": measured,
+            "oit_technique": technique_choice(rows, technique, margin),
             "defaults": {"lod_volume_px": Settings.lod_volume_px, "lod_raster_px": Settings.lod_raster_px,
                          "lod_strands_per_px": Settings.lod_strands_per_px}}
 
