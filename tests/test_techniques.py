@@ -217,7 +217,7 @@ def test_the_techniques_own_reasons():
     assert d["fragment_list_resolve"] == (True, "sort the 12 nearest fragments per pixel, blend the rest")
     d = decisions(plan("shortcut", settings=Settings(oit_technique="shortcut", shortcut_layers=3)))
     assert d["shortcut_nearest_depths"][1].startswith("the 3 nearest depths per pixel")
-    assert d["shortcut_shaded_accumulation"][1].startswith("the 3rd depth as a depth-test gate")
+    assert d["shortcut_shaded_accumulation"][1].startswith("a depth-test gate at the 3rd depth")
     assert d["shortcut_resolve"][1].startswith("the 3 near layers")
 
 

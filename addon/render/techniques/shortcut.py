@@ -1,5 +1,6 @@
-"""ShortCut (TressFX 3): the K nearest layers of each pixel in order, the rest averaged beneath
-them, in fixed memory (passes/shortcut.py, gpu_shaders/shortcut/)."""
+"""ShortCut (TressFX 3): the K nearest layers of each pixel in order over the tail behind them
+(shaded with one shadow tap, weighted by its alphas and its estimated depth order), in fixed
+memory (passes/shortcut.py, gpu_shaders/shortcut/)."""
 from __future__ import annotations
 
 from ..frame_graph import PassSpec
@@ -24,7 +25,7 @@ def _sweep(settings, quick: bool) -> list:
 
 def _chosen(why: str, settings) -> str:
     return (f"{why} by ShortCut: the {settings.shortcut_layers} nearest layers per pixel "
-            f"in order, the rest averaged, in fixed memory")
+            f"in order over the shaded tail's weighted mean, in fixed memory")
 
 
 def _spec(name, what, create, description):
@@ -34,8 +35,8 @@ def _spec(name, what, create, description):
 
 TECHNIQUE = Technique(
     name="shortcut", mode="shortcut", label="ShortCut (bounded memory)",
-    description="TressFX 3's ShortCut: the nearest layers of each pixel in order, the rest averaged beneath "
-                "them; fixed memory (width x height x layers), a small error where many strands overlap",
+    description="TressFX 3's ShortCut: the nearest layers of each pixel in order over the shaded tail's "
+                "weighted mean; fixed memory (width x height x layers), the tail's order estimated",
     drawn_by="ShortCut draws the strands",
     chosen=_chosen,
     runs_on=lambda tier: tier.linked_lists,
@@ -47,13 +48,13 @@ TECHNIQUE = Technique(
               lambda g, t, p: ShortCutNearestDepthsPass(g, t, p.settings.shortcut_layers),
               "ShortCut (TressFX 3) pass 1: K nearest fragment keys per pixel, transmittance"),
         _spec("shortcut_shaded_accumulation",
-              "the {kth} depth as a depth-test gate, then only fragments at or in front of it "
-              "shaded (PCF) and summed front to back; those behind never shaded",
+              "a depth-test gate at the {kth} depth or where the tail's estimate falls under its "
+              "cut, then the {k} nearest shaded (PCF) and summed front to back, the tail "
+              "(one shadow tap) weighted by its alphas and estimated order",
               lambda g, t, p: ShortCutAccumulationPass(g, t, p.settings.shortcut_layers),
-              "ShortCut pass 2: K-th depth gate, additive near colour"),
+              "ShortCut pass 2: cut gate, additive near colour and tail"),
         _spec("shortcut_resolve",
-              "the {k} near layers over the tail in their colour, darkened by the shadow maps "
-              "at its middle; premultiplied RGBA",
+              "the {k} near layers over the tail's weighted mean colour; premultiplied RGBA",
               lambda g, t, p: ShortCutResolvePass(g, t, p.settings.shortcut_layers),
               "ShortCut pass 3: near layers, tail beneath, into the strand layer"),
     ),
