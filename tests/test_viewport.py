@@ -85,7 +85,7 @@ class HeadlessPath:
     def describe(self):
         return "headless"
 
-    def draw(self, hair, view, lights, settings, display, key, viewport_rect, region=0, meshes=()):
+    def draw(self, hair, view, lights, settings, display, key, viewport_rect, region=0, meshes=(), background=False):
         settings = settings.replace(shadow_map_size=128, meshes_in_image=False)   # the host draws them
         report = self.renderer.render(hair, view, lights, settings, meshes=meshes).report
         self.reports.append(report)

@@ -116,11 +116,14 @@ class AttachedPath:
         code = self.ctx.version_code
         return f"attached (Blender's OpenGL {code // 100}.{code // 10 % 10}, {self.renderer.gpu.renderer})"
 
-    def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=()) -> dict:
+    def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=(),
+             background: bool = False) -> dict:
         """Render the frame into Blender's framebuffer; when the region's frame ``key`` is the
         last one drawn, composite the kept layers again instead (Blender redraws a view for
         many reasons that change nothing of ours). ``meshes``: the scene's, which Blender draws:
-        they shadow the hair, and the hair's shadow is multiplied onto Blender's drawing of them."""
+        they shadow the hair, and the hair's shadow is multiplied onto Blender's drawing of them.
+        ``background`` (a refined frame) changes nothing here: Blender's context is only ours
+        inside its draw, so the frame is drawn whole in it."""
         with gl_state.preserved() as found:
             target = HostTarget(self.ctx.detect_framebuffer(), viewport, display.display, display.exposure,
                                 display.gamma, found["framebuffer_srgb"], display.depth_bias, display.passepartout)

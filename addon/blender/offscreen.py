@@ -20,11 +20,14 @@ from gpu_extras.batch import batch_for_shader
 from ..gpu import gl_context, shader_source
 from ..render.passes.lod_composite import depth_projection
 from ..render.passes.mesh_surfaces import HOST_DEPTH_PULL
+from ..gpu.gpu_wait import finish_released
 from ..render.renderer import MESH_AOVS, Renderer
+from ..render.slicing import Slices
 
 RENDER_TIMEOUT_S = 120.0     # a frame longer than this (software GL at full quality) is a failure
 START_TIMEOUT_S = 30.0
 READ = ("color", "depth")
+SLICE_BUDGET_S = 0.04      # per draw call of a background frame: the GIL passes between them
 
 
 class RenderThread:
@@ -148,7 +151,10 @@ class Compositor:
 class OffscreenPath:
     """The viewport session's offscreen renderer: ``draw(...)`` renders on the thread and
     composites over the viewport; per region it keeps the last frame's textures and reuses
-    them while that region's frame ``key`` is unchanged."""
+    them while that region's frame ``key`` is unchanged. A ``background`` frame (the refined
+    and full-quality ones) is built on the thread in slices (slicing.py) while the kept frame
+    stays on screen: ``draw`` returns at once, marked ``refining``, until it is whole; any other
+    frame of the region abandons it."""
 
     name = "offscreen"
 
@@ -156,54 +162,117 @@ class OffscreenPath:
         self.reason = reason
         self.thread = RenderThread()
         self.compositor = None
-        self._frames: dict = {}      # region -> (key, (colour, depth) textures, report)
+        self._frames: dict = {}      # region -> (key, (colour, depth) textures, shadow textures, report)
+        self._pending: dict = {}     # region -> (key, Future of the frame, abandon Event)
 
     def describe(self) -> str:
         info = self.thread.info
         return f"offscreen ({self.reason}; EGL OpenGL {info['gl']}, {info['renderer']})"
 
-    def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=()) -> dict:
+    def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=(),
+             background: bool = False) -> dict:
         """``meshes``: the scene's, which Blender draws: they hide and shadow the hair, and the
         hair's shadow on them comes back as a factor multiplied onto Blender's drawing."""
         if self.compositor is None:
             self.compositor = Compositor()
         kept = self._frames.get(region)
         reused = kept is not None and kept[0] == key
+        refining = False
         if not reused:
-            self._frames.pop(region, None)
-            kept = self._frames[region] = (key,) + self._render(hair, view, lights, settings, meshes)
-        projection = depth_projection(view.projection)
+            job = (hair, view, lights, settings, meshes)
+            # nothing kept to show meanwhile (a region's first frame): rendered now
+            frame = self._background(region, key, job) if background and kept else self._now(region, job)
+            if frame is not None:
+                kept = self._frames[region] = (key,) + _handed_over(frame)
+            refining = frame is None
+        projection = kept[4]
         if kept[2] is not None:
             shadow = replace(display, exposure=0.0, gamma=1.0, depth_bias=HOST_DEPTH_PULL, passepartout=())
             self.compositor.draw(kept[2], projection, shadow, viewport[:2], blend="MULTIPLY")
         self.compositor.draw(kept[1], projection, display, viewport[:2])
-        return dict(kept[3], composited_again=reused)
+        return dict(kept[3], composited_again=reused or refining, refining=refining)
 
-    def _render(self, hair, view, lights, settings, meshes) -> tuple:
-        """((colour, depth) textures, the mesh shadow's (factor, depth) textures or None, report)."""
-        if not meshes:
-            frame = self.thread.call(lambda renderer: renderer.render(hair, view, lights, settings, read=READ))
-            return (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")), None, frame.report
-        settings = settings.replace(meshes_in_image=False)
-        frame = self.thread.call(lambda renderer: renderer.render(hair, view, lights, settings, read=READ + MESH_AOVS,
-                                                                  meshes=meshes))
-        factor = frame.aovs["mesh_shadow"]
-        rgba = np.empty(factor.shape + (4,), np.float32)
-        rgba[..., :3] = factor[..., None]
-        rgba[..., 3] = factor < 1.0            # only where the hair's shadow falls
-        shadow = (_texture(rgba, "RGBA32F"), _texture(frame.aovs["mesh_depth"], "R32F"))
-        return (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")), shadow, frame.report
+    def _now(self, region, job):
+        self.abandon(region)
+        return self.thread.call(lambda renderer: _rendered(renderer, *job))
+
+    def _background(self, region, key, job):
+        """The frame when its background build is whole, else None (started if it was not)."""
+        pending = self._pending.get(region)
+        if pending is not None and pending[0] != key:
+            self.abandon(region)
+            pending = None
+        if pending is None:
+            stop = threading.Event()
+            slices = Slices(SLICE_BUDGET_S, stop.is_set)
+            future = self.thread.submit(lambda renderer: _rendered(renderer, *job, slices=slices))
+            pending = self._pending[region] = (key, future, stop)
+        if not pending[1].done():
+            return None
+        del self._pending[region]
+        return pending[1].result()
+
+    def refining(self) -> bool:
+        """Whether a background frame is being built."""
+        return bool(self._pending)
+
+    def refined(self) -> bool:
+        """Whether a background frame is whole and waits for its region's redraw."""
+        return any(p[1].done() for p in self._pending.values())
+
+    def abandon(self, region) -> None:
+        pending = self._pending.pop(region, None)
+        if pending is not None:
+            pending[2].set()
 
     def drop_kept_frames(self) -> None:
         self._frames.clear()
 
     def forget(self, key: str) -> None:
         self._frames.clear()
+        for region in list(self._pending):
+            self.abandon(region)
         self.thread.submit(lambda renderer: renderer.forget(key))
 
     def release(self, gl: bool = True) -> None:
         """End the thread (its context is its own: ``gl``, whether Blender's window context is
         still there, does not matter here)."""
+        for region in list(self._pending):
+            self.abandon(region)
         self.thread.release()
         self.compositor = None
         self._frames.clear()
+
+
+def _rendered(renderer, hair, view, lights, settings, meshes, slices=None):
+    """The frame as numpy (on the render thread); ``slices``: built in slices, waits with the
+    GIL released, abandoned when they say so."""
+    renderer.slices = slices
+    if slices is not None:
+        slices.wait = lambda: finish_released(renderer.gpu.ctx)
+        slices.check()
+    try:
+        if not meshes:
+            frame = renderer.render(hair, view, lights, settings, read=READ)
+        else:
+            frame = renderer.render(hair, view, lights, settings.replace(meshes_in_image=False),
+                                    read=READ + MESH_AOVS, meshes=meshes)
+    finally:
+        renderer.slices = None
+    if slices is not None:
+        frame.report["slices"] = slices.report()
+    return frame, depth_projection(view.projection)
+
+
+def _handed_over(rendered) -> tuple:
+    """(colour, depth) textures, the mesh shadow's (factor, depth) textures or None, the
+    report, the depth projection it was rendered with (Blender's main thread: gpu textures)."""
+    frame, projection = rendered
+    shadow = None
+    if "mesh_shadow" in frame.aovs:
+        factor = frame.aovs["mesh_shadow"]
+        rgba = np.empty(factor.shape + (4,), np.float32)
+        rgba[..., :3] = factor[..., None]
+        rgba[..., 3] = factor < 1.0            # only where the hair's shadow falls
+        shadow = (_texture(rgba, "RGBA32F"), _texture(frame.aovs["mesh_depth"], "R32F"))
+    return (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")), shadow, frame.report, projection

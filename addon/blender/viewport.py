@@ -33,10 +33,12 @@ from ..strands import HairError
 from . import compat, live_updates
 from .live_updates import TRACKER, is_hair, object_key
 from .viewport_meshes import frame_meshes
+from .viewport_stats import object_tier, stats_lines  # noqa: F401 (viewport.object_tier, the panel's)
 from .pacing import REST_SECONDS, NavigationBudget, Pacer  # noqa: F401 (viewport.REST_SECONDS)
 from .viewport_display import (DEPTH_BIAS, Display, camera_frame_rect, display_of,  # noqa: F401 (viewport.*)
                                passepartout_of, region_view)
 
+POLL_SECONDS = 0.05          # how often a building background frame is asked whether it is whole
 DEFAULT_NAVIGATION_BUDGET_MS = 33.3   # until the scene's navigation_budget_ms is read
 OFFSCREEN_ENV = "HAIR_PREVIEW_OFFSCREEN"
 DEFAULT_SUN = ((0.3, 0.6, -1.0), (1.0, 0.98, 0.95), 2.5)   # direction, colour, strength: a scene without lights
@@ -206,10 +208,9 @@ class Session:
             self.status = f"off: {_one_line(exc)}"
             return
         signature = repr(full)
-        if self.failure is not None:
-            if self.failure_for == signature:
-                return
-            self.failure = None
+        if self.failure is not None and self.failure_for == signature:
+            return
+        self.failure = None
         hair, records, skipped = self._hair(inputs, render)
         if not hair:
             self.status = "nothing to draw: " + (skipped[0] if skipped else
@@ -235,12 +236,15 @@ class Session:
                 self.path = self.opener()
             start = time.perf_counter()
             report = self.path.draw(hair, view, lights, settings, display, key, inputs.viewport, inputs.region,
-                                    meshes)
+                                    meshes, **({"background": True} if stage != "navigation" else {}))
             draw_ms = (time.perf_counter() - start) * 1000.0
         except Exception as exc:  # noqa: BLE001 - remembered, said once, not retried per redraw
             self._fail(exc, signature)
             return
         self.keys.update(h.key for h in hair)
+        if report.get("refining"):
+            self._refining(stage, pacer, report, draw_ms, display.note)
+            return
         quality = self._after_stage(stage, pacer, report, draw_ms, settings)
         self.report = dict(report, path=self.path.name, quality=quality, draw_ms=round(draw_ms, 3),
                            colour=display.note, skipped=skipped)
@@ -250,6 +254,17 @@ class Session:
             _schedule_settle(pacer.rest)
         elif pacer.owes_final:
             _schedule_settle(0.0)
+
+    def _refining(self, stage: str, pacer: Pacer, report: dict, draw_ms: float, colour: str) -> None:
+        """The stage's frame builds in the background (offscreen.py): the kept frame shows, the
+        stage holds until it is whole, and a timer redraws then."""
+        if stage == "refine":
+            pacer.refined_for = None
+        label = "refined" if stage == "refine" else "full quality"
+        self.report = dict(report, path=self.path.name, quality=f"building the {label} frame",
+                           draw_ms=round(draw_ms, 3), colour=colour)
+        self.status = f"{self.path.describe()} · building the {label} frame (the last one shows meanwhile)"
+        _schedule_poll()
 
     def _stage_settings(self, scene, stage: str, full):
         if stage == "navigation":
@@ -370,6 +385,19 @@ def _settle():
     return None
 
 
+def _poll():
+    """While a background frame builds: redraw once one is whole (the UI never waits for it)."""
+    paths = [s.path for s in _SESSIONS.values() if getattr(s.path, "refining", lambda: False)()]
+    if any(p.refined() for p in paths):
+        live_updates.redraw_3d_views()
+    return POLL_SECONDS if paths else None
+
+
+def _schedule_poll() -> None:
+    if not bpy.app.timers.is_registered(_poll):
+        bpy.app.timers.register(_poll, first_interval=POLL_SECONDS)
+
+
 def _schedule_settle(seconds: float) -> None:
     if not bpy.app.timers.is_registered(_settle):
         bpy.app.timers.register(_settle, first_interval=seconds)
@@ -425,29 +453,6 @@ def draw_status(layout, context) -> None:
     layout.label(text=text, icon="ERROR" if text.startswith("off:") else "INFO")
 
 
-def object_tier(entry: dict) -> str:
-    """'thinned 12% (shadows 100%)', 'strands', 'volume' or 'strands+volume band' for one report object."""
-    tier = entry.get("tier", entry["lod"])
-    if tier == "thinned":
-        tier = f"thinned {entry['share']:.0%} (shadows {entry['shadow_share']:.0%})"
-    return f"{tier}+volume band" if entry["lod"] == "blend" else tier
-
-
-def stats_lines(report: Optional[dict]) -> list:
-    """The stats panel's lines from a frame report."""
-    if not report:
-        return ["no frame drawn yet"]
-    lines = [f"{report['path']}, tier {report['tier']}: {report['quality']} ({report['mode']})",
-             f"{report['strands']:,} strands, {report['segments']:,} segments, {report['width']}x{report['height']}"]
-    lines += [f"{o['name']}: {object_tier(o)}, {o['projected_px']:.0f} px, {o['gpu_state']}" for o in report["objects"]]
-    lines += [f"{p['name']}{' ' + p['object'] if 'object' in p else ''}: {p['gpu_ms']:.2f} ms"
-              for p in report["passes"] if p["ran"]]
-    reused = " (composited again, not rendered)" if report.get("composited_again") else ""
-    lines.append(f"GPU {report['total_gpu_ms']:.2f} ms, redraw {report['draw_ms']:.1f} ms{reused}")
-    lines.append(f"uploaded {report['uploaded_bytes']:,} B, read back {report['read_back_bytes']:,} B")
-    return lines
-
-
 def draw_stats(layout, context) -> None:
     column = layout.column(align=True)
     for line in stats_lines(last_report(context)):
@@ -469,6 +474,7 @@ def unregister():
         _HANDLE = None
     while _release_on_load in bpy.app.handlers.load_pre:
         bpy.app.handlers.load_pre.remove(_release_on_load)
-    if bpy.app.timers.is_registered(_settle):
-        bpy.app.timers.unregister(_settle)
+    for timer in (_settle, _poll):
+        if bpy.app.timers.is_registered(timer):
+            bpy.app.timers.unregister(timer)
     release_all()

@@ -110,6 +110,7 @@ class FrameState:
     storage: dict = field(default_factory=dict)  # what a technique's passes hand on, by technique mode
     uploaded_bytes: int = 0
     stats: dict = field(default_factory=dict)
+    slices: Optional[object] = None  # slicing.Slices: strand draws cut into calls (None: whole)
 
 
 Decision = tuple  # (ran: bool, reason: str)

@@ -154,6 +154,7 @@ class Renderer:
         self._layers: dict = {}
         self._last_rects: dict = {}
         self._last_host: Optional[tuple] = None   # (FrameState, report) of the last frame drawn into a HostTarget
+        self.slices = None       # slicing.Slices for the frames drawn now (a worker's refinement), else None
 
     def insert_pass(self, spec: PassSpec, before: Optional[str] = None, after: Optional[str] = None):
         self.passes = with_pass(self.passes, spec, before, after)
@@ -198,6 +199,8 @@ class Renderer:
         self._last_host = None
         with gl_state.preserved():
             frame, records, changes = self._draw(hair, view, list(lights or []), settings, target, read, meshes)
+            if self.slices is not None:
+                self.slices.settle()
             readback = Readback()
             images = self._read(frame, read, readback)
         result = self._frame(frame, records, changes, images, readback.bytes, target)
@@ -369,7 +372,7 @@ class Renderer:
         return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
                           shading_block=self._shading_block, camera_block=self._camera_block,
                           last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size),
-                          mesh_layer=mesh_layer)
+                          mesh_layer=mesh_layer, slices=self.slices)
 
     def _clear_layers(self, frame: FrameState) -> None:
         """The strand layer is cleared whole; the volume layer is cleared by the raymarch pass,

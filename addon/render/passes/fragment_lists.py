@@ -16,6 +16,7 @@ import numpy as np
 from ...gpu.dispatch import grid_groups
 from ..settings import DEFERRED_NODE_BYTES, NODE_BYTES, Settings
 from ..shader_interface import GROUP, IMAGE, LIST_END, SSBO, render_defines
+from ..slicing import draw_segments, settle
 from .ambient_occlusion import bind_ambient_occlusion
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .frame_camera import bind_camera
@@ -216,7 +217,7 @@ class FragmentListBuildPass(RenderPass):
             if extra:                                   # HP_DEFERRED: the node holds the object's index
                 set_uniforms(program, {"hp_object_index": index})
             self.storage.bind(program)
-            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+            draw_segments(frame, vao, moderngl.TRIANGLES, 6, drawn_segments(hair))
         ctx.scissor = None
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         fbo.color_mask = ((True,) * 4, (True,) * 4)
@@ -288,6 +289,7 @@ class FragmentListResolvePass(RenderPass):
                 bind_ambient_occlusion(ao, program)
             lists.bind(program)
             vao.render(moderngl.TRIANGLES, vertices=3)
+            settle(frame)
         ctx.scissor = None
 
     def release(self):

@@ -12,6 +12,7 @@ import moderngl
 
 from ..lights import light_camera
 from ..shader_interface import FAR_DEPTH, render_defines
+from ..slicing import draw_segments
 from .base import RenderPass, mat4_bytes, set_uniforms
 from .strand_shading import shadow_segments
 
@@ -106,6 +107,7 @@ class LightDepthPass(RenderPass):
         ctx.depth_func = "<"
         lo, hi = plan.bbox
         cameras, tiles, rebuilt, reused = {}, {}, [], []
+        self._kept_for = None        # an abandoned frame (slicing.py) leaves no half-drawn map kept
         for tile, index in enumerate(plan.shadow_lights):
             cam = light_camera(plan.shaded_lights[index], lo, hi)
             cameras[index] = cam
@@ -118,9 +120,9 @@ class LightDepthPass(RenderPass):
             fbo.clear(FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, FAR_DEPTH, depth=1.0, viewport=(tile * size, 0, size, size))
             set_uniforms(self.program, {"hp_light_view_projection": mat4_bytes(cam.view_projection),
                                         "hp_light_view": mat4_bytes(cam.view_matrix)})
-            self._draw_casters(plan)
+            self._draw_casters(frame)
             if far_wanted(plan):
-                self._draw_farthest(plan, tile, size)
+                self._draw_farthest(frame, tile, size)
                 fbo.use()
                 ctx.enable(moderngl.DEPTH_TEST)
         far = self.far if far_wanted(plan) else None
@@ -130,12 +132,12 @@ class LightDepthPass(RenderPass):
         frame.stats["shadow_map"] = dict(self._stats, rebuilt=rebuilt, reused=reused)
         self._kept_for = keys
 
-    def _draw_casters(self, plan) -> None:
-        for hair in casters(plan):
+    def _draw_casters(self, frame) -> None:
+        for hair in casters(frame.plan):
             hair.state.buffers.bind(self.program)
-            self.vao.render(moderngl.LINES, vertices=2 * shadow_segments(hair))
+            draw_segments(frame, self.vao, moderngl.LINES, 2, shadow_segments(hair))
 
-    def _draw_farthest(self, plan, tile: int, size: int) -> None:
+    def _draw_farthest(self, frame, tile: int, size: int) -> None:
         """The tile's farthest strand per texel: the same lines, no depth test, a MAX blend."""
         ctx = self.gpu.ctx
         self.far_fbo.use()
@@ -144,7 +146,7 @@ class LightDepthPass(RenderPass):
         ctx.disable(moderngl.DEPTH_TEST)
         ctx.enable(moderngl.BLEND)
         ctx.blend_equation = moderngl.MAX
-        self._draw_casters(plan)
+        self._draw_casters(frame)
         ctx.blend_equation = moderngl.FUNC_ADD
         ctx.disable(moderngl.BLEND)
 

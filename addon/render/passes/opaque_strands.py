@@ -8,6 +8,7 @@ from __future__ import annotations
 import moderngl
 
 from ..settings import Settings
+from ..slicing import draw_segments
 from .base import ProgramVariants, RenderPass
 from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_segments, scene_defines, strand_uniforms
 
@@ -41,7 +42,7 @@ class OpaqueStrandPass(RenderPass):
             program, vao = self.programs.for_object(hair, HP_PCF_RADIUS=frame.plan.settings.pcf_radius,
                                                     **scene_defines(frame))
             bind_strand_program(frame, hair, program, values)
-            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+            draw_segments(frame, vao, moderngl.TRIANGLES, 6, drawn_segments(hair))
 
     def _draw_depth(self, frame, fbo, values) -> None:
         """The nearest strand's depth per pixel, colour writes off: with a PCF shadow lookup per
@@ -53,7 +54,7 @@ class OpaqueStrandPass(RenderPass):
         for hair in frame.plan.raster:
             program, vao = self.depth_programs.for_object(hair, **scene_defines(frame, shaded=False))
             bind_strand_program(frame, hair, program, values, shaded=False)
-            vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+            draw_segments(frame, vao, moderngl.TRIANGLES, 6, drawn_segments(hair))
         fbo.color_mask = mask
 
     def release(self):

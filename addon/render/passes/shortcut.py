@@ -25,6 +25,7 @@ import numpy as np
 
 from ...gpu.dispatch import grid_groups
 from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_defines
+from ..slicing import draw_segments
 from .base import ProgramVariants, RenderPass, mat4_bytes, set_uniforms
 from .lod_composite import depth_projection
 from .frame_camera import bind_camera
@@ -126,7 +127,7 @@ def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, sha
         bind_strand_program(frame, hair, program, values, shaded)
         if bind is not None:
             bind(program)
-        vao.render(moderngl.TRIANGLES, vertices=6 * drawn_segments(hair))
+        draw_segments(frame, vao, moderngl.TRIANGLES, 6, drawn_segments(hair))
 
 
 class ShortCutNearestDepthsPass(RenderPass):
