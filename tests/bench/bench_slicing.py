@@ -22,48 +22,65 @@ from hair_preview.addon.render.slicing import Slices  # noqa: E402
 WIDTH, HEIGHT = 1311, 786
 
 
-def timed(renderer, hair, view, lights, slices):
-    """(ms, longest tick gap ms, frame) of one frame rendered on a thread of its own."""
-    gaps, out, stop = [], {}, threading.Event()
+def on_a_thread(work):
+    """``work()``'s result, run on a thread of its own while this one ticks every 10 ms; and
+    the moments of the ticks (perf_counter seconds)."""
+    ticks, out, done = [time.perf_counter()], {}, threading.Event()
 
-    def work():
-        renderer.gpu.make_current()
-        renderer.slices = slices
-        if slices is not None:
-            slices.wait = lambda: finish_released(renderer.gpu.ctx)
-        start = time.perf_counter()
-        out["frame"] = renderer.render(hair, view, lights, Settings(timing=False), read=("color", "depth"))
-        out["ms"] = (time.perf_counter() - start) * 1e3
-        renderer.slices = None
-        stop.set()
-    thread = threading.Thread(target=work)
-    last = time.perf_counter()
+    def run():
+        try:
+            out["result"] = work()
+        finally:
+            done.set()
+    thread = threading.Thread(target=run)
     thread.start()
-    while not stop.is_set():
+    while not done.is_set():
         time.sleep(0.01)
-        now = time.perf_counter()
-        gaps.append(now - last)
-        last = now
+        ticks.append(time.perf_counter())
     thread.join()
-    return out["ms"], max(gaps) * 1e3, out["frame"]
+    return out["result"], np.array(ticks)
 
 
-def main():
+def longest_gap(ticks, start: float, end: float) -> float:
+    """The longest gap between ticks that overlaps [start, end] (seconds)."""
+    gaps = np.diff(ticks)
+    overlap = (ticks[1:] > start) & (ticks[:-1] < end)
+    return float(gaps[overlap].max(initial=0.0))
+
+
+def frames():
+    """On the render thread (its EGL context is its own): the frame whole, then sliced, each
+    with its time and the moment it started and ended."""
     strands = demo_groom()
     lo, hi = strands.bbox()
     centre = (lo + hi) / 2
     view = View(look_at(EYE * 0.6 + centre * 0.4, centre), demo_projection(), WIDTH, HEIGHT)
     lights = [Light.sun(SUN_DIRECTION, (1.0, 1.0, 1.0), SUN_RADIANCE)]
     hair = HairObject("demo", strands, 1)
-    renderer = Renderer(gl_context.create_headless_context())
+    context = gl_context.create_headless_context()
+    renderer = Renderer(context)
     renderer.render(hair, view, lights, Settings(timing=False))       # buffers and programs
-    whole_ms, whole_gap, whole = timed(renderer, hair, view, lights, None)
-    slices = Slices(0.04)
-    sliced_ms, sliced_gap, sliced = timed(renderer, hair, view, lights, slices)
-    same = np.array_equal(whole.color, sliced.color) and np.array_equal(whole.depth, sliced.depth)
-    print(f"whole:  {whole_ms:8.0f} ms, longest tick gap {whole_gap:6.0f} ms")
-    print(f"sliced: {sliced_ms:8.0f} ms, longest tick gap {sliced_gap:6.0f} ms, {slices.report()}")
-    print(f"sliced / whole time {sliced_ms / whole_ms:.2f}; images identical: {same}")
+    out = []
+    for slices in (None, Slices(0.04)):
+        renderer.slices = slices
+        if slices is not None:
+            slices.wait = lambda: finish_released(context.ctx)
+        start = time.perf_counter()
+        frame = renderer.render(hair, view, lights, Settings(timing=False), read=("color", "depth"))
+        out.append((start, time.perf_counter(), frame, slices))
+    renderer.slices = None
+    renderer.release()
+    context.release()
+    return out
+
+
+def main():
+    (whole, sliced), ticks = on_a_thread(frames)
+    for name, (start, end, _, slices) in (("whole", whole), ("sliced", sliced)):
+        print(f"{name:>6}: {(end - start) * 1e3:8.0f} ms, longest tick gap {longest_gap(ticks, start, end) * 1e3:6.0f} ms"
+              + (f", {slices.report()}" if slices else ""))
+    same = np.array_equal(whole[2].color, sliced[2].color) and np.array_equal(whole[2].depth, sliced[2].depth)
+    print(f"sliced / whole time {(sliced[1] - sliced[0]) / (whole[1] - whole[0]):.2f}; images identical: {same}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,59 @@
+"""How long Blender's UI stops while the overlay refines, in real windows
+(tests/window/refine_stall.py): the longest gap between 10 ms timer calls from the last view
+move until the full-quality frame is on screen, with that frame's bytes read back and redraw
+time. Aim (issue 28): no gap above 0.25 s at 20k strands on llvmpipe.
+
+    .venv/bin/python tests/bench/bench_refine_stall.py [--windows 5.2-vulkan,...] [--count 20000]
+        [--size 1600x900] [--repo DIR]   (DIR: the checkout whose `make extension` zip is measured)
+"""
+import argparse
+import glob
+import os
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # tests/: window.launch
+from window import launch  # noqa: E402
+
+AIM_S = 0.25
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--windows", default="5.2-vulkan,5.2-opengl")
+    parser.add_argument("--count", type=int, default=20000)
+    parser.add_argument("--size", default="1600x900")
+    parser.add_argument("--repo", default=launch.REPO)
+    parser.add_argument("--timeout", type=int, default=1800)
+    args = parser.parse_args()
+    status = 0
+    for window in args.windows.split(","):
+        why = launch.missing(window)
+        if why:
+            print(f"{window}: skipped: {why}")
+            continue
+        session = launch.Session(window, os.path.join(launch.REPO, "out", "windows", f"stall-{window}"))
+        try:
+            if window != "3.4":
+                subprocess.run(["make", "--no-print-directory", "extension"], cwd=args.repo, capture_output=True)
+                zips = glob.glob(os.path.join(args.repo, "dist", "hair_preview-*-linux_x64.zip"))
+                session.install_zip(zips[0])
+            output, folder, result = session.run("refine_stall.py", "run", ["--count", args.count], size=args.size,
+                                                 timeout=args.timeout)
+        finally:
+            session.close()
+        if result is None or "error" in result:
+            print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
+            status = 1
+            continue
+        gap = result["longest_gap_s"]
+        print(f"{window}: Blender {result['blender']} {result['backend']}, {result['gpu']}, {result['window']}, "
+              f"{result['strands']} strands, {result['path']}: longest UI gap {gap:.2f} s "
+              f"(aim <= {AIM_S}: {'met' if gap <= AIM_S else 'missed'}), full quality {result['full_after_s']:.1f} s "
+              f"after the last move, read back {result['read_back_bytes']:,} B, full redraw "
+              f"{result['full_redraw_ms']:.0f} ms (overlay {result['full_draw_ms']:.0f} ms); stages {result['qualities']}")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
