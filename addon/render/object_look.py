@@ -73,3 +73,10 @@ class ObjectLook:
         """The look every object of a frame drawn with ``settings`` alone has."""
         return cls(**{f.name: getattr(settings, SETTINGS_NAMES.get(f.name, f.name))
                       for f in fields(cls) if f.name not in OWN_FIELDS})
+
+
+def volume_colour(strands, look: ObjectLook) -> tuple:
+    """The volume's one hair colour for a StrandSet: the strands' mean, or the look's base colour."""
+    if strands.color is None or not strands.point_count:
+        return tuple(look.base_color)
+    return tuple(float(c) for c in strands.color.mean(axis=0))

@@ -31,7 +31,7 @@ from .passes.strand_shading import drawn_segments
 from .lod import choose_lod, projected_size_px, strand_width_px, with_share
 from .curve_subdivision import longest_segment, subdivisions
 from .thinning import groom_depth
-from .object_look import ObjectLook
+from .object_look import ObjectLook, volume_colour
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
 from .passes.frame_camera import camera_values
@@ -155,6 +155,7 @@ class Renderer:
         self._layers: dict = {}
         self._last_rects: dict = {}
         self._last_host: Optional[tuple] = None   # (FrameState, report) of the last frame drawn into a HostTarget
+        self.slices = None       # slicing.Slices for the frames drawn now (a worker's refinement), else None
 
     def insert_pass(self, spec: PassSpec, before: Optional[str] = None, after: Optional[str] = None):
         self.passes = with_pass(self.passes, spec, before, after)
@@ -199,6 +200,8 @@ class Renderer:
         self._last_host = None
         with gl_state.preserved():
             frame, records, changes = self._draw(hair, view, list(lights or []), settings, target, read, meshes)
+            if self.slices is not None:
+                self.slices.settle()
             readback = Readback()
             images = self._read(frame, read, readback)
         result = self._frame(frame, records, changes, images, readback.bytes, target)
@@ -319,7 +322,7 @@ class Renderer:
                 change = "rebuilt (its base colour, strand diameter or tier changed)"
         if lod.lod in ("volume", "blend"):
             fo.hair_color = state.memo("hair_color", (token, look.base_color),
-                                       lambda: _hair_colour(strands, look))
+                                       lambda: volume_colour(strands, look))
             held = state.volume_choice
             if settings.hold_volume_grids and held is not None and held[0] == look.volume_resolution:
                 fo.volume_resolution, fo.volume_stride = held[1:]
@@ -371,7 +374,7 @@ class Renderer:
         return FrameState(self.gpu, plan, target, viewport, raster_layer, volume_layer, self.fallbacks,
                           shading_block=self._shading_block, camera_block=self._camera_block,
                           last_volume_rect=self._last_rects.get("volume"), composite_rect=(0, 0, *size),
-                          mesh_layer=mesh_layer)
+                          mesh_layer=mesh_layer, slices=self.slices)
 
     def _clear_layers(self, frame: FrameState) -> None:
         """The strand layer is cleared whole; the volume layer is cleared by the raymarch pass,
@@ -478,13 +481,6 @@ def _mesh_aovs(frame: FrameState, readback: Readback) -> dict:
     mesh = layer["color"][..., 3] > 0.5
     return {"mesh_shadow": np.where(mesh, layer["color"][..., 0], 1.0).astype(np.float32),
             "mesh_depth": layer["depth"]}
-
-
-def _hair_colour(strands: StrandSet, look: ObjectLook) -> tuple:
-    """The volume's one hair colour: the strands' mean, or the look's base colour."""
-    if strands.color is None or not strands.point_count:
-        return tuple(look.base_color)
-    return tuple(float(c) for c in strands.color.mean(axis=0))
 
 
 def render_frame(strands, view: View, lights: Sequence[Light] = (), settings: Optional[Settings] = None,

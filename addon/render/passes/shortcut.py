@@ -30,9 +30,10 @@ import moderngl
 
 from ...gpu.dispatch import grid_groups
 from ..shader_interface import GROUP, IMAGE, SHORTCUT_SLOTS, TEXTURE, render_defines
+from ..slicing import draw_segments
 from .base import ProgramVariants, RenderPass, set_uniforms
 from .lod_composite import depth_projection
-from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_vertices, scene_defines, strand_uniforms
+from .strand_shading import EXPANSION_VERTEX, bind_strand_program, drawn_pieces, scene_defines, strand_uniforms
 
 DEPTH_IMAGE_UNIT = IMAGE["SHORTCUT_DEPTHS"]
 CLEAR_GROUP = GROUP["SHORTCUT_CLEAR"]   # shortcut/nearest_depths_clear.comp's local size (x and y)
@@ -128,7 +129,7 @@ def _draw_strands(frame, programs: ProgramVariants, values: dict, bind=None, sha
         bind_strand_program(frame, hair, program, values, shaded)
         if bind is not None:
             bind(program)
-        vao.render(moderngl.TRIANGLES, vertices=drawn_vertices(hair))
+        draw_segments(frame, vao, moderngl.TRIANGLES, 6, drawn_pieces(hair))
 
 
 class ShortCutNearestDepthsPass(RenderPass):

@@ -144,9 +144,9 @@ def drawn_segments(obj) -> int:
     return buffers.segments_drawn(strands_drawn(obj.lod.thinning, buffers.strand_count))
 
 
-def drawn_vertices(obj) -> int:
-    """The vertices of an object's strand draw: six per piece of each drawn segment."""
-    return 6 * drawn_segments(obj) * obj.subdivisions
+def drawn_pieces(obj) -> int:
+    """The quads of an object's strand draw (six vertices each): its drawn segments' pieces."""
+    return drawn_segments(obj) * obj.subdivisions
 
 
 def shadow_segments(obj) -> int:
