@@ -7,7 +7,9 @@ tests/window/overlay_shots.py runs the steps inside each window and grabs the X 
 the 3D view's pixels are checked: the harness's own quad lands where the view projects it,
 the overlay's pixels go when it is off, match the headless render of the same view and
 settings within a FLIP threshold, leave the cube in front alone, follow moved points in the
-next redraw, and disabling the add-on leaves no handler. Screenshots stay in out/windows/.
+next redraw, draw the curves in the pieces the headless renderer cuts them into, read back only
+the hair's rectangle offscreen, and disabling the add-on leaves no handler. Screenshots stay in
+out/windows/.
 """
 import glob
 import json
@@ -128,6 +130,7 @@ def reference(case, gpu):
                                 read=("color",))
     finally:
         renderer.release()
+    meta["pieces"] = frame.report["objects"][0].get("curve_pieces")
     return frame.color, meta
 
 
@@ -235,3 +238,24 @@ def test_the_window_takes_the_expected_path(case):
     want = "offscreen" if case["forced"] or vulkan else "attached"
     assert report["path"] == want, case["steps"]["on"]["status"]
     assert case["result"]["backend"] == ("VULKAN" if vulkan else "OPENGL")
+
+
+def test_the_overlay_draws_the_curves_as_blender_evaluates_them(case, reference):
+    """Blender's hair curves are Catmull-Rom: the overlay cuts their segments into the pieces its
+    headless twin cuts them into at this view (tests/test_curve_pieces.py: within half a pixel
+    of Blender's evaluated points), more than one at the harness's distance."""
+    drawn = case["steps"]["on"]["report"]["objects"][0]
+    note(case, curve_pieces=drawn["curve_pieces"])
+    assert drawn["curve_pieces"] == reference[1]["pieces"] > 1
+
+
+def test_the_offscreen_hand_over_reads_back_only_the_hair(case):
+    """Offscreen, a frame sends back the hair's rectangle only: half-float colour and depth, 12
+    bytes a pixel of it, where a whole RGBA32F + R32F frame was 20 a pixel."""
+    report = case["steps"]["on"]["report"]
+    if report["path"] != "offscreen":
+        pytest.skip("the attached path reads nothing back")
+    x, top, w, h = report["hand_over_rect"]
+    whole = 20 * report["width"] * report["height"]
+    note(case, read_back_bytes=report["read_back_bytes"], whole_frame_bytes=whole, hand_over_rect=[x, top, w, h])
+    assert report["read_back_bytes"] == 12 * w * h <= 0.6 * whole

@@ -96,6 +96,7 @@ def _shader():
     info.push_constant("VEC4", "hp_display")
     info.push_constant("FLOAT", "hp_depth_bias")
     info.push_constant("IVEC2", "hp_offset")
+    info.push_constant("IVEC2", "hp_rect_origin")
     info.push_constant("VEC4", "hp_passepartout")
     info.push_constant("FLOAT", "hp_passepartout_alpha")
     info.push_constant("BOOL", "srgbTarget")   # set by Blender: its framebuffer encodes sRGB
@@ -106,8 +107,11 @@ def _shader():
 
 
 def _texture(image: np.ndarray, format_: str):
-    """A float32 (H, W[, C]) image, row 0 at the top, as a GPUTexture of that layout."""
+    """A float (H, W[, C]) image, row 0 at the top, as a GPUTexture of that layout (a 1×1
+    texture for an empty one: a frame with no hair on screen)."""
     image = np.ascontiguousarray(image, np.float32)
+    if not image.size:
+        image = np.zeros((1, 1) + image.shape[2:], np.float32)
     height, width = image.shape[:2]
     return gpu.types.GPUTexture((width, height), format=format_,
                                 data=gpu.types.Buffer("FLOAT", image.size, image.reshape(-1)))
@@ -122,7 +126,8 @@ class Compositor:
 
     def draw(self, textures: tuple, depth_projection: tuple, display, offset: tuple,
              blend: str = "ALPHA_PREMULT") -> None:
-        """Blend (colour, depth) textures over the bound framebuffer (``blend``: premultiplied
+        """Blend (colour, depth, origin) -- textures and where their lower left lies in the
+        region -- over the bound framebuffer (``blend``: premultiplied
         "over", or MULTIPLY for the hair's shadow on Blender's meshes; depth test <=, no depth
         writes), the gpu state set back as found."""
         saved = gpu.state.blend_get(), gpu.state.depth_test_get(), gpu.state.depth_mask_get()
@@ -138,6 +143,7 @@ class Compositor:
             shader.uniform_float("hp_display", display.uniform[:3] + (0.0,))
             shader.uniform_float("hp_depth_bias", display.depth_bias)
             shader.uniform_int("hp_offset", tuple(int(v) for v in offset))
+            shader.uniform_int("hp_rect_origin", tuple(int(v) for v in textures[2]))
             frame, alpha = display.passepartout_uniforms
             shader.uniform_float("hp_passepartout", frame)
             shader.uniform_float("hp_passepartout_alpha", alpha)
@@ -253,7 +259,7 @@ def _rendered(renderer, hair, view, lights, settings, meshes, slices=None):
         slices.check()
     try:
         if not meshes:
-            frame = renderer.render(hair, view, lights, settings, read=READ)
+            frame = renderer.render(hair, view, lights, settings, read=READ, hand_over=True)
         else:
             frame = renderer.render(hair, view, lights, settings.replace(meshes_in_image=False),
                                     read=READ + MESH_AOVS, meshes=meshes)
@@ -274,5 +280,8 @@ def _handed_over(rendered) -> tuple:
         rgba = np.empty(factor.shape + (4,), np.float32)
         rgba[..., :3] = factor[..., None]
         rgba[..., 3] = factor < 1.0            # only where the hair's shadow falls
-        shadow = (_texture(rgba, "RGBA32F"), _texture(frame.aovs["mesh_depth"], "R32F"))
-    return (_texture(frame.color, "RGBA32F"), _texture(frame.depth, "R32F")), shadow, frame.report, projection
+        shadow = (_texture(rgba, "RGBA32F"), _texture(frame.aovs["mesh_depth"], "R32F"), (0, 0))
+    height = frame.report["height"]
+    x, top, w, h = frame.report.get("hand_over_rect", (0, 0, frame.report["width"], height))
+    colour = _texture(frame.color, "RGBA16F" if frame.color.dtype == np.float16 else "RGBA32F")
+    return (colour, _texture(frame.depth, "R32F"), (x, height - top - h)), shadow, frame.report, projection

@@ -32,6 +32,7 @@ from .lod import choose_lod, projected_size_px, strand_width_px, with_share
 from .curve_subdivision import longest_segment, subdivisions
 from .thinning import groom_depth
 from .object_look import ObjectLook, volume_colour
+from .hand_over import leanly_read
 from .passes.voxelize import grid_resolution, strand_stride
 from .settings import MAX_LIGHTS, Settings, SettingsError
 from .passes.frame_camera import camera_values
@@ -169,7 +170,8 @@ class Renderer:
 
     # -- a frame ----------------------------------------------------------------------------
     def render(self, objects, view: View, lights: Sequence[Light] = (), settings: Optional[Settings] = None,
-               target: Optional[HostTarget] = None, read: Sequence[str] = (), meshes: Sequence = ()) -> Frame:
+               target: Optional[HostTarget] = None, read: Sequence[str] = (), meshes: Sequence = (),
+               hand_over: bool = False) -> Frame:
         """Draw the hair objects (HairObjects, or StrandSets: unversioned) into ``target`` (the
         host's framebuffer; None: the renderer's own) and read back the images ``read`` names
         (color, depth, coverage, shadow, fragments, ao). ``meshes`` (meshes.SceneMesh): the
@@ -177,7 +179,9 @@ class Renderer:
         into a host target only their share of the hair's shadow, the host draws them. The
         colour, coverage and depth hold hair and meshes; the AOVs stay the hair's. The report
         lists every pass, run or left out with the reason, each object's LoD and GPU state, the
-        meshes drawn, and the bytes uploaded and read back."""
+        meshes drawn, and the bytes uploaded and read back. ``hand_over`` (the viewport's offscreen
+        path): colour and depth of the hair's rectangle only, the colour as half floats, where
+        the frame allows (hand_over.py; its rect in the report's ``hand_over_rect``)."""
         settings = settings if settings is not None else Settings()
         if not isinstance(settings, Settings):
             raise SettingsError(f"expected Settings, got {type(settings).__name__}")
@@ -203,8 +207,10 @@ class Renderer:
             if self.slices is not None:
                 self.slices.settle()
             readback = Readback()
-            images = self._read(frame, read, readback)
+            images = (leanly_read(frame, read, readback) if hand_over else None) or self._read(frame, read, readback)
         result = self._frame(frame, records, changes, images, readback.bytes, target)
+        if "rect" in images:
+            result.report["hand_over_rect"] = images["rect"]
         if target is not None:
             self._last_host = (frame, result.report)
         return result

@@ -16,14 +16,14 @@ from ..strands import _all_finite
 Rect = Optional[tuple]   # (x, y, w, h), y up from the bottom row as GL counts; None: everything
 
 
-def _read(fbo, rect: tuple, components: int, attachment: int) -> np.ndarray:
+def _read(fbo, rect: tuple, components: int, attachment: int, dtype: str = "f4") -> np.ndarray:
     """The rect, row 0 = top: read straight into the array it is returned as, flipped in place.
     A big frame's cost is its image-sized allocations (each page touched once), not the copying:
     at 8192x8192 the former read (bytes, a flipped copy, ``np.nan_to_num``'s copy and masks)
     took 15 s and 7 GB of a 20 s render (llvmpipe); 16384x16384, the largest texture, ~4x that."""
     x, y, w, h = rect
-    image = np.empty((h, w, components), np.float32)
-    fbo.read_into(image, viewport=(x, y, w, h), components=components, attachment=attachment, dtype="f4")
+    image = np.empty((h, w, components), np.dtype(dtype))
+    fbo.read_into(image, viewport=(x, y, w, h), components=components, attachment=attachment, dtype=dtype)
     _flip_rows(image)
     return image
 
@@ -67,11 +67,12 @@ class Readback:
     def __init__(self):
         self.bytes = 0
 
-    def take(self, fbo, rect: tuple, components: int, attachment: int) -> np.ndarray:
+    def take(self, fbo, rect: tuple, components: int, attachment: int, dtype: str = "f4") -> np.ndarray:
+        """The rect (GL's: y up) of an attachment as ``dtype`` ("f2": half floats, converted by GL)."""
         if rect[2] <= 0 or rect[3] <= 0:
-            return np.zeros((0, 0, components), np.float32)
-        self.bytes += 4 * components * rect[2] * rect[3]
-        return _read(fbo, rect, components, attachment)
+            return np.zeros((0, 0, components), np.dtype(dtype))
+        self.bytes += np.dtype(dtype).itemsize * components * rect[2] * rect[3]
+        return _read(fbo, rect, components, attachment, dtype)
 
 
 class FrameTargets:

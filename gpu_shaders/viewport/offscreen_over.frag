@@ -1,13 +1,14 @@
 // The offscreen path's frame "over" Blender's viewport (a gpu-module shader: its inputs are
 // declared by the GPUShaderCreateInfo in addon/blender/offscreen.py). The frame's colour is
-// linear premultiplied and its depth the camera depth, both with row 0 at the top; the depth
+// linear premultiplied and its depth the camera depth, both with row 0 at the top, of the
+// frame's rectangle whose lower left is hp_rect_origin in the region (render/hand_over.py); the depth
 // becomes the viewport's window depth for Blender's depth test, the colour the viewport's
 // display space (srgbTarget: Blender's framebuffer encodes writes to sRGB itself).
 #include "common/host_over.glsl"
 
 void main() {
     ivec2 size = textureSize(hp_color, 0);
-    ivec2 p = ivec2(gl_FragCoord.xy) - hp_offset;
+    ivec2 p = ivec2(gl_FragCoord.xy) - hp_offset - hp_rect_origin;   // the texture holds the hair's rectangle
     if (p.x < 0 || p.y < 0 || p.x >= size.x || p.y >= size.y) discard;
     p.y = size.y - 1 - p.y;
     vec4 color = texelFetch(hp_color, p, 0);
