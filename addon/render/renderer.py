@@ -179,9 +179,8 @@ class Renderer:
         into a host target only their share of the hair's shadow, the host draws them. The
         colour, coverage and depth hold hair and meshes; the AOVs stay the hair's. The report
         lists every pass, run or left out with the reason, each object's LoD and GPU state, the
-        meshes drawn, and the bytes uploaded and read back. ``hand_over`` (the viewport's offscreen
-        path): colour and depth of the hair's rectangle only, the colour as half floats, where
-        the frame allows (hand_over.py; its rect in the report's ``hand_over_rect``)."""
+        meshes drawn, and the bytes uploaded and read back. ``hand_over``: the hair's rectangle only,
+        colour as half floats, where the frame allows (hand_over.py; the report's ``hand_over_rect``)."""
         settings = settings if settings is not None else Settings()
         if not isinstance(settings, Settings):
             raise SettingsError(f"expected Settings, got {type(settings).__name__}")
@@ -209,8 +208,7 @@ class Renderer:
             readback = Readback()
             images = (leanly_read(frame, read, readback) if hand_over else None) or self._read(frame, read, readback)
         result = self._frame(frame, records, changes, images, readback.bytes, target)
-        if "rect" in images:
-            result.report["hand_over_rect"] = images["rect"]
+        result.report.update({"hand_over_rect": images["rect"]} if "rect" in images else {})
         if target is not None:
             self._last_host = (frame, result.report)
         return result
