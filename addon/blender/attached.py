@@ -111,6 +111,7 @@ class AttachedPath:
             self.renderer = Renderer(self.ctx)
         self.gl_context = CurrentContext.capture()
         self._last = None            # (region, key) of the frame the renderer's layers hold
+        self._builder = None         # offscreen.OffscreenPath building refined frames, once one was asked for
 
     def describe(self) -> str:
         code = self.ctx.version_code
@@ -122,11 +123,17 @@ class AttachedPath:
         last one drawn, composite the kept layers again instead (Blender redraws a view for
         many reasons that change nothing of ours). ``meshes``: the scene's, which Blender draws:
         they shadow the hair, and the hair's shadow is multiplied onto Blender's drawing of them.
-        ``background`` (a refined frame) changes nothing here: Blender's context is only ours
-        inside its draw, so the frame is drawn whole in it."""
+        ``background`` (a refined frame): Blender's context is only ours inside its draw, where a
+        refined frame would freeze Blender for seconds, so it is built beside it on a context of
+        its own (offscreen.py's path, in slices on its thread) while this path's last frame is
+        composited again, and composited through the gpu module once whole."""
+        if background and self._last is not None and self._last[0] == region:
+            return self._built().draw(hair, view, lights, settings, display, key, viewport, region, meshes,
+                                      background=True, meanwhile=lambda: self._again(viewport, display))
+        if self._builder is not None:
+            self._builder.abandon(region)
         with gl_state.preserved() as found:
-            target = HostTarget(self.ctx.detect_framebuffer(), viewport, display.display, display.exposure,
-                                display.gamma, found["framebuffer_srgb"], display.depth_bias, display.passepartout)
+            target = self._target(viewport, display, found)
             again = self.renderer.composite_again(target) if self._last == (region, key) else None
             if again is not None:
                 return again
@@ -135,11 +142,37 @@ class AttachedPath:
         self._last = (region, key)
         return dict(report, composited_again=False)
 
+    def _target(self, viewport, display, found) -> HostTarget:
+        return HostTarget(self.ctx.detect_framebuffer(), viewport, display.display, display.exposure,
+                          display.gamma, found["framebuffer_srgb"], display.depth_bias, display.passepartout)
+
+    def _again(self, viewport, display) -> dict:
+        """The last frame's layers composited again (what shows while a refined frame builds)."""
+        with gl_state.preserved() as found:
+            return self.renderer.composite_again(self._target(viewport, display, found)) or {}
+
+    def _built(self):
+        """The path that builds refined frames beside Blender's draw (made on first use)."""
+        if self._builder is None:
+            from .offscreen import OffscreenPath
+            self._builder = OffscreenPath("refined frames beside Blender's OpenGL draw")
+        return self._builder
+
+    def refining(self) -> bool:
+        return self._builder is not None and self._builder.refining()
+
+    def refined(self) -> bool:
+        return self._builder is not None and self._builder.refined()
+
     def drop_kept_frames(self) -> None:
         self._last = None
+        if self._builder is not None:
+            self._builder.drop_kept_frames()
 
     def forget(self, key: str) -> None:
         self._last = None
+        if self._builder is not None:
+            self._builder.forget(key)
         with gl_state.preserved():
             self.renderer.forget(key)
 
@@ -147,6 +180,9 @@ class AttachedPath:
         """Free the GL objects, in Blender's window context made current for it when another
         one is (``gl=False``: the window is gone, and its context with it: no GL call)."""
         renderer, self.renderer, self.ctx = self.renderer, None, None
+        if self._builder is not None:
+            self._builder.release(gl)
+            self._builder = None
         if renderer is None or not gl:
             return
         try:

@@ -176,9 +176,11 @@ class OffscreenPath:
         return f"offscreen ({self.reason}; EGL OpenGL {info['gl']}, {info['renderer']})"
 
     def draw(self, hair, view, lights, settings, display, key, viewport, region=0, meshes=(),
-             background: bool = False) -> dict:
+             background: bool = False, meanwhile=None) -> dict:
         """``meshes``: the scene's, which Blender draws: they hide and shadow the hair, and the
-        hair's shadow on them comes back as a factor multiplied onto Blender's drawing."""
+        hair's shadow on them comes back as a factor multiplied onto Blender's drawing.
+        ``meanwhile()``: what shows while a background frame builds, where the caller has it (the
+        attached path's last frame, composited again; its report is returned, marked refining)."""
         if self.compositor is None:
             self.compositor = Compositor()
         kept = self._frames.get(region)
@@ -186,11 +188,14 @@ class OffscreenPath:
         refining = False
         if not reused:
             job = (hair, view, lights, settings, meshes)
-            # nothing kept to show meanwhile (a region's first frame): rendered now
-            frame = self._background(region, key, job) if background and kept else self._now(region, job)
+            # nothing to show meanwhile (a region's first frame): rendered now
+            can_wait = background and (kept is not None or meanwhile is not None)
+            frame = self._background(region, key, job) if can_wait else self._now(region, job)
             if frame is not None:
                 kept = self._frames[region] = (key,) + _handed_over(frame)
             refining = frame is None
+        if refining and meanwhile is not None:
+            return dict(meanwhile(), composited_again=True, refining=True)
         projection = kept[4]
         if kept[2] is not None:
             shadow = replace(display, exposure=0.0, gamma=1.0, depth_bias=HOST_DEPTH_PULL, passepartout=())
