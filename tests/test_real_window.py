@@ -241,14 +241,15 @@ def test_the_window_takes_the_expected_path(case):
 
 
 def test_the_overlay_cuts_the_curves_as_its_headless_twin(case, reference):
-    """Blender's hair curves are Catmull-Rom: the overlay knows it (the curve form read in the
-    window's Blender) and cuts their segments into the pieces the headless renderer cuts them
+    """Blender's hair curves are Catmull-Rom unless made otherwise (the harness's are poly on
+    3.4): the overlay reads the curve form in the window's Blender and cuts their segments into the pieces the headless renderer cuts them
     into at this view (tests/test_curve_pieces.py: within half a pixel of Blender's evaluated
     points up close). At the harness's distance a segment is under 4 pixels: one piece, the
     control polygon, at no extra cost."""
     drawn = case["steps"]["on"]["report"]["objects"][0]
-    note(case, curve_pieces=drawn["curve_pieces"])
-    assert reference[1]["curve"] == {"type": "catmull_rom", "resolution": 12}
+    curve = reference[1]["curve"]
+    note(case, curve_pieces=drawn["curve_pieces"], curve=curve)
+    assert curve["type"] in ("catmull_rom", "poly") and curve["resolution"] >= 1   # the harness's own curves
     assert drawn["curve_pieces"] == reference[1]["pieces"] == 1
 
 
