@@ -23,6 +23,12 @@ def has_curves_add(curves) -> bool:
     return hasattr(curves, "add_curves")
 
 
+def builds_beside_opengl() -> bool:
+    """Whether a second, standalone GL context may run beside Blender's OpenGL one (the attached
+    path's refined frames): Blender 3.4's window segfaults when one is made (4.2+ is fine)."""
+    return bpy.app.version >= (4, 2, 0)
+
+
 def has_set_types(curves) -> bool:
     """Curves.set_types (Blender 4.3+): a curve type changed with its handles and caches."""
     return hasattr(curves, "set_types")

@@ -95,15 +95,19 @@ class Stall:
         while not self.rested_full():
             if time.perf_counter() - moved > WAIT_S:
                 raise RuntimeError(f"no full-quality frame {WAIT_S} s after the last move")
+            before = (self.viewport.last_report() or {}).get("quality")
             yield TICK_S
             now = time.perf_counter()
-            gaps.append(now - last)
-            last = now
             report = self.viewport.last_report() or {}
+            gaps.append((now - last, last - moved, before, report.get("quality")))
+            last = now
             if not qualities or qualities[-1] != report.get("quality"):
                 qualities.append(report.get("quality"))
         report = self.viewport.last_report()
-        self.facts.update(longest_gap_s=max(gaps), full_after_s=time.perf_counter() - moved, ticks=len(gaps),
+        longest = sorted(gaps, reverse=True)[:5]    # (gap, its start after the move, quality before, after)
+        self.facts.update(longest_gap_s=longest[0][0], longest_gaps=[[round(g, 3), round(t, 3), a, b]
+                                                                     for g, t, a, b in longest],
+                          full_after_s=time.perf_counter() - moved, ticks=len(gaps),
                           qualities=qualities, read_back_bytes=report["read_back_bytes"],
                           path=report["path"], status=self.viewport.status(), slices=report.get("slices"))
         self.viewport.drop_kept_frames()           # one full-quality redraw, rendered, timed
