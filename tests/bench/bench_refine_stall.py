@@ -7,9 +7,7 @@ time. Aim (issue 28): no gap above 0.25 s at 20k strands on llvmpipe.
         [--size 1600x900] [--repo DIR]   (DIR: the checkout whose `make extension` zip is measured)
 """
 import argparse
-import glob
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # tests/: window.launch
@@ -32,16 +30,9 @@ def main() -> int:
         if why:
             print(f"{window}: skipped: {why}")
             continue
-        session = launch.Session(window, os.path.join(launch.REPO, "out", "windows", f"stall-{window}"))
-        try:
-            if window != "3.4":
-                subprocess.run(["make", "--no-print-directory", "extension"], cwd=args.repo, capture_output=True)
-                zips = glob.glob(os.path.join(args.repo, "dist", "hair_preview-*-linux_x64.zip"))
-                session.install_zip(zips[0])
-            output, folder, result = session.run("refine_stall.py", "run", ["--count", args.count], size=args.size,
-                                                 timeout=args.timeout)
-        finally:
-            session.close()
+        output, folder, result = launch.bench_run(
+            window, os.path.join(launch.REPO, "out", "windows", f"stall-{window}"), "refine_stall.py",
+            ["--count", args.count], args.size, args.timeout, args.repo)
         if result is None or "error" in result:
             print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
             status = 1

@@ -16,9 +16,7 @@ windows up): ``.venv/bin/python tests/bench/bench_viewport.py [--windows 3.4,4.3
 [--counts 20000,137000] [--redraws 3] [--size 1280x720]``
 """
 import argparse
-import glob
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # tests/: window.launch
@@ -66,26 +64,9 @@ def main() -> int:
         if why:
             print(f"{window}: skipped: {why}")
             continue
-        session = launch.Session(window, os.path.join(launch.REPO, "out", "windows", f"bench-{window}"))
-        try:
-            if window != "3.4":
-                built = subprocess.run(["make", "--no-print-directory", "extension"], cwd=launch.REPO,
-                                       capture_output=True, text=True)
-                zips = glob.glob(os.path.join(launch.REPO, "dist", "hair_preview-*-linux_x64.zip"))
-                if built.returncode != 0 or len(zips) != 1:
-                    print(f"{window}: `make extension` failed: {built.stderr[-2000:]}")
-                    status = 1
-                    continue
-                installed = session.install_zip(zips[0])
-                if installed.returncode != 0:
-                    print(f"{window}: installing the zip failed: {installed.stdout[-2000:]}{installed.stderr[-2000:]}")
-                    status = 1
-                    continue
-            output, folder, result = session.run("viewport_bench.py", "run", ["--counts", args.counts, "--redraws",
-                                                                           args.redraws], size=args.size,
-                                               timeout=args.timeout)
-        finally:
-            session.close()
+        output, folder, result = launch.bench_run(
+            window, os.path.join(launch.REPO, "out", "windows", f"bench-{window}"), "viewport_bench.py",
+            ["--counts", args.counts, "--redraws", args.redraws], args.size, args.timeout)
         if result is None or "error" in result:
             print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
             status = 1

@@ -4,7 +4,10 @@ front of it, one 3D view filling the window with Blender's overlays off, and the
 3.4's Curves has no ``add_curves()``, so hair is built as a mesh of loose edges converted to a
 legacy curve and then to Curves (its cost grows with the square of the strand count: ~0.3 s for
 3,000 strands, ~14 min for 137k) or as legacy particle hair (137k strands in under a second)."""
+import json
 import math
+import os
+import sys
 import traceback
 
 import bpy
@@ -192,3 +195,28 @@ def select_only(obj) -> None:
         other.select_set(False)
     obj.select_set(True)
     bpy.context.view_layer.objects.active = obj
+
+
+class TimerSteps:
+    """A script's steps run from a bpy timer, one per tick (Blender redraws between them):
+    ``run()`` yields the delay before the next; once it ends or raises, ``facts`` (with
+    ``finished`` or ``error``) go to OUT/result.json and Blender exits at once (no quit.blend,
+    no GPU teardown, slow on lavapipe)."""
+
+    def __init__(self, out: str):
+        self.out = out
+        self.steps = self.run()
+
+    def tick(self):
+        try:
+            return next(self.steps)
+        except StopIteration:
+            self.facts["finished"] = True
+        except Exception:  # noqa: BLE001 - written to the result, which the host reads
+            self.facts["error"] = traceback.format_exc()
+            print(self.facts["error"], file=sys.stderr)
+        os.makedirs(self.out, exist_ok=True)
+        with open(os.path.join(self.out, "result.json"), "w") as handle:
+            json.dump(self.facts, handle, indent=1, default=str)
+        sys.stdout.flush()
+        os._exit(0)

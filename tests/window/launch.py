@@ -100,3 +100,22 @@ class Session:
         if self.work != self.artifacts:
             shutil.rmtree(self.work, ignore_errors=True)
 
+
+def bench_run(window: str, folder: str, script: str, args, size: str, timeout: int, repo: str = REPO) -> tuple:
+    """A benchmark's run of ``script`` in a fresh ``window`` (the zip of ``repo``'s ``make extension``
+    installed where the window takes the extension): (output, its folder, result), or (why it
+    failed, None, None)."""
+    session = Session(window, folder)
+    try:
+        if window != "3.4":
+            built = subprocess.run(["make", "--no-print-directory", "extension"], cwd=repo, capture_output=True,
+                                   text=True)
+            zips = glob.glob(os.path.join(repo, "dist", "hair_preview-*-linux_x64.zip"))
+            if built.returncode != 0 or len(zips) != 1:
+                return f"`make extension` failed: {built.stderr[-2000:]}", None, None
+            installed = session.install_zip(zips[0])
+            if installed.returncode != 0:
+                return f"installing the zip failed: {installed.stdout[-2000:]}{installed.stderr[-2000:]}", None, None
+        return session.run(script, "run", list(args), size=size, timeout=timeout)
+    finally:
+        session.close()

@@ -9,12 +9,10 @@ come with it. Writes OUT/result.json; tests/bench/bench_refine_stall.py starts i
 """
 import argparse
 import importlib
-import json
 import math
 import os
 import sys
 import time
-import traceback
 
 import bpy
 import mathutils
@@ -39,24 +37,10 @@ TICK_S = 0.01
 WAIT_S = 900.0
 
 
-class Stall:
+class Stall(hair_scene.TimerSteps):
     def __init__(self):
         self.facts = {}
-        self.steps = self.run()
-
-    def tick(self):
-        try:
-            return next(self.steps)
-        except StopIteration:
-            self.facts["finished"] = True
-        except Exception:  # noqa: BLE001 - written to the result
-            self.facts["error"] = traceback.format_exc()
-            print(self.facts["error"], file=sys.stderr)
-        os.makedirs(ARGS.out, exist_ok=True)
-        with open(os.path.join(ARGS.out, "result.json"), "w") as handle:
-            json.dump(self.facts, handle, indent=1, default=str)
-        sys.stdout.flush()
-        os._exit(0)
+        super().__init__(ARGS.out)
 
     def rested_full(self):
         report = self.viewport.last_report()

@@ -24,7 +24,6 @@ import math
 import os
 import sys
 import time
-import traceback
 
 import bpy
 import mathutils
@@ -58,26 +57,11 @@ def passes(report) -> dict:
     return {p["name"] + (" " + p["object"] if "object" in p else ""): p["gpu_ms"] for p in report["passes"] if p["ran"]}
 
 
-class Bench:
+class Bench(hair_scene.TimerSteps):
     def __init__(self, args):
         self.args, self.rows = args, []
         self.facts = {"rows": self.rows}
-        self.steps = self.run()
-
-    def tick(self):
-        """The delay before the next step, or None once the run is over (result.json written)."""
-        try:
-            return next(self.steps)
-        except StopIteration:
-            self.facts["finished"] = True
-        except Exception:  # noqa: BLE001 - the host prints it
-            self.facts["error"] = traceback.format_exc()
-            print(self.facts["error"], file=sys.stderr)
-        os.makedirs(self.args.out, exist_ok=True)
-        with open(os.path.join(self.args.out, "result.json"), "w") as handle:
-            json.dump(self.facts, handle, indent=1, default=str)
-        sys.stdout.flush()
-        os._exit(0)
+        super().__init__(args.out)
 
     def redraw_ms(self, orbit: bool, redraws: int = 0, afresh: bool = False) -> float:
         """Mean ms of ``redraws`` (default --redraws) DRAW_WIN redraws: one call when still, one
