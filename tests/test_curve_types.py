@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from helpers import run_cli
-from hair_preview.addon.blender import compat, hair_export, hair_io
+from hair_preview.addon.blender import compat, evaluated_curves, hair_export, hair_io, live_updates
 from hair_preview.addon.blender.evaluated_curves import _resample_tree
 from hair_preview.addon.curve_eval import evaluated
 from hair_preview.addon.formats import hair_format
@@ -89,6 +89,52 @@ def test_export_writes_control_points_unless_asked_and_bezier_by_blender(empty_s
     hair_export.export_hair(str(tmp_path / "bezier.hair"), [obj], evaluated_curves=True)
     np.testing.assert_allclose(hair_format.read(str(tmp_path / "bezier.hair")).strands.points, expected, atol=1e-6)
     assert [m.name for m in obj.modifiers] == [], "the temporary modifier is gone"
+
+
+@pytest.mark.parametrize("resolution", [12, 4])
+def test_bezier_is_drawn_as_blender_evaluates_it(empty_scene, resolution):
+    obj = _curves()
+    obj.location = (0.3, -0.2, 0.1)
+    obj.scale = (2.0, 1.0, 1.0)
+    control = hair_io.object_to_strands(obj)
+    _set_types(obj, "BEZIER")
+    _set_resolution(obj, [resolution] * 3)
+    _set_handles(obj, hair_io.curve_positions(obj.data)[0])
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    drawn = hair_export.object_strands(obj, depsgraph, drawn=True)
+    matrix = np.array(obj.matrix_world)
+    expected = _blender_points(obj) @ matrix[:3, :3].T + matrix[:3, 3]
+    assert list(drawn.points_per_strand) == [3 * resolution + 1, 3 * resolution + 1, 5 * resolution + 1]
+    np.testing.assert_allclose(drawn.points, expected, atol=2e-6)
+    assert "curve" not in drawn.meta, "drawn as the polyline it now is"
+    np.testing.assert_array_equal(
+        hair_export.object_strands(obj, bpy.context.evaluated_depsgraph_get()).points_per_strand,
+        control.points_per_strand, err_msg="exports keep the control points")
+
+
+def test_the_overlay_draws_bezier_at_its_evaluated_points(empty_scene):
+    obj = _curves()
+    _set_types(obj, "BEZIER")
+    _set_resolution(obj, [6] * 3)
+    _set_handles(obj, hair_io.curve_positions(obj.data)[0])
+    expected = _blender_points(obj)
+    live_updates.TRACKER.records.clear()
+    record = live_updates.TRACKER.strands(obj, bpy.context.evaluated_depsgraph_get())
+    assert record.error is None
+    np.testing.assert_allclose(record.strands.points, expected, atol=2e-6)
+
+
+def test_drawn_catmull_rom_and_simulated_bezier_keep_their_control_points(empty_scene):
+    obj = _curves()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    drawn = hair_export.object_strands(obj, depsgraph, drawn=True)
+    assert drawn.meta["curve"]["type"] == "catmull_rom", "evaluated on the GPU"
+    np.testing.assert_array_equal(drawn.points, hair_io.object_to_strands(obj).points)
+    _set_types(obj, "BEZIER")
+    _set_handles(obj, hair_io.curve_positions(obj.data)[0])
+    source = obj.evaluated_get(depsgraph)
+    strands = hair_io.object_to_strands(obj)
+    assert evaluated_curves.drawn_strands(source, strands, simulated=True) is strands
 
 
 def test_export_verb_takes_evaluated_curves(empty_scene, tmp_path):

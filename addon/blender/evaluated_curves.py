@@ -3,13 +3,18 @@ exports' *Evaluated Curves*): Catmull-Rom curves (Blender's hair default) by the
 in numpy (curve_eval.py, held to Blender's own in tests/test_curve_types.py), poly curves as
 they are, and Bézier, NURBS or mixed curves by Blender itself: a Resample Curve (Evaluated)
 node after the object's own modifiers for as long as it takes to read the hair. Exports
-write control points unless asked."""
+write control points unless asked. What the overlay and headless frames draw
+(``drawn_strands``): Catmull-Rom as control points (the GPU evaluates them), Bézier evaluated
+here from its handles (a draw handler may not add a modifier), NURBS and mixed curves through
+their control points."""
 from __future__ import annotations
 
 import bpy
+import numpy as np
 
-from ..curve_eval import evaluated
+from ..curve_eval import bezier_evaluated, evaluated
 from ..strands import StrandSet
+from .hair_io import attribute_vectors
 
 TREE = ".hair_preview_evaluated_curves"
 MODIFIER = "Hair Preview evaluated curves"
@@ -53,3 +58,24 @@ def evaluated_strands(obj, strands: StrandSet, read) -> StrandSet:
     if curve["type"] == "catmull_rom":
         return evaluated(strands, curve["resolution"])
     return _by_blender(obj, read)
+
+
+def _world(vectors: np.ndarray, matrix) -> np.ndarray:
+    m = np.array(matrix, dtype=np.float64)
+    return vectors @ m[:3, :3].T.astype(np.float32) + m[:3, 3].astype(np.float32)
+
+
+def drawn_strands(source, strands: StrandSet, simulated: bool) -> StrandSet:
+    """``strands`` (the evaluated Curves object ``source``'s hair, world space) in the form the
+    renderer draws: Bézier curves at their evaluated points from the curves' handles, unless
+    the points are ``simulated`` (the handles belong to the rest pose); every other form as
+    it is (render/curve_subdivision.py evaluates Catmull-Rom on the GPU)."""
+    curve = strands.meta.get("curve")
+    if simulated or source.type != "CURVES" or not curve or curve["type"] != "bezier":
+        return strands
+    left = attribute_vectors(source.data, "handle_left")
+    right = attribute_vectors(source.data, "handle_right")
+    if left is None or right is None:
+        return strands
+    matrix = source.matrix_world
+    return bezier_evaluated(strands, _world(left, matrix), _world(right, matrix), curve["resolution"])

@@ -14,26 +14,29 @@ from ..formats.base import ReadOptions, WriteOptions
 from ..axes import Y_UP_TO_Z_UP, Z_UP_TO_Y_UP, scaled
 from ..strands import HairError, StrandSet, concatenate
 from . import properties, sim_runtime
-from .evaluated_curves import evaluated_strands
+from .evaluated_curves import drawn_strands, evaluated_strands
 from .hair_io import add_curves_object, curves_to_strands, hair_objects, object_color_name, object_to_strands
 
 UP_AXES = {"Z": None, "Y": Z_UP_TO_Y_UP}
 
 
 def object_strands(obj, depsgraph, evaluated: bool = True, replay: bool = True,
-                   surface_uv: bool = False, evaluated_curves: bool = False) -> StrandSet:
+                   surface_uv: bool = False, evaluated_curves: bool = False, drawn: bool = False) -> StrandSet:
     """An object's hair as a world-space StrandSet; a Curves object with no curves
     is valid, empty hair. The one reader of the overlay, headless renders and exports: a
     Curves object whose simulation is on gives its simulated or baked points at the scene's
     frame (sim_runtime), its other attributes its curves' own; ``replay`` False (while Blender
     draws) leaves frames never seen to a timer and gives the rest pose meanwhile; ``surface_uv``
     adds the curves' surface UVs (hair_io.curves_to_strands); ``evaluated_curves`` gives the
-    points Blender draws the curves through (evaluated_curves.py), not the control points."""
+    points Blender draws the curves through (evaluated_curves.py), not the control points;
+    ``drawn`` the form the renderer draws (Bézier evaluated, evaluated_curves.drawn_strands)."""
     source = obj.evaluated_get(depsgraph) if evaluated and obj.type == "CURVES" else obj
     if obj.type == "CURVES" and not len(source.data.curves):
         return StrandSet(points=np.zeros((0, 3), np.float32), offsets=np.zeros(1, np.int64), name=obj.name)
     positions = sim_runtime.simulated_positions(obj, depsgraph, replay) if evaluated else None
     strands = object_to_strands(obj, depsgraph, evaluated, positions, surface_uv)
+    if drawn and not evaluated_curves:
+        return drawn_strands(source, strands, positions is not None)
     if not evaluated_curves:
         return strands
     return evaluated_strands(obj, strands, lambda ev: curves_to_strands(

@@ -78,6 +78,17 @@ def curve_positions(curves) -> tuple:
     return positions.reshape(-1, 3), _offsets(curves)
 
 
+def attribute_vectors(curves, name: str):
+    """A point-domain vector attribute (Bézier handles) as (P, 3) float32 in the curves'
+    space, or None where the curves have none."""
+    attr = curves.attributes.get(name)
+    if attr is None or attr.domain != "POINT" or attr.data_type != "FLOAT_VECTOR":
+        return None
+    values = np.empty(len(attr.data) * 3, dtype=np.float32)
+    attr.data.foreach_get("vector", values)
+    return values.reshape(-1, 3)
+
+
 def color_attribute(curves, name: str = ""):
     """The named colour attribute, else the first colour attribute by name (Blender 4.2
     lists attributes by domain, 5.x in creation order), else None."""

@@ -148,7 +148,7 @@ class Tracker:
         record.conversions += 1
         self.converting = True
         try:
-            new = object_strands(obj, depsgraph, replay=convert_now)
+            new = object_strands(obj, depsgraph, replay=convert_now, drawn=True)
         except HairError as exc:
             record.error = str(exc)
             return record

@@ -49,7 +49,7 @@ def scene_frame(scene, camera_name: str, args, mesh_version=None) -> SceneFrame:
         settings = settings.replace(lod=args.lod)
     if getattr(args, "oit_technique", None):
         settings = settings.replace(oit_technique=args.oit_technique)
-    sets = [checked_values(hair_export.object_strands(o, depsgraph), args.input) for o in objects]
+    sets = [checked_values(hair_export.object_strands(o, depsgraph, drawn=True), args.input) for o in objects]
     camera = scene.objects.get(camera_name) if camera_name else scene.camera
     if camera_name and camera is None:
         raise HairError(f"no object named {camera_name!r}", args.input)
