@@ -112,6 +112,38 @@ def test_bezier_is_drawn_as_blender_evaluates_it(empty_scene, resolution):
         control.points_per_strand, err_msg="exports keep the control points")
 
 
+def _set_curve_ints(obj, name: str, kind: str, values) -> None:
+    attr = obj.data.attributes.get(name) or obj.data.attributes.new(name, kind, "CURVE")
+    attr.data.foreach_set("value", np.asarray(values, np.int32))
+
+
+@pytest.mark.parametrize("order, knots, weighted", [(4, 0, False), (4, 1, True), (2, 1, False), (3, 0, True),
+                                                    (5, 1, False), (4, 2, False), (3, 3, True), (2, 2, False)])
+def test_nurbs_is_drawn_as_blender_evaluates_it(empty_scene, order, knots, weighted):
+    obj = _curves(counts=(4, 5, 7))
+    _set_types(obj, "NURBS")
+    _set_resolution(obj, [6, 3, 6])
+    _set_curve_ints(obj, "nurbs_order", "INT8", [order] * 3)
+    _set_curve_ints(obj, "knots_mode", "INT8", [knots] * 3)
+    if weighted:
+        attr = obj.data.attributes.get("nurbs_weight") or obj.data.attributes.new("nurbs_weight", "FLOAT", "POINT")
+        attr.data.foreach_set("value", np.random.default_rng(3).uniform(0.3, 2.0, len(obj.data.points)))
+    expected = _blender_points(obj)
+    drawn = hair_export.object_strands(obj, bpy.context.evaluated_depsgraph_get(), drawn=True)
+    assert drawn.point_count == len(expected)
+    np.testing.assert_allclose(drawn.points, expected, atol=2e-6)
+
+
+def test_a_nurbs_strand_shorter_than_its_order_keeps_its_points(empty_scene):
+    obj = _curves(counts=(3, 6, 4))
+    _set_types(obj, "NURBS")
+    _set_curve_ints(obj, "nurbs_order", "INT8", [4, 4, 4])
+    expected = _blender_points(obj)
+    drawn = hair_export.object_strands(obj, bpy.context.evaluated_depsgraph_get(), drawn=True)
+    assert drawn.points_per_strand[0] == 3
+    np.testing.assert_allclose(drawn.points, expected, atol=2e-6)
+
+
 def test_the_overlay_draws_bezier_at_its_evaluated_points(empty_scene):
     obj = _curves()
     _set_types(obj, "BEZIER")

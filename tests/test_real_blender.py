@@ -307,3 +307,70 @@ def test_a_simulated_groom_exports_and_renders_its_frame(installed, work, blende
     _ok(blender("-b", "-c", "hair_preview", "render", f"{inside}/sim_on.blend", "--out", f"{inside}/sim.exr",
                 "--width", 64, "--height", 48, "--lod", "raster", "--frame", 10))
     assert read_exr(os.path.join(here, "sim.exr"))["A"].max() > 0.0
+
+
+CURVE_FORMS = '''
+import importlib, json, sys
+import bpy
+import numpy as np
+addon = "bl_ext.user_default.hair_preview.addon"
+hair_export = importlib.import_module(addon + ".blender.hair_export")
+resample_tree = importlib.import_module(addon + ".blender.evaluated_curves")._resample_tree
+bpy.ops.wm.read_factory_settings(use_empty=True)
+results = {}
+forms = {"bezier": (2, {}), "nurbs_as_converted": (3, {}), "nurbs4": (3, {"nurbs_order": 4, "knots_mode": 0}),
+         "nurbs3_endpoint": (3, {"nurbs_order": 3, "knots_mode": 1}),
+         "nurbs5_endpoint_bezier": (3, {"nurbs_order": 5, "knots_mode": 3})}
+for name, (kind, ints) in forms.items():
+    curves = bpy.data.hair_curves.new(name)
+    curves.add_curves([5, 7, 4])
+    points = np.cumsum(np.random.default_rng(1).normal(scale=0.05, size=(16, 3)), axis=0).astype(np.float32)
+    curves.attributes["position"].data.foreach_set("vector", points.ravel())
+    obj = bpy.data.objects.new(name, curves)
+    bpy.context.scene.collection.objects.link(obj)
+    tree = bpy.data.node_groups.new("type", "GeometryNodeTree")       # Blender's own conversion
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    given, out = tree.nodes.new("NodeGroupInput"), tree.nodes.new("NodeGroupOutput")
+    spline = tree.nodes.new("GeometryNodeCurveSplineType")
+    spline.spline_type = "BEZIER" if kind == 2 else "NURBS"
+    tree.links.new(given.outputs[0], spline.inputs[0])
+    tree.links.new(spline.outputs[0], out.inputs[0])
+    obj.modifiers.new("type", "NODES").node_group = tree
+    with bpy.context.temp_override(object=obj, active_object=obj):
+        bpy.ops.object.modifier_apply(modifier="type")
+    curves = obj.data
+    for key, value in dict(ints, resolution=5).items():
+        attr = curves.attributes.get(key) or curves.attributes.new(key, "INT8" if key != "resolution" else "INT", "CURVE")
+        attr.data.foreach_set("value", [value] * 3)
+    if kind == 2:
+        tangent = np.gradient(points, axis=0) / 3.0
+        for handle, sign in (("handle_left", -1.0), ("handle_right", 1.0)):
+            attr = curves.attributes.get(handle) or curves.attributes.new(handle, "FLOAT_VECTOR", "POINT")
+            attr.data.foreach_set("vector", (points + sign * tangent).ravel())
+        for handle in ("handle_type_left", "handle_type_right"):
+            curves.attributes[handle].data.foreach_set("value", [0] * 16)   # free: kept as written
+    drawn = hair_export.object_strands(obj, bpy.context.evaluated_depsgraph_get(), drawn=True)
+    obj.modifiers.new("eval", "NODES").node_group = resample_tree()
+    data = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    theirs = np.empty(len(data.points) * 3, np.float32)
+    data.attributes["position"].data.foreach_get("vector", theirs)
+    theirs = theirs.reshape(-1, 3)
+    error = float(np.abs(drawn.points - theirs).max()) if len(theirs) == drawn.point_count else None
+    results[name] = {"ours": drawn.point_count, "blender": len(theirs), "error": error}
+print("CURVE_FORMS " + json.dumps(results))
+'''
+
+
+def test_bezier_and_nurbs_are_drawn_at_blenders_evaluated_points(installed, work, blender, version):
+    """The overlay's and headless frames' reading of Bézier and NURBS hair (made by Blender's
+    Set Spline Type, which gives NURBS Bézier knots) matches the real Blender's own evaluation
+    (4.3 counts NURBS resolution per point, 5.2 per knot span)."""
+    here, inside = work
+    with open(os.path.join(here, "curve_forms.py"), "w") as handle:
+        handle.write(CURVE_FORMS)
+    out = _ok(blender("-b", "--python", f"{inside}/curve_forms.py")).stdout
+    results = json.loads(next(line for line in out.splitlines() if line.startswith("CURVE_FORMS "))[12:])
+    for name, result in results.items():
+        assert result["ours"] == result["blender"], (version, name, result)
+        assert result["error"] < 2e-6, (version, name, result)

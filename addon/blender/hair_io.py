@@ -78,15 +78,16 @@ def curve_positions(curves) -> tuple:
     return positions.reshape(-1, 3), _offsets(curves)
 
 
-def attribute_vectors(curves, name: str):
-    """A point-domain vector attribute (Bézier handles) as (P, 3) float32 in the curves'
-    space, or None where the curves have none."""
+def point_floats(curves, name: str):
+    """A point-domain float or vector attribute (NURBS weights, Bézier handles) as (P,) or
+    (P, 3) float32 in the curves' space, or None where the curves have none."""
     attr = curves.attributes.get(name)
-    if attr is None or attr.domain != "POINT" or attr.data_type != "FLOAT_VECTOR":
+    width = {"FLOAT": 1, "FLOAT_VECTOR": 3}.get(getattr(attr, "data_type", None))
+    if width is None or attr.domain != "POINT":
         return None
-    values = np.empty(len(attr.data) * 3, dtype=np.float32)
-    attr.data.foreach_get("vector", values)
-    return values.reshape(-1, 3)
+    values = np.empty(len(attr.data) * width, dtype=np.float32)
+    attr.data.foreach_get("value" if width == 1 else "vector", values)
+    return values if width == 1 else values.reshape(-1, 3)
 
 
 def color_attribute(curves, name: str = ""):
@@ -146,10 +147,12 @@ def curves_to_strands(curves, matrix=None, color_name: str = "", name: str = "",
     return strands if m is None else strands.transformed(m)
 
 
-def _curve_values(curves, name: str, default: int) -> np.ndarray:
+def curve_values(curves, name: str, default: int) -> np.ndarray:
+    """A curve-domain integer attribute (curve_type, resolution, nurbs_order, knots_mode,
+    cyclic) per curve, ``default`` where the curves have none."""
     attr = curves.attributes.get(name)
     if attr is None or attr.domain != "CURVE":
-        return np.full(1, default, np.int32)
+        return np.full(len(curves.curves), default, np.int32)
     values = np.empty(len(attr.data), np.int32)
     attr.data.foreach_get("value", values)
     return values
@@ -159,9 +162,10 @@ def curve_form(curves) -> dict:
     """How Blender draws these curves: {"type": one of CURVE_TYPES, or "mixed"; "resolution":
     the largest}. Hair Curves are Catmull-Rom of resolution 12 unless their attributes say
     otherwise (render/curve_subdivision.py draws them so)."""
-    kinds = np.unique(_curve_values(curves, "curve_type", 0))
+    kinds = np.unique(curve_values(curves, "curve_type", 0))
     kind = CURVE_TYPES[int(kinds[0])] if len(kinds) == 1 and 0 <= kinds[0] < len(CURVE_TYPES) else "mixed"
-    return {"type": kind, "resolution": int(max(_curve_values(curves, "resolution", DEFAULT_RESOLUTION).max(), 1))}
+    resolution = curve_values(curves, "resolution", DEFAULT_RESOLUTION).max(initial=1)
+    return {"type": kind, "resolution": int(max(resolution, 1))}
 
 
 def object_color_name(obj) -> str:

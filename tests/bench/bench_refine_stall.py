@@ -40,9 +40,12 @@ def main() -> int:
         gap = result["longest_gap_s"]
         print(f"{window}: Blender {result['blender']} {result['backend']}, {result['gpu']}, {result['window']}, "
               f"{result['strands']} strands, {result['path']}: longest UI gap {gap:.2f} s "
-              f"(aim <= {AIM_S}: {'met' if gap <= AIM_S else 'missed'}), full quality {result['full_after_s']:.1f} s "
+              f"(aim <= {AIM_S}: {'met' if gap <= AIM_S else 'missed'}), while the frame builds "
+              f"{result['longest_building_gap_s']:.3f} s, full quality {result['full_after_s']:.1f} s "
               f"after the last move, read back {result['read_back_bytes']:,} B, full redraw "
-              f"{result['full_redraw_ms']:.0f} ms (overlay {result['full_draw_ms']:.0f} ms); stages {result['qualities']}")
+              f"{result['full_redraw_ms']:.0f} ms (overlay {result['full_draw_ms']:.0f} ms; Blender's own redraw "
+              f"{result['native_redraw_ms']:.0f} ms); stages {result['qualities']}; longest gaps "
+              f"(s, at s after the move, stage before, after) {result['longest_gaps']}")
     return status
 
 

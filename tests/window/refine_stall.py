@@ -2,8 +2,9 @@
 Particle hair (--count strands × 17 points, 0.2 mm) fills the view; the view is orbited a
 little (navigation frames), then left to rest while a 10 ms timer runs: the longest gap
 between its calls, until the overlay's full-quality frame is on screen, is the stall. The
-frame's read-back bytes and draw time, and the seconds from the last move to full quality,
-come with it. Writes OUT/result.json; tests/bench/bench_refine_stall.py starts it.
+frame's read-back bytes and draw time, the seconds from the last move to full quality, the
+longest gap while the frame builds (both sides of it "building") and Blender's own redraw of
+the same view with the overlay off come with it. Writes OUT/result.json; tests/bench/bench_refine_stall.py starts it.
 
     blender --python refine_stall.py -- --out DIR [--count 20000] [--site PATH]...
 """
@@ -89,8 +90,10 @@ class Stall(hair_scene.TimerSteps):
                 qualities.append(report.get("quality"))
         report = self.viewport.last_report()
         longest = sorted(gaps, reverse=True)[:5]    # (gap, its start after the move, quality before, after)
+        building = [g for g, _, a, b in gaps if str(a).startswith("building") and str(b).startswith("building")]
         self.facts.update(longest_gap_s=longest[0][0], longest_gaps=[[round(g, 3), round(t, 3), a, b]
                                                                      for g, t, a, b in longest],
+                          longest_building_gap_s=max(building, default=0.0),
                           full_after_s=time.perf_counter() - moved, ticks=len(gaps),
                           qualities=qualities, read_back_bytes=report["read_back_bytes"],
                           path=report["path"], status=self.viewport.status(), slices=report.get("slices"))
@@ -100,6 +103,11 @@ class Stall(hair_scene.TimerSteps):
             bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=1)
             self.facts["full_redraw_ms"] = (time.perf_counter() - start) * 1e3
         self.facts["full_draw_ms"] = self.viewport.last_report()["draw_ms"]
+        bpy.context.scene.hair_preview.enabled = False  # Blender's own redraw of the same view
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            start = time.perf_counter()
+            bpy.ops.wm.redraw_timer(type="DRAW_WIN", iterations=1)
+            self.facts["native_redraw_ms"] = (time.perf_counter() - start) * 1e3
 
 
 bpy.app.timers.register(Stall().tick, first_interval=0.5)
