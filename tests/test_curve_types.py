@@ -30,7 +30,7 @@ def _set_resolution(obj, values) -> None:
 def _set_types(obj, kind: str, indices=None) -> None:
     """Blender's own type change (handles and caches with it); Blender 4.2 has none: skipped."""
     if not compat.has_set_types(obj.data):
-        pytest.skip("this Blender has no Curves.set_types (4.3+)")
+        pytest.skip("this Blender has no Curves.set_types (4.2, 4.3: tests/test_real_blender.py converts by nodes)")
     obj.data.set_types(type=kind, indices=list(range(len(obj.data.curves))) if indices is None else indices)
 
 

@@ -30,7 +30,8 @@ def builds_beside_opengl() -> bool:
 
 
 def has_set_types(curves) -> bool:
-    """Curves.set_types (Blender 4.3+): a curve type changed with its handles and caches."""
+    """Curves.set_types (after 4.3.2, which has none; bpy 5.0 has it): a curve type changed with
+    its handles and caches."""
     return hasattr(curves, "set_types")
 
 
