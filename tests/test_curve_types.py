@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from helpers import run_cli
-from hair_preview.addon.blender import compat, evaluated_curves, hair_export, hair_io, live_updates
+from hair_preview.addon.blender import evaluated_curves, hair_export, hair_io, live_updates
 from hair_preview.addon.blender.evaluated_curves import _resample_tree
 from hair_preview.addon.curve_eval import evaluated
 from hair_preview.addon.formats import hair_format
@@ -29,7 +29,7 @@ def _set_resolution(obj, values) -> None:
 
 def _set_types(obj, kind: str, indices=None) -> None:
     """Blender's own type change (handles and caches with it); Blender 4.2 has none: skipped."""
-    if not compat.has_set_types(obj.data):
+    if not hasattr(obj.data, "set_types"):
         pytest.skip("this Blender has no Curves.set_types (4.2, 4.3: tests/test_real_blender.py converts by nodes)")
     obj.data.set_types(type=kind, indices=list(range(len(obj.data.curves))) if indices is None else indices)
 

@@ -29,12 +29,6 @@ def builds_beside_opengl() -> bool:
     return bpy.app.version >= (4, 2, 0)
 
 
-def has_set_types(curves) -> bool:
-    """Curves.set_types (after 4.3.2, which has none; bpy 5.0 has it): a curve type changed with
-    its handles and caches."""
-    return hasattr(curves, "set_types")
-
-
 def gpu_backend() -> str:
     """The drawing backend: 'OPENGL', 'VULKAN', 'METAL' (OpenGL where Blender cannot say)."""
     get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)
