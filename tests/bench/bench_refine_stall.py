@@ -4,7 +4,8 @@ move until the full-quality frame is on screen, with that frame's bytes read bac
 time. Aim (issue 28): no gap above 0.25 s at 20k strands on llvmpipe.
 
     .venv/bin/python tests/bench/bench_refine_stall.py [--windows 5.2-vulkan,...] [--count 20000]
-        [--size 1600x900] [--repo DIR]   (DIR: the checkout whose `make extension` zip is measured)
+        [--size 1600x900] [--repo DIR] [--offscreen]   (DIR: the checkout whose `make extension` zip
+        is measured; --offscreen: HAIR_PREVIEW_OFFSCREEN=1, the offscreen path in OpenGL windows too)
 """
 import argparse
 import os
@@ -23,6 +24,8 @@ def main() -> int:
     parser.add_argument("--size", default="1600x900")
     parser.add_argument("--repo", default=launch.REPO)
     parser.add_argument("--timeout", type=int, default=1800)
+    parser.add_argument("--offscreen", action="store_true",
+                        help="force the offscreen path (HAIR_PREVIEW_OFFSCREEN=1) in OpenGL windows too")
     args = parser.parse_args()
     status = 0
     for window in args.windows.split(","):
@@ -31,8 +34,10 @@ def main() -> int:
             print(f"{window}: skipped: {why}")
             continue
         output, folder, result = launch.bench_run(
-            window, os.path.join(launch.REPO, "out", "windows", f"stall-{window}"), "refine_stall.py",
-            ["--count", args.count], args.size, args.timeout, args.repo)
+            window, os.path.join(launch.REPO, "out", "windows", f"stall-{window}{'-offscreen' if args.offscreen else ''}"),
+            "refine_stall.py",
+            ["--count", args.count], args.size, args.timeout, args.repo,
+            {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None)
         if result is None or "error" in result:
             print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
             status = 1

@@ -101,10 +101,11 @@ class Session:
             shutil.rmtree(self.work, ignore_errors=True)
 
 
-def bench_run(window: str, folder: str, script: str, args, size: str, timeout: int, repo: str = REPO) -> tuple:
+def bench_run(window: str, folder: str, script: str, args, size: str, timeout: int, repo: str = REPO,
+              env=None) -> tuple:
     """A benchmark's run of ``script`` in a fresh ``window`` (the zip of ``repo``'s ``make extension``
-    installed where the window takes the extension): (output, its folder, result), or (why it
-    failed, None, None)."""
+    installed where the window takes the extension; ``env``: Blender's extra environment):
+    (output, its folder, result), or (why it failed, None, None)."""
     session = Session(window, folder)
     try:
         if window != "3.4":
@@ -116,6 +117,6 @@ def bench_run(window: str, folder: str, script: str, args, size: str, timeout: i
             installed = session.install_zip(zips[0])
             if installed.returncode != 0:
                 return f"installing the zip failed: {installed.stdout[-2000:]}{installed.stderr[-2000:]}", None, None
-        return session.run(script, "run", list(args), size=size, timeout=timeout)
+        return session.run(script, "run", list(args), env=env, size=size, timeout=timeout)
     finally:
         session.close()
