@@ -33,11 +33,10 @@ def main() -> int:
         if why:
             print(f"{window}: skipped: {why}")
             continue
+        name = f"stall-{window}" + ("-offscreen" if args.offscreen else "")
         output, folder, result = launch.bench_run(
-            window, os.path.join(launch.REPO, "out", "windows", f"stall-{window}{'-offscreen' if args.offscreen else ''}"),
-            "refine_stall.py",
-            ["--count", args.count], args.size, args.timeout, args.repo,
-            {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None)
+            window, os.path.join(launch.REPO, "out", "windows", name), "refine_stall.py", ["--count", args.count],
+            args.size, args.timeout, args.repo, {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None)
         if result is None or "error" in result:
             print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
             status = 1
