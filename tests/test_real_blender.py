@@ -341,7 +341,8 @@ for name, (kind, ints) in forms.items():
         bpy.ops.object.modifier_apply(modifier="type")
     curves = obj.data
     for key, value in dict(ints, resolution=5).items():
-        attr = curves.attributes.get(key) or curves.attributes.new(key, "INT8" if key != "resolution" else "INT", "CURVE")
+        kind_of = "INT" if key == "resolution" else "INT8"
+        attr = curves.attributes.get(key) or curves.attributes.new(key, kind_of, "CURVE")
         attr.data.foreach_set("value", [value] * 3)
     if kind == 2:
         tangent = np.gradient(points, axis=0) / 3.0
