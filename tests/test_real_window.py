@@ -1,7 +1,8 @@
 """The overlay in real windows under Xvfb: Debian's Blender 3.4.1 (OpenGL, the add-on loaded the
 legacy way) and the chroots' Blender 4.3.2 (Python 3.13) and 5.2.2 (Python 3.14) with the
 extension zip installed, each on OpenGL and on Vulkan (Mesa's lavapipe). The OpenGL windows run twice: the attached path, then the offscreen
-one forced (HAIR_PREVIEW_OFFSCREEN=1); Vulkan must take the offscreen path by itself.
+one (4.3 and 5.2 attach by themselves and go offscreen when HAIR_PREVIEW_OFFSCREEN=1; 3.4 goes
+offscreen by itself and attaches when HAIR_PREVIEW_OFFSCREEN=0); Vulkan must take the offscreen path by itself.
 
 tests/window/overlay_shots.py runs the steps inside each window and grabs the X screen; here
 the 3D view's pixels are checked: the harness's own quad lands where the view projects it,
@@ -25,10 +26,12 @@ from window.screen import write_png
 
 ARTIFACTS = os.path.join(REPO, "out", "windows")
 STRANDS, POINTS = 1200, 16
-CASES = {"3.4-attached": ("3.4", False), "3.4-offscreen": ("3.4", True),
-         **{f"{version}-opengl-{path}": (f"{version}-opengl", path == "offscreen")
+# case: (window, HAIR_PREVIEW_OFFSCREEN or None, the path it must take). 3.4 takes the offscreen
+# path by itself (its refined frames cannot be built beside its OpenGL draw) and attaches when told.
+CASES = {"3.4-attached": ("3.4", "0", "attached"), "3.4-offscreen": ("3.4", None, "offscreen"),
+         **{f"{version}-opengl-{path}": (f"{version}-opengl", "1" if path == "offscreen" else None, path)
             for version in ("4.3", "5.2") for path in ("attached", "offscreen")},
-         "4.3-vulkan": ("4.3-vulkan", False), "5.2-vulkan": ("5.2-vulkan", False)}
+         "4.3-vulkan": ("4.3-vulkan", None, "offscreen"), "5.2-vulkan": ("5.2-vulkan", None, "offscreen")}
 HAIR_LEVELS = 12       # a pixel differing from the overlay-off shot by more (of 255) shows the overlay
 # Mean FLIP error (67 pixels per degree) over the 3D view outside the cube, and over the pixels
 # the reference covers (alpha > 0.5). Measured: 0.026 and 0.048 in every OpenGL window, both
@@ -50,7 +53,7 @@ def extension_zip():
 @pytest.fixture(scope="module", params=list(CASES))
 def case(request):
     """One window's run of overlay_shots.py: its result, steps, screenshots and reference inputs."""
-    window, forced = CASES[request.param]
+    window, forced, path = CASES[request.param]
     why = launch.missing(window)
     if why:
         pytest.skip(f"no {window} window: {why}")
@@ -59,7 +62,7 @@ def case(request):
         if window != "3.4":
             installed = session.install_zip(request.getfixturevalue("extension_zip"))
             assert installed.returncode == 0, installed.stdout[-2000:] + installed.stderr[-2000:]
-        env = {"HAIR_PREVIEW_OFFSCREEN": "1"} if forced else {}
+        env = {} if forced is None else {"HAIR_PREVIEW_OFFSCREEN": forced}
         output, folder, result = session.run("overlay_shots.py", "run", ["--strands", STRANDS, "--points", POINTS],
                                              env=env)
     finally:
@@ -69,7 +72,7 @@ def case(request):
     shots = dict(np.load(os.path.join(folder, "shots.npz")))
     reference = dict(np.load(os.path.join(folder, "reference.npz")))
     steps = {step["name"]: step for step in result["steps"]}
-    return dict(name=request.param, window=window, forced=forced, result=result, steps=steps,
+    return dict(name=request.param, window=window, path=path, result=result, steps=steps,
                 shots=shots, reference=reference, folder=folder)
 
 
@@ -232,11 +235,10 @@ def test_disabling_the_addon_leaves_no_handler(case):
 
 
 def test_the_window_takes_the_expected_path(case):
-    """Attached on OpenGL; offscreen when forced, and by itself on Vulkan."""
+    """Attached on OpenGL from 4.2, offscreen in 3.4; either when told; offscreen by itself on Vulkan."""
     report = case["steps"]["on"]["report"]
     vulkan = case["window"].endswith("-vulkan")
-    want = "offscreen" if case["forced"] or vulkan else "attached"
-    assert report["path"] == want, case["steps"]["on"]["status"]
+    assert report["path"] == case["path"], case["steps"]["on"]["status"]
     assert case["result"]["backend"] == ("VULKAN" if vulkan else "OPENGL")
 
 

@@ -7,6 +7,7 @@ offscreen path's render thread, and the host composite's display encoding.
 
 A background bpy cannot draw through the gpu module; the real windows are
 tests/window/overlay_check.py's."""
+import contextlib
 import ctypes
 import sys
 
@@ -378,6 +379,8 @@ def test_attach_failing_falls_back_to_offscreen_and_both_reasons_are_given(scene
     def refuse(**kw):
         raise ValueError("Requested OpenGL version 330, got version 210")
     monkeypatch.setattr(moderngl, "create_context", refuse)
+    monkeypatch.setattr(attached.gl_state, "preserved", contextlib.nullcontext)   # no GL context is current
+    monkeypatch.setattr(attached, "DefaultLoader", lambda: None)                   # nor a window to find
 
     def no_egl(require=430):
         raise RuntimeError("no EGL display")
@@ -386,6 +389,23 @@ def test_attach_failing_falls_back_to_offscreen_and_both_reasons_are_given(scene
     session.draw(inputs_for(scene))
     assert ("attaching to Blender's OpenGL failed (Requested OpenGL version 330, got version 210) and so did a "
             "standalone EGL context (no EGL display)") in session.status
+
+
+def test_opengl_before_4_2_takes_the_offscreen_path_unless_told_to_attach(scene, monkeypatch):
+    """Blender 3.x cannot build the refined frame beside its OpenGL draw: offscreen, so the UI
+    never waits for it; HAIR_PREVIEW_OFFSCREEN=0 attaches there all the same."""
+    monkeypatch.setattr(viewport, "backend_type", lambda: "OPENGL")
+    monkeypatch.setattr(viewport.compat, "builds_beside_opengl", lambda: False)
+    monkeypatch.setattr(offscreen.OffscreenPath, "__init__", lambda self, reason: setattr(self, "reason", reason))
+    monkeypatch.setattr(attached.AttachedPath, "__init__", lambda self: None)
+    monkeypatch.delenv(viewport.OFFSCREEN_ENV, raising=False)
+    path = viewport.open_path()
+    assert isinstance(path, offscreen.OffscreenPath) and "cannot build refined frames beside" in path.reason
+    monkeypatch.setenv(viewport.OFFSCREEN_ENV, "0")
+    assert isinstance(viewport.open_path(), attached.AttachedPath)
+    monkeypatch.setattr(viewport.compat, "builds_beside_opengl", lambda: True)
+    monkeypatch.delenv(viewport.OFFSCREEN_ENV, raising=False)
+    assert isinstance(viewport.open_path(), attached.AttachedPath), "4.2 on: attached"
 
 
 # ---- pacing ----------------------------------------------------------------------------------

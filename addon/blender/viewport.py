@@ -5,8 +5,9 @@ preview is on, from the region's own camera, through one kept Renderer per windo
 - attached (Blender on OpenGL; attached.py): moderngl attaches to Blender's context inside
   the handler and the renderer draws straight into the bound framebuffer, depth-tested
   against the scene depth, with the GL state left as found;
-- offscreen (Vulkan, Metal, or when attaching fails; ``HAIR_PREVIEW_OFFSCREEN=1`` forces it;
-  offscreen.py): rendered on a thread of its own, composited through the gpu module.
+- offscreen (Vulkan, Metal, OpenGL before Blender 4.2, or when attaching fails;
+  ``HAIR_PREVIEW_OFFSCREEN=1`` forces it, ``=0`` attaches; offscreen.py): rendered on a thread
+  of its own, composited through the gpu module.
 
 Either way the colour is encoded for Blender's display-space overlays (its view transform
 approximated by Standard). While the view moves, an edit runs or the timeline plays, frames use
@@ -157,15 +158,26 @@ def backend_type() -> str:
 
 
 def open_path():
-    """The session's path: attached on OpenGL, else (or when attaching fails) offscreen."""
+    """The session's path: attached on OpenGL from Blender 4.2, else (or when attaching fails)
+    offscreen. Before 4.2 the attached path would build its refined frames inside Blender's
+    draw (5 s of frozen UI at 20k strands in 3.4: a second context beside it crashes 3.4), so
+    there offscreen is the default too, at ~1.2x the navigation redraw; ``HAIR_PREVIEW_OFFSCREEN``
+    =1 forces offscreen, =0 attached (where it can attach)."""
     _render_api()
     from .attached import AttachedPath
     from .offscreen import OffscreenPath
-    if os.environ.get(OFFSCREEN_ENV) == "1":
+    forced = os.environ.get(OFFSCREEN_ENV)
+    if forced == "1":
         return OffscreenPath(f"{OFFSCREEN_ENV}=1")
     backend = backend_type()
     if backend != "OPENGL":
         return OffscreenPath(f"Blender draws with {backend.title()}")
+    if forced != "0" and not compat.builds_beside_opengl():
+        try:
+            return OffscreenPath(f"Blender {bpy.app.version_string} cannot build refined frames beside its "
+                                 f"OpenGL draw; {OFFSCREEN_ENV}=0 attaches")
+        except Exception:  # noqa: BLE001 - attached then, refining inside Blender's draw
+            pass
     try:
         return AttachedPath()
     except Exception as exc:  # noqa: BLE001 - any attach failure falls back to offscreen

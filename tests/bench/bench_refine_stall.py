@@ -24,8 +24,7 @@ def main() -> int:
     parser.add_argument("--size", default="1600x900")
     parser.add_argument("--repo", default=launch.REPO)
     parser.add_argument("--timeout", type=int, default=1800)
-    parser.add_argument("--offscreen", action="store_true",
-                        help="force the offscreen path (HAIR_PREVIEW_OFFSCREEN=1) in OpenGL windows too")
+    launch.offscreen_flag(parser)
     args = parser.parse_args()
     status = 0
     for window in args.windows.split(","):
@@ -36,7 +35,7 @@ def main() -> int:
         name = f"stall-{window}" + ("-offscreen" if args.offscreen else "")
         output, folder, result = launch.bench_run(
             window, os.path.join(launch.REPO, "out", "windows", name), "refine_stall.py", ["--count", args.count],
-            args.size, args.timeout, args.repo, {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None)
+            args.size, args.timeout, args.repo, launch.forced_env(args))
         if result is None or "error" in result:
             print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
             status = 1
@@ -48,7 +47,8 @@ def main() -> int:
               f"{result['longest_building_gap_s']:.3f} s, full quality {result['full_after_s']:.1f} s "
               f"after the last move, read back {result['read_back_bytes']:,} B, full redraw "
               f"{result['full_redraw_ms']:.0f} ms (overlay {result['full_draw_ms']:.0f} ms; Blender's own redraw "
-              f"{result['native_redraw_ms']:.0f} ms); stages {result['qualities']}; longest gaps "
+              f"{result['native_redraw_ms']:.0f} ms); the overlay's last draw per stage (ms) {result['stage_draw_ms']}; "
+              f"stages {result['qualities']}; longest gaps "
               f"(s, at s after the move, stage before, after) {result['longest_gaps']}")
     return status
 

@@ -101,6 +101,17 @@ class Session:
             shutil.rmtree(self.work, ignore_errors=True)
 
 
+def offscreen_flag(parser) -> None:
+    """A window bench's --offscreen: HAIR_PREVIEW_OFFSCREEN=1, the offscreen path in OpenGL windows too
+    (``forced_env(args)`` is its environment)."""
+    parser.add_argument("--offscreen", action="store_true",
+                        help="force the offscreen path (HAIR_PREVIEW_OFFSCREEN=1) in OpenGL windows too")
+
+
+def forced_env(args):
+    return {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None
+
+
 def bench_run(window: str, folder: str, script: str, args, size: str, timeout: int, repo: str = REPO,
               env=None) -> tuple:
     """A benchmark's run of ``script`` in a fresh ``window`` (the zip of ``repo``'s ``make extension``

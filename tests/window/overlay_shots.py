@@ -9,7 +9,7 @@ this script asserts nothing.
     blender --python overlay_shots.py -- --out DIR [--strands N] [--points M] [--site PATH]...
 
 ``--site``: folders put on sys.path first (3.4: the dev venv's packages and its link to
-this checkout). The environment's HAIR_PREVIEW_OFFSCREEN=1 forces the offscreen path.
+this checkout). The environment's HAIR_PREVIEW_OFFSCREEN=1 forces the offscreen path, =0 the attached one.
 """
 import argparse
 import dataclasses
@@ -194,7 +194,7 @@ class Run:
         self.window = bpy.context.window_manager.windows[0]
         self.facts.update(blender=bpy.app.version_string, gpu=gpu.platform.renderer_get(),
                           backend=gpu.platform.backend_type_get() if hasattr(gpu.platform, "backend_type_get")
-                          else "OPENGL", offscreen_forced=os.environ.get("HAIR_PREVIEW_OFFSCREEN") == "1")
+                          else "OPENGL", path_forced=os.environ.get("HAIR_PREVIEW_OFFSCREEN"))
         module = self.facts["module"] = hair_scene.addon_module()
         overlay = Overlay(module)
         overlay.switch(False)

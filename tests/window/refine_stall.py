@@ -76,7 +76,7 @@ class Stall(hair_scene.TimerSteps):
             area.tag_redraw()
             yield 0.05
         moved = last = time.perf_counter()
-        gaps, qualities = [], []
+        gaps, qualities, stage_ms = [], [], {}
         while not self.rested_full():
             if time.perf_counter() - moved > WAIT_S:
                 raise RuntimeError(f"no full-quality frame {WAIT_S} s after the last move")
@@ -88,12 +88,13 @@ class Stall(hair_scene.TimerSteps):
             last = now
             if not qualities or qualities[-1] != report.get("quality"):
                 qualities.append(report.get("quality"))
+            stage_ms[str(report.get("quality"))] = report.get("draw_ms")   # the overlay's own, per stage
         report = self.viewport.last_report()
         longest = sorted(gaps, reverse=True)[:5]    # (gap, its start after the move, quality before, after)
         building = [g for g, _, a, b in gaps if str(a).startswith("building") and str(b).startswith("building")]
         self.facts.update(longest_gap_s=longest[0][0], longest_gaps=[[round(g, 3), round(t, 3), a, b]
                                                                      for g, t, a, b in longest],
-                          longest_building_gap_s=max(building, default=0.0),
+                          longest_building_gap_s=max(building, default=0.0), stage_draw_ms=stage_ms,
                           full_after_s=time.perf_counter() - moved, ticks=len(gaps),
                           qualities=qualities, read_back_bytes=report["read_back_bytes"],
                           path=report["path"], status=self.viewport.status(), slices=report.get("slices"))
