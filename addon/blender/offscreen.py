@@ -256,7 +256,8 @@ class OffscreenPath:
 
 
 def _rendered(renderer, hair, view, lights, settings, meshes, slices=None):
-    """The frame as numpy (on the render thread); ``slices``: built in slices, waits with the
+    """The frame as numpy (on the render thread), its colour float32 whatever GL read it as
+    (read back as half floats: half the bytes); ``slices``: built in slices, waits with the
     GIL released, abandoned when they say so."""
     renderer.slices = slices
     if slices is not None:
@@ -272,6 +273,8 @@ def _rendered(renderer, hair, view, lights, settings, meshes, slices=None):
         renderer.slices = None
     if slices is not None:
         frame.report["slices"] = slices.report()
+    if frame.color is not None and frame.color.dtype != np.float32:
+        frame.color = frame.color.astype(np.float32)   # widened here, not on Blender's thread (gpu.Buffer is float)
     return frame, depth_projection(view.projection)
 
 
@@ -288,5 +291,5 @@ def _handed_over(rendered) -> tuple:
         shadow = (_texture(rgba, "RGBA32F"), _texture(frame.aovs["mesh_depth"], "R32F"), (0, 0))
     height = frame.report["height"]
     x, top, w, h = frame.report.get("hand_over_rect", (0, 0, frame.report["width"], height))
-    colour = _texture(frame.color, "RGBA16F" if frame.color.dtype == np.float16 else "RGBA32F")
+    colour = _texture(frame.color, "RGBA32F")
     return (colour, _texture(frame.depth, "R32F"), (x, height - top - h)), shadow, frame.report, projection
