@@ -48,7 +48,7 @@ def main() -> int:
               f"after the last move, read back {result['read_back_bytes']:,} B, full redraw "
               f"{result['full_redraw_ms']:.0f} ms (overlay {result['full_draw_ms']:.0f} ms; Blender's own redraw "
               f"{result['native_redraw_ms']:.0f} ms); the overlay's last draw per stage (ms) {result['stage_draw_ms']}; "
-              f"stages {result['qualities']}; longest gaps "
+              f"stages {result['qualities']}; the view's redraws at (s after the move) {result['redraws_after_move_s']}; longest gaps "
               f"(s, at s after the move, stage before, after) {result['longest_gaps']}")
     return status
 

@@ -75,6 +75,9 @@ class Stall(hair_scene.TimerSteps):
                 @ r3d.view_rotation
             area.tag_redraw()
             yield 0.05
+        redraws = []                                # every redraw of the 3D view from here on
+        handle = bpy.types.SpaceView3D.draw_handler_add(lambda: redraws.append(time.perf_counter()), (),
+                                                        "WINDOW", "POST_PIXEL")
         moved = last = time.perf_counter()
         gaps, qualities, stage_ms = [], [], {}
         while not self.rested_full():
@@ -89,12 +92,14 @@ class Stall(hair_scene.TimerSteps):
             if not qualities or qualities[-1] != report.get("quality"):
                 qualities.append(report.get("quality"))
             stage_ms[str(report.get("quality"))] = report.get("draw_ms")   # the overlay's own, per stage
+        bpy.types.SpaceView3D.draw_handler_remove(handle, "WINDOW")
         report = self.viewport.last_report()
         longest = sorted(gaps, reverse=True)[:5]    # (gap, its start after the move, quality before, after)
         building = [g for g, _, a, b in gaps if str(a).startswith("building") and str(b).startswith("building")]
         self.facts.update(longest_gap_s=longest[0][0], longest_gaps=[[round(g, 3), round(t, 3), a, b]
                                                                      for g, t, a, b in longest],
                           longest_building_gap_s=max(building, default=0.0), stage_draw_ms=stage_ms,
+                          redraws_after_move_s=[round(t - moved, 3) for t in redraws],
                           full_after_s=time.perf_counter() - moved, ticks=len(gaps),
                           qualities=qualities, read_back_bytes=report["read_back_bytes"],
                           path=report["path"], status=self.viewport.status(), slices=report.get("slices"))
