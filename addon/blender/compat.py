@@ -29,6 +29,12 @@ def builds_beside_opengl() -> bool:
     return bpy.app.version >= (4, 2, 0)
 
 
+def nurbs_resolution_per_span() -> bool:
+    """Whether a NURBS curve's resolution counts evaluated points per knot span (4.5 on: 5.0.1
+    does) or per control point (4.3.2 does; 4.4 not checked)."""
+    return bpy.app.version >= (4, 5, 0)
+
+
 def gpu_backend() -> str:
     """The drawing backend: 'OPENGL', 'VULKAN', 'METAL' (OpenGL where Blender cannot say)."""
     get = getattr(getattr(gpu, "platform", None), "backend_type_get", None)

@@ -14,10 +14,10 @@ import numpy as np
 
 from ..curve_eval import bezier_evaluated, evaluated, nurbs_evaluated
 from ..strands import StrandSet
+from . import compat
 from .hair_io import DEFAULT_RESOLUTION, curve_values, point_floats
 
 NURBS_KNOTS = (0, 1, 2, 3)   # knots_mode Normal, Endpoint, Bézier, Endpoint Bézier (not Custom, 4.4 on)
-NURBS_PER_SPAN = (4, 5, 0)   # NURBS resolution counted per knot span: 4.3.2 counts per point, 5.0.1 per span
 
 TREE = ".hair_preview_evaluated_curves"
 MODIFIER = "Hair Preview evaluated curves"
@@ -99,4 +99,4 @@ def drawn_strands(source, strands: StrandSet, simulated: bool) -> StrandSet:
     if _any_cyclic(curves) or not np.isin(knots, NURBS_KNOTS).all():
         return strands
     return nurbs_evaluated(strands, resolution, curve_values(curves, "nurbs_order", 4), knots,
-                           point_floats(curves, "nurbs_weight"), per_span=bpy.app.version >= NURBS_PER_SPAN)
+                           point_floats(curves, "nurbs_weight"), per_span=compat.nurbs_resolution_per_span())
