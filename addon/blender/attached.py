@@ -127,8 +127,8 @@ class AttachedPath:
         ``background`` (a refined frame): Blender's context is only ours inside its draw, where a
         refined frame would freeze Blender for seconds, so it is built beside it on a context of
         its own (offscreen.py's path, in slices on its thread) while this path's last frame is
-        composited again, and composited through the gpu module once whole (Blender 4.2+: 3.4 draws
-        it whole, compat.builds_beside_opengl)."""
+        composited again, and composited through the gpu module once whole (Blender 4.2+; 3.4, attached
+        only when HAIR_PREVIEW_OFFSCREEN=0 says so, draws it whole: compat.builds_beside_opengl)."""
         if background and self._last is not None and self._last[0] == region and compat.builds_beside_opengl():
             return self._built().draw(hair, view, lights, settings, display, key, viewport, region, meshes,
                                       background=True, meanwhile=lambda: self._again(viewport, display))
