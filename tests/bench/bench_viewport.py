@@ -13,8 +13,8 @@ CPU: compare the ratios of one run, not the milliseconds.
 
 Run by hand (not part of ``make test``; ``make blender-3.4`` / ``make blender-chroot`` set the
 windows up): ``.venv/bin/python tests/bench/bench_viewport.py [--windows 3.4,4.3-opengl]
-[--counts 20000,137000] [--redraws 3] [--size 1280x720] [--offscreen]`` (--offscreen: the offscreen path in
-OpenGL windows too)
+[--counts 20000,137000] [--redraws 3] [--size 1280x720] [--offscreen] [--repo DIR]`` (--offscreen: the
+offscreen path in OpenGL windows too; DIR: the checkout whose extension zip the 4.3 and 5.2 windows run)
 """
 import argparse
 import os
@@ -58,6 +58,7 @@ def main() -> int:
     parser.add_argument("--redraws", type=int, default=3)
     parser.add_argument("--size", default="1280x720")
     parser.add_argument("--timeout", type=int, default=3600, help="seconds per window")
+    parser.add_argument("--repo", default=launch.REPO, help="the checkout whose `make extension` zip is measured")
     launch.offscreen_flag(parser)
     args = parser.parse_args()
     status = 0
@@ -69,7 +70,8 @@ def main() -> int:
         name = f"bench-{window}" + ("-offscreen" if args.offscreen else "")
         output, folder, result = launch.bench_run(
             window, os.path.join(launch.REPO, "out", "windows", name), "viewport_bench.py",
-            ["--counts", args.counts, "--redraws", args.redraws], args.size, args.timeout, env=launch.forced_env(args))
+            ["--counts", args.counts, "--redraws", args.redraws], args.size, args.timeout, args.repo,
+            launch.forced_env(args))
         if result is None or "error" in result:
             print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
             status = 1
