@@ -403,8 +403,21 @@ def test_opengl_before_4_2_takes_the_offscreen_path_unless_told_to_attach(scene,
     assert isinstance(path, offscreen.OffscreenPath) and "cannot build refined frames beside" in path.reason
     monkeypatch.setenv(viewport.OFFSCREEN_ENV, "0")
     assert isinstance(viewport.open_path(), attached.AttachedPath)
-    monkeypatch.setattr(viewport.compat, "builds_beside_opengl", lambda: True)
     monkeypatch.delenv(viewport.OFFSCREEN_ENV, raising=False)
+
+    tries = []
+
+    def no_egl(self, reason):
+        tries.append(reason)
+        raise RuntimeError("no EGL display")
+    monkeypatch.setattr(offscreen.OffscreenPath, "__init__", no_egl)
+    assert isinstance(viewport.open_path(), attached.AttachedPath) and len(tries) == 1, \
+        "attached when EGL fails, EGL tried once"
+    monkeypatch.setattr(attached.AttachedPath, "__init__", lambda self: no_egl(self, ""))
+    with pytest.raises(viewport.PreviewUnavailable, match=r"EGL context failed \(no EGL display\) and so did "):
+        viewport.open_path()
+    monkeypatch.setattr(viewport.compat, "builds_beside_opengl", lambda: True)
+    monkeypatch.setattr(attached.AttachedPath, "__init__", lambda self: None)
     assert isinstance(viewport.open_path(), attached.AttachedPath), "4.2 on: attached"
 
 

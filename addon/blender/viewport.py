@@ -176,8 +176,13 @@ def open_path():
         try:
             return OffscreenPath(f"Blender {bpy.app.version_string} cannot build refined frames beside its "
                                  f"OpenGL draw; {OFFSCREEN_ENV}=0 attaches")
-        except Exception:  # noqa: BLE001 - attached then, refining inside Blender's draw
-            pass
+        except Exception as exc:  # noqa: BLE001 - attached then, refining inside Blender's draw
+            egl_error = _one_line(exc)
+        try:
+            return AttachedPath()
+        except Exception as exc:  # noqa: BLE001
+            raise PreviewUnavailable(f"a standalone EGL context failed ({egl_error}) and so did attaching to "
+                                     f"Blender's OpenGL ({_one_line(exc)})") from None
     try:
         return AttachedPath()
     except Exception as exc:  # noqa: BLE001 - any attach failure falls back to offscreen
