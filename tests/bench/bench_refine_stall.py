@@ -19,25 +19,12 @@ AIM_S = 0.25
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--windows", default="5.2-vulkan,5.2-opengl")
     parser.add_argument("--count", type=int, default=20000)
-    parser.add_argument("--size", default="1600x900")
-    parser.add_argument("--repo", default=launch.REPO)
-    parser.add_argument("--timeout", type=int, default=1800)
-    launch.offscreen_flag(parser)
+    launch.bench_flags(parser, "5.2-vulkan,5.2-opengl", "1600x900", 1800)
     args = parser.parse_args()
     status = 0
-    for window in args.windows.split(","):
-        why = launch.missing(window)
-        if why:
-            print(f"{window}: skipped: {why}")
-            continue
-        name = f"stall-{window}" + ("-offscreen" if args.offscreen else "")
-        output, folder, result = launch.bench_run(
-            window, os.path.join(launch.REPO, "out", "windows", name), "refine_stall.py", ["--count", args.count],
-            args.size, args.timeout, args.repo, launch.forced_env(args))
-        if result is None or "error" in result:
-            print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
+    for window, result, failed in launch.bench_windows(args, "stall", "refine_stall.py", ["--count", args.count]):
+        if failed:
             status = 1
             continue
         gap = result["longest_gap_s"]
@@ -47,9 +34,10 @@ def main() -> int:
               f"{result['longest_building_gap_s']:.3f} s, full quality {result['full_after_s']:.1f} s "
               f"after the last move, read back {result['read_back_bytes']:,} B, full redraw "
               f"{result['full_redraw_ms']:.0f} ms (overlay {result['full_draw_ms']:.0f} ms; Blender's own redraw "
-              f"{result['native_redraw_ms']:.0f} ms); the overlay's last draw per stage (ms) {result['stage_draw_ms']}; "
-              f"stages {result['qualities']}; the view's redraws at (s after the move) {result['redraws_after_move_s']}; longest gaps "
-              f"(s, at s after the move, stage before, after) {result['longest_gaps']}")
+              f"{result['native_redraw_ms']:.0f} ms); the overlay's last draw per stage (ms) "
+              f"{result['stage_draw_ms']}; stages {result['qualities']}; the view's redraws at (s after the move) "
+              f"{result['redraws_after_move_s']}; longest gaps (s, at s after the move, stage before, after) "
+              f"{result['longest_gaps']}")
     return status
 
 

@@ -52,29 +52,14 @@ def table(window: str, result: dict) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--windows", default="3.4,4.3-opengl",
-                        help="of 3.4, 4.3-opengl, 4.3-vulkan, 5.2-opengl, 5.2-vulkan")
     parser.add_argument("--counts", default="20000,137000")
     parser.add_argument("--redraws", type=int, default=3)
-    parser.add_argument("--size", default="1280x720")
-    parser.add_argument("--timeout", type=int, default=3600, help="seconds per window")
-    parser.add_argument("--repo", default=launch.REPO, help="the checkout whose `make extension` zip is measured")
-    launch.offscreen_flag(parser)
+    launch.bench_flags(parser, "3.4,4.3-opengl", "1280x720", 3600)
     args = parser.parse_args()
     status = 0
-    for window in args.windows.split(","):
-        why = launch.missing(window)
-        if why:
-            print(f"{window}: skipped: {why}")
-            continue
-        name = f"bench-{window}" + ("-offscreen" if args.offscreen else "")
-        output, folder, result = launch.bench_run(
-            window, os.path.join(launch.REPO, "out", "windows", name), "viewport_bench.py",
-            ["--counts", args.counts, "--redraws", args.redraws], args.size, args.timeout, args.repo,
-            launch.forced_env(args))
-        if result is None or "error" in result:
-            print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
-            status = 1
+    for window, result, failed in launch.bench_windows(args, "bench", "viewport_bench.py",
+                                                       ["--counts", args.counts, "--redraws", args.redraws]):
+        status = max(status, int(failed))
         if result is not None and result.get("rows"):
             print(table(window, result))
     return status

@@ -101,15 +101,35 @@ class Session:
             shutil.rmtree(self.work, ignore_errors=True)
 
 
-def offscreen_flag(parser) -> None:
-    """A window bench's --offscreen: HAIR_PREVIEW_OFFSCREEN=1, the offscreen path in OpenGL windows too
-    (``forced_env(args)`` is its environment)."""
+def bench_flags(parser, windows: str, size: str, timeout: int) -> None:
+    """A window bench's shared flags: --windows, --size, --timeout (seconds per window), --repo
+    (the checkout whose `make extension` zip the 4.3 and 5.2 windows run) and --offscreen
+    (HAIR_PREVIEW_OFFSCREEN=1: the offscreen path in OpenGL windows too)."""
+    parser.add_argument("--windows", default=windows, help="of " + ", ".join(WINDOWS))
+    parser.add_argument("--size", default=size)
+    parser.add_argument("--timeout", type=int, default=timeout, help="seconds per window")
+    parser.add_argument("--repo", default=REPO, help="the checkout whose `make extension` zip is measured")
     parser.add_argument("--offscreen", action="store_true",
                         help="force the offscreen path (HAIR_PREVIEW_OFFSCREEN=1) in OpenGL windows too")
 
 
-def forced_env(args):
-    return {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None
+def bench_windows(args, name: str, script: str, script_args):
+    """``script``'s run in each of ``args.windows`` (bench_flags) that opens here, artefacts in
+    out/windows/NAME-<window>[-offscreen]: yields (window, result, failed) of each, having said on
+    stdout which windows were skipped and which runs failed (result None or holding "error")."""
+    for window in args.windows.split(","):
+        why = missing(window)
+        if why:
+            print(f"{window}: skipped: {why}")
+            continue
+        folder_name = f"{name}-{window}" + ("-offscreen" if args.offscreen else "")
+        output, folder, result = bench_run(window, os.path.join(REPO, "out", "windows", folder_name), script,
+                                           script_args, args.size, args.timeout, args.repo,
+                                           {"HAIR_PREVIEW_OFFSCREEN": "1"} if args.offscreen else None)
+        failed = result is None or "error" in result
+        if failed:
+            print(f"{window}: failed ({folder}.log): {(result or {}).get('error') or output[-2000:]}")
+        yield window, result, failed
 
 
 def bench_run(window: str, folder: str, script: str, args, size: str, timeout: int, repo: str = REPO,
